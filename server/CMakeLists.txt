@@ -1,0 +1,23 @@
+# One library per module, in the order the data flows. A module links only what is upstream of
+# it: geometry (mesh -> rig -> pose -> weights -> skin -> subdiv -> wrinkle) knows nothing of the
+# network.
+
+function(handcast_module name)
+  cmake_parse_arguments(M "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(handcast_${name} STATIC ${M_SOURCES})
+  target_include_directories(handcast_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+  target_link_libraries(handcast_${name} PUBLIC ${M_DEPS} PRIVATE handcast_warnings ${M_PRIVATE_DEPS})
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(mesh)
+add_subdirectory(rig)
+add_subdirectory(pose)
+add_subdirectory(weights)
+add_subdirectory(skin)
+foreach(later subdiv wrinkle codec protocol net stream)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${later}/CMakeLists.txt)
+    add_subdirectory(${later})
+  endif()
+endforeach()
+add_subdirectory(tools)

@@ -1,0 +1,125 @@
+#include "pose/joint_sample.h"
+
+#include <cmath>
+#include <numbers>
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+namespace handcast {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+
+StatusOr<double> FiniteNumber(const nlohmann::json& j, const std::string& field) {
+  if (!j.is_number()) return InvalidArgument(field + ": expected a number");
+  const double d = j.get<double>();
+  if (!std::isfinite(d)) return InvalidArgument(field + ": expected a finite number");
+  return d;
+}
+
+}  // namespace
+
+JointSample JointSample::Bind(int joint_count) {
+  JointSample s;
+  s.angles_rad.assign(static_cast<std::size_t>(joint_count), glm::vec3(0.0f));
+  return s;
+}
+
+StatusOr<JointSample> ParseJointSample(std::string_view text, const Rig& rig,
+                                       const SampleParseOptions& options,
+                                       SampleParseReport* report) {
+  nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return ParseError("sample is not valid JSON");
+  return ParseJointSampleJson(doc, rig, options, report);
+}
+
+StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig& rig,
+                                       const SampleParseOptions& options,
+                                       SampleParseReport* report) {
+  if (!doc.is_object()) return InvalidArgument("sample: expected a JSON object");
+  const Skeleton& sk = rig.skeleton;
+  JointSample s = JointSample::Bind(sk.joint_count());
+  for (auto it = doc.begin(); it != doc.end(); ++it)
+    if (it.key() != "t" && it.key() != "angles" && it.key() != "root")
+      return InvalidArgument("sample: unknown field '" + it.key() + "' (expected t, angles, root)");
+  if (doc.contains("t")) {
+    HANDCAST_ASSIGN_OR_RETURN(s.t_s, FiniteNumber(doc["t"], "t"));
+  }
+  if (doc.contains("angles")) {
+    const auto& angles = doc["angles"];
+    if (!angles.is_object()) return InvalidArgument("angles: expected an object of joint name -> [flex, abd, twist]");
+    std::string unknown;
+    for (auto it = angles.begin(); it != angles.end(); ++it) {
+      const int j = sk.Find(it.key());
+      if (j < 0) {
+        unknown += (unknown.empty() ? "" : ", ") + ("'" + it.key() + "'");
+        continue;
+      }
+      const std::string field = "angles." + it.key();
+      const auto& a = it.value();
+      if (!a.is_array() || a.empty() || a.size() > 3)
+        return InvalidArgument(field + ": expected [flex_deg, abd_deg, twist_deg]");
+      const JointLimitsDeg& lim = rig.limits.empty() ? JointLimitsDeg{} : rig.limits[static_cast<std::size_t>(j)];
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        HANDCAST_ASSIGN_OR_RETURN(double deg, FiniteNumber(a[k], field + "[" + std::to_string(k) + "]"));
+        const double lo = lim.min[static_cast<int>(k)], hi = lim.max[static_cast<int>(k)];
+        if (deg < lo || deg > hi) {
+          if (!options.clamp_to_limits)
+            return InvalidArgument(field + "[" + std::to_string(k) + "]: " + std::to_string(deg) +
+                                   " deg is outside the rig's limits [" + std::to_string(lo) + ", " +
+                                   std::to_string(hi) + "]");
+          deg = std::clamp(deg, lo, hi);
+          if (report) ++report->clamped;
+        }
+        s.angles_rad[static_cast<std::size_t>(j)][static_cast<int>(k)] = static_cast<float>(deg * kDegToRad);
+      }
+    }
+    if (!unknown.empty()) return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
+  }
+  if (doc.contains("root")) {
+    const auto& root = doc["root"];
+    if (!root.is_object()) return InvalidArgument("root: expected {\"position\": [x,y,z], \"rotation\": [x,y,z,w]}");
+    for (auto it = root.begin(); it != root.end(); ++it)
+      if (it.key() != "position" && it.key() != "rotation")
+        return InvalidArgument("root: unknown field '" + it.key() + "'");
+    if (root.contains("position")) {
+      const auto& p = root["position"];
+      if (!p.is_array() || p.size() != 3) return InvalidArgument("root.position: expected [x, y, z] in metres");
+      for (int k = 0; k < 3; ++k) {
+        HANDCAST_ASSIGN_OR_RETURN(double v, FiniteNumber(p[static_cast<std::size_t>(k)], "root.position[" + std::to_string(k) + "]"));
+        s.root_position_m[k] = static_cast<float>(v);
+      }
+    }
+    if (root.contains("rotation")) {
+      const auto& r = root["rotation"];
+      if (!r.is_array() || r.size() != 4) return InvalidArgument("root.rotation: expected a quaternion [x, y, z, w]");
+      double q[4];
+      for (int k = 0; k < 4; ++k) {
+        HANDCAST_ASSIGN_OR_RETURN(q[k], FiniteNumber(r[static_cast<std::size_t>(k)], "root.rotation[" + std::to_string(k) + "]"));
+      }
+      const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+      if (!(norm > 1e-6) || !std::isfinite(norm)) return InvalidArgument("root.rotation: expected a non-zero quaternion");
+      s.root_rotation = glm::quat(static_cast<float>(q[3] / norm), static_cast<float>(q[0] / norm),
+                                  static_cast<float>(q[1] / norm), static_cast<float>(q[2] / norm));
+    }
+  }
+  return s;
+}
+
+nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skeleton) {
+  nlohmann::json angles = nlohmann::json::object();
+  for (int j = 0; j < skeleton.joint_count() && j < static_cast<int>(sample.angles_rad.size()); ++j) {
+    const glm::vec3 a = sample.angles_rad[static_cast<std::size_t>(j)];
+    if (a == glm::vec3(0.0f)) continue;
+    angles[skeleton.names[static_cast<std::size_t>(j)]] = {a.x / kDegToRad, a.y / kDegToRad, a.z / kDegToRad};
+  }
+  nlohmann::json out = {{"t", sample.t_s}, {"angles", angles}};
+  const glm::quat& q = sample.root_rotation;
+  if (sample.root_position_m != glm::vec3(0.0f) || q != glm::quat(1, 0, 0, 0))
+    out["root"] = {{"position", {sample.root_position_m.x, sample.root_position_m.y, sample.root_position_m.z}},
+                   {"rotation", {q.x, q.y, q.z, q.w}}};
+  return out;
+}
+
+}  // namespace handcast

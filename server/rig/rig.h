@@ -1,0 +1,68 @@
+// A rig: the mesh to deform, its skeleton, skin weights and the per-rig parameters.
+//
+// Weights are stored as exactly kMaxInfluences per vertex in two parallel arrays (joint indices
+// and weights, 4 * vertex_count each); unused slots have weight 0 and joint 0. Weights of a
+// vertex sum to 1.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+#include "mesh/triangle_mesh.h"
+#include "rig/skeleton.h"
+
+namespace handcast {
+
+inline constexpr int kMaxInfluences = 4;
+
+struct SkinWeights {
+  std::vector<std::uint16_t> joints;  // kMaxInfluences per vertex
+  std::vector<float> weights;         // kMaxInfluences per vertex, sum 1
+
+  std::size_t vertex_count() const { return weights.size() / kMaxInfluences; }
+};
+
+// The joint-local axes that the three angles of a sample turn about (unit vectors in each
+// joint's bind-local frame, the same for every joint of a rig). Right-hand rule: a positive
+// angle turns counter-clockwise looking down the axis. Chosen per rig so that positive flexion
+// bends toward the palm.
+struct JointAxes {
+  glm::vec3 flex{-1.0f, 0.0f, 0.0f};
+  glm::vec3 abduction{0.0f, 1.0f, 0.0f};
+  glm::vec3 twist{0.0f, 0.0f, -1.0f};
+};
+
+// Per-joint angle range in degrees [min, max] for flex, abduction, twist.
+struct JointLimitsDeg {
+  glm::vec3 min{-180.0f, -180.0f, -180.0f};
+  glm::vec3 max{180.0f, 180.0f, 180.0f};
+};
+
+enum class WeightSource { kArtist, kHeat };
+
+struct Rig {
+  std::string name;
+  std::string source;  // where it came from: a path or "builtin:finger"
+  TriangleMesh mesh;   // rest pose == bind pose, in the asset's vertex order
+  Skeleton skeleton;
+  JointAxes axes;
+  std::vector<JointLimitsDeg> limits;        // one per joint
+  std::optional<SkinWeights> artist_weights;  // from the asset, if it has them
+  WeightSource default_weights = WeightSource::kArtist;
+};
+
+// Checks weights against a mesh and skeleton: counts, joint indices, finite, sum 1.
+Status ValidateSkinWeights(const SkinWeights& weights, std::size_t vertex_count, int joint_count);
+
+// Sorts each vertex's influences by weight, keeps the kMaxInfluences largest of `candidates`
+// (joint, weight) pairs, drops weights below `min_weight` and renormalises. Returns false when
+// nothing is left (all weights zero).
+bool PackInfluences(std::vector<std::pair<int, float>>& candidates, float min_weight,
+                    std::uint16_t* joints_out, float* weights_out);
+
+}  // namespace handcast
