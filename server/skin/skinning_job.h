@@ -3,9 +3,9 @@
 //
 // Dual quaternion skinning (Kavan et al. 2008), with the two corrections of
 // shared/docs/algorithms.md §1:
-//   - antipodality: each influence is flipped to the hemisphere of the running blend, starting
-//     from slot 0, which holds the vertex's largest weight (PackInfluences sorts them; Validate
-//     checks), so a tiny weight can never choose the hemisphere;
+//   - antipodality: each influence is flipped into the hemisphere of slot 0, which holds the
+//     vertex's largest weight (PackInfluences sorts them; ValidateWeights checks), so a tiny
+//     weight can never choose the hemisphere (the signs are a per-frame joint×joint table);
 //   - normalisation: both parts are divided by ‖b0‖ (the seed's step 3, dividing bε by its own
 //     norm, is wrong: every translation would come out with length 2).
 // Positions: v' = v + 2·d0×(d0×v + a0·v) + 2·(a0·dε − aε·d0 + d0×dε); normals rotate only.
@@ -26,15 +26,18 @@ namespace handcast {
 enum class SkinningMethod { kDualQuaternion, kLinear };
 
 struct SkinningJob {
-  // Floats of scratch needed per joint (a dual quaternion needs 8, a 3x4 matrix 12).
-  static constexpr std::size_t kScratchFloatsPerJoint = 12;
+  // Floats of scratch `joint_scratch` must hold: the per-frame joint table (12 per joint) and
+  // the DQS hemisphere sign table (joint_count²).
+  static std::size_t ScratchFloats(std::size_t joint_count);
+  // True when Run() takes the AVX2 path (x86-64 with AVX2 and FMA, HANDCAST_SKIN_SCALAR unset).
+  static bool UsesSimd();
 
   SkinningMethod method = SkinningMethod::kDualQuaternion;
   std::span<const glm::mat4> skin_transforms;  // per joint: posed_world * inverse_bind, rigid
   // DQS only, instead of skin_transforms: the joints' unit dual quaternions as they are (a test
   // can hand in q or -q for the same motion).
   std::span<const DualQuat> joint_dual_quats;
-  std::span<float> joint_scratch;              // >= kScratchFloatsPerJoint * joint count
+  std::span<float> joint_scratch;              // >= ScratchFloats(joint count)
   std::span<const std::uint16_t> joints;       // 4 per vertex, each < joint count
   std::span<const float> weights;              // 4 per vertex, sum 1, slot 0 the largest
   std::span<const glm::vec3> in_positions;     // metres, rest pose

@@ -111,7 +111,7 @@ Status Run(const Args& args) {
 
   const std::size_t n = rig.mesh.vertex_count();
   std::vector<glm::vec3> out_p(n), out_n(n);
-  std::vector<float> scratch(SkinningJob::kScratchFloatsPerJoint * skin.size());
+  std::vector<float> scratch(SkinningJob::ScratchFloats(skin.size()));
   SkinningJob job;
   job.method = method;
   job.skin_transforms = skin;

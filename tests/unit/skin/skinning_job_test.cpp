@@ -25,7 +25,7 @@ Skinned Skin(const CylinderRig& c, std::span<const glm::mat4> skin, SkinningMeth
   Skinned out;
   out.p.resize(c.rig.mesh.vertex_count());
   out.n.resize(c.rig.mesh.vertex_count());
-  std::vector<float> scratch(SkinningJob::kScratchFloatsPerJoint * skin.size());
+  std::vector<float> scratch(SkinningJob::ScratchFloats(skin.size()));
   SkinningJob job;
   job.method = method;
   job.skin_transforms = skin;
@@ -148,7 +148,7 @@ TEST(SkinningJob, DqsMatchesIndependentReferenceOnRandomPoses) {
   std::mt19937 rng(1234);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
   const int joints = 6;
-  const std::size_t n = 2000;
+  const std::size_t n = 2003;  // not a multiple of 8: the SIMD body and the scalar tail both run
   std::vector<glm::vec3> rest(n), out(n);
   std::vector<std::uint16_t> ji(4 * n);
   std::vector<float> wi(4 * n);
@@ -158,7 +158,7 @@ TEST(SkinningJob, DqsMatchesIndependentReferenceOnRandomPoses) {
     for (int k = 0; k < 4; ++k) cand.emplace_back((v * 7 + static_cast<std::size_t>(k) * 3) % joints, 0.05f + std::fabs(unit(rng)));
     PackInfluences(cand, 0.0f, &ji[4 * v], &wi[4 * v]);
   }
-  std::vector<float> scratch(SkinningJob::kScratchFloatsPerJoint * joints);
+  std::vector<float> scratch(SkinningJob::ScratchFloats(joints));
   for (int trial = 0; trial < 20; ++trial) {
     std::vector<glm::mat4> skin;
     for (int j = 0; j < joints; ++j) {
@@ -188,7 +188,7 @@ TEST(SkinningJob, AntipodalDualQuaternionsGiveIdenticalOutput) {
   flipped = dq;
   flipped[1].real = -flipped[1].real;  // -q̂: the same rigid motion
   flipped[1].dual = -flipped[1].dual;
-  std::vector<float> scratch(SkinningJob::kScratchFloatsPerJoint * 3);
+  std::vector<float> scratch(SkinningJob::ScratchFloats(3));
   auto run = [&](std::span<const DualQuat> joints) {
     std::vector<glm::vec3> p(c.rig.mesh.vertex_count()), n(p.size());
     SkinningJob job;
@@ -220,7 +220,7 @@ TEST(SkinningJob, NormalisationKeepsTranslationExact) {
   std::vector<glm::vec3> out(1);
   const std::vector<std::uint16_t> ji = {1, 0, 0, 0};
   const std::vector<float> wi = {0.75f, 0.25f, 0, 0};
-  std::vector<float> scratch(24);
+  std::vector<float> scratch(SkinningJob::ScratchFloats(2));
   SkinningJob job;
   job.skin_transforms = skin;
   job.joint_scratch = scratch;
@@ -237,7 +237,7 @@ TEST(SkinningJob, ValidateRefusesBadSpans) {
   const CylinderRig c = MakeCylinderRig();
   const auto skin = Pose(c, {glm::vec3(0), glm::vec3(0), glm::vec3(0)});
   std::vector<glm::vec3> out(c.rig.mesh.vertex_count() - 1);
-  std::vector<float> scratch(36);
+  std::vector<float> scratch(SkinningJob::ScratchFloats(3));
   SkinningJob job;
   job.skin_transforms = skin;
   job.joint_scratch = scratch;
