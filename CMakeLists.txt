@@ -24,6 +24,13 @@ if(HANDCAST_SANITIZE)
   add_link_options(-fsanitize=${HANDCAST_SANITIZE})
 endif()
 
+if(HANDCAST_BUILD_FUZZERS)
+  # Coverage and sanitizers in every library the fuzzers reach; the fuzzer targets add the
+  # libFuzzer main themselves.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Warnings go on our targets only (not on third-party headers, which are SYSTEM).
 add_library(handcast_warnings INTERFACE)
 target_compile_options(handcast_warnings INTERFACE -Wall -Wextra -Wshadow -Wnon-virtual-dtor

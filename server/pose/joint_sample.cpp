@@ -6,6 +6,8 @@
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
+#include "core/json.h"
+
 namespace handcast {
 namespace {
 
@@ -29,8 +31,7 @@ JointSample JointSample::Bind(int joint_count) {
 StatusOr<JointSample> ParseJointSample(std::string_view text, const Rig& rig,
                                        const SampleParseOptions& options,
                                        SampleParseReport* report) {
-  nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded()) return ParseError("sample is not valid JSON");
+  HANDCAST_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(text, "sample"));
   return ParseJointSampleJson(doc, rig, options, report);
 }
 

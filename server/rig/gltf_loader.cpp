@@ -20,6 +20,58 @@ bool SkipImage(tinygltf::Image*, const int, std::string*, std::string*, int, int
   return true;
 }
 
+// Filesystem access for external buffers (.gltf with "uri": "x.bin"): only regular files inside
+// the asset's own folder, never absolute paths or "..", no shell expansion, at most 256 MiB.
+struct ConfinedFs {
+  std::filesystem::path root;  // empty: no external files at all
+};
+
+bool ResolveInside(const ConfinedFs& fs, const std::string& path, std::filesystem::path& out) {
+  if (fs.root.empty()) return false;
+  std::error_code ec;
+  const auto root = std::filesystem::weakly_canonical(fs.root, ec);
+  if (ec) return false;
+  const auto full = std::filesystem::weakly_canonical(std::filesystem::path(path), ec);
+  if (ec) return false;
+  const auto rel = full.lexically_relative(root);
+  if (rel.empty() || *rel.begin() == "..") return false;
+  out = full;
+  return true;
+}
+
+bool ConfinedFileExists(const std::string& path, void* user) {
+  std::filesystem::path p;
+  std::error_code ec;
+  return ResolveInside(*static_cast<ConfinedFs*>(user), path, p) && std::filesystem::is_regular_file(p, ec);
+}
+
+std::string ConfinedExpand(const std::string& path, void*) { return path; }
+
+bool ConfinedRead(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  std::filesystem::path p;
+  if (!ResolveInside(*static_cast<ConfinedFs*>(user), path, p)) {
+    if (err) *err += "external file '" + path + "' is outside the asset's folder\n";
+    return false;
+  }
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(p, ec)) {
+    if (err) *err += "external file '" + path + "' is not a regular file\n";
+    return false;
+  }
+  auto bytes = ReadFileToString(p.string(), 256ull << 20);
+  if (!bytes.ok()) {
+    if (err) *err += bytes.status().message() + "\n";
+    return false;
+  }
+  out->assign(bytes->begin(), bytes->end());
+  return true;
+}
+
+bool RefuseWrite(std::string* err, const std::string&, const std::vector<unsigned char>&, void*) {
+  if (err) *err += "writing files is disabled\n";
+  return false;
+}
+
 int ComponentSize(int component_type) {
   switch (component_type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
@@ -118,6 +170,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
                                     const GltfLoadOptions& options, const std::string& base_dir) {
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(SkipImage, nullptr);
+  ConfinedFs confined{base_dir.empty() ? std::filesystem::path() : std::filesystem::path(base_dir)};
+  loader.SetFsCallbacks(tinygltf::FsCallbacks{ConfinedFileExists, ConfinedExpand, ConfinedRead, RefuseWrite, &confined});
   tinygltf::Model model;
   std::string err, warn;
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());

@@ -2,8 +2,10 @@
 // triangle primitives of that mesh are concatenated in order, vertices in accessor order (so
 // output meshes keep the asset's vertex order and count). tinygltf is used here and nowhere else.
 //
-// Safe for untrusted files: every accessor is bounds-checked against its buffer, and anything
-// the loader cannot handle is refused with a message naming the asset and what is wrong.
+// Safe for untrusted files: every accessor is bounds-checked against its buffer, external
+// buffers are read only from inside the asset's own folder (no absolute paths, no "..", no
+// shell expansion), images are never decoded, and anything the loader cannot handle is refused
+// with a message naming the asset and what is wrong.
 #pragma once
 
 #include <string>

@@ -6,6 +6,7 @@
 #include <glm/geometric.hpp>
 
 #include "core/file_io.h"
+#include "core/json.h"
 #include "rig/builtin_finger.h"
 #include "rig/gltf_loader.h"
 
@@ -85,8 +86,7 @@ std::string RigConfig::Resolve(const std::string& relative) const {
 }
 
 StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& path) {
-  nlohmann::json doc = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
-  if (doc.is_discarded()) return ParseError(path + ": not valid JSON");
+  HANDCAST_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(text, path));
   if (!doc.is_object()) return InvalidArgument(path + ": expected a JSON object");
   if (doc.value("format", std::string()) != "handcast-rig")
     return InvalidArgument(path + ": format: expected \"handcast-rig\"");

@@ -5,6 +5,8 @@
 //                   [--weights artist|heat] [--joints-out J.json] [--weights-out W.json]
 //
 // Bad input exits with status 1 and one line on stderr naming what was wrong.
+#include <unistd.h>
+
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -13,6 +15,7 @@
 #include <CLI/CLI.hpp>
 #include <glm/gtc/type_ptr.hpp>
 #include <nlohmann/json.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include "core/file_io.h"
@@ -69,6 +72,19 @@ Status Run(const Args& args) {
   if (method == SkinningMethod::kDualQuaternion && sk.has_scale)
     return Unsupported(args.rig + ": the skeleton's bind pose has scaled joints; dual quaternion skinning cannot represent scale (use --skinning lbs)");
 
+  JointSample sample = JointSample::Bind(sk.joint_count());
+  if (!args.pose.empty()) {
+    HANDCAST_ASSIGN_OR_RETURN(std::string text, ReadFileToString(args.pose, 16u << 20));
+    SampleParseReport report;
+    auto parsed = ParseJointSample(text, rig, {}, &report);
+    if (!parsed.ok()) return parsed.status().WithContext(args.pose);
+    sample = std::move(parsed).value();
+    if (report.clamped > 0) spdlog::warn("{}: {} angles clamped to the rig's limits", args.pose, report.clamped);
+  }
+
+  if (args.out.size() < 4 || (args.out.substr(args.out.size() - 4) != ".obj" && args.out.substr(args.out.size() - 4) != ".ply"))
+    return InvalidArgument(args.out + ": output must end in .obj or .ply");
+
   WeightSource source = rig.default_weights;
   if (args.weights == "artist") source = WeightSource::kArtist;
   if (args.weights == "heat") source = WeightSource::kHeat;
@@ -81,28 +97,21 @@ Status Run(const Args& args) {
     const BoneHeatOptions heat = HeatOptionsFromConfig(loaded.config, st);
     HANDCAST_RETURN_IF_ERROR(st);
     const std::string cache = args.no_cache ? "" : (args.cache_dir.empty() ? DefaultWeightCacheDir() : args.cache_dir);
+    // A live percentage on a terminal; one line per finished stage otherwise (logs, CI).
+    const bool tty = isatty(fileno(stderr)) != 0;
     double last = -1.0;
-    auto progress = [&last](std::string_view stage, double f) {
-      if (f - last < 0.05 && f < 1.0) return;
+    auto progress = [&last, tty](std::string_view stage, double f) {
+      if (!tty && f < 1.0) return;
+      if (tty && f - last < 0.02 && f < 1.0) return;
       last = f >= 1.0 ? -1.0 : f;
-      std::fprintf(stderr, "\rheat weights: %-10.*s %3d%%%s", static_cast<int>(stage.size()), stage.data(),
-                   static_cast<int>(f * 100.0), f >= 1.0 ? "\n" : "");
+      std::fprintf(stderr, "%sheat weights: %-10.*s %3d%%%s", tty ? "\r" : "", static_cast<int>(stage.size()),
+                   stage.data(), static_cast<int>(f * 100.0), f >= 1.0 ? "\n" : "");
     };
     bool from_cache = false;
     HANDCAST_ASSIGN_OR_RETURN(weights, LoadOrComputeBoneHeatWeights(rig.mesh, sk, heat, cache, progress, &from_cache));
     spdlog::info("heat weights {}", from_cache ? "loaded from cache" : "computed");
   }
   HANDCAST_RETURN_IF_ERROR(ValidateSkinWeights(weights, rig.mesh.vertex_count(), sk.joint_count()).WithContext(args.rig));
-
-  JointSample sample = JointSample::Bind(sk.joint_count());
-  if (!args.pose.empty()) {
-    HANDCAST_ASSIGN_OR_RETURN(std::string text, ReadFileToString(args.pose, 16u << 20));
-    SampleParseReport report;
-    auto parsed = ParseJointSample(text, rig, {}, &report);
-    if (!parsed.ok()) return parsed.status().WithContext(args.pose);
-    sample = std::move(parsed).value();
-    if (report.clamped > 0) spdlog::warn("{}: {} angles clamped to the rig's limits", args.pose, report.clamped);
-  }
 
   std::vector<glm::mat4> posed(static_cast<std::size_t>(sk.joint_count())), skin(posed.size());
   PoseJob pose{&sk, &rig.axes, &sample, posed, skin};
@@ -175,6 +184,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   }
+  spdlog::set_default_logger(spdlog::stderr_color_mt("handcast"));
   spdlog::set_pattern("%^%l%$: %v");
   const handcast::Status st = handcast::Run(args);
   if (!st.ok()) {

@@ -1,1 +1,9 @@
-
+# The command-line tools, run as a user runs them: real files in, real files out, and bad
+# input checked for its exit status and its one-line message.
+add_executable(test_cli_deform deform_cli_test.cpp)
+target_link_libraries(test_cli_deform PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json handcast_warnings)
+target_compile_definitions(test_cli_deform PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")
+add_dependencies(test_cli_deform handcast-deform)
+gtest_discover_tests(test_cli_deform DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)

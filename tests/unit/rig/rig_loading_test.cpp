@@ -152,3 +152,23 @@ TEST_F(RigErrors, BrokenGlbIsRefusedCleanly) {
 
 }  // namespace
 }  // namespace handcast
+
+namespace handcast {
+namespace {
+
+TEST(GltfLoader, ExternalBuffersOutsideTheAssetFolderAreRefused) {
+  const auto dir = std::filesystem::temp_directory_path() / "handcast-gltf-fs";
+  std::filesystem::create_directories(dir / "asset");
+  std::ofstream(dir / "secret.bin", std::ios::binary) << std::string(64, 'x');
+  for (const std::string& uri : std::vector<std::string>{"../secret.bin", (dir / "secret.bin").string(), "/etc/hostname", "$(touch pwned).bin"}) {
+    const std::string gltf = R"({"asset": {"version": "2.0"}, "buffers": [{"uri": ")" + uri + R"(", "byteLength": 64}]})";
+    auto r = LoadGltfRigFromMemory(gltf, "in-folder.gltf", {}, (dir / "asset").string());
+    ASSERT_FALSE(r.ok()) << uri;
+    EXPECT_EQ(r.status().code(), StatusCode::kParseError) << uri << ": " << r.status().message();
+  }
+  EXPECT_FALSE(std::filesystem::exists("pwned.bin"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "asset" / "pwned.bin"));
+}
+
+}  // namespace
+}  // namespace handcast

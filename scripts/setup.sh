@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Installs everything handcast needs on a Debian bookworm machine, as root: the compiler and
+# build tools, the libraries (all Debian packages), and the npm packages (the WebXR hand asset,
+# the Leap recording). Idempotent: a second run installs nothing and takes a second.
+#
+#   scripts/setup.sh            build and run
+#   scripts/setup.sh --tests    also what the test suite drives (clang for the fuzzers,
+#                               Blender for the curve exporter)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libboost-dev libglm-dev libdraco-dev draco libflann-dev liblz4-dev libosd-dev
+  nlohmann-json3-dev libeigen3-dev libtinygltf-dev libembree-dev libspdlog-dev libcli11-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+)
+if [[ "${1:-}" == "--tests" ]]; then
+  packages+=(clang libclang-rt-14-dev blender python3-numpy)
+fi
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ((${#missing[@]})); then
+  echo "setup: installing ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+# npm packages pinned in package-lock.json; skipped when node_modules was made from this lock.
+lock_hash=$(sha256sum package-lock.json | cut -d' ' -f1)
+if [[ "$(cat node_modules/.handcast-lock 2>/dev/null)" != "$lock_hash" ]]; then
+  npm ci --no-audit --no-fund --loglevel=error
+  echo "$lock_hash" > node_modules/.handcast-lock
+fi
+test -f node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb
+echo "setup: ok"

@@ -1,0 +1,47 @@
+#!/usr/bin/env bash
+# Builds and runs every test: the release build (warnings as errors) with all unit, CLI and
+# integration tests; the unit tests again under ASan+UBSan; then each libFuzzer target for a
+# short run. Needs `scripts/setup.sh --tests` first. Exits non-zero on the first failure.
+#
+#   scripts/test.sh                 everything
+#   FUZZ_SECONDS=300 scripts/test.sh  longer fuzz runs
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=$(nproc)
+fuzz_seconds=${FUZZ_SECONDS:-20}
+
+step() { printf '\n== %s\n' "$*"; }
+
+step "release build"
+cmake --preset release >/dev/null
+cmake --build --preset release -j "$jobs"
+step "release tests"
+ctest --preset release -j "$jobs"
+
+step "ASan+UBSan build (unit tests)"
+cmake --preset asan >/dev/null
+cmake --build --preset asan -j "$jobs"
+step "ASan+UBSan tests"
+ctest --preset asan -j "$jobs" -L unit
+
+if command -v clang++ >/dev/null 2>&1; then
+  step "fuzzers (${fuzz_seconds}s each)"
+  cmake --preset fuzz >/dev/null
+  cmake --build --preset fuzz -j "$jobs"
+  for fuzzer in build/fuzz/tests/fuzz/fuzz_*; do
+    [[ -x "$fuzzer" ]] || continue
+    name=$(basename "$fuzzer")
+    corpus="build/fuzz/corpus/$name"
+    mkdir -p "$corpus"
+    seeds="tests/fuzz/seeds/${name#fuzz_}"
+    args=("$corpus")
+    [[ -d "$seeds" ]] && args+=("$seeds")
+    [[ "$name" == fuzz_gltf ]] && args+=(node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand)
+    echo "-- $name"
+    "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=0 -rss_limit_mb=2048 "${args[@]}" 2>&1 | tail -n 2
+  done
+else
+  echo "clang++ not found: fuzzers skipped (scripts/setup.sh --tests installs it)" >&2
+  exit 1
+fi
+step "all tests passed"
