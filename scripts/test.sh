@@ -38,6 +38,10 @@ if command -v clang++ >/dev/null 2>&1; then
     [[ -d "$seeds" ]] && args+=("$seeds")
     [[ "$name" == fuzz_gltf ]] && args+=(node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand)
     echo "-- $name"
+    regressions="tests/fuzz/regressions/${name#fuzz_}"
+    if [[ -d "$regressions" ]]; then
+      "$fuzzer" "$regressions"/* 2>&1 | tail -n 1  # inputs that once crashed: must pass now
+    fi
     "$fuzzer" -max_total_time="$fuzz_seconds" -print_final_stats=0 -rss_limit_mb=2048 "${args[@]}" 2>&1 | tail -n 2
   done
 else

@@ -88,7 +88,7 @@ std::string RigConfig::Resolve(const std::string& relative) const {
 StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& path) {
   HANDCAST_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(text, path));
   if (!doc.is_object()) return InvalidArgument(path + ": expected a JSON object");
-  if (doc.value("format", std::string()) != "handcast-rig")
+  if (!doc.contains("format") || doc["format"] != "handcast-rig")
     return InvalidArgument(path + ": format: expected \"handcast-rig\"");
   if (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"].get<int>() != 1)
     return Unsupported(path + ": version: expected 1");

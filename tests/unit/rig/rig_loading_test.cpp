@@ -114,6 +114,7 @@ class RigErrors : public ::testing::Test {
 TEST_F(RigErrors, NameTheFileAndTheField) {
   EXPECT_NE(ErrorOf("{not json").find("not valid JSON"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"format": "x"})").find("format"), std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"format": {"nested": 1}, "version": 1})").find("format"), std::string::npos);  // found by fuzz_rig_json
   EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 7, "asset": "builtin:finger"})").find("version"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1})").find("asset"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:hand"})").find("builtin:hand"), std::string::npos);
