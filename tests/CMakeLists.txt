@@ -27,12 +27,17 @@ if(HANDCAST_BUILD_TESTS)
     if(TARGET handcast_${later})
       if(later STREQUAL "subdiv")
         handcast_unit_test(${later} handcast_${later} handcast_rig)
+      elseif(later STREQUAL "wrinkle")
+        # The finger test skins a real rig (heat weights, DQS) before wrinkling it.
+        handcast_unit_test(${later} handcast_${later} handcast_rig handcast_pose handcast_skin
+                           handcast_weights)
       else()
         handcast_unit_test(${later} handcast_${later})
       endif()
     endif()
   endforeach()
   add_subdirectory(cli)
+  add_subdirectory(blender)
 endif()
 
 if(HANDCAST_BUILD_BENCHMARKS)

@@ -1,0 +1,21 @@
+# The Blender exporter, tested headless as a user runs it (tests/blender/test_exporter.py).
+# Its output, ${CMAKE_CURRENT_BINARY_DIR}/exported.json, is the fixture "blender_curves": a
+# C++ test that loads it with the wrinkle-curve loader declares FIXTURES_REQUIRED
+# blender_curves. Without Blender the test reports itself skipped (exit status 77), as it does
+# when the WebXR hand asset (node_modules) is missing.
+find_program(HANDCAST_BLENDER_EXECUTABLE blender DOC "Blender, for the exporter tests")
+
+if(HANDCAST_BLENDER_EXECUTABLE)
+  add_test(NAME blender_exporter
+    COMMAND ${HANDCAST_BLENDER_EXECUTABLE} -b --factory-startup
+            --python ${CMAKE_CURRENT_SOURCE_DIR}/test_exporter.py
+            -- --out ${CMAKE_CURRENT_BINARY_DIR}/exported.json)
+else()
+  add_test(NAME blender_exporter
+    COMMAND sh -c "echo 'blender not installed: skipping blender_exporter'; exit 77")
+endif()
+set_tests_properties(blender_exporter PROPERTIES
+  LABELS blender
+  SKIP_RETURN_CODE 77
+  FIXTURES_SETUP blender_curves
+  TIMEOUT 300)
