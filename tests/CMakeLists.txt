@@ -23,9 +23,11 @@ if(HANDCAST_BUILD_TESTS)
   handcast_unit_test(pose handcast_pose)
   handcast_unit_test(weights handcast_weights handcast_pose handcast_skin)
   handcast_unit_test(skin handcast_skin handcast_pose handcast_weights)
-  foreach(later subdiv wrinkle codec protocol net stream)
+  foreach(later subdiv wrinkle deform codec protocol net stream)
     if(TARGET handcast_${later})
       if(later STREQUAL "subdiv")
+        handcast_unit_test(${later} handcast_${later} handcast_rig)
+      elseif(later STREQUAL "deform")
         handcast_unit_test(${later} handcast_${later} handcast_rig)
       elseif(later STREQUAL "wrinkle")
         # The finger test skins a real rig (heat weights, DQS) before wrinkling it.
@@ -46,6 +48,13 @@ endif()
 if(HANDCAST_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+
+# Test binaries that check "allocates nothing" link the counting operator new.
+foreach(t test_subdiv test_deform)
+  if(TARGET ${t})
+    target_sources(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/allocation_counter.cpp)
+  endif()
+endforeach()
 
 # The skinning tests once more on the portable scalar path (the default run takes AVX2 where
 # the CPU has it), so both paths are held to the same assertions.

@@ -1,14 +1,17 @@
-// handcast-deform: the frame pipeline offline, for one pose. Loads a rig, reads a pose file
-// (the canonical joint-sample JSON), skins the mesh and writes it in the asset's vertex order.
+// handcast-deform: the geometry pipeline offline, for one pose. Loads a rig, reads a pose file
+// (the canonical joint-sample JSON), and writes the deformed mesh:
 //
 //   handcast-deform --rig RIG --pose POSE.json --out OUT.obj|OUT.ply [--skinning dqs|lbs]
 //                   [--weights artist|heat] [--joints-out J.json] [--weights-out W.json]
+//                   [--subdiv N] [--wrinkles on|off] [--stretch-out S.json]
+//                   [--rmin M] [--wires-m M] [--wrinkle-curves C.json]
 //
-// Bad input exits with status 1 and one line on stderr naming what was wrong.
+// At --subdiv 0 the output keeps the asset's vertices in order and count; at N ≥ 1 it is the
+// refined welded surface. Bad input exits with status 1 and one line on stderr naming what was
+// wrong.
 #include <unistd.h>
 
 #include <cstdio>
-#include <iostream>
 #include <string>
 #include <vector>
 
@@ -19,11 +22,11 @@
 #include <spdlog/spdlog.h>
 
 #include "core/file_io.h"
+#include "deform/deform_plan.h"
+#include "deform/rig_setup.h"
 #include "mesh/mesh_io.h"
-#include "pose/forward_kinematics.h"
 #include "pose/joint_sample.h"
 #include "rig/rig_config.h"
-#include "skin/skinning_job.h"
 #include "weights/weight_cache.h"
 
 namespace handcast {
@@ -31,6 +34,9 @@ namespace {
 
 struct Args {
   std::string rig, pose, out, skinning = "dqs", weights, joints_out, weights_out, cache_dir;
+  std::string wrinkles = "off", stretch_out, wrinkle_curves;
+  int subdiv = 0;
+  double rmin = -1.0, wires_m = -1.0;
   bool no_cache = false;
 };
 
@@ -40,37 +46,39 @@ nlohmann::json Mat4Json(const glm::mat4& m) {
   return a;
 }
 
-BoneHeatOptions HeatOptionsFromConfig(const RigConfig& config, Status& status) {
-  BoneHeatOptions o;
-  if (!config.sections.contains("heat")) return o;
-  const auto& h = config.sections["heat"];
-  const std::string where = config.path + ": heat";
-  if (!h.is_object()) { status = InvalidArgument(where + ": expected an object"); return o; }
-  if (h.contains("c")) {
-    if (!h["c"].is_number() || !(h["c"].get<double>() > 0.0)) { status = InvalidArgument(where + ".c: expected a positive number"); return o; }
-    o.heat_c = h["c"].get<double>();
-  }
-  if (h.contains("min_weight")) {
-    if (!h["min_weight"].is_number() || !(h["min_weight"].get<double>() >= 0.0) || h["min_weight"].get<double>() >= 0.5) {
-      status = InvalidArgument(where + ".min_weight: expected a number in [0, 0.5)"); return o;
-    }
-    o.min_weight = h["min_weight"].get<float>();
-  }
-  if (h.contains("visibility")) {
-    if (!h["visibility"].is_boolean()) { status = InvalidArgument(where + ".visibility: expected true or false"); return o; }
-    o.visibility = h["visibility"].get<bool>();
-  }
-  return o;
+bool HasMeshExtension(const std::string& path) {
+  if (path.size() < 4) return false;
+  const std::string ext = path.substr(path.size() - 4);
+  return ext == ".obj" || ext == ".ply";
+}
+
+// A live percentage on a terminal; one line per finished stage otherwise (logs, CI).
+ProgressFn TerminalProgress() {
+  const bool tty = isatty(fileno(stderr)) != 0;
+  auto last = std::make_shared<double>(-1.0);
+  return [last, tty](std::string_view stage, double f) {
+    if (!tty && f < 1.0) return;
+    if (tty && f - *last < 0.02 && f < 1.0) return;
+    *last = f >= 1.0 ? -1.0 : f;
+    std::fprintf(stderr, "%sheat weights: %-10.*s %3d%%%s", tty ? "\r" : "", static_cast<int>(stage.size()),
+                 stage.data(), static_cast<int>(f * 100.0), f >= 1.0 ? "\n" : "");
+  };
 }
 
 Status Run(const Args& args) {
+  // Everything a user can get wrong is checked before the slow parts.
+  if (!HasMeshExtension(args.out)) return InvalidArgument(args.out + ": output must end in .obj or .ply");
   HANDCAST_ASSIGN_OR_RETURN(LoadedRig loaded, LoadRig(args.rig));
   const Rig& rig = loaded.rig;
   const Skeleton& sk = rig.skeleton;
-
-  const SkinningMethod method = args.skinning == "lbs" ? SkinningMethod::kLinear : SkinningMethod::kDualQuaternion;
-  if (method == SkinningMethod::kDualQuaternion && sk.has_scale)
-    return Unsupported(args.rig + ": the skeleton's bind pose has scaled joints; dual quaternion skinning cannot represent scale (use --skinning lbs)");
+  HANDCAST_ASSIGN_OR_RETURN(RigStageConfig stages, ReadRigStageConfig(loaded.config));
+  if (!args.wrinkle_curves.empty()) {
+    HANDCAST_ASSIGN_OR_RETURN(WrinkleCurveSet curves, LoadWrinkleCurves(args.wrinkle_curves));
+    stages.curves = std::move(curves);
+  }
+  const bool wrinkles = args.wrinkles == "on";
+  if (wrinkles && !stages.curves)
+    return InvalidArgument(args.rig + ": --wrinkles on, but the rig names no wrinkle curves (give --wrinkle-curves FILE)");
 
   JointSample sample = JointSample::Bind(sk.joint_count());
   if (!args.pose.empty()) {
@@ -82,83 +90,64 @@ Status Run(const Args& args) {
     if (report.clamped > 0) spdlog::warn("{}: {} angles clamped to the rig's limits", args.pose, report.clamped);
   }
 
-  if (args.out.size() < 4 || (args.out.substr(args.out.size() - 4) != ".obj" && args.out.substr(args.out.size() - 4) != ".ply"))
-    return InvalidArgument(args.out + ": output must end in .obj or .ply");
-
   WeightSource source = rig.default_weights;
   if (args.weights == "artist") source = WeightSource::kArtist;
   if (args.weights == "heat") source = WeightSource::kHeat;
-  SkinWeights weights;
-  if (source == WeightSource::kArtist) {
-    if (!rig.artist_weights) return InvalidArgument(args.rig + ": --weights artist, but the rig has no artist weights (use --weights heat)");
-    weights = *rig.artist_weights;
-  } else {
-    Status st;
-    const BoneHeatOptions heat = HeatOptionsFromConfig(loaded.config, st);
-    HANDCAST_RETURN_IF_ERROR(st);
-    const std::string cache = args.no_cache ? "" : (args.cache_dir.empty() ? DefaultWeightCacheDir() : args.cache_dir);
-    // A live percentage on a terminal; one line per finished stage otherwise (logs, CI).
-    const bool tty = isatty(fileno(stderr)) != 0;
-    double last = -1.0;
-    auto progress = [&last, tty](std::string_view stage, double f) {
-      if (!tty && f < 1.0) return;
-      if (tty && f - last < 0.02 && f < 1.0) return;
-      last = f >= 1.0 ? -1.0 : f;
-      std::fprintf(stderr, "%sheat weights: %-10.*s %3d%%%s", tty ? "\r" : "", static_cast<int>(stage.size()),
-                   stage.data(), static_cast<int>(f * 100.0), f >= 1.0 ? "\n" : "");
-    };
-    bool from_cache = false;
-    HANDCAST_ASSIGN_OR_RETURN(weights, LoadOrComputeBoneHeatWeights(rig.mesh, sk, heat, cache, progress, &from_cache));
-    spdlog::info("heat weights {}", from_cache ? "loaded from cache" : "computed");
+  const std::string cache = args.no_cache ? "" : (args.cache_dir.empty() ? DefaultWeightCacheDir() : args.cache_dir);
+  bool from_cache = false;
+  HANDCAST_ASSIGN_OR_RETURN(SkinWeights weights, ResolveSkinWeights(rig, source, stages.heat, cache, TerminalProgress(), &from_cache));
+  if (source == WeightSource::kHeat) spdlog::info("heat weights {}", from_cache ? "loaded from cache" : "computed");
+
+  DeformOptions options;
+  options.skinning = args.skinning == "lbs" ? SkinningMethod::kLinear : SkinningMethod::kDualQuaternion;
+  options.subdiv_level = args.subdiv;
+  options.wrinkles = wrinkles;
+  options.stretch_map = !args.stretch_out.empty() || (args.out.size() > 4 && args.out.substr(args.out.size() - 4) == ".ply");
+  options.wrinkle = stages.wrinkle;
+  if (args.wires_m >= 0.0) options.wrinkle.wires_exponent = static_cast<float>(args.wires_m);
+  options.r_min_override_m = args.rmin >= 0.0 ? static_cast<float>(args.rmin) : stages.r_min_override_m;
+  auto plan = DeformPlan::Create(rig, weights, stages.curves ? &*stages.curves : nullptr, options);
+  if (!plan.ok()) return plan.status().WithContext(args.rig);
+  DeformFrame frame = DeformFrame::For(**plan);
+  HANDCAST_RETURN_IF_ERROR(RunDeform(**plan, sample, frame));
+
+  HANDCAST_RETURN_IF_ERROR(WriteMesh(args.out, frame.out_positions_m, frame.out_normals, (*plan)->output_indices(),
+                                     frame.out_compression));
+  if (!args.stretch_out.empty()) {
+    nlohmann::json c = frame.out_compression;
+    HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(args.stretch_out, nlohmann::json{{"compression", c}}.dump()));
   }
-  HANDCAST_RETURN_IF_ERROR(ValidateSkinWeights(weights, rig.mesh.vertex_count(), sk.joint_count()).WithContext(args.rig));
-
-  std::vector<glm::mat4> posed(static_cast<std::size_t>(sk.joint_count())), skin(posed.size());
-  PoseJob pose{&sk, &rig.axes, &sample, posed, skin};
-  HANDCAST_RETURN_IF_ERROR(pose.Validate());
-  pose.Run();
-
-  const std::size_t n = rig.mesh.vertex_count();
-  std::vector<glm::vec3> out_p(n), out_n(n);
-  std::vector<float> scratch(SkinningJob::ScratchFloats(skin.size()));
-  SkinningJob job;
-  job.method = method;
-  job.skin_transforms = skin;
-  job.joint_scratch = scratch;
-  job.joints = weights.joints;
-  job.weights = weights.weights;
-  job.in_positions = rig.mesh.positions_m;
-  job.in_normals = rig.mesh.normals;
-  job.out_positions = out_p;
-  job.out_normals = out_n;
-  HANDCAST_RETURN_IF_ERROR(job.ValidateWeights());
-  job.Run();
-  HANDCAST_RETURN_IF_ERROR(WriteMesh(args.out, out_p, out_n, rig.mesh.indices));
-
   if (!args.joints_out.empty()) {
     nlohmann::json joints = nlohmann::json::array();
     for (int j = 0; j < sk.joint_count(); ++j) {
       const auto ju = static_cast<std::size_t>(j);
       joints.push_back({{"name", sk.names[ju]}, {"parent", sk.parents[ju]}, {"bind_world", Mat4Json(sk.bind_world[ju])},
-                        {"posed_world", Mat4Json(posed[ju])}, {"skin", Mat4Json(skin[ju])}});
+                        {"posed_world", Mat4Json(frame.posed_world[ju])}, {"skin", Mat4Json(frame.skin_transforms[ju])}});
     }
     HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(args.joints_out, nlohmann::json{{"joints", joints}}.dump(1)));
   }
   if (!args.weights_out.empty()) {
-    nlohmann::json names = sk.names;
     nlohmann::json infl = nlohmann::json::array();
-    for (std::size_t v = 0; v < n; ++v) {
+    for (std::size_t v = 0; v < rig.mesh.vertex_count(); ++v) {
       nlohmann::json vi = nlohmann::json::array();
-      for (int k = 0; k < kMaxInfluences; ++k) {
-        const float w = weights.weights[v * kMaxInfluences + static_cast<std::size_t>(k)];
-        if (w > 0.0f) vi.push_back({weights.joints[v * kMaxInfluences + static_cast<std::size_t>(k)], w});
+      for (std::size_t k = 0; k < kMaxInfluences; ++k) {
+        const float w = weights.weights[v * kMaxInfluences + k];
+        if (w > 0.0f) vi.push_back({weights.joints[v * kMaxInfluences + k], w});
       }
       infl.push_back(std::move(vi));
     }
-    HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(args.weights_out, nlohmann::json{{"joints", names}, {"influences", infl}}.dump()));
+    HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(args.weights_out, nlohmann::json{{"joints", sk.names}, {"influences", infl}}.dump()));
   }
-  spdlog::info("wrote {} ({} vertices, {} triangles, {} skinning, {} weights)", args.out, n, rig.mesh.triangle_count(),
-               method == SkinningMethod::kLinear ? "lbs" : "dqs", source == WeightSource::kArtist ? "artist" : "heat");
+  const DeformTimings& t = frame.timings;
+  spdlog::info("wrote {} ({} vertices, {} triangles; {} skinning, {} weights, subdiv {}, wrinkles {}; {:.0f} us per frame)",
+               args.out, frame.out_positions_m.size(), (*plan)->output_indices().size() / 3,
+               options.skinning == SkinningMethod::kLinear ? "lbs" : "dqs", source == WeightSource::kArtist ? "artist" : "heat",
+               args.subdiv, wrinkles ? "on" : "off", t.total_us());
+  if (wrinkles) {
+    float hmax = 0.0f;
+    for (float h : frame.wrinkle.curve_height_m) hmax = std::max(hmax, h);
+    spdlog::info("wrinkles: {} curves, highest fold {:.3f} mm", frame.wrinkle.curve_height_m.size(), hmax * 1000.0f);
+  }
   return Status::Ok();
 }
 
@@ -167,16 +156,21 @@ Status Run(const Args& args) {
 
 int main(int argc, char** argv) {
   handcast::Args args;
-  CLI::App app{"handcast-deform: pose a rig from joint angles and write the skinned mesh"};
+  CLI::App app{"handcast-deform: pose a rig from joint angles, skin, refine and wrinkle it, write the mesh"};
   app.add_option("--rig", args.rig, "rig JSON (configs/rigs/*.json), a .glb/.gltf, or builtin:finger")->required();
   app.add_option("--pose", args.pose, "pose JSON: {\"t\":s, \"angles\":{joint:[flex,abd,twist] deg}, \"root\":{...}} (default: bind pose)");
-  app.add_option("--out", args.out, "output mesh, .obj or .ply (asset vertex order, with normals)")->required();
-  app.add_option("--skinning", args.skinning, "dqs (dual quaternion, default) or lbs (linear blend)")
-      ->check(CLI::IsMember({"dqs", "lbs"}));
+  app.add_option("--out", args.out, "output mesh, .obj or .ply (PLY carries the per-vertex 'compression' too)")->required();
+  app.add_option("--skinning", args.skinning, "dqs (dual quaternion, default) or lbs (linear blend)")->check(CLI::IsMember({"dqs", "lbs"}));
   app.add_option("--weights", args.weights, "artist (from the asset) or heat (bone heat); default from the rig")
       ->check(CLI::IsMember({"artist", "heat"}));
   app.add_option("--joints-out", args.joints_out, "write joints JSON (bind_world, posed_world, skin; 4x4 column-major)");
   app.add_option("--weights-out", args.weights_out, "write weights JSON ({joints, influences})");
+  app.add_option("--subdiv", args.subdiv, "Loop subdivision level 0-4 (default 0: the asset's own vertices)")->check(CLI::Range(0, 4));
+  app.add_option("--wrinkles", args.wrinkles, "on or off (default off); needs the rig's wrinkle curves")->check(CLI::IsMember({"on", "off"}));
+  app.add_option("--stretch-out", args.stretch_out, "write {\"compression\":[...]} per output vertex (max(0, 1 - lambda1))");
+  app.add_option("--rmin", args.rmin, "R_min in metres for every wrinkle curve (the fold radius floor)")->check(CLI::Range(0.0, 0.05));
+  app.add_option("--wires-m", args.wires_m, "Wires exponent m for overlapping wrinkles (default from the rig, 2)")->check(CLI::Range(0.0, 64.0));
+  app.add_option("--wrinkle-curves", args.wrinkle_curves, "wrinkle curve file, instead of the rig's");
   app.add_option("--cache-dir", args.cache_dir, "heat-weight cache folder (default $HANDCAST_CACHE_DIR or ~/.cache/handcast)");
   app.add_flag("--no-cache", args.no_cache, "compute heat weights without reading or writing the cache");
   try {
