@@ -1,0 +1,7 @@
+# The network: HTTP + WebSocket (Boost.Beast) and raw TCP, bounded per-connection queues.
+# Knows bytes and messages, never geometry.
+handcast_module(net
+  SOURCES outbound_queue.cpp net_server.cpp
+  DEPS handcast_core Threads::Threads
+  PRIVATE_DEPS spdlog::spdlog)
+target_compile_definitions(handcast_net PRIVATE BOOST_ASIO_NO_DEPRECATED)

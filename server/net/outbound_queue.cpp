@@ -1,0 +1,88 @@
+#include "net/outbound_queue.h"
+
+#include <algorithm>
+
+namespace handcast {
+
+OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
+  for (auto& s : slots_)
+    if (s.stream_id == stream_id) return s;
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false});
+  return slots_.back();
+}
+
+OutboundQueue::PushResult OutboundQueue::PushControl(SharedBytes bytes) {
+  if (control_.size() >= max_control_) return PushResult::kOverflow;
+  pending_bytes_ += bytes->size();
+  control_.push_back(std::move(bytes));
+  return PushResult::kQueued;
+}
+
+OutboundQueue::PushResult OutboundQueue::PushFrame(OutboundFrame frame) {
+  StreamSlot& slot = Slot(frame.stream_id);
+  PushResult result = PushResult::kQueued;
+  if (slot.frames.size() >= max_frames_) {
+    // Newest wins: the oldest pending frame of this stream goes.
+    const OutboundFrame& old = slot.frames.front();
+    if (old.keyframe) slot.keyframe_needed = true;
+    pending_bytes_ -= old.bytes->size();
+    slot.frames.pop_front();
+    --pending_frames_;
+    ++slot.dropped_unreported;
+    ++frames_dropped_;
+    result = PushResult::kReplacedOldest;
+  }
+  pending_bytes_ += frame.bytes->size();
+  slot.frames.push_back(std::move(frame));
+  ++pending_frames_;
+  return result;
+}
+
+std::optional<OutboundItem> OutboundQueue::Pop() {
+  if (!control_.empty()) {
+    OutboundItem item;
+    item.bytes = std::move(control_.front());
+    control_.pop_front();
+    pending_bytes_ -= item.bytes->size();
+    return item;
+  }
+  if (pending_frames_ == 0) return std::nullopt;
+  for (std::size_t i = 0; i < slots_.size(); ++i) {
+    StreamSlot& slot = slots_[(next_slot_ + i) % slots_.size()];
+    if (slot.frames.empty()) continue;
+    next_slot_ = (next_slot_ + i + 1) % slots_.size();
+    OutboundFrame f = std::move(slot.frames.front());
+    slot.frames.pop_front();
+    --pending_frames_;
+    pending_bytes_ -= f.bytes->size();
+    OutboundItem item;
+    item.bytes = std::move(f.bytes);
+    item.is_frame = true;
+    item.stream_id = f.stream_id;
+    item.keyframe = f.keyframe;
+    item.dropped_before = slot.dropped_unreported;
+    slot.dropped_unreported = 0;
+    return item;
+  }
+  return std::nullopt;
+}
+
+bool OutboundQueue::TakeKeyframeNeeded(std::uint32_t stream_id) {
+  for (auto& s : slots_)
+    if (s.stream_id == stream_id && s.keyframe_needed) {
+      s.keyframe_needed = false;
+      return true;
+    }
+  return false;
+}
+
+void OutboundQueue::DropStream(std::uint32_t stream_id) {
+  auto it = std::find_if(slots_.begin(), slots_.end(), [&](const StreamSlot& s) { return s.stream_id == stream_id; });
+  if (it == slots_.end()) return;
+  for (const auto& f : it->frames) pending_bytes_ -= f.bytes->size();
+  pending_frames_ -= it->frames.size();
+  slots_.erase(it);
+  next_slot_ = 0;
+}
+
+}  // namespace handcast

@@ -1,0 +1,80 @@
+// What one connection still has to send, bounded so that a slow or stalled viewer can never
+// make the server grow (house style: "bound every queue"; Beast's advanced_server caps its
+// queue at 8, chat-multi's unbounded queue is the bug its users hit).
+//
+// Two classes of message:
+//   - control (welcome, errors, stream lists, playback state, pongs): kept in order, at most
+//     `max_control` pending; one more means the peer is not reading, and the connection is to be
+//     closed (Push returns kOverflow).
+//   - frames, per stream: at most `max_frames_per_stream` pending; the newest wins — pushing onto
+//     a full slot drops the oldest pending frame of that stream and counts it. The count is
+//     reported with the next frame of the stream that goes out (the viewer is told how many it
+//     skipped), and a dropped keyframe is remembered so the stream layer can send a new one.
+// Buffers are shared, immutable, one per encoded frame for every viewer (shared_ptr<const>).
+// Not thread-safe: each connection touches its queue from its own strand only.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <memory>
+#include <optional>
+#include <vector>
+
+namespace handcast {
+
+using SharedBytes = std::shared_ptr<const std::vector<std::uint8_t>>;
+
+struct OutboundFrame {
+  std::uint32_t stream_id = 0;
+  bool keyframe = false;
+  SharedBytes bytes;  // the whole encoded message (header + payload)
+};
+
+struct OutboundItem {
+  SharedBytes bytes;
+  bool is_frame = false;
+  std::uint32_t stream_id = 0;
+  std::uint32_t dropped_before = 0;  // frames of this stream skipped since the last one sent
+  bool keyframe = false;
+};
+
+class OutboundQueue {
+ public:
+  enum class PushResult { kQueued, kReplacedOldest, kOverflow };
+
+  OutboundQueue(std::size_t max_control = 64, std::size_t max_frames_per_stream = 2)
+      : max_control_(max_control), max_frames_(max_frames_per_stream) {}
+
+  PushResult PushControl(SharedBytes bytes);
+  PushResult PushFrame(OutboundFrame frame);
+
+  // The next item to write, in arrival order across classes (control first when both wait).
+  std::optional<OutboundItem> Pop();
+  bool empty() const { return control_.empty() && pending_frames_ == 0; }
+  std::size_t pending_bytes() const { return pending_bytes_; }
+
+  std::uint64_t frames_dropped() const { return frames_dropped_; }
+  // True once a keyframe of `stream_id` was dropped; cleared by TakeKeyframeNeeded.
+  bool TakeKeyframeNeeded(std::uint32_t stream_id);
+  // Forget a stream (unsubscribed): its pending frames and counters go.
+  void DropStream(std::uint32_t stream_id);
+
+ private:
+  struct StreamSlot {
+    std::uint32_t stream_id = 0;
+    std::deque<OutboundFrame> frames;
+    std::uint32_t dropped_unreported = 0;
+    bool keyframe_needed = false;
+  };
+  StreamSlot& Slot(std::uint32_t stream_id);
+
+  std::size_t max_control_, max_frames_;
+  std::deque<SharedBytes> control_;
+  std::vector<StreamSlot> slots_;  // few streams per connection: a flat vector beats a map
+  std::size_t next_slot_ = 0;      // round-robin between streams
+  std::size_t pending_frames_ = 0;
+  std::size_t pending_bytes_ = 0;
+  std::uint64_t frames_dropped_ = 0;
+};
+
+}  // namespace handcast

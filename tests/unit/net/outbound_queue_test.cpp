@@ -1,0 +1,72 @@
+#include "net/outbound_queue.h"
+
+#include <gtest/gtest.h>
+
+namespace handcast {
+namespace {
+
+SharedBytes Bytes(std::size_t n, std::uint8_t fill) {
+  return std::make_shared<const std::vector<std::uint8_t>>(n, fill);
+}
+
+TEST(OutboundQueue, NewestFrameWinsAndTheDropIsReported) {
+  OutboundQueue q(4, 2);
+  EXPECT_EQ(q.PushFrame({7, true, Bytes(10, 1)}), OutboundQueue::PushResult::kQueued);
+  EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 2)}), OutboundQueue::PushResult::kQueued);
+  EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 3)}), OutboundQueue::PushResult::kReplacedOldest);
+  EXPECT_EQ(q.frames_dropped(), 1u);
+  EXPECT_TRUE(q.TakeKeyframeNeeded(7));  // the dropped one was a keyframe
+  EXPECT_FALSE(q.TakeKeyframeNeeded(7));
+  EXPECT_EQ(q.pending_bytes(), 20u);
+  auto a = q.Pop();
+  ASSERT_TRUE(a);
+  EXPECT_EQ((*a->bytes)[0], 2);
+  EXPECT_EQ(a->dropped_before, 1u);
+  auto b = q.Pop();
+  ASSERT_TRUE(b);
+  EXPECT_EQ((*b->bytes)[0], 3);
+  EXPECT_EQ(b->dropped_before, 0u);
+  EXPECT_FALSE(q.Pop());
+  EXPECT_TRUE(q.empty());
+  EXPECT_EQ(q.pending_bytes(), 0u);
+}
+
+TEST(OutboundQueue, ControlIsOrderedBoundedAndFirst) {
+  OutboundQueue q(2, 2);
+  q.PushFrame({1, false, Bytes(1, 9)});
+  EXPECT_EQ(q.PushControl(Bytes(1, 1)), OutboundQueue::PushResult::kQueued);
+  EXPECT_EQ(q.PushControl(Bytes(1, 2)), OutboundQueue::PushResult::kQueued);
+  EXPECT_EQ(q.PushControl(Bytes(1, 3)), OutboundQueue::PushResult::kOverflow);
+  EXPECT_EQ((*q.Pop()->bytes)[0], 1);
+  EXPECT_EQ((*q.Pop()->bytes)[0], 2);
+  auto f = q.Pop();
+  ASSERT_TRUE(f);
+  EXPECT_TRUE(f->is_frame);
+}
+
+TEST(OutboundQueue, MemoryStaysBoundedHoweverManyFramesArrive) {
+  OutboundQueue q(8, 2);
+  for (int i = 0; i < 100000; ++i) q.PushFrame({static_cast<std::uint32_t>(i % 3), false, Bytes(1000, 0)});
+  EXPECT_LE(q.pending_bytes(), 3u * 2u * 1000u);
+  EXPECT_EQ(q.frames_dropped(), 100000u - 6u);
+}
+
+TEST(OutboundQueue, StreamsTakeTurnsAndCanBeDropped) {
+  OutboundQueue q(8, 4);
+  for (int i = 0; i < 3; ++i) {
+    q.PushFrame({1, false, Bytes(1, 10)});
+    q.PushFrame({2, false, Bytes(1, 20)});
+  }
+  std::vector<std::uint32_t> order;
+  for (int i = 0; i < 4; ++i) order.push_back(q.Pop()->stream_id);
+  EXPECT_EQ(order, (std::vector<std::uint32_t>{1, 2, 1, 2}));
+  q.DropStream(1);
+  auto last = q.Pop();
+  ASSERT_TRUE(last);
+  EXPECT_EQ(last->stream_id, 2u);
+  EXPECT_FALSE(q.Pop());
+  EXPECT_EQ(q.pending_bytes(), 0u);
+}
+
+}  // namespace
+}  // namespace handcast
