@@ -88,7 +88,8 @@ struct NetHooks {
   std::function<HttpReply(const HttpRequestInfo&)> http;
 };
 
-// Microseconds on the steady clock shared by every timestamp in a frame.
-std::uint64_t SteadyMicros();
+// Microseconds since the Unix epoch on the system clock: the clock of every timestamp in the
+// protocol (PROTOCOL.md §3, §8), so that processes on one host compare them directly.
+std::uint64_t NowMicros();
 
 }  // namespace handcast

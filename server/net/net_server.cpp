@@ -22,9 +22,9 @@ namespace websocket = beast::websocket;
 namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
 
-std::uint64_t SteadyMicros() {
+std::uint64_t NowMicros() {
   return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now().time_since_epoch()).count());
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
 }
 
 namespace {
@@ -245,7 +245,7 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     if (current_.is_frame && impl_->hooks.patch_frame) {
       const std::size_t n = std::min(kMaxPrefix, current_.bytes->size());
       std::copy_n(current_.bytes->begin(), n, prefix_.begin());
-      replaced = impl_->hooks.patch_frame(current_, SteadyMicros(), std::span<std::uint8_t>(prefix_.data(), n));
+      replaced = impl_->hooks.patch_frame(current_, NowMicros(), std::span<std::uint8_t>(prefix_.data(), n));
     }
     const std::array<asio::const_buffer, 2> buffers = {
         asio::buffer(prefix_.data(), replaced),

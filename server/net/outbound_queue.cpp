@@ -18,18 +18,31 @@ OutboundQueue::PushResult OutboundQueue::PushControl(SharedBytes bytes) {
   return PushResult::kQueued;
 }
 
+void OutboundQueue::DropPending(StreamSlot& slot, std::size_t index) {
+  const OutboundFrame& old = slot.frames[index];
+  if (old.keyframe) slot.keyframe_needed = true;
+  pending_bytes_ -= old.bytes->size();
+  slot.frames.erase(slot.frames.begin() + static_cast<std::ptrdiff_t>(index));
+  --pending_frames_;
+  ++slot.dropped_unreported;
+  ++frames_dropped_;
+}
+
 OutboundQueue::PushResult OutboundQueue::PushFrame(OutboundFrame frame) {
   StreamSlot& slot = Slot(frame.stream_id);
   PushResult result = PushResult::kQueued;
-  if (slot.frames.size() >= max_frames_) {
-    // Newest wins: the oldest pending frame of this stream goes.
-    const OutboundFrame& old = slot.frames.front();
-    if (old.keyframe) slot.keyframe_needed = true;
-    pending_bytes_ -= old.bytes->size();
-    slot.frames.pop_front();
-    --pending_frames_;
-    ++slot.dropped_unreported;
-    ++frames_dropped_;
+  if (frame.keyframe) {
+    // A keyframe carries everything: the frames waiting before it are obsolete.
+    while (!slot.frames.empty()) DropPending(slot, 0);
+    result = slot.dropped_unreported > 0 ? PushResult::kReplacedOldest : PushResult::kQueued;
+    slot.keyframe_needed = false;
+  } else if (slot.frames.size() >= max_frames_) {
+    // Newest wins: the oldest pending per-frame update goes; a pending keyframe stays (the
+    // updates after it need it), unless nothing else is left to drop.
+    std::size_t victim = 0;
+    while (victim < slot.frames.size() && slot.frames[victim].keyframe) ++victim;
+    if (victim == slot.frames.size()) victim = 0;
+    DropPending(slot, victim);
     result = PushResult::kReplacedOldest;
   }
   pending_bytes_ += frame.bytes->size();

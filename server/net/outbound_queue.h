@@ -7,9 +7,11 @@
 //     `max_control` pending; one more means the peer is not reading, and the connection is to be
 //     closed (Push returns kOverflow).
 //   - frames, per stream: at most `max_frames_per_stream` pending; the newest wins — pushing onto
-//     a full slot drops the oldest pending frame of that stream and counts it. The count is
-//     reported with the next frame of the stream that goes out (the viewer is told how many it
-//     skipped), and a dropped keyframe is remembered so the stream layer can send a new one.
+//     a full slot drops the oldest pending per-frame update of that stream (a pending keyframe
+//     is kept: the updates after it need it) and counts it; a new keyframe supersedes every
+//     frame still waiting. The count is reported with the next frame of the stream that goes
+//     out (the viewer is told how many it skipped); a keyframe dropped all the same (only
+//     keyframes pending) is remembered so the stream layer can send a new one.
 // Buffers are shared, immutable, one per encoded frame for every viewer (shared_ptr<const>).
 // Not thread-safe: each connection touches its queue from its own strand only.
 #pragma once
@@ -67,6 +69,7 @@ class OutboundQueue {
     bool keyframe_needed = false;
   };
   StreamSlot& Slot(std::uint32_t stream_id);
+  void DropPending(StreamSlot& slot, std::size_t index);
 
   std::size_t max_control_, max_frames_;
   std::deque<SharedBytes> control_;

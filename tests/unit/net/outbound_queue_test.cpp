@@ -11,11 +11,10 @@ SharedBytes Bytes(std::size_t n, std::uint8_t fill) {
 
 TEST(OutboundQueue, NewestFrameWinsAndTheDropIsReported) {
   OutboundQueue q(4, 2);
-  EXPECT_EQ(q.PushFrame({7, true, Bytes(10, 1)}), OutboundQueue::PushResult::kQueued);
+  EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 1)}), OutboundQueue::PushResult::kQueued);
   EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 2)}), OutboundQueue::PushResult::kQueued);
   EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 3)}), OutboundQueue::PushResult::kReplacedOldest);
   EXPECT_EQ(q.frames_dropped(), 1u);
-  EXPECT_TRUE(q.TakeKeyframeNeeded(7));  // the dropped one was a keyframe
   EXPECT_FALSE(q.TakeKeyframeNeeded(7));
   EXPECT_EQ(q.pending_bytes(), 20u);
   auto a = q.Pop();
@@ -29,6 +28,29 @@ TEST(OutboundQueue, NewestFrameWinsAndTheDropIsReported) {
   EXPECT_FALSE(q.Pop());
   EXPECT_TRUE(q.empty());
   EXPECT_EQ(q.pending_bytes(), 0u);
+}
+
+TEST(OutboundQueue, APendingKeyframeIsKeptAndANewOneSupersedesAll) {
+  OutboundQueue q(4, 2);
+  q.PushFrame({7, true, Bytes(10, 1)});
+  q.PushFrame({7, false, Bytes(10, 2)});
+  EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 3)}), OutboundQueue::PushResult::kReplacedOldest);
+  auto a = q.Pop();  // the keyframe survived; update 2 was dropped
+  ASSERT_TRUE(a);
+  EXPECT_EQ((*a->bytes)[0], 1);
+  EXPECT_EQ(a->dropped_before, 1u);
+  q.PushFrame({7, false, Bytes(10, 4)});
+  q.PushFrame({7, true, Bytes(10, 5)});  // supersedes 3 and 4
+  auto b = q.Pop();
+  ASSERT_TRUE(b);
+  EXPECT_EQ((*b->bytes)[0], 5);
+  EXPECT_EQ(b->dropped_before, 2u);  // 3 and 4
+  EXPECT_FALSE(q.Pop());
+  // Only keyframes pending and one more arrives: the dropped keyframe is reported as needed.
+  OutboundQueue k(4, 1);
+  k.PushFrame({9, true, Bytes(1, 1)});
+  k.PushFrame({9, false, Bytes(1, 2)});
+  EXPECT_TRUE(k.TakeKeyframeNeeded(9));
 }
 
 TEST(OutboundQueue, ControlIsOrderedBoundedAndFirst) {
