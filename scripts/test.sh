@@ -16,13 +16,13 @@ step "release build"
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$jobs"
 step "release tests"
-ctest --preset release -j "$jobs"
+ctest --preset release -j "$jobs" | tee build/release/ctest-summary.txt
 
 step "ASan+UBSan build (unit tests)"
 cmake --preset asan >/dev/null
 cmake --build --preset asan -j "$jobs"
 step "ASan+UBSan tests"
-ctest --preset asan -j "$jobs" -L unit
+ctest --preset asan -j "$jobs" -L unit | tee build/asan/ctest-summary.txt
 
 if command -v clang++ >/dev/null 2>&1; then
   step "fuzzers (${fuzz_seconds}s each)"
@@ -48,4 +48,7 @@ else
   echo "clang++ not found: fuzzers skipped (scripts/setup.sh --tests installs it)" >&2
   exit 1
 fi
+count() { grep -oE 'tests failed out of [0-9]+' "$1" | grep -oE '[0-9]+$' | tail -n 1; }
+total=$(( $(count build/release/ctest-summary.txt) + $(count build/asan/ctest-summary.txt) ))
 step "all tests passed"
+echo "${total} passed, 0 failed"
