@@ -37,6 +37,7 @@ if command -v clang++ >/dev/null 2>&1; then
     args=("$corpus")
     [[ -d "$seeds" ]] && args+=("$seeds")
     [[ "$name" == fuzz_gltf ]] && args+=(node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand)
+    [[ "$name" == fuzz_lz_string || "$name" == fuzz_leap_recording ]] && args+=(node_modules/leapjs-plugins/main/transform)
     echo "-- $name"
     regressions="tests/fuzz/regressions/${name#fuzz_}"
     if [[ -d "$regressions" ]]; then
