@@ -1,0 +1,120 @@
+// The JavaScript codec beyond the vectors: the per-viewer FRAME header, u64 handling, text rules,
+// clock sync, and that the module stands alone.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+
+import {
+  decodeMessage, encodeMessage, encodeFrameHeader, setFrameViewerFields, decodeHeader, clockSample, nowUs, ProtocolError,
+  ErrorCode, FRAME_HEADER_BYTES, MAX_FRAME_PAYLOAD_BYTES, MAX_FRAME_MESSAGE_BYTES, MAX_ERROR_TEXT_BYTES,
+  MAX_CONTROL_MESSAGE_BYTES,
+} from '../handcast-protocol.mjs';
+import { toHex } from './vectors.mjs';
+
+const T0 = 1700000000000000n;
+const frameFields = {
+  stream_id: 3, sequence: 123456789012345n, lod: 2, keyframe: true, stretch: false, normals: true,
+  capture_us: T0, receipt_us: T0 + 800n, encode_done_us: T0 + 1700n, dropped_since_last: 2, send_us: T0 + 1800n,
+};
+
+test('a FRAME header in front of a shared payload is the whole message', () => {
+  const payload = new Uint8Array([0x44, 0x52, 0x41, 0x43, 0x4f, 2, 2, 1, 1, 0, 0, 0]);
+  const header = encodeFrameHeader(frameFields, payload.length);
+  assert.equal(header.length, FRAME_HEADER_BYTES);
+  const whole = encodeMessage({ type: 'FRAME', ...frameFields, payload });
+  assert.equal(toHex(header) + toHex(payload), toHex(whole));
+  const decoded = decodeMessage(whole);
+  assert.equal(decoded.payload.buffer, whole.buffer, 'the payload is a view of the input');
+  assert.equal(decoded.payload.byteOffset, FRAME_HEADER_BYTES);
+});
+
+test('viewers of one encoded frame differ only in the last 12 header bytes', () => {
+  const a = encodeFrameHeader(frameFields, 1000);
+  const b = encodeFrameHeader({ ...frameFields, dropped_since_last: 40, send_us: frameFields.send_us + 999n }, 1000);
+  assert.equal(toHex(a.subarray(0, 45)), toHex(b.subarray(0, 45)));
+  assert.notEqual(toHex(a.subarray(45)), toHex(b.subarray(45)));
+});
+
+test('a copy of the shared header takes the viewer fields', () => {
+  const copy = encodeFrameHeader(frameFields, 500);
+  setFrameViewerFields(copy, 7, frameFields.send_us + 12345n);
+  const expected = encodeFrameHeader({ ...frameFields, dropped_since_last: 7, send_us: frameFields.send_us + 12345n }, 500);
+  assert.equal(toHex(copy), toHex(expected));
+});
+
+test('the largest frame decodes; one byte more is too_large', () => {
+  const payload = new Uint8Array(MAX_FRAME_PAYLOAD_BYTES).fill(7);
+  const bytes = encodeMessage({ type: 'FRAME', ...frameFields, payload });
+  assert.equal(bytes.length, MAX_FRAME_MESSAGE_BYTES);
+  assert.equal(decodeMessage(bytes).payload.length, MAX_FRAME_PAYLOAD_BYTES);
+  const over = encodeMessage({ type: 'FRAME', ...frameFields, payload: new Uint8Array(MAX_FRAME_PAYLOAD_BYTES + 1) });
+  assert.throws(() => decodeMessage(over), { code: ErrorCode.too_large, message: 'FRAME: 4194305 bytes, the limit is 4194304' });
+  assert.throws(() => encodeFrameHeader(frameFields, MAX_FRAME_PAYLOAD_BYTES + 1), RangeError);
+});
+
+test('a receiver may lower the header limit', () => {
+  const bytes = encodeMessage({ type: 'FRAME', ...frameFields, payload: new Uint8Array(MAX_CONTROL_MESSAGE_BYTES) });
+  assert.equal(decodeHeader(bytes).message_bytes, MAX_CONTROL_MESSAGE_BYTES + FRAME_HEADER_BYTES);
+  assert.throws(() => decodeHeader(bytes, MAX_CONTROL_MESSAGE_BYTES), { code: ErrorCode.too_large });
+});
+
+test('u64 fields take BigInt or safe Numbers, and decode as BigInt', () => {
+  const a = encodeMessage({ type: 'PING', send_us: 1700000000000000 });
+  const b = encodeMessage({ type: 'PING', send_us: 1700000000000000n });
+  assert.equal(toHex(a), toHex(b));
+  assert.equal(decodeMessage(a).send_us, 1700000000000000n);
+  assert.throws(() => encodeMessage({ type: 'PING', send_us: 2 ** 60 }), RangeError);
+  assert.throws(() => encodeMessage({ type: 'PING', send_us: -1n }), RangeError);
+  assert.throws(() => encodeMessage({ type: 'PING', send_us: 2n ** 64n }), RangeError);
+  const max = encodeMessage({ type: 'WELCOME', protocol_version: 1, roles: 1, session_id: 2n ** 64n - 1n, capabilities: 0, server_time_us: 0 });
+  assert.equal(decodeMessage(max).session_id, 18446744073709551615n);
+});
+
+test('values without an encoding throw; values over protocol limits are left to the peer', () => {
+  assert.throws(() => encodeMessage({ type: 'NOPE' }), TypeError);
+  assert.throws(() => encodeMessage({ type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'rewind', value: 0 }), TypeError);
+  assert.throws(() => encodeMessage({ type: 'UNSUBSCRIBE', stream_id: -1 }), RangeError);
+  assert.throws(() => encodeMessage({ type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 256, want_stretch: false, want_normals: false }), RangeError);
+  const long = encodeMessage({ type: 'SUBSCRIBE', stream_id: 0, stream_name: 'n'.repeat(129), lod: 0, want_stretch: false, want_normals: false });
+  assert.throws(() => decodeMessage(long), { code: ErrorCode.malformed, message: 'SUBSCRIBE.stream_name: 129 bytes, the limit is 128' });
+  const nan = encodeMessage({ type: 'PUBLISH_SAMPLE', stream_id: 2, stream_name: '', format: 'angles', capture_us: 0,
+    joints: [{ index: 0, angles_rad: [0, 0, 0] }, { index: 1, angles_rad: [0, NaN, 0] }], root: null });
+  assert.throws(() => decodeMessage(nan), { code: ErrorCode.bad_sample, message: 'PUBLISH_SAMPLE.joints[1].angles_rad[1]: not a finite number' });
+});
+
+test('ERROR text is cut at a code point; other text keeps every byte, a BOM too', () => {
+  const text = 'a'.repeat(MAX_ERROR_TEXT_BYTES - 1) + 'é';
+  const m = decodeMessage(encodeMessage({ type: 'ERROR', closing: false, code: 5, related_type: 0x40, stream_id: 2, text }));
+  assert.equal(m.text, 'a'.repeat(MAX_ERROR_TEXT_BYTES - 1));
+  const bom = '\uFEFF{"t":0}';
+  const sample = encodeMessage({ type: 'PUBLISH_SAMPLE', stream_id: 1, stream_name: '', format: 'json', capture_us: 0, text: bom });
+  assert.equal(decodeMessage(sample).text, bom);
+  const status = encodeMessage({ type: 'STATUS', text: '✋ 👋' });
+  assert.equal(decodeMessage(status).text, '✋ 👋');
+});
+
+test('header failures say what was expected', () => {
+  const http = new TextEncoder().encode('GET /ws HTTP/1.1\r\n');
+  assert.throws(() => decodeMessage(http), (e) => e instanceof ProtocolError && e.code === 1 &&
+    e.message === 'header.magic: 0x47, expected 0xc8 (not a handcast message)');
+  const v2 = encodeMessage({ type: 'PING', send_us: 1 });
+  v2[1] = 2;
+  assert.throws(() => decodeMessage(v2), { code: ErrorCode.unsupported_version, codeName: 'unsupported_version' });
+});
+
+test('round trip and clock offset from one PING/PONG', () => {
+  // The answerer's clock is 5000 µs ahead; 100 µs each way; 30 µs to answer.
+  assert.deepEqual(clockSample({ ping_send_us: 1000n, receive_us: 6100n, send_us: 6130n }, 1230n), { rtt_us: 200, offset_us: 5000 });
+  // 7000 µs behind, real timestamps.
+  assert.deepEqual(clockSample({ ping_send_us: T0, receive_us: T0 + 50n - 7000n, send_us: T0 + 60n - 7000n }, T0 + 110n),
+    { rtt_us: 100, offset_us: -7000 });
+  const now = nowUs();
+  assert.equal(typeof now, 'bigint');
+  assert.ok(now > T0);
+});
+
+test('the module has no imports (browser and node alike)', () => {
+  const source = readFileSync(new URL('../handcast-protocol.mjs', import.meta.url), 'utf8');
+  assert.doesNotMatch(source, /^\s*import\s/m);
+  assert.doesNotMatch(source, /\brequire\(/);
+});
