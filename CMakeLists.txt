@@ -22,6 +22,11 @@ set(HANDCAST_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 't
 if(HANDCAST_SANITIZE)
   add_compile_options(-fsanitize=${HANDCAST_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${HANDCAST_SANITIZE})
+  if(HANDCAST_SANITIZE MATCHES "thread")
+    # GCC warns that TSan does not model atomic_thread_fence (Boost.Asio uses it); a warning about
+    # the tool, not about our code.
+    add_compile_options(-Wno-tsan)
+  endif()
 endif()
 
 if(HANDCAST_BUILD_FUZZERS)
@@ -43,6 +48,10 @@ include(HandcastDependencies)
 set(HANDCAST_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(server)
+add_subdirectory(protocol/cpp)
+if(TARGET handcast_stream)
+  add_subdirectory(clients/cli)
+endif()
 if(HANDCAST_BUILD_TESTS OR HANDCAST_BUILD_BENCHMARKS OR HANDCAST_BUILD_FUZZERS)
   enable_testing()
   add_subdirectory(tests)

@@ -1,18 +1,13 @@
 #!/usr/bin/env bash
-# The main job, until the streaming server lands: builds handcast and poses the demo rigs
-# (the WebXR right hand making a fist, the builtin finger flexed) with handcast-deform.
+# The main job: builds handcast and runs handcast-server with its embedded default — the WebXR
+# right hand replaying the real Leap recording (npm leapjs-plugins, finger-tap) in a loop as
+# stream "hand", and the builtin finger curling as stream "finger" — on 127.0.0.1:8080 (TCP
+# 8081). It prints the viewer URL; Ctrl-C stops it. Extra arguments go to the server
+# (e.g. scripts/demo.sh --port 9000).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake --preset release >/dev/null
-cmake --build --preset release -j "$(nproc)" --target handcast-deform
-bin=build/release/server/tools/handcast-deform
-mkdir -p out/demo
-"$bin" --rig configs/rigs/webxr-right.json --pose configs/poses/hand-fist.json --out out/demo/hand-fist.obj --joints-out out/demo/hand-fist-joints.json
-"$bin" --rig configs/rigs/webxr-right.json --pose configs/poses/hand-fist.json --weights heat --out out/demo/hand-fist-heat.obj
-"$bin" --rig configs/rigs/finger.json --pose configs/poses/finger-flex-90.json --out out/demo/finger-flex-90.obj
-"$bin" --rig configs/rigs/finger.json --pose configs/poses/finger-flex-90.json --skinning lbs --out out/demo/finger-flex-90-lbs.obj
-"$bin" --rig configs/rigs/finger.json --pose configs/poses/finger-flex-90.json --subdiv 2 --wrinkles on --out out/demo/finger-flex-90-wrinkled.ply
-"$bin" --rig configs/rigs/webxr-right.json --pose configs/poses/hand-point.json --subdiv 2 --wrinkles on --out out/demo/hand-point-wrinkled.ply
-echo
-echo "Posed meshes written to $(pwd)/out/demo/:"
-ls -1 out/demo/*.obj out/demo/*.ply | sed 's/^/  /'
+cmake --build --preset release -j "$(nproc)" --target handcast-server handcast-view handcast-send handcast-deform
+echo "Try it from another terminal:"
+echo "  build/release/clients/cli/handcast-view --url ws://127.0.0.1:8080 --stream hand --seconds 5"
+exec build/release/server/app/handcast-server "$@"

@@ -46,6 +46,9 @@ if(HANDCAST_BUILD_TESTS)
   endforeach()
   add_subdirectory(cli)
   add_subdirectory(blender)
+  if(TARGET handcast-server AND TARGET handcast-view)
+    add_subdirectory(integration)
+  endif()
 endif()
 
 if(HANDCAST_BUILD_BENCHMARKS)
@@ -53,6 +56,15 @@ if(HANDCAST_BUILD_BENCHMARKS)
 endif()
 if(HANDCAST_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+endif()
+
+# The JavaScript protocol codec against the same golden vectors (node's test runner), and the
+# vectors themselves against their independent generator.
+find_program(HANDCAST_NODE node)
+if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
+  add_test(NAME protocol_js COMMAND ${HANDCAST_NODE} --test ${HANDCAST_SOURCE_DIR}/protocol/js/test/)
+  add_test(NAME protocol_vectors_unchanged COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/protocol/vectors/generate.mjs --check)
+  set_tests_properties(protocol_js protocol_vectors_unchanged PROPERTIES LABELS unit)
 endif()
 
 # Test binaries that check "allocates nothing" link the counting operator new.

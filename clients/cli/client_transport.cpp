@@ -1,0 +1,189 @@
+#include "client_transport.h"
+
+#include <deque>
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "protocol/cpp/framing.h"
+#include "protocol/cpp/message.h"
+
+namespace handcast {
+
+namespace beast = boost::beast;
+namespace websocket = beast::websocket;
+namespace asio = boost::asio;
+using tcp = asio::ip::tcp;
+
+StatusOr<ClientUrl> ParseClientUrl(const std::string& url) {
+  ClientUrl u;
+  std::string rest;
+  if (url.rfind("ws://", 0) == 0) rest = url.substr(5);
+  else if (url.rfind("tcp://", 0) == 0) { u.websocket = false; rest = url.substr(6); }
+  else return InvalidArgument("--url: expected ws://host:port or tcp://host:port, got '" + url + "'");
+  rest = rest.substr(0, rest.find('/'));
+  const std::size_t colon = rest.rfind(':');
+  if (colon == std::string::npos || colon == 0 || colon + 1 == rest.size())
+    return InvalidArgument("--url: expected host:port in '" + url + "'");
+  u.host = rest.substr(0, colon);
+  u.port = rest.substr(colon + 1);
+  if (u.host.front() == '[' && u.host.back() == ']') u.host = u.host.substr(1, u.host.size() - 2);
+  return u;
+}
+
+namespace {
+
+Status ConnectSocket(asio::io_context& io, tcp::socket& socket, const ClientUrl& url, std::chrono::milliseconds timeout) {
+  beast::error_code ec;
+  tcp::resolver resolver(io);
+  const auto endpoints = resolver.resolve(url.host, url.port, ec);
+  if (ec) return IoError("cannot resolve " + url.host + ":" + url.port + ": " + ec.message());
+  // A connect with a deadline: run the io_context until it completes or the timer fires.
+  bool done = false;
+  asio::steady_timer timer(io, timeout);
+  asio::async_connect(socket, endpoints, [&](beast::error_code e, const tcp::endpoint&) { ec = e; done = true; timer.cancel(); });
+  timer.async_wait([&](beast::error_code e) { if (!e && !done) { beast::error_code ignored; socket.close(ignored); } });
+  io.restart();
+  while (!done && io.run_one()) {}
+  io.restart();
+  if (!done || ec) return IoError("cannot connect to " + url.host + ":" + url.port + ": " + (done ? ec.message() : "timed out"));
+  socket.set_option(tcp::no_delay(true), ec);
+  return Status::Ok();
+}
+
+class WsClient : public ClientTransport, public std::enable_shared_from_this<WsClient> {
+ public:
+  explicit WsClient(asio::io_context& io) : ws_(io) {}
+  Status Open(asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout) {
+    HANDCAST_RETURN_IF_ERROR(ConnectSocket(io, ws_.next_layer(), url, timeout));
+    ws_.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
+      req.set(beast::http::field::sec_websocket_protocol, protocol::kWebSocketSubprotocol);
+      req.set(beast::http::field::user_agent, "handcast-cli");
+    }));
+    ws_.read_message_max(protocol::kMaxFrameMessageBytes);
+    beast::error_code ec;
+    websocket::response_type res;
+    ws_.handshake(res, url.host + ":" + url.port, protocol::kWebSocketPath, ec);
+    if (ec) return IoError("WebSocket upgrade at " + url.host + ":" + url.port + " refused: " + ec.message() +
+                           (res.body().empty() ? "" : " (" + res.body() + ")"));
+    ws_.binary(true);
+    return Status::Ok();
+  }
+  void Start(MessageFn on_message, CloseFn on_close) override {
+    on_message_ = std::move(on_message);
+    on_close_ = std::move(on_close);
+    Read();
+  }
+  void Send(std::vector<std::uint8_t> message) override {
+    queue_.push_back(std::move(message));
+    if (queue_.size() == 1) Write();
+  }
+  void Close() override {
+    beast::error_code ec;
+    if (ws_.is_open()) ws_.async_close(websocket::close_code::normal, [self = shared_from_this()](beast::error_code) {});
+  }
+  std::size_t pending_writes() const override { return queue_.size(); }
+
+ private:
+  void Read() {
+    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) {
+        std::string why = ec == websocket::error::closed ? "server closed the connection" : ec.message();
+        if (ec == websocket::error::closed && !self->ws_.reason().reason.empty()) why += ": " + std::string(self->ws_.reason().reason.data(), self->ws_.reason().reason.size());
+        if (self->on_close_) self->on_close_(why);
+        return;
+      }
+      const auto d = self->buffer_.cdata();
+      self->on_message_({static_cast<const std::uint8_t*>(d.data()), d.size()});
+      self->buffer_.consume(self->buffer_.size());
+      self->Read();
+    });
+  }
+  void Write() {
+    ws_.async_write(asio::buffer(queue_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      self->queue_.pop_front();
+      if (!self->queue_.empty()) self->Write();
+    });
+  }
+  websocket::stream<tcp::socket> ws_;
+  beast::flat_buffer buffer_;
+  std::deque<std::vector<std::uint8_t>> queue_;
+  MessageFn on_message_;
+  CloseFn on_close_;
+};
+
+class TcpClient : public ClientTransport, public std::enable_shared_from_this<TcpClient> {
+ public:
+  explicit TcpClient(asio::io_context& io) : socket_(io), buffer_(1 << 16) {}
+  Status Open(asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout) {
+    return ConnectSocket(io, socket_, url, timeout);
+  }
+  void Start(MessageFn on_message, CloseFn on_close) override {
+    on_message_ = std::move(on_message);
+    on_close_ = std::move(on_close);
+    Read();
+  }
+  void Send(std::vector<std::uint8_t> message) override {
+    queue_.push_back(std::move(message));
+    if (queue_.size() == 1) Write();
+  }
+  void Close() override {
+    beast::error_code ec;
+    socket_.shutdown(tcp::socket::shutdown_both, ec);
+    socket_.close(ec);
+  }
+  std::size_t pending_writes() const override { return queue_.size(); }
+
+ private:
+  void Read() {
+    socket_.async_read_some(asio::buffer(buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+      if (ec) {
+        if (self->on_close_) self->on_close_(ec == asio::error::eof ? "server closed the connection" : ec.message());
+        return;
+      }
+      std::span<const std::uint8_t> input(self->buffer_.data(), n);
+      for (;;) {
+        auto m = self->reader_.Next(input);
+        if (!m.ok()) {
+          if (self->on_close_) self->on_close_("bad bytes from the server: " + m.status().message());
+          self->Close();
+          return;
+        }
+        if (m->empty()) break;
+        self->on_message_(*m);
+      }
+      self->Read();
+    });
+  }
+  void Write() {
+    asio::async_write(socket_, asio::buffer(queue_.front()), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return;
+      self->queue_.pop_front();
+      if (!self->queue_.empty()) self->Write();
+    });
+  }
+  tcp::socket socket_;
+  std::vector<std::uint8_t> buffer_;
+  protocol::MessageReader reader_{protocol::kMaxFrameMessageBytes};
+  std::deque<std::vector<std::uint8_t>> queue_;
+  MessageFn on_message_;
+  CloseFn on_close_;
+};
+
+}  // namespace
+
+StatusOr<std::shared_ptr<ClientTransport>> ClientTransport::Connect(asio::io_context& io, const ClientUrl& url,
+                                                                    std::chrono::milliseconds timeout) {
+  if (url.websocket) {
+    auto c = std::make_shared<WsClient>(io);
+    HANDCAST_RETURN_IF_ERROR(c->Open(io, url, timeout));
+    return std::shared_ptr<ClientTransport>(c);
+  }
+  auto c = std::make_shared<TcpClient>(io);
+  HANDCAST_RETURN_IF_ERROR(c->Open(io, url, timeout));
+  return std::shared_ptr<ClientTransport>(c);
+}
+
+}  // namespace handcast

@@ -1,0 +1,44 @@
+// The command-line clients' side of the wire: one connection to handcast-server over
+// WebSocket (ws://host:port, path /ws, subprotocol handcast.v1) or raw TCP (tcp://host:port),
+// asynchronous on one io_context, whole protocol messages in and out. Beast and Asio are used
+// here and in server/net/ only.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <boost/asio/io_context.hpp>
+
+#include "core/status.h"
+
+namespace handcast {
+
+struct ClientUrl {
+  bool websocket = true;
+  std::string host;
+  std::string port;
+};
+StatusOr<ClientUrl> ParseClientUrl(const std::string& url);
+
+class ClientTransport {
+ public:
+  using MessageFn = std::function<void(std::span<const std::uint8_t>)>;
+  using CloseFn = std::function<void(const std::string& why)>;
+
+  // Connects and (WebSocket) completes the upgrade, within `timeout`; a clear error otherwise
+  // ("cannot connect to 127.0.0.1:8080: Connection refused").
+  static StatusOr<std::shared_ptr<ClientTransport>> Connect(boost::asio::io_context& io, const ClientUrl& url,
+                                                            std::chrono::milliseconds timeout);
+  virtual ~ClientTransport() = default;
+  virtual void Start(MessageFn on_message, CloseFn on_close) = 0;
+  virtual void Send(std::vector<std::uint8_t> message) = 0;  // queued, in order
+  virtual void Close() = 0;
+  virtual std::size_t pending_writes() const = 0;
+};
+
+}  // namespace handcast

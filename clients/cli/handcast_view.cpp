@@ -1,0 +1,229 @@
+// handcast-view: subscribes to one stream, decodes every frame with Draco, and reports.
+//
+//   handcast-view --url URL --stream NAME [--frames N] [--seconds S] [--lod L] [--dump DIR]
+//                 [--json SUMMARY.json] [--token T]
+//
+// Latency is sample capture → decoded here, on the server's clock: timestamps are system-clock
+// microseconds, so on one host they compare directly; across hosts the PING offset corrects them.
+// --dump writes each keyframe's Draco payload as DIR/keyframe-<seq>.drc (the bytes received)
+// and the first and last frames' meshes as DIR/frame-<seq>.ply.
+#include <algorithm>
+#include <utility>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include <boost/asio.hpp>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include "client_transport.h"
+#include "codec/frame_decoder.h"
+#include "core/file_io.h"
+#include "mesh/mesh_io.h"
+#include "protocol/cpp/clock_sync.h"
+#include "protocol/cpp/codec.h"
+
+namespace handcast {
+namespace {
+
+std::uint64_t Now() {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
+std::vector<std::uint8_t> Encode(const protocol::Message& m) {
+  std::vector<std::uint8_t> out;
+  protocol::EncodeMessage(m, out);
+  return out;
+}
+
+double Percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
+  return v[i];
+}
+
+struct Args {
+  std::string url, stream, dump, json, token;
+  long frames = 0;
+  double seconds = 0.0;
+  int lod = 0;
+};
+
+int Run(const Args& a) {
+  auto url = ParseClientUrl(a.url);
+  if (!url.ok()) {
+    std::fprintf(stderr, "handcast-view: %s\n", url.status().message().c_str());
+    return 2;
+  }
+  boost::asio::io_context io;
+  auto transport = ClientTransport::Connect(io, *url, std::chrono::seconds(5));
+  if (!transport.ok()) {
+    std::fprintf(stderr, "handcast-view: %s\n", transport.status().message().c_str());
+    return 1;
+  }
+  auto t = *transport;
+  if (!a.dump.empty()) std::filesystem::create_directories(a.dump);
+
+  FrameDecoder decoder;
+  std::uint32_t stream_id = 0;
+  std::vector<double> latency_ms;
+  std::vector<protocol::ClockSample> clock;
+  long frames = 0, keyframes = 0, dropped = 0;
+  std::uint64_t bytes = 0, last_seq = 0;
+  std::size_t vertices = 0;
+  int exit_code = 0;
+  std::string failure;
+  bool done = false;
+  const auto start = std::chrono::steady_clock::now();
+  boost::asio::steady_timer ticker(io);
+
+  auto finish = [&](int code, std::string why) {
+    if (done) return;
+    done = true;
+    exit_code = code;
+    failure = std::move(why);
+    ticker.cancel();
+    t->Close();
+    io.stop();
+  };
+  auto write_ply = [&](std::uint64_t seq) {
+    const auto& f = decoder.frame();
+    const Status st = WriteMesh(a.dump + "/frame-" + std::to_string(seq) + ".ply", f.positions_m,
+                                f.normals.size() == f.positions_m.size() ? std::span<const glm::vec3>(f.normals) : std::span<const glm::vec3>(),
+                                f.indices, f.compression);
+    if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());
+  };
+
+  t->Start(
+      [&](std::span<const std::uint8_t> bytes_in) {
+        protocol::ErrorCode code;
+        if (bytes_in.size() > 2 && bytes_in[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) {
+          auto fv = protocol::DecodeFrameView(bytes_in, &code);
+          if (!fv.ok()) return finish(1, "bad FRAME from the server: " + fv.status().message());
+          if (fv->header.stream_id != stream_id) return;
+          const std::uint64_t now_offset = Now();
+          dropped += fv->header.dropped_since_last;
+          if (fv->header.dropped_since_last > 0) decoder.NoteFrameLost();
+          auto kind = decoder.Decode(fv->payload);
+          if (!kind.ok()) {
+            // Updates after a lost frame wait for the keyframe we ask for.
+            t->Send(Encode(protocol::KeyframeRequest{stream_id}));
+            return;
+          }
+          ++frames;
+          bytes += bytes_in.size();
+          last_seq = fv->header.sequence;
+          vertices = decoder.frame().vertex_count();
+          const std::int64_t offset = clock.empty() ? 0 : protocol::BestClockSample(clock).offset_us;
+          const double lat = (static_cast<double>(now_offset) + static_cast<double>(offset) - static_cast<double>(fv->header.capture_us)) / 1000.0;
+          latency_ms.push_back(lat);
+          if (*kind == PayloadKind::kKeyframe) {
+            ++keyframes;
+            if (!a.dump.empty()) {
+              const std::string p = a.dump + "/keyframe-" + std::to_string(fv->header.sequence) + ".drc";
+              (void)WriteFileAtomically(p, std::string_view(reinterpret_cast<const char*>(fv->payload.data()), fv->payload.size()));
+            }
+          }
+          if (!a.dump.empty() && frames == 1) write_ply(fv->header.sequence);
+          if (a.frames > 0 && frames >= a.frames) {
+            if (!a.dump.empty()) write_ply(fv->header.sequence);
+            finish(0, "");
+          }
+          return;
+        }
+        auto m = protocol::DecodeMessage(bytes_in, &code);
+        if (!m.ok()) return finish(1, "bad message from the server: " + m.status().message());
+        if (auto* e = std::get_if<protocol::Error>(&*m)) {
+          if (e->closing || stream_id == 0) return finish(1, "server error: " + e->text);
+          std::fprintf(stderr, "handcast-view: server: %s\n", e->text.c_str());
+        } else if (auto* list = std::get_if<protocol::StreamList>(&*m)) {
+          if (stream_id != 0) return;
+          std::string names;
+          for (const auto& s : list->streams) {
+            names += (names.empty() ? "" : ", ") + s.name;
+            if (s.name == a.stream) {
+              stream_id = s.stream_id;
+              if (a.lod >= static_cast<int>(s.vertex_counts.size()))
+                return finish(1, "stream '" + a.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1));
+            }
+          }
+          if (stream_id == 0) return finish(1, "no stream '" + a.stream + "' on the server (it has: " + names + ")");
+          protocol::Subscribe sub;
+          sub.stream_id = stream_id;
+          sub.lod = static_cast<std::uint8_t>(a.lod);
+          sub.want_stretch = true;
+          sub.want_normals = true;
+          t->Send(Encode(sub));
+        } else if (auto* pong = std::get_if<protocol::Pong>(&*m)) {
+          clock.push_back(protocol::MeasureClock(*pong, Now()));
+          if (clock.size() > 16) clock.erase(clock.begin());
+        }
+      },
+      [&](const std::string& why) { finish(frames > 0 && a.frames == 0 ? 0 : 1, why); });
+
+  protocol::Hello hello;
+  hello.roles = protocol::kRoleViewer;
+  hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+  hello.token = a.token;
+  hello.client_name = "handcast-view";
+  t->Send(Encode(hello));
+
+  // Ping once a second (clock offset, and TCP keep-alive); stop on --seconds.
+  std::function<void()> tick = [&] {
+    ticker.expires_after(std::chrono::milliseconds(250));
+    ticker.async_wait([&](boost::system::error_code ec) {
+      if (ec || done) return;
+      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (a.seconds > 0 && elapsed >= a.seconds) return finish(0, "");
+      if (stream_id == 0 && elapsed > 10.0) return finish(1, "no answer from the server within 10 s");
+      t->Send(Encode(protocol::Ping{Now()}));
+      tick();
+    });
+  };
+  tick();
+  io.run();
+
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  nlohmann::json summary = {
+      {"frames", frames}, {"keyframes", keyframes}, {"dropped", dropped}, {"vertices", vertices},
+      {"bytes_per_frame", frames ? static_cast<double>(bytes) / static_cast<double>(frames) : 0.0},
+      {"seconds", elapsed}, {"fps", elapsed > 0 ? static_cast<double>(frames) / elapsed : 0.0},
+      {"latency_ms", {{"p50", Percentile(latency_ms, 0.5)}, {"p90", Percentile(latency_ms, 0.9)},
+                      {"p99", Percentile(latency_ms, 0.99)}, {"max", latency_ms.empty() ? 0.0 : *std::max_element(latency_ms.begin(), latency_ms.end())}}}};
+  if (!failure.empty()) std::fprintf(stderr, "handcast-view: %s\n", failure.c_str());
+  std::printf("handcast-view: %ld frames (%ld keyframes, %ld dropped), %zu vertices, %.0f bytes/frame, %.1f fps, latency p50 %.2f ms p99 %.2f ms\n",
+              frames, keyframes, dropped, vertices, summary["bytes_per_frame"].get<double>(), summary["fps"].get<double>(),
+              summary["latency_ms"]["p50"].get<double>(), summary["latency_ms"]["p99"].get<double>());
+  if (!a.json.empty()) {
+    const Status st = WriteFileAtomically(a.json, summary.dump(1) + "\n");
+    if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());
+  }
+  if (exit_code == 0 && frames == 0) return 1;
+  return exit_code;
+}
+
+}  // namespace
+}  // namespace handcast
+
+int main(int argc, char** argv) {
+  handcast::Args a;
+  CLI::App app{"handcast-view: subscribe to a handcast stream, decode its frames, report latency"};
+  app.add_option("--url", a.url, "ws://host:port or tcp://host:port")->required();
+  app.add_option("--stream", a.stream, "stream name")->required();
+  app.add_option("--frames", a.frames, "stop after N decoded frames");
+  app.add_option("--seconds", a.seconds, "stop after S seconds");
+  app.add_option("--lod", a.lod, "level of detail (0 = the coarsest)")->check(CLI::Range(0, 7));
+  app.add_option("--dump", a.dump, "write keyframes (.drc) and the first/last frame (.ply) here");
+  app.add_option("--json", a.json, "write a summary JSON");
+  app.add_option("--token", a.token, "token, if the server wants one for viewing");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  if (a.frames <= 0 && a.seconds <= 0) a.seconds = 5.0;
+  return handcast::Run(a);
+}

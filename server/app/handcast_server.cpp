@@ -1,0 +1,105 @@
+// handcast-server: joint-angle streams in, deformed and wrinkled meshes out.
+//
+//   handcast-server [--config FILE] [--port P] [--tcp-port P] [flags]
+//
+// With no config it runs the embedded default: the WebXR right hand replaying the real Leap
+// recording from npm leapjs-plugins (finger-tap) in a loop as stream "hand", and the builtin
+// finger curling as stream "finger", on 127.0.0.1:8080 (TCP 8081). SIGINT/SIGTERM close every
+// client with a close frame and exit 0.
+#include <pthread.h>
+#include <signal.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include "app/server_config.h"
+
+#ifndef HANDCAST_DEFAULT_CONFIGS_DIR
+#define HANDCAST_DEFAULT_CONFIGS_DIR "configs"
+#endif
+
+int main(int argc, char** argv) {
+  using namespace handcast;
+  CLI::App app{"handcast-server: streams deformed, wrinkled hand meshes to viewers (WebSocket, TCP)"};
+  std::string config_path, bind, token, static_root, cache_dir, log_level = "info", role = "all";
+  std::string configs_dir = HANDCAST_DEFAULT_CONFIGS_DIR;
+  int port = -1, tcp_port = -1, threads = 0;
+  app.add_option("--config", config_path, "server config JSON (configs/*.json); default: the embedded demo");
+  app.add_option("--port", port, "HTTP/WebSocket port (0: any free port)")->check(CLI::Range(0, 65535));
+  app.add_option("--tcp-port", tcp_port, "raw TCP port (0: any free port)")->check(CLI::Range(0, 65535));
+  app.add_option("--bind", bind, "address to listen on (default 127.0.0.1)");
+  app.add_option("--token", token, "token publishers and controllers must present (or $HANDCAST_TOKEN)");
+  app.add_option("--static-root", static_root, "folder served at / (the web viewer)");
+  app.add_option("--cache-dir", cache_dir, "heat-weight cache folder");
+  app.add_option("--threads", threads, "stream tick threads (0: one per core)")->check(CLI::Range(0, 256));
+  app.add_option("--configs-dir", configs_dir, "where the embedded default finds rigs and recordings");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--role", role, "all (this build runs everything in one process)")->check(CLI::IsMember({"all"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  spdlog::set_default_logger(spdlog::stderr_color_mt("handcast"));
+  spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  StatusOr<ServerConfig> loaded = config_path.empty() ? StatusOr<ServerConfig>(DefaultServerConfig(configs_dir))
+                                                      : LoadServerConfig(config_path);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "handcast-server: %s\n", loaded.status().ToString().c_str());
+    return 2;
+  }
+  ServerConfig config = std::move(loaded).value();
+  if (port >= 0) config.net.http_port = static_cast<std::uint16_t>(port);
+  if (tcp_port >= 0) config.net.tcp_port = static_cast<std::uint16_t>(tcp_port);
+  if (!bind.empty()) config.net.bind_address = bind;
+  if (const char* env = std::getenv("HANDCAST_TOKEN"); env && token.empty()) token = env;
+  if (!token.empty()) config.hub.token = token;
+  if (!static_root.empty()) config.net.static_root = static_root;
+  if (!cache_dir.empty()) config.cache_dir = cache_dir;
+  if (threads > 0) config.hub.tick_threads = threads;
+
+  // Signals go to this thread only (sigwait below), never to the network or tick threads.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  signal(SIGPIPE, SIG_IGN);
+
+  spdlog::info("preparing {} streams", config.streams.size());
+  auto streams = CreateStreams(config);
+  if (!streams.ok()) {
+    std::fprintf(stderr, "handcast-server: %s\n", streams.status().ToString().c_str());
+    return 2;
+  }
+  Hub hub(config.hub);
+  for (auto& s : *streams) {
+    spdlog::info("stream {} (id {}): rig {}, {} levels of detail, {} Hz, {}", s->name(), s->id(), s->rig().name,
+                 s->settings().lod_levels.size(), s->settings().rate_hz, s->is_live() ? "live" : "replay of " + s->settings().replay_origin);
+    hub.AddStream(std::move(s));
+  }
+  auto server = NetServer::Start(config.net, hub.Hooks());
+  if (!server.ok()) {
+    std::fprintf(stderr, "handcast-server: %s\n", server.status().ToString().c_str());
+    return 2;
+  }
+  hub.Start();
+  const std::string host = config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
+  std::printf("handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n", host.c_str(),
+              (*server)->http_port(), host.c_str(), (*server)->http_port(), host.c_str(), (*server)->tcp_port());
+  std::fflush(stdout);
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM", (*server)->connection_count());
+  hub.Stop();
+  (*server)->Stop();
+  spdlog::info("stopped");
+  return 0;
+}

@@ -1,0 +1,53 @@
+// handcast-server's configuration: a JSON file (configs/*.json) or the embedded default, then
+// command-line flags on top. An invalid file fails at start with the file, the field and what
+// was expected.
+//
+//   {"format": "handcast-server", "version": 1,
+//    "listen": {"address": "127.0.0.1", "port": 8080, "tcp_port": 8081},
+//    "security": {"token": "", "token_env": "HANDCAST_TOKEN", "token_for_viewing": false,
+//                 "allowed_origins": [], "max_connections_per_address": 256},
+//    "static_root": "../clients/web/dist", "cache_dir": "",
+//    "streams": [{"name": "hand", "rig": "rigs/webxr-right.json",
+//                 "source": {"type": "leap", "path": "..."} | {"type": "log", "path": "..."} |
+//                           {"type": "flex-cycle", "seconds": 4} | {"type": "live"},
+//                 "loop": true, "speed": 1.0, "rate_hz": 60, "lods": [0, 1, 2],
+//                 "wrinkles": true, "stretch": true, "keyframe_interval": 120,
+//                 "position_bits": 14, "record": "recordings/live.jsonl" (live streams)}]}
+//
+// Relative paths are relative to the config file's folder (the embedded default: configs/).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "net/net_server.h"
+#include "stream/hub.h"
+#include "stream/stream.h"
+
+namespace handcast {
+
+struct StreamConfig {
+  StreamSettings settings;
+  std::string source_type;  // leap, log, flex-cycle, live
+  std::string source_path;  // leap / log
+  double flex_cycle_s = 4.0;
+};
+
+struct ServerConfig {
+  std::string path;  // "" for the embedded default
+  NetOptions net;
+  HubOptions hub;
+  std::string cache_dir;
+  std::vector<StreamConfig> streams;
+};
+
+// `configs_dir` anchors the embedded default's paths.
+ServerConfig DefaultServerConfig(const std::string& configs_dir);
+StatusOr<ServerConfig> LoadServerConfig(const std::string& path);
+StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);
+
+// Loads each stream's source (Leap conversion, log, generated cycle) and creates the streams.
+StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig& config);
+
+}  // namespace handcast

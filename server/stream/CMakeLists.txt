@@ -1,0 +1,6 @@
+# Streams: the one module that ties geometry (deform, codec) to the network (net, protocol).
+# Stream::Tick is the frame pipeline; Hub speaks the protocol to every connection.
+handcast_module(stream
+  SOURCES sample_source.cpp stream.cpp hub.cpp
+  DEPS handcast_deform handcast_codec handcast_source handcast_net handcast_protocol
+  PRIVATE_DEPS spdlog::spdlog)

@@ -1,0 +1,82 @@
+// The one place that ties the network to the streams: it speaks the protocol to every
+// connection (handshake, subscriptions, publishing, playback control, ping), owns the streams
+// and ticks them on their own threads, and answers the HTTP routes (/healthz, /metrics,
+// /api/streams). The network threads never run the frame pipeline; the tick threads never
+// write to a socket (they hand shared buffers to the connections' queues).
+#pragma once
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "net/connection.h"
+#include "protocol/cpp/message.h"
+#include "stream/stream.h"
+
+namespace handcast {
+
+struct HubOptions {
+  std::string token;              // empty: no token needed
+  bool token_for_viewing = false;
+  int tick_threads = 0;           // 0: one per core
+  double max_samples_per_second = 1000.0;  // per publisher connection (rate limit)
+};
+
+class Hub {
+ public:
+  explicit Hub(HubOptions options);
+  ~Hub();
+
+  void AddStream(std::unique_ptr<Stream> stream);
+  // Starts the tick threads (streams spread over them).
+  void Start();
+  void Stop();
+  // Network hooks for NetServer::Start.
+  NetHooks Hooks();
+
+  std::size_t stream_count() const;
+  std::string StreamsJson() const;
+  std::string MetricsText() const;
+
+ private:
+  struct Client {
+    bool welcomed = false;
+    std::uint8_t roles = 0;
+    std::uint32_t capabilities = 0;
+    std::vector<std::uint32_t> subscriptions;
+    std::vector<std::uint32_t> publishing;
+    double tokens = 0.0;  // rate-limit bucket
+    std::chrono::steady_clock::time_point refill = std::chrono::steady_clock::now();
+  };
+  void OnOpen(const ConnectionPtr& c);
+  void OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes);
+  void OnClose(const ConnectionPtr& c, std::string_view reason);
+  void Send(const ConnectionPtr& c, const protocol::Message& m);
+  void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text, std::uint8_t related = 0,
+                 std::uint32_t stream_id = 0, bool closing = false);
+  Stream* Find(std::uint32_t id, const std::string& name);
+  protocol::StreamList List() const;
+  void Broadcast(const protocol::Message& m);
+  void HandlePublish(const ConnectionPtr& c, Client& client, const protocol::PublishSample& p,
+                     std::unique_lock<std::mutex>& lock);
+  void TickLoop(int thread_index, int thread_count);
+  double NowSeconds() const;
+
+  HubOptions options_;
+  std::vector<std::unique_ptr<Stream>> streams_;  // fixed after Start()
+  mutable std::mutex clients_mu_;
+  std::map<std::uint64_t, Client> clients_;
+  std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
+  std::vector<std::thread> tick_threads_;
+  std::atomic<bool> running_{false};
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  // Counters for /metrics.
+  std::atomic<std::uint64_t> errors_by_code_[16] = {};
+  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0};
+};
+
+}  // namespace handcast

@@ -1,0 +1,308 @@
+#include "stream/stream.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <glm/geometric.hpp>
+#include <spdlog/spdlog.h>
+
+#include "protocol/cpp/codec.h"
+
+namespace handcast {
+namespace {
+
+std::uint64_t ElapsedUs(std::chrono::steady_clock::time_point since) {
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - since).count());
+}
+
+// The quantisation cube of a rig: every vertex within the rig's reach from its root (the
+// largest rest distance from the root joint), grown by 20 % and the wrinkle height. Root
+// motion is relative to the bind placement; a stream whose root travels far uses a bigger box
+// (codec.box in the stream config).
+StatusOr<QuantizationBox> ReachBox(const Rig& rig) {
+  int root = 0;
+  for (int j = 0; j < rig.skeleton.joint_count(); ++j)
+    if (rig.skeleton.parents[static_cast<std::size_t>(j)] < 0) { root = j; break; }
+  const glm::vec3 centre(rig.skeleton.bind_world[static_cast<std::size_t>(root)][3]);
+  float reach = 0.0f;
+  for (const auto& p : rig.mesh.positions_m) reach = std::max(reach, glm::distance(p, centre));
+  return QuantizationBoxForReach(centre, reach * 1.2f + 0.005f);
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamSettings& settings,
+                                                 const std::string& cache_dir) {
+  const std::string where = "stream '" + settings.name + "'";
+  if (settings.lod_levels.empty() || settings.lod_levels.size() > protocol::kMaxLods)
+    return InvalidArgument(where + ": lods: expected 1.." + std::to_string(protocol::kMaxLods) + " levels");
+  if (!(settings.rate_hz >= 1.0 && settings.rate_hz <= 1000.0))
+    return InvalidArgument(where + ": rate_hz: expected 1..1000");
+  std::unique_ptr<Stream> s(new Stream());
+  s->id_ = id;
+  s->settings_ = settings;
+  auto loaded = LoadRig(settings.rig);
+  if (!loaded.ok()) return loaded.status().WithContext(where);
+  s->loaded_ = std::move(loaded).value();
+  auto stages = ReadRigStageConfig(s->loaded_.config);
+  if (!stages.ok()) return stages.status().WithContext(where);
+  s->stages_ = std::move(stages).value();
+  auto weights = ResolveSkinWeights(s->loaded_.rig, s->loaded_.rig.default_weights, s->stages_.heat, cache_dir);
+  if (!weights.ok()) return weights.status().WithContext(where);
+  s->weights_ = std::move(weights).value();
+
+  FrameCodecOptions codec = settings.codec;
+  if (!(codec.box.range_m > 0.0f)) {
+    HANDCAST_ASSIGN_OR_RETURN(codec.box, ReachBox(s->loaded_.rig));
+  }
+  codec.compression = settings.stretch;
+  s->settings_.codec = codec;
+  const bool wrinkles = settings.wrinkles && s->stages_.curves.has_value();
+  for (int level : settings.lod_levels) {
+    Lod lod;
+    lod.level = level;
+    DeformOptions o;
+    o.subdiv_level = level;
+    o.wrinkles = wrinkles;
+    o.stretch_map = settings.stretch;
+    o.wrinkle = s->stages_.wrinkle;
+    o.r_min_override_m = s->stages_.r_min_override_m;
+    auto plan = DeformPlan::Create(s->loaded_.rig, s->weights_, wrinkles ? &*s->stages_.curves : nullptr, o);
+    if (!plan.ok()) return plan.status().WithContext(where + ": lod level " + std::to_string(level));
+    lod.plan = std::move(plan).value();
+    lod.frame = DeformFrame::For(*lod.plan);
+    auto enc = FrameEncoder::Create(codec, lod.plan->output_indices(), lod.plan->output_vertex_count());
+    if (!enc.ok()) return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
+    lod.encoder.emplace(std::move(enc).value());
+    s->lods_.push_back(std::move(lod));
+  }
+  const int joints = s->loaded_.rig.skeleton.joint_count();
+  if (settings.live) {
+    s->live_ = std::make_unique<LiveSource>(joints);
+    if (!settings.record_path.empty()) {
+      std::string path = settings.record_path;
+      std::error_code ec;
+      if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir, ec);
+      for (int i = 1; std::filesystem::exists(path) && i < 1000; ++i) path = settings.record_path + "." + std::to_string(i);
+      SampleLogWriterOptions wo;
+      wo.sync = LogSyncPolicy::kPeriodic;
+      auto writer = SampleLogWriter::Create(path, s->loaded_.rig, settings.rate_hz, wo);
+      if (!writer.ok()) return writer.status().WithContext(where + ": record");
+      s->recorder_ = std::move(writer).value();
+      spdlog::info("{}: recording to {}", where, path);
+    }
+  } else {
+    if (!settings.replay_samples || settings.replay_samples->empty())
+      return InvalidArgument(where + ": a replay stream needs samples");
+    if (settings.replay_samples->front().angles_rad.size() != static_cast<std::size_t>(joints))
+      return InvalidArgument(where + ": the recording's joint count does not match rig " + s->loaded_.rig.name);
+    auto cursor = ReplayCursor::Create(settings.replay_samples);
+    if (!cursor.ok()) return cursor.status().WithContext(where);
+    s->replay_ = std::make_unique<ReplaySource>(std::move(cursor).value(), settings.replay_origin);
+    const double now = 0.0;
+    HANDCAST_RETURN_IF_ERROR(s->replay_->Control(5, settings.replay_loop ? 1.0 : 0.0, now));
+    HANDCAST_RETURN_IF_ERROR(s->replay_->Control(4, settings.replay_speed, now));
+  }
+  return s;
+}
+
+Status Stream::CloseRecording() {
+  if (!recorder_) return Status::Ok();
+  const Status st = recorder_->Close();
+  spdlog::info("stream {}: recording {} closed ({} records)", name(), recorder_->path(), recorder_->records());
+  return st;
+}
+
+std::chrono::nanoseconds Stream::period() const {
+  return std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / settings_.rate_hz));
+}
+
+protocol::StreamInfo Stream::Info() const {
+  protocol::StreamInfo info;
+  info.stream_id = id_;
+  info.name = settings_.name;
+  info.rig = loaded_.rig.name.substr(0, protocol::kMaxNameBytes);
+  info.kind = live_ ? protocol::StreamKind::kLive : protocol::StreamKind::kReplay;
+  info.has_stretch = settings_.stretch;
+  info.publisher_present = publisher_present();
+  for (const auto& lod : lods_) info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
+  if (live_) {
+    info.state = publisher_present() ? protocol::StreamState::kPlaying : protocol::StreamState::kPublisherGone;
+    if (!publisher_present() && live_->received() == 0) info.state = protocol::StreamState::kWaiting;
+  } else {
+    const ReplayState r = replay_->State(0.0);
+    info.state = r.ended ? protocol::StreamState::kEnded : (r.playing ? protocol::StreamState::kPlaying : protocol::StreamState::kPaused);
+  }
+  return info;
+}
+
+std::optional<protocol::PlaybackState> Stream::Playback(double now_s) const {
+  if (!replay_) return std::nullopt;
+  const ReplayState r = replay_->State(now_s);
+  protocol::PlaybackState p;
+  p.stream_id = id_;
+  p.playing = r.playing;
+  p.loop = r.loop;
+  p.speed = r.speed;
+  p.position_s = r.position_s - r.start_s;
+  p.duration_s = r.end_s - r.start_s;
+  return p;
+}
+
+Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
+  if (lod < 0 || lod >= static_cast<int>(lods_.size()))
+    return InvalidArgument("stream '" + name() + "' has levels of detail 0.." + std::to_string(lods_.size() - 1));
+  std::lock_guard lock(subscribers_mu_);
+  for (auto& s : subscribers_)
+    if (s.connection_id == connection->id()) {
+      s.lod = lod;
+      s.needs_keyframe = true;
+      return Status::Ok();
+    }
+  subscribers_.push_back({connection, connection->id(), lod, true});
+  return Status::Ok();
+}
+
+void Stream::Unsubscribe(std::uint64_t connection_id) {
+  std::lock_guard lock(subscribers_mu_);
+  std::erase_if(subscribers_, [&](const Subscriber& s) { return s.connection_id == connection_id; });
+}
+
+void Stream::RequestKeyframe(std::uint64_t connection_id) {
+  std::lock_guard lock(subscribers_mu_);
+  for (auto& s : subscribers_)
+    if (s.connection_id == connection_id) s.needs_keyframe = true;
+}
+
+std::size_t Stream::subscriber_count() const {
+  std::lock_guard lock(subscribers_mu_);
+  return subscribers_.size();
+}
+
+bool Stream::TakePublisherSlot(std::uint64_t connection_id) {
+  std::uint64_t expected = 0;
+  return publisher_.compare_exchange_strong(expected, connection_id) || expected == connection_id;
+}
+
+void Stream::ReleasePublisherSlot(std::uint64_t connection_id) {
+  std::uint64_t expected = connection_id;
+  publisher_.compare_exchange_strong(expected, 0);
+}
+
+SharedBytes Stream::FrameMessage(const protocol::FrameHeader& header, std::span<const std::uint8_t> payload) const {
+  auto bytes = std::make_shared<std::vector<std::uint8_t>>();
+  bytes->reserve(protocol::kFrameHeaderBytes + payload.size());
+  protocol::EncodeFrameHeader(header, payload.size(), *bytes);
+  bytes->insert(bytes->end(), payload.begin(), payload.end());
+  return bytes;
+}
+
+void Stream::Tick(double now_s, std::uint64_t now_us) {
+  counters_.ticks.fetch_add(1, std::memory_order_relaxed);
+  // Who wants what, copied out under the lock (never held while encoding or sending).
+  struct Target {
+    ConnectionPtr connection;
+    int lod;
+    bool needs_keyframe;
+  };
+  std::vector<Target> targets;
+  {
+    std::lock_guard lock(subscribers_mu_);
+    std::erase_if(subscribers_, [](const Subscriber& s) { return s.connection.expired(); });
+    for (auto& s : subscribers_)
+      if (auto c = s.connection.lock()) {
+        targets.push_back({std::move(c), s.lod, s.needs_keyframe});
+        s.needs_keyframe = false;
+      }
+  }
+  // 1. Sample (recorded as rendered, so replaying the recording gives the same meshes).
+  const SourceSample sample = live_ ? live_->Take() : replay_->Take(now_s, now_us);
+  if (recorder_ && sample.fresh) {
+    record_scratch_ = *sample.sample;
+    record_scratch_.t_s = static_cast<double>(sample.capture_us) * 1e-6;
+    const Status st = recorder_->Append(record_scratch_);
+    if (!st.ok()) {
+      spdlog::error("stream {}: recording stopped: {}", name(), st.ToString());
+      recorder_.reset();
+    }
+  }
+  const std::uint64_t sequence = ++sequence_;
+  for (std::size_t l = 0; l < lods_.size(); ++l) {
+    Lod& lod = lods_[l];
+    bool any = false, any_keyframe = false;
+    for (const auto& t : targets)
+      if (t.lod == static_cast<int>(l)) {
+        any = true;
+        any_keyframe = any_keyframe || t.needs_keyframe;
+      }
+    if (!any) continue;
+    // A held pose with nobody new to serve: nothing to send.
+    if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) continue;
+    const auto t0 = std::chrono::steady_clock::now();
+    // 2. Pose → skin → subdivide → wrinkles → normals.
+    const Status st = RunDeform(*lod.plan, *sample.sample, lod.frame);
+    if (!st.ok()) {
+      spdlog::error("stream {}: {}", name(), st.ToString());
+      continue;
+    }
+    counters_.pipeline_us_total.fetch_add(ElapsedUs(t0), std::memory_order_relaxed);
+    // 3. Encode: a keyframe on the interval (to everyone) or for late joiners; else an update.
+    const bool interval_keyframe = lod.ticks_since_keyframe == 0 ||
+                                   lod.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval);
+    protocol::FrameHeader header;
+    header.stream_id = id_;
+    header.sequence = sequence;
+    header.lod = static_cast<std::uint8_t>(l);
+    header.stretch = settings_.stretch;
+    header.capture_us = sample.capture_us;
+    header.receipt_us = sample.receipt_us;
+    SharedBytes keyframe, update;
+    const auto t1 = std::chrono::steady_clock::now();
+    if (interval_keyframe || any_keyframe) {
+      const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+      const Status enc = lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, lod.frame.out_normals, compression, lod.payload);
+      if (!enc.ok()) {
+        spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
+        continue;
+      }
+      header.keyframe = true;
+      header.normals = lod.encoder->options().normals;
+      header.encode_done_us = NowMicros();
+      keyframe = FrameMessage(header, lod.payload);
+      counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
+      counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
+    }
+    if (!interval_keyframe) {
+      bool anyone_current = false;
+      for (const auto& t : targets) anyone_current = anyone_current || (t.lod == static_cast<int>(l) && !t.needs_keyframe);
+      if (anyone_current) {
+        const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+        const Status enc = lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
+        if (!enc.ok()) {
+          spdlog::error("stream {}: update: {}", name(), enc.ToString());
+          continue;
+        }
+        header.keyframe = false;
+        header.normals = false;
+        header.encode_done_us = NowMicros();
+        update = FrameMessage(header, lod.payload);
+        counters_.bytes_encoded.fetch_add(update->size(), std::memory_order_relaxed);
+      }
+    }
+    counters_.encode_us_total.fetch_add(ElapsedUs(t1), std::memory_order_relaxed);
+    counters_.frames_encoded.fetch_add(1, std::memory_order_relaxed);
+    lod.ticks_since_keyframe = interval_keyframe ? 1 : lod.ticks_since_keyframe + 1;
+    // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
+    for (const auto& t : targets) {
+      if (t.lod != static_cast<int>(l)) continue;
+      const SharedBytes& msg = (t.needs_keyframe || interval_keyframe) ? keyframe : update;
+      if (!msg) continue;
+      t.connection->SendFrame({id_, msg == keyframe, msg});
+      counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+    }
+  }
+}
+
+}  // namespace handcast

@@ -1,0 +1,133 @@
+// A stream: one posed rig driven by one source, encoded once per tick and level of detail and
+// shared by every viewer that subscribed to it. Stream::Tick is the frame pipeline, written in
+// one place:
+//
+//   sample (live slot or replay) → RunDeform (pose → skin → subdivide → wrinkles → normals)
+//   → encode (Draco keyframe or per-frame update) → publish (one shared buffer to every viewer)
+//
+// Prepared once: the rig, its weights, one DeformPlan + DeformFrame + FrameEncoder per level of
+// detail. A tick allocates only the shared message buffers it hands to the network.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "codec/frame_encoder.h"
+#include "deform/deform_plan.h"
+#include "deform/rig_setup.h"
+#include "protocol/cpp/message.h"
+#include "net/connection.h"
+#include "source/sample_log.h"
+#include "stream/sample_source.h"
+
+namespace handcast {
+
+struct StreamSettings {
+  std::string name;
+  std::string rig;               // rig spec: configs/rigs/*.json, a .glb, builtin:finger
+  std::vector<int> lod_levels = {0, 1, 2};  // subdivision level of each level of detail
+  bool wrinkles = true;
+  bool stretch = true;           // send the stretch map (compression scalar)
+  double rate_hz = 60.0;
+  int keyframe_interval = 120;   // ticks between keyframes (late joiners get one at once)
+  // Box filled from the rig when range_m == 0. Per-frame updates default to kPositions (float
+  // positions on the keyframe's grid): self-contained, so a viewer decodes them with the keyframe
+  // alone and DRACOLoader gives metres directly. The integer formats (kFromKeyframe: 1.8 B/vertex
+  // at level 2 against 2.9) need the quantisation grid on the wire, which protocol v1 does not
+  // carry yet.
+  FrameCodecOptions codec = [] {
+    FrameCodecOptions o;
+    o.delta_format = DeltaFormat::kPositions;
+    return o;
+  }();
+  // Source: exactly one of live, replay samples.
+  bool live = false;
+  std::shared_ptr<const std::vector<JointSample>> replay_samples;
+  std::string replay_origin;     // file it came from, for the stream list
+  bool replay_loop = true;
+  double replay_speed = 1.0;
+  // Live streams: record every sample the stream renders to this handcast log (append-only,
+  // flushed per record). An existing file is never overwritten: ".1", ".2", ... are tried.
+  std::string record_path;
+};
+
+struct StreamCounters {
+  std::atomic<std::uint64_t> ticks{0}, frames_encoded{0}, keyframes{0}, bytes_encoded{0};
+  std::atomic<std::uint64_t> frames_sent{0}, pipeline_us_total{0}, encode_us_total{0};
+};
+
+class Stream {
+ public:
+  static StatusOr<std::unique_ptr<Stream>> Create(std::uint32_t id, const StreamSettings& settings,
+                                                  const std::string& cache_dir);
+
+  std::uint32_t id() const { return id_; }
+  const std::string& name() const { return settings_.name; }
+  const StreamSettings& settings() const { return settings_; }
+  bool is_live() const { return live_ != nullptr; }
+  const Rig& rig() const { return loaded_.rig; }
+  protocol::StreamInfo Info() const;
+  const StreamCounters& counters() const { return counters_; }
+  std::chrono::nanoseconds period() const;
+
+  // Viewers. Thread-safe.
+  Status Subscribe(const ConnectionPtr& connection, int lod);
+  void Unsubscribe(std::uint64_t connection_id);
+  void RequestKeyframe(std::uint64_t connection_id);
+  std::size_t subscriber_count() const;
+
+  // Publisher and playback. Thread-safe.
+  LiveSource* live() { return live_.get(); }
+  ReplaySource* replay() { return replay_.get(); }
+  std::optional<protocol::PlaybackState> Playback(double now_s) const;
+  bool TakePublisherSlot(std::uint64_t connection_id);  // false: another publisher holds it
+  void ReleasePublisherSlot(std::uint64_t connection_id);
+  bool publisher_present() const { return publisher_.load() != 0; }
+  // The recording's path ("" when not recording); Close flushes and closes it.
+  std::string recording_path() const { return recorder_ ? recorder_->path() : ""; }
+  Status CloseRecording();
+
+  // The frame pipeline for one tick (called by the scheduler's thread for this stream only).
+  void Tick(double now_s, std::uint64_t now_us);
+
+ private:
+  struct Lod {
+    int level = 0;
+    std::unique_ptr<DeformPlan> plan;
+    DeformFrame frame;
+    std::optional<FrameEncoder> encoder;
+    std::vector<std::uint8_t> payload;
+    std::uint64_t ticks_since_keyframe = 0;
+  };
+  struct Subscriber {
+    std::weak_ptr<Connection> connection;
+    std::uint64_t connection_id = 0;
+    int lod = 0;
+    bool needs_keyframe = true;
+  };
+  Stream() = default;
+  SharedBytes FrameMessage(const protocol::FrameHeader& header, std::span<const std::uint8_t> payload) const;
+
+  std::uint32_t id_ = 0;
+  StreamSettings settings_;
+  LoadedRig loaded_;
+  SkinWeights weights_;
+  RigStageConfig stages_;
+  std::vector<Lod> lods_;
+  std::unique_ptr<LiveSource> live_;
+  std::unique_ptr<ReplaySource> replay_;
+  std::uint64_t sequence_ = 0;
+  mutable std::mutex subscribers_mu_;
+  std::vector<Subscriber> subscribers_;
+  std::atomic<std::uint64_t> publisher_{0};
+  std::unique_ptr<SampleLogWriter> recorder_;  // written by the tick thread only
+  JointSample record_scratch_;
+  StreamCounters counters_;
+};
+
+}  // namespace handcast

@@ -1,0 +1,10 @@
+# Integration tests: the real server binary on ephemeral loopback ports, the real clients.
+add_executable(test_integration server_test.cpp)
+target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings)
+target_compile_definitions(test_integration PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
+  HANDCAST_VIEW_BIN="$<TARGET_FILE:handcast-view>"
+  HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>")
+add_dependencies(test_integration handcast-server handcast-view handcast-send)
+gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)

@@ -1,0 +1,300 @@
+// The real handcast-server binary on ephemeral ports, driven by the real clients, as a user runs
+// them: view over WebSocket and TCP, a keyframe dumped and decoded by Google's draco_decoder,
+// live publishing with handcast-send, bad input answered with errors while others keep
+// receiving, and SIGTERM ending the server cleanly.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <utility>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <thread>
+
+#include <boost/asio.hpp>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+const std::string kSource = HANDCAST_SOURCE_DIR;
+
+struct Result {
+  int exit_code = -1;
+  std::string output;
+};
+
+Result Shell(const std::string& cmd) {
+  Result r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string Temp(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+// Starts handcast-server with `args`, waits for its "viewer at" line, and stops it at the end.
+class Server {
+ public:
+  explicit Server(const std::string& args) {
+    out_path_ = Temp("server-" + std::to_string(counter_++) + ".out");
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " + args + " > " + out_path_ + " 2>&1";
+      execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    const std::regex re("viewer at http://127\\.0\\.0\\.1:(\\d+)/.*tcp://127\\.0\\.0\\.1:(\\d+)");
+    while (std::chrono::steady_clock::now() < deadline) {
+      std::ifstream in(out_path_);
+      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+      std::smatch m;
+      if (std::regex_search(text, m, re)) {
+        http_port = m[1];
+        tcp_port = m[2];
+        return;
+      }
+      int status;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        output = text;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  ~Server() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool up() const { return !http_port.empty(); }
+  std::string ws() const { return "ws://127.0.0.1:" + http_port; }
+  std::string tcp() const { return "tcp://127.0.0.1:" + tcp_port; }
+  // SIGTERM; returns the exit status (or -1).
+  int Terminate(std::chrono::seconds within = std::chrono::seconds(10)) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    const auto deadline = std::chrono::steady_clock::now() + within;
+    int status = 0;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+  std::string Output() const {
+    std::ifstream in(out_path_);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+
+  std::string http_port, tcp_port, output;
+
+ private:
+  static inline int counter_ = 0;
+  pid_t pid_ = -1;
+  std::string out_path_;
+};
+
+std::string View(const std::string& args) { return std::string(HANDCAST_VIEW_BIN) + " " + args; }
+
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+bool HandInstalled() {
+  return std::filesystem::exists(kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz");
+}
+
+TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("");
+  ASSERT_TRUE(server.up()) << server.output;
+  const std::string ws_json = Temp("ws.json"), tcp_json = Temp("tcp.json");
+  auto ws = Shell(View("--url " + server.ws() + " --stream hand --lod 1 --frames 90 --json " + ws_json));
+  ASSERT_EQ(ws.exit_code, 0) << ws.output;
+  auto tcp = Shell(View("--url " + server.tcp() + " --stream finger --lod 2 --frames 90 --json " + tcp_json));
+  ASSERT_EQ(tcp.exit_code, 0) << tcp.output;
+  const auto a = ReadJson(ws_json), b = ReadJson(tcp_json);
+  EXPECT_EQ(a["frames"], 90);
+  EXPECT_EQ(a["vertices"], 4630);   // the WebXR hand, welded, one Loop level
+  EXPECT_GE(a["keyframes"], 1);
+  EXPECT_EQ(b["frames"], 90);
+  EXPECT_EQ(b["vertices"], 22274);  // the builtin finger at level 2
+  EXPECT_GT(a["fps"].get<double>(), 40.0);
+  EXPECT_LT(a["latency_ms"]["p50"].get<double>(), 50.0);
+  EXPECT_EQ(server.Terminate(), 0) << server.Output();
+}
+
+TEST(Server, DumpedKeyframeDecodesWithDracoDecoder) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  if (Shell("command -v draco_decoder").exit_code != 0) GTEST_SKIP() << "draco_decoder not installed";
+  Server server("");
+  ASSERT_TRUE(server.up()) << server.output;
+  const std::string dir = Temp("dump");
+  std::filesystem::remove_all(dir);
+  auto v = Shell(View("--url " + server.ws() + " --stream hand --lod 2 --frames 30 --dump " + dir));
+  ASSERT_EQ(v.exit_code, 0) << v.output;
+  std::string drc;
+  int plys = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    if (e.path().extension() == ".drc") drc = e.path().string();
+    if (e.path().extension() == ".ply") ++plys;
+  }
+  ASSERT_FALSE(drc.empty());
+  EXPECT_EQ(plys, 2);  // first and last frame
+  auto d = Shell("draco_decoder -i " + drc + " -o " + dir + "/decoded.ply");
+  ASSERT_EQ(d.exit_code, 0) << d.output;
+  std::ifstream in(dir + "/decoded.ply", std::ios::binary);
+  std::string header;
+  std::getline(in, header, '\0');
+  EXPECT_NE(header.find("element vertex 18514"), std::string::npos) << header.substr(0, 200);
+}
+
+TEST(Server, LivePublishReachesViewers) {
+  const std::string config = Temp("live.json");
+  std::ofstream(config) << R"({"format": "handcast-server", "version": 1,
+    "streams": [{"name": "live", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]}]})";
+  Server server("--config " + config);
+  ASSERT_TRUE(server.up()) << server.output;
+  // A log of the finger curling, 2 s at 60 Hz.
+  const std::string log = Temp("curl.jsonl");
+  {
+    std::ofstream out(log);
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 60})" << "\n";
+    for (int i = 0; i < 120; ++i)
+      out << R"({"t": )" << i / 60.0 << R"(, "angles": {"index-finger-phalanx-intermediate": [)" << (i % 60) * 1.5 << ", 0, 0]}}\n";
+  }
+  std::thread sender([&] {
+    auto r = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  });
+  const std::string json = Temp("live-view.json");
+  auto v = Shell(View("--url " + server.ws() + " --stream live --seconds 1.5 --json " + json));
+  sender.join();
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  const auto s = ReadJson(json);
+  EXPECT_GT(s["frames"].get<int>(), 30) << v.output;
+  EXPECT_EQ(s["vertices"], 1394);
+  // Publishing to a stream the server does not have ends with a clear message.
+  auto bad = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream nope --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.output.find("no stream 'nope'"), std::string::npos) << bad.output;
+}
+
+std::string RawTcp(const std::string& port, const std::vector<std::uint8_t>& bytes) {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket s(io);
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(port))});
+  boost::asio::write(s, boost::asio::buffer(bytes));
+  std::string got;
+  std::array<char, 4096> buf;
+  boost::system::error_code ec;
+  for (;;) {
+    const std::size_t n = s.read_some(boost::asio::buffer(buf), ec);
+    if (ec) break;
+    got.append(buf.data(), n);
+  }
+  return got;
+}
+
+TEST(Server, BadInputGetsAnErrorAndOthersKeepReceiving) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("");
+  ASSERT_TRUE(server.up()) << server.output;
+  const std::string json = Temp("steady.json");
+  std::thread viewer([&] {
+    auto r = Shell(View("--url " + server.ws() + " --stream finger --seconds 3 --json " + json));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  // Not the protocol at all, a message before HELLO, an oversized header, an HTTP request.
+  const std::string junk = RawTcp(server.tcp_port, {'h', 'e', 'l', 'l', 'o', '\n'});
+  EXPECT_NE(junk.find("magic"), std::string::npos);
+  const std::vector<std::uint8_t> ping = {0xC8, 1, 0x04, 0, 8, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8};
+  EXPECT_NE(RawTcp(server.tcp_port, ping).find("HELLO"), std::string::npos);
+  const std::vector<std::uint8_t> huge = {0xC8, 1, 0x40, 0, 0xff, 0xff, 0xff, 0x7f};
+  EXPECT_FALSE(RawTcp(server.tcp_port, huge).empty());
+  auto wrong = Shell(View("--url " + server.ws() + " --stream nope --frames 1"));
+  EXPECT_NE(wrong.exit_code, 0);
+  EXPECT_NE(wrong.output.find("no stream 'nope'"), std::string::npos) << wrong.output;
+  auto unreachable = Shell(View("--url tcp://127.0.0.1:1 --stream hand --frames 1"));
+  EXPECT_NE(unreachable.exit_code, 0);
+  EXPECT_NE(unreachable.output.find("cannot connect"), std::string::npos) << unreachable.output;
+  viewer.join();
+  const auto s = ReadJson(json);
+  EXPECT_GT(s["fps"].get<double>(), 40.0);  // the healthy viewer kept its frame rate
+  EXPECT_EQ(server.Terminate(), 0);
+}
+
+TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
+  const std::string recording = Temp("recorded.jsonl");
+  std::filesystem::remove(recording);
+  const std::string config = Temp("record.json");
+  std::ofstream(config) << R"({"format": "handcast-server", "version": 1,
+    "streams": [{"name": "live", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"},
+                 "lods": [0], "record": ")" << recording << R"("}]})";
+  Server server("--config " + config);
+  ASSERT_TRUE(server.up()) << server.output;
+  const std::string log = Temp("to-record.jsonl");
+  {
+    std::ofstream out(log);
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 30})" << "\n";
+    for (int i = 0; i < 30; ++i)
+      out << R"({"t": )" << i / 30.0 << R"(, "angles": {"index-finger-phalanx-proximal": [)" << i * 2 << ", 0, 0]}}\n";
+  }
+  auto sent = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+  ASSERT_EQ(sent.exit_code, 0) << sent.output;
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(server.Terminate(), 0) << server.Output();
+  // Every sample the stream rendered is in the log, whole; the last one is the last sent.
+  std::ifstream in(recording);
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 20u) << server.Output();  // a header and the samples (a few may coalesce)
+  EXPECT_NE(lines[0].find("handcast-log"), std::string::npos);
+  const auto last = nlohmann::json::parse(lines.back(), nullptr, false);
+  ASSERT_FALSE(last.is_discarded()) << lines.back();
+  EXPECT_NEAR(last["angles"]["index-finger-phalanx-proximal"][0].get<double>(), 58.0, 1e-3);
+  // The recording replays as a stream of its own.
+  const std::string replay = Temp("replay.json");
+  std::ofstream(replay) << R"({"format": "handcast-server", "version": 1,
+    "streams": [{"name": "again", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" << recording << R"("}, "lods": [0]}]})";
+  Server again("--config " + replay);
+  ASSERT_TRUE(again.up()) << again.output;
+  auto v = Shell(View("--url " + again.tcp() + " --stream again --frames 10"));
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+}
+
+TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
+  const std::string config = Temp("bad.json");
+  std::ofstream(config) << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
+  auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --config " + config);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("bad.json: streams[0].source.type: expected"), std::string::npos) << r.output;
+  auto h = Shell(std::string(HANDCAST_SERVER_BIN) + " --help");
+  EXPECT_EQ(h.exit_code, 0);
+  EXPECT_NE(h.output.find("--tcp-port"), std::string::npos);
+}
+
+}  // namespace
