@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds and runs every test: the release build (warnings as errors) with all unit, CLI and
-# integration tests; the unit tests again under ASan+UBSan; then each libFuzzer target for a
-# short run. Needs `scripts/setup.sh --tests` first. Exits non-zero on the first failure.
+# integration tests; the unit tests again under ASan+UBSan; the network and integration tests
+# under ThreadSanitizer; then each libFuzzer target for a short run. Needs `scripts/setup.sh --tests` first. Exits non-zero on the first failure.
 #
 #   scripts/test.sh                 everything
 #   FUZZ_SECONDS=300 scripts/test.sh  longer fuzz runs
@@ -23,6 +23,12 @@ cmake --preset asan >/dev/null
 cmake --build --preset asan -j "$jobs"
 step "ASan+UBSan tests"
 ctest --preset asan -j "$jobs" -L unit | tee build/asan/ctest-summary.txt
+
+step "ThreadSanitizer build (network and integration tests)"
+cmake --preset tsan >/dev/null
+cmake --build --preset tsan -j "$jobs" --target test_net test_integration handcast-server handcast-view handcast-send
+step "ThreadSanitizer tests"
+ctest --preset tsan -j "$jobs" -R 'NetServerTest|OutboundQueue|^Server\.' | tee build/tsan/ctest-summary.txt
 
 if command -v clang++ >/dev/null 2>&1; then
   step "fuzzers (${fuzz_seconds}s each)"
@@ -50,6 +56,6 @@ else
   exit 1
 fi
 count() { grep -oE 'tests failed out of [0-9]+' "$1" | grep -oE '[0-9]+$' | tail -n 1; }
-total=$(( $(count build/release/ctest-summary.txt) + $(count build/asan/ctest-summary.txt) ))
+total=$(( $(count build/release/ctest-summary.txt) + $(count build/asan/ctest-summary.txt) + $(count build/tsan/ctest-summary.txt) ))
 step "all tests passed"
 echo "${total} passed, 0 failed"

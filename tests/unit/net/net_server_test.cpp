@@ -242,9 +242,9 @@ TEST_F(NetServerTest, StalledViewerIsDroppedWhileAHealthyOneKeepsUp) {
   EXPECT_GT(conns[0]->stats().frames_dropped + conns[1]->stats().frames_dropped, 0u);
   reading = false;
   beast::error_code ignored;
-  healthy.shutdown(tcp::socket::shutdown_both, ignored);
-  healthy.close(ignored);
+  healthy.shutdown(tcp::socket::shutdown_both, ignored);  // wakes the reader; close after join
   reader.join();
+  healthy.close(ignored);
 }
 
 TEST_F(NetServerTest, ConnectionsPerAddressAreLimited) {
