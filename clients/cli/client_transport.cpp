@@ -6,6 +6,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "protocol/cpp/codec.h"
 #include "protocol/cpp/framing.h"
 #include "protocol/cpp/message.h"
 
@@ -15,6 +16,17 @@ namespace beast = boost::beast;
 namespace websocket = beast::websocket;
 namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
+
+std::uint64_t ClientNowMicros() {
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch()).count());
+}
+
+std::vector<std::uint8_t> EncodeClientMessage(const protocol::Message& message) {
+  std::vector<std::uint8_t> out;
+  protocol::EncodeMessage(message, out);
+  return out;
+}
 
 StatusOr<ClientUrl> ParseClientUrl(const std::string& url) {
   ClientUrl u;

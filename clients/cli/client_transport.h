@@ -15,6 +15,7 @@
 #include <boost/asio/io_context.hpp>
 
 #include "core/status.h"
+#include "protocol/cpp/message.h"
 
 namespace handcast {
 
@@ -24,6 +25,11 @@ struct ClientUrl {
   std::string port;
 };
 StatusOr<ClientUrl> ParseClientUrl(const std::string& url);
+
+// Microseconds since the Unix epoch, the protocol's clock (PROTOCOL.md §3).
+std::uint64_t ClientNowMicros();
+// One protocol message, encoded.
+std::vector<std::uint8_t> EncodeClientMessage(const protocol::Message& message);
 
 class ClientTransport {
  public:

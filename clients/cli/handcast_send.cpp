@@ -27,16 +27,8 @@
 namespace handcast {
 namespace {
 
-std::uint64_t Now() {
-  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
-                                        std::chrono::system_clock::now().time_since_epoch()).count());
-}
-
-std::vector<std::uint8_t> Encode(const protocol::Message& m) {
-  std::vector<std::uint8_t> out;
-  protocol::EncodeMessage(m, out);
-  return out;
-}
+std::uint64_t Now() { return ClientNowMicros(); }
+std::vector<std::uint8_t> Encode(const protocol::Message& m) { return EncodeClientMessage(m); }
 
 struct Args {
   std::string url, stream, log, leap, token, rig;
