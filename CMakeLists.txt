@@ -22,6 +22,9 @@ set(HANDCAST_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 't
 if(HANDCAST_SANITIZE)
   add_compile_options(-fsanitize=${HANDCAST_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${HANDCAST_SANITIZE})
+  # GCC's sanitizer instrumentation makes -Wmaybe-uninitialized fire inside Boost.Beast's
+  # headers (boost::optional in the HTTP parser); the release build keeps the warning.
+  add_compile_options(-Wno-maybe-uninitialized)
   if(HANDCAST_SANITIZE MATCHES "thread")
     # GCC warns that TSan does not model atomic_thread_fence (Boost.Asio uses it); a warning about
     # the tool, not about our code.
