@@ -92,7 +92,6 @@ class WsClient : public ClientTransport, public std::enable_shared_from_this<WsC
     if (queue_.size() == 1) Write();
   }
   void Close() override {
-    beast::error_code ec;
     if (ws_.is_open()) ws_.async_close(websocket::close_code::normal, [self = shared_from_this()](beast::error_code) {});
   }
   std::size_t pending_writes() const override { return queue_.size(); }
