@@ -202,12 +202,9 @@ SharedBytes Stream::FrameMessage(const protocol::FrameHeader& header, std::span<
 void Stream::Tick(double now_s, std::uint64_t now_us) {
   counters_.ticks.fetch_add(1, std::memory_order_relaxed);
   // Who wants what, copied out under the lock (never held while encoding or sending).
-  struct Target {
-    ConnectionPtr connection;
-    int lod;
-    bool needs_keyframe;
-  };
-  std::vector<Target> targets;
+  // Reused every tick (capacity kept): only the tick thread touches it.
+  std::vector<Target>& targets = targets_;
+  targets.clear();
   {
     std::lock_guard lock(subscribers_mu_);
     std::erase_if(subscribers_, [](const Subscriber& s) { return s.connection.expired(); });
@@ -303,6 +300,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }
+  targets.clear();  // release the connections until the next tick
 }
 
 }  // namespace handcast

@@ -104,6 +104,11 @@ class Stream {
     std::vector<std::uint8_t> payload;
     std::uint64_t ticks_since_keyframe = 0;
   };
+  struct Target {  // a subscriber as one tick sees it
+    ConnectionPtr connection;
+    int lod = 0;
+    bool needs_keyframe = false;
+  };
   struct Subscriber {
     std::weak_ptr<Connection> connection;
     std::uint64_t connection_id = 0;
@@ -124,6 +129,7 @@ class Stream {
   std::uint64_t sequence_ = 0;
   mutable std::mutex subscribers_mu_;
   std::vector<Subscriber> subscribers_;
+  std::vector<Target> targets_;  // Tick's scratch
   std::atomic<std::uint64_t> publisher_{0};
   std::unique_ptr<SampleLogWriter> recorder_;  // written by the tick thread only
   JointSample record_scratch_;
