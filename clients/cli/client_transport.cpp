@@ -64,24 +64,36 @@ Status ConnectSocket(asio::io_context& io, tcp::socket& socket, const ClientUrl&
   return Status::Ok();
 }
 
+Status UpgradeRefused(const ClientUrl& url, const beast::error_code& ec, const websocket::response_type& res) {
+  return IoError("WebSocket upgrade at " + url.host + ":" + url.port + " refused: " + ec.message() +
+                 (res.body().empty() ? "" : " (" + res.body() + ")"));
+}
+
 class WsClient : public ClientTransport, public std::enable_shared_from_this<WsClient> {
  public:
   explicit WsClient(asio::io_context& io) : ws_(io) {}
   Status Open(asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout) {
     HANDCAST_RETURN_IF_ERROR(ConnectSocket(io, ws_.next_layer(), url, timeout));
-    ws_.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
-      req.set(beast::http::field::sec_websocket_protocol, protocol::kWebSocketSubprotocol);
-      req.set(beast::http::field::user_agent, "handcast-cli");
-    }));
-    ws_.read_message_max(protocol::kMaxFrameMessageBytes);
+    PrepareUpgrade();
     beast::error_code ec;
     websocket::response_type res;
     ws_.handshake(res, url.host + ":" + url.port, protocol::kWebSocketPath, ec);
-    if (ec) return IoError("WebSocket upgrade at " + url.host + ":" + url.port + " refused: " + ec.message() +
-                           (res.body().empty() ? "" : " (" + res.body() + ")"));
+    if (ec) return UpgradeRefused(url, ec, res);
     ws_.binary(true);
     return Status::Ok();
   }
+  // After the socket connected: the upgrade, asynchronously.
+  void AsyncUpgrade(const ClientUrl& url, std::function<void(Status)> done) {
+    PrepareUpgrade();
+    auto res = std::make_shared<websocket::response_type>();
+    ws_.async_handshake(*res, url.host + ":" + url.port, protocol::kWebSocketPath,
+                        [self = shared_from_this(), res, url, done = std::move(done)](beast::error_code ec) {
+                          if (ec) return done(UpgradeRefused(url, ec, *res));
+                          self->ws_.binary(true);
+                          done(Status::Ok());
+                        });
+  }
+  tcp::socket& socket() { return ws_.next_layer(); }
   void Start(MessageFn on_message, CloseFn on_close) override {
     on_message_ = std::move(on_message);
     on_close_ = std::move(on_close);
@@ -97,6 +109,13 @@ class WsClient : public ClientTransport, public std::enable_shared_from_this<WsC
   std::size_t pending_writes() const override { return queue_.size(); }
 
  private:
+  void PrepareUpgrade() {
+    ws_.set_option(websocket::stream_base::decorator([](websocket::request_type& req) {
+      req.set(beast::http::field::sec_websocket_protocol, protocol::kWebSocketSubprotocol);
+      req.set(beast::http::field::user_agent, "handcast-cli");
+    }));
+    ws_.read_message_max(protocol::kMaxFrameMessageBytes);
+  }
   void Read() {
     ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
       if (ec) {
@@ -131,6 +150,7 @@ class TcpClient : public ClientTransport, public std::enable_shared_from_this<Tc
   Status Open(asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout) {
     return ConnectSocket(io, socket_, url, timeout);
   }
+  tcp::socket& socket() { return socket_; }
   void Start(MessageFn on_message, CloseFn on_close) override {
     on_message_ = std::move(on_message);
     on_close_ = std::move(on_close);
@@ -183,7 +203,55 @@ class TcpClient : public ClientTransport, public std::enable_shared_from_this<Tc
   CloseFn on_close_;
 };
 
+// Connects `socket` to `url` asynchronously; `done` gets Ok or the error, once.
+void AsyncConnectSocket(asio::io_context& io, tcp::socket& socket, const ClientUrl& url, std::chrono::milliseconds timeout,
+                        std::function<void(Status)> done) {
+  beast::error_code ec;
+  tcp::resolver resolver(io);
+  const auto endpoints = resolver.resolve(url.host, url.port, ec);
+  if (ec) return asio::post(io, [done, url, ec] { done(IoError("cannot resolve " + url.host + ":" + url.port + ": " + ec.message())); });
+  auto timer = std::make_shared<asio::steady_timer>(io, timeout);
+  auto finished = std::make_shared<bool>(false);
+  timer->async_wait([&socket, finished](beast::error_code e) {
+    if (!e && !*finished) {
+      beast::error_code ignored;
+      socket.close(ignored);
+    }
+  });
+  asio::async_connect(socket, endpoints, [&socket, timer, finished, url, done = std::move(done)](beast::error_code e, const tcp::endpoint&) {
+    *finished = true;
+    timer->cancel();
+    if (e) {
+      const std::string why = e == asio::error::operation_aborted || e == asio::error::bad_descriptor ? "timed out" : e.message();
+      return done(IoError("cannot connect to " + url.host + ":" + url.port + ": " + why));
+    }
+    beast::error_code ignored;
+    socket.set_option(tcp::no_delay(true), ignored);
+    done(Status::Ok());
+  });
+}
+
 }  // namespace
+
+void ClientTransport::AsyncConnect(asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout,
+                                   ConnectFn done) {
+  if (url.websocket) {
+    auto c = std::make_shared<WsClient>(io);
+    AsyncConnectSocket(io, c->socket(), url, timeout, [c, url, done = std::move(done)](Status st) mutable {
+      if (!st.ok()) return done(std::move(st));
+      c->AsyncUpgrade(url, [c, done = std::move(done)](Status up) {
+        if (!up.ok()) return done(std::move(up));
+        done(std::shared_ptr<ClientTransport>(c));
+      });
+    });
+    return;
+  }
+  auto c = std::make_shared<TcpClient>(io);
+  AsyncConnectSocket(io, c->socket(), url, timeout, [c, done = std::move(done)](Status st) {
+    if (!st.ok()) return done(std::move(st));
+    done(std::shared_ptr<ClientTransport>(c));
+  });
+}
 
 StatusOr<std::shared_ptr<ClientTransport>> ClientTransport::Connect(asio::io_context& io, const ClientUrl& url,
                                                                     std::chrono::milliseconds timeout) {

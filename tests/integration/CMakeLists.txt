@@ -1,10 +1,12 @@
 # Integration tests: the real server binary on ephemeral loopback ports, the real clients.
-add_executable(test_integration server_test.cpp)
+add_executable(test_integration server_test.cpp load_test.cpp)
 target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings)
+target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_integration PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_LOAD_BIN="$<TARGET_FILE:handcast-load>"
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
   HANDCAST_VIEW_BIN="$<TARGET_FILE:handcast-view>"
   HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>")
-add_dependencies(test_integration handcast-server handcast-view handcast-send)
+add_dependencies(test_integration handcast-server handcast-view handcast-send handcast-load)
 gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)

@@ -1,0 +1,116 @@
+// Test support: run a command and capture its output, and a real handcast-server process on
+// ephemeral ports (it prints "viewer at http://127.0.0.1:<port>/ ... tcp://127.0.0.1:<port>"),
+// killed at the end of the test. Header-only; HANDCAST_SERVER_BIN names the binary.
+#pragma once
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <string>
+#include <thread>
+
+namespace handcast::testing {
+
+struct ShellResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+inline ShellResult Shell(const std::string& cmd) {
+  ShellResult r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// A file name in this test process's own temporary folder.
+inline std::string TempPath(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+inline std::string ReadText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+class ServerProcess {
+ public:
+  explicit ServerProcess(const std::string& args) {
+    out_path_ = TempPath("server-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".out");
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " + args + " > " + out_path_ + " 2>&1";
+      execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    const std::regex re("viewer at http://127\\.0\\.0\\.1:(\\d+)/.*tcp://127\\.0\\.0\\.1:(\\d+)");
+    while (std::chrono::steady_clock::now() < deadline) {
+      const std::string text = ReadText(out_path_);
+      std::smatch m;
+      if (std::regex_search(text, m, re)) {
+        http_port = m[1];
+        tcp_port = m[2];
+        return;
+      }
+      int status;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        output = text;
+        return;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+  ServerProcess(const ServerProcess&) = delete;
+  ServerProcess& operator=(const ServerProcess&) = delete;
+  ~ServerProcess() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  bool up() const { return !http_port.empty(); }
+  pid_t pid() const { return pid_; }
+  std::string ws() const { return "ws://127.0.0.1:" + http_port; }
+  std::string tcp() const { return "tcp://127.0.0.1:" + tcp_port; }
+  // SIGTERM; returns the exit status (or -1).
+  int Terminate(std::chrono::seconds within = std::chrono::seconds(10)) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, SIGTERM);
+    const auto deadline = std::chrono::steady_clock::now() + within;
+    int status = 0;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return -1;
+  }
+  std::string Output() const { return ReadText(out_path_); }
+
+  std::string http_port, tcp_port, output;
+
+ private:
+  static inline int counter_ = 0;
+  pid_t pid_ = -1;
+  std::string out_path_;
+};
+
+}  // namespace handcast::testing
