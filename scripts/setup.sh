@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Installs everything handcast needs on a Debian bookworm machine, as root: the compiler and
 # build tools, the libraries (all Debian packages), and the npm packages (the WebXR hand asset,
-# the Leap recording). Idempotent: a second run installs nothing and takes a second.
+# the Leap recording; gnuplot draws handcast-load's report). Idempotent: a second run installs nothing and takes a second.
 #
 #   scripts/setup.sh            build and run
 #   scripts/setup.sh --tests    also what the test suite drives (clang for the fuzzers,
@@ -14,6 +14,7 @@ packages=(
   libboost-dev libglm-dev libdraco-dev draco libflann-dev liblz4-dev libosd-dev
   nlohmann-json3-dev libeigen3-dev libtinygltf-dev libembree-dev libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  gnuplot-nox
 )
 if [[ "${1:-}" == "--tests" ]]; then
   packages+=(clang libclang-rt-14-dev blender python3-numpy)
