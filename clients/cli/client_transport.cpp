@@ -116,7 +116,9 @@ class WsClient : public ClientTransport, public std::enable_shared_from_this<WsC
     }));
     ws_.read_message_max(protocol::kMaxFrameMessageBytes);
   }
+  void StopReading() override { stop_reading_ = true; }
   void Read() {
+    if (stop_reading_) return;
     ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
       if (ec) {
         std::string why = ec == websocket::error::closed ? "server closed the connection" : ec.message();
@@ -138,6 +140,7 @@ class WsClient : public ClientTransport, public std::enable_shared_from_this<WsC
     });
   }
   websocket::stream<tcp::socket> ws_;
+  bool stop_reading_ = false;
   beast::flat_buffer buffer_;
   std::deque<std::vector<std::uint8_t>> queue_;
   MessageFn on_message_;
@@ -168,7 +171,9 @@ class TcpClient : public ClientTransport, public std::enable_shared_from_this<Tc
   std::size_t pending_writes() const override { return queue_.size(); }
 
  private:
+  void StopReading() override { stop_reading_ = true; }
   void Read() {
+    if (stop_reading_) return;
     socket_.async_read_some(asio::buffer(buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t n) {
       if (ec) {
         if (self->on_close_) self->on_close_(ec == asio::error::eof ? "server closed the connection" : ec.message());
@@ -196,6 +201,7 @@ class TcpClient : public ClientTransport, public std::enable_shared_from_this<Tc
     });
   }
   tcp::socket socket_;
+  bool stop_reading_ = false;
   std::vector<std::uint8_t> buffer_;
   protocol::MessageReader reader_{protocol::kMaxFrameMessageBytes};
   std::deque<std::vector<std::uint8_t>> queue_;

@@ -49,6 +49,8 @@ class ClientTransport {
   virtual void Start(MessageFn on_message, CloseFn on_close) = 0;
   virtual void Send(std::vector<std::uint8_t> message) = 0;  // queued, in order
   virtual void Close() = 0;
+  // Stops reading (the socket stays open and unread: a stalled viewer, for load tests).
+  virtual void StopReading() = 0;
   virtual std::size_t pending_writes() const = 0;
 };
 

@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   app.add_flag("!--no-stop", o.stop_at_crossing, "ramp: go on to --viewers after a step that does not hold");
   app.add_option("--lod", o.lod, "level of detail to subscribe to")->check(CLI::Range(0, 7));
   app.add_option("--decoders", o.decoders, "viewers that also decode every payload with Draco")->check(CLI::Range(0, 100000));
+  app.add_flag("--stall", o.stall, "viewers stop reading after their first frame (measure the server with stalled viewers)");
   app.add_flag("!--no-stretch", o.want_stretch, "do not ask for the stretch attribute");
   app.add_option("--token", o.token, "token, if the server wants one");
   app.add_option("--publish-log", o.publish_log, "publishers' samples: a handcast log or a LeapJS .json.lz");
@@ -103,7 +104,10 @@ int main(int argc, char** argv) {
       if (st.code() != handcast::StatusCode::kUnsupported) code = 1;
     }
   }
-  if (r->frames_received == 0) {
+  if (o.server_pid > 0)
+    std::printf("handcast-load: server RSS %.1f MB at start, peak %.1f MB, %.1f MB at the end\n", r->server_rss_mb_start,
+                r->server_rss_mb_peak, r->server_rss_mb_end);
+  if (r->frames_received == 0 && !o.stall) {
     std::fprintf(stderr, "handcast-load: no frames received\n");
     code = 1;
   }

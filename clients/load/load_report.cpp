@@ -70,6 +70,7 @@ nlohmann::json LoadResultsJson(const LoadResults& r) {
       {"frames_decoded", r.frames_decoded},
       {"decode_failures", r.decode_failures},
       {"vertices", r.vertices},
+      {"server_rss_mb", {{"start", r.server_rss_mb_start}, {"peak", r.server_rss_mb_peak}, {"end", r.server_rss_mb_end}}},
       {"publishers", r.publishers_connected},
       {"samples_sent", r.samples_sent},
       {"cpu_percent", {{"tester", r.cpu_tester_percent}, {"server", r.cpu_server_percent}, {"machine", r.cpu_machine_percent}}},
@@ -197,6 +198,9 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
        << "<tr><td>CPU: tester / server (% of one core) / machine (% of all)</td><td>" << Fixed(r.cpu_tester_percent, 0) << " / "
        << (r.cpu_server_percent >= 0 ? Fixed(r.cpu_server_percent, 0) : std::string("n/a")) << " / "
        << Fixed(r.cpu_machine_percent, 0) << "</td></tr>\n";
+  if (r.options.server_pid > 0)
+    html << "<tr><td>server RSS MB: start / peak / end</td><td>" << Fixed(r.server_rss_mb_start, 1) << " / "
+         << Fixed(r.server_rss_mb_peak, 1) << " / " << Fixed(r.server_rss_mb_end, 1) << "</td></tr>\n";
   if (r.options.ramp > 0)
     html << "<tr><td>capacity (p99 &lt; " << Fixed(r.options.threshold_ms, 1) << " ms, median fps ≥ "
          << Fixed(100.0 * r.options.fps_ratio, 0) << " % of the stream's)</td><td>" << r.capacity

@@ -101,6 +101,14 @@ CpuMark MarkCpu(int server_pid) {
   return m;
 }
 
+// Resident memory of a process in MB (VmRSS of /proc/PID/status); 0 when unreadable.
+double ProcessRssMb(int pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(f, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0.0;
+}
+
 void RaiseFileLimit() {
   rlimit r{};
   if (getrlimit(RLIMIT_NOFILE, &r) == 0 && r.rlim_cur < r.rlim_max) {
@@ -147,6 +155,7 @@ class LoadRun {
       samples_ = std::move(samples).value();
     }
     start_ = Clock::now();
+    if (o_.server_pid > 0) results_.server_rss_mb_start = results_.server_rss_mb_peak = ProcessRssMb(o_.server_pid);
     target_ = o_.ramp > 0 ? std::min(o_.ramp, o_.viewers) : o_.viewers;
     viewers_.reserve(static_cast<std::size_t>(o_.viewers));
     Pump();
@@ -292,6 +301,7 @@ class LoadRun {
     const auto lat = static_cast<std::uint64_t>(std::max<std::int64_t>(0, server_now - static_cast<std::int64_t>(f.header.capture_us)));
     ++v.frames;
     ++v.frames_in_window;
+    if (o_.stall) v.transport->StopReading();
     second_.frames += 1;
     second_.dropped += f.header.dropped_since_last;
     second_.bytes += message_bytes;
@@ -428,6 +438,10 @@ class LoadRun {
         ViewerFailed(*v, "no frames", "subscribed to '" + v->stream + "' but no FRAME within 10 s (a live stream without a publisher?)");
     }
     if (stopping_) return;
+    if (o_.server_pid > 0) {
+      results_.server_rss_mb_end = ProcessRssMb(o_.server_pid);
+      results_.server_rss_mb_peak = std::max(results_.server_rss_mb_peak, results_.server_rss_mb_end);
+    }
     // Ping from the decoding viewers (the clock offset, if the server is on another host).
     for (auto& v : viewers_)
       if (v->decode && v->state == ViewerState::kSubscribed) v->transport->Send(EncodeClientMessage(protocol::Ping{ClientNowMicros()}));

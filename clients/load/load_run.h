@@ -33,6 +33,7 @@ struct LoadOptions {
   std::string publish_log;           // handcast log or LeapJS .json.lz (see handcast-send)
   std::string publish_rig;           // rig to convert a Leap recording for
   int server_pid = 0;                // > 0: report that process's CPU too
+  bool stall = false;                // viewers stop reading after their first frame (stalled viewers)
   int connects_per_tick = 64;        // connections opened per 10 ms while ramping up
   bool progress = true;              // the progress line on stderr
 };
@@ -76,6 +77,7 @@ struct LoadResults {
   double fps_min = 0, fps_median = 0, fps_max = 0;
   double bytes_per_second = 0;
   double cpu_tester_percent = 0, cpu_server_percent = -1, cpu_machine_percent = 0;  // of one core; machine: of all
+  double server_rss_mb_start = 0, server_rss_mb_peak = 0, server_rss_mb_end = 0;  // with server_pid
   int publishers_connected = 0;
   std::uint64_t samples_sent = 0;
   std::vector<LoadSecond> seconds;
