@@ -1,0 +1,471 @@
+// The handcast browser viewer: the stream list, the selected hand (three.js, smooth normals,
+// orbit camera, stretch map), level of detail, wrinkles on/off where the server offers both, the
+// replay timeline (PLAYBACK_CONTROL / PLAYBACK_STATE), an overlay of live figures, and
+// reconnection after a server restart. Its figures are on window.handcast for tests.
+//
+// Data flow: connection.js (session) → onFrame (one subscription; at most one decode in flight,
+// the newest frame waiting) → frame-decode.js (DRACOLoader) → hand-mesh.js → the render loop,
+// which measures latency when the frame is drawn.
+import {
+  AmbientLight, Color, DirectionalLight, HemisphereLight, PerspectiveCamera, Scene, Vector3,
+  WebGLRenderer,
+} from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
+import { FRAME_HEADER_BYTES, MessageType, Role, errorCodeName, nowUs } from '../../../protocol/js/handcast-protocol.mjs';
+import { Connection, defaultUrl } from './connection.js';
+import { decodeDelta, decodeKeyframe } from './frame-decode.js';
+import { HandMesh } from './hand-mesh.js';
+import { setUpXrPublishing } from './xr-publish.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const NO_WRINKLES_SUFFIX = '-nowrinkles';
+const MAX_ERRORS_KEPT = 100;
+
+// --- the figures tests read -----------------------------------------------------------------
+const hc = {
+  connection: 'idle',       // idle, connecting, open, closed, refused
+  connectionDetail: '',
+  reconnects: 0,
+  sessions: 0,              // WELCOMEs received
+  roles: 0,                 // granted in WELCOME
+  streams: [],              // stream records (PROTOCOL.md section 5), as the codec gives them
+  selected: null,           // name of the selected stream
+  subscribed: null,         // {stream_id, name, lod, stretch} while subscribed
+  framesReceived: 0,
+  framesDecoded: 0,
+  keyframesDecoded: 0,
+  framesDisplayed: 0,
+  decodeErrors: 0,
+  droppedByServer: 0,       // sum of FRAME.dropped_since_last
+  droppedByViewer: 0,       // frames replaced by a newer one before they were decoded
+  lastLatencyMs: null,      // sample capture → drawn, server clock via the ping offset
+  clockOffsetMs: 0,
+  rttMs: null,
+  fps: 0,
+  bytesPerFrame: 0,
+  vertexCount: 0,
+  lod: Number(params.get('lod') ?? 1),
+  stretch: params.get('stretch') !== '0',
+  playback: null,           // the last PLAYBACK_STATE of the selected stream
+  errors: [],               // {at, source: 'server'|'client', code, codeName, related_type, stream_id, text}
+  webgl: false,
+  drawingBuffer: null,
+  streamEvent: null,        // the last thing that happened to the selected stream (removed, ended, …)
+};
+window.handcast = hc;
+
+function recordError(e) {
+  hc.errors.push({ at: Date.now(), ...e });
+  if (hc.errors.length > MAX_ERRORS_KEPT) hc.errors.splice(0, hc.errors.length - MAX_ERRORS_KEPT);
+  console.warn(`handcast ${e.source} error ${e.codeName}: ${e.text}`);
+}
+
+// --- scene ------------------------------------------------------------------------------------
+const canvas = $('view');
+const renderer = new WebGLRenderer({ canvas, antialias: true });
+renderer.setPixelRatio(window.devicePixelRatio);
+hc.webgl = renderer.getContext() !== null;
+const scene = new Scene();
+scene.background = new Color(0x3c3f44);
+const camera = new PerspectiveCamera(35, 1, 0.005, 20);
+camera.position.set(0, 0.1, 0.5);
+const controls = new OrbitControls(camera, canvas);
+controls.enableDamping = true;
+scene.add(new HemisphereLight(0xffffff, 0x404048, 1.6));
+scene.add(new AmbientLight(0xffffff, 0.25));
+const key = new DirectionalLight(0xffffff, 2.2);
+key.position.set(0.6, 1.0, 0.8);
+const rim = new DirectionalLight(0xbfd4ff, 0.9);
+rim.position.set(-0.8, 0.3, -0.6);
+scene.add(key, rim);
+const hand = new HandMesh();
+hand.setShowStretch(hc.stretch);
+scene.add(hand.mesh);
+let fitCamera = true;
+
+function resize() {
+  const w = canvas.clientWidth, h = canvas.clientHeight;
+  if (canvas.width !== Math.floor(w * renderer.getPixelRatio()) || canvas.height !== Math.floor(h * renderer.getPixelRatio())) {
+    renderer.setSize(w, h, false);
+    camera.aspect = w / Math.max(1, h);
+    camera.updateProjectionMatrix();
+  }
+}
+
+function frameTheHand() {
+  const s = hand.geometry.boundingSphere;
+  if (!s || !(s.radius > 0)) return;
+  const distance = s.radius / Math.sin((camera.fov * Math.PI) / 360) * 1.15;
+  const dir = new Vector3(0.25, 0.2, 1).normalize();
+  controls.target.copy(s.center);
+  camera.position.copy(s.center).addScaledVector(dir, distance);
+  camera.near = distance / 100;
+  camera.far = distance * 10;
+  camera.updateProjectionMatrix();
+  controls.update();
+}
+
+// --- frames -----------------------------------------------------------------------------------
+// One DRACOLoader for the page's life; one worker keeps the decodes in arrival order.
+const loader = new DRACOLoader();
+loader.setDecoderPath('draco/');
+loader.setWorkerLimit(1);
+loader.preload();
+
+let sub = null;             // {generation, stream_id, name, lod, stretch, keyframe, awaitingKeyframe}
+let generation = 0;
+const pending = { keyframe: null, delta: null };
+let decoding = false;
+let toDisplay = null;       // capture_us of the newest frame applied but not drawn yet
+const second = { frames: 0, bytes: 0, received: 0, start: performance.now() };
+
+function onFrame(m) {
+  hc.framesReceived++;
+  if (!sub || m.stream_id !== sub.stream_id || m.lod !== sub.lod) return;  // after UNSUBSCRIBE or a lod change
+  hc.droppedByServer += m.dropped_since_last;
+  second.bytes += FRAME_HEADER_BYTES + m.payload.length;
+  second.received++;
+  if (m.keyframe) {
+    if (pending.keyframe) hc.droppedByViewer++;
+    if (pending.delta) hc.droppedByViewer++;
+    pending.keyframe = m;
+    pending.delta = null;
+  } else {
+    if (sub.awaitingKeyframe && !pending.keyframe && !decoding) return;  // nothing to apply it to
+    if (pending.delta) hc.droppedByViewer++;
+    pending.delta = m;
+  }
+  pump();
+}
+
+function pump() {
+  if (decoding || !sub) return;
+  const m = pending.keyframe ?? pending.delta;
+  if (!m) return;
+  if (m === pending.keyframe) pending.keyframe = null; else pending.delta = null;
+  const s = sub, gen = s.generation;
+  if (!m.keyframe && !s.keyframe) return pump();
+  decoding = true;
+  const work = m.keyframe ? decodeKeyframe(loader, m.payload) : decodeDelta(loader, m.payload, s.keyframe);
+  work.then((result) => {
+    if (!sub || sub.generation !== gen) return;
+    if (m.keyframe) {
+      s.keyframe = { vertexCount: result.vertexCount };
+      s.awaitingKeyframe = false;
+      hand.applyKeyframe(result);
+      hc.keyframesDecoded++;
+      hc.vertexCount = result.vertexCount;
+      if (fitCamera) { frameTheHand(); fitCamera = false; }
+    } else {
+      hand.applyDelta(result);
+    }
+    hc.framesDecoded++;
+    toDisplay = m.capture_us;
+  }).catch((e) => {
+    hc.decodeErrors++;
+    recordError({ source: 'client', code: 0, codeName: 'decode', related_type: MessageType.FRAME, stream_id: m.stream_id, text: String(e.message ?? e) });
+    if (sub && sub.generation === gen) {
+      s.keyframe = null;
+      s.awaitingKeyframe = true;
+      conn.send({ type: 'KEYFRAME_REQUEST', stream_id: s.stream_id });
+    }
+  }).finally(() => {
+    decoding = false;
+    pump();
+  });
+}
+
+// --- streams and subscription -----------------------------------------------------------------
+const streamsById = new Map();
+
+function streamByName(name) {
+  for (const s of streamsById.values()) if (s.name === name) return s;
+  return null;
+}
+
+function wrinklesCounterpart(s) {
+  if (!s) return null;
+  if (s.name.endsWith(NO_WRINKLES_SUFFIX)) return { other: streamByName(s.name.slice(0, -NO_WRINKLES_SUFFIX.length)), wrinkles: false };
+  return { other: streamByName(s.name + NO_WRINKLES_SUFFIX), wrinkles: true };
+}
+
+function subscribe() {
+  const s = streamByName(hc.selected);
+  if (!s || !conn.open) return;
+  const lod = Math.max(0, Math.min(s.vertex_counts.length - 1, hc.lod));
+  if (sub && sub.stream_id !== s.stream_id && streamsById.has(sub.stream_id))
+    conn.send({ type: 'UNSUBSCRIBE', stream_id: sub.stream_id });
+  const stretch = hc.stretch && s.has_stretch;
+  if (!sub || sub.stream_id !== s.stream_id) { hc.playback = null; fitCamera = true; }
+  sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, stretch, keyframe: null, awaitingKeyframe: true };
+  pending.keyframe = pending.delta = null;
+  hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, stretch };
+  hc.streamEvent = null;
+  conn.send({ type: 'SUBSCRIBE', stream_id: s.stream_id, stream_name: '', lod, want_stretch: stretch, want_normals: true });
+  renderStreams();
+}
+
+function select(name) {
+  hc.selected = name;
+  const url = new URL(location.href);
+  url.searchParams.set('stream', name);
+  history.replaceState(null, '', url);
+  subscribe();
+}
+
+function setStreams(list) {
+  streamsById.clear();
+  for (const s of list) streamsById.set(s.stream_id, s);
+  if (!hc.selected || !streamByName(hc.selected)) {
+    const preferred = params.get('stream');
+    const pick = streamByName(preferred) ?? streamByName('hand') ?? list[0];
+    if (pick && (!hc.selected || preferred === pick.name || !sub)) hc.selected = pick.name;
+  }
+  sub = null;  // a STREAM_LIST starts (or restarts) the session's view: subscribe afresh
+  subscribe();
+  renderStreams();
+}
+
+function advertise(s) {
+  streamsById.set(s.stream_id, s);
+  if (s.name === hc.selected && (!sub || sub.stream_id !== s.stream_id)) subscribe();
+  if (sub && s.stream_id === sub.stream_id) noteStreamState(s);
+  renderStreams();
+}
+
+function removed(id) {
+  const s = streamsById.get(id);
+  streamsById.delete(id);
+  if (sub && sub.stream_id === id) {
+    hc.streamEvent = `stream "${s?.name ?? id}" was removed by the server`;
+    sub = null;
+    hc.subscribed = null;
+    hc.playback = null;
+  }
+  renderStreams();
+}
+
+function noteStreamState(s) {
+  if (s.state === 'ended') hc.streamEvent = `replay "${s.name}" ended`;
+  else if (s.state === 'publisher_gone') hc.streamEvent = `the publisher of "${s.name}" left: holding its last pose`;
+  else if (s.state === 'waiting') hc.streamEvent = `"${s.name}" is waiting for a publisher`;
+  else hc.streamEvent = null;
+}
+
+const STATE_TEXT = { playing: 'playing', paused: 'paused', publisher_gone: 'publisher gone', ended: 'ended', waiting: 'waiting for publisher' };
+
+function renderStreams() {
+  hc.streams = [...streamsById.values()];
+  const ul = $('streams');
+  ul.replaceChildren();
+  if (streamsById.size === 0) {
+    const li = document.createElement('li');
+    li.className = 'muted';
+    li.textContent = conn.open ? 'no streams on this server' : 'not connected';
+    ul.append(li);
+  }
+  for (const s of streamsById.values()) {
+    const li = document.createElement('li');
+    li.className = 'stream' + (s.name === hc.selected ? ' selected' : '');
+    li.dataset.name = s.name;
+    const who = s.kind === 'live' ? (s.publisher_present ? 'publisher connected' : 'no publisher') : 'from a recording';
+    li.innerHTML = '<span class="name"></span><span class="badge"></span><div class="detail"></div>';
+    li.querySelector('.name').textContent = s.name;
+    const badge = li.querySelector('.badge');
+    badge.textContent = s.kind;
+    badge.classList.add(s.kind);
+    li.querySelector('.detail').textContent =
+      `${STATE_TEXT[s.state]} · ${who}${s.recording ? ' · ● rec' : ''} · ${s.rig || 'rig?'} · ${s.vertex_counts.join('/')} vertices`;
+    li.addEventListener('click', () => select(s.name));
+    ul.append(li);
+  }
+  const s = streamByName(hc.selected);
+  const lodSel = $('lod');
+  lodSel.replaceChildren();
+  lodSel.disabled = !s;
+  if (s) {
+    s.vertex_counts.forEach((n, i) => {
+      const o = document.createElement('option');
+      o.value = String(i);
+      o.textContent = `${i} · ${n.toLocaleString('en')} vertices`;
+      lodSel.append(o);
+    });
+    lodSel.value = String(sub?.lod ?? Math.min(hc.lod, s.vertex_counts.length - 1));
+  }
+  $('stretch').disabled = !!s && !s.has_stretch;
+  const pair = wrinklesCounterpart(s);
+  const wr = $('wrinkles');
+  wr.disabled = !pair?.other;
+  wr.checked = pair ? pair.wrinkles : true;
+  $('wrinkles-note').textContent = !s ? '' : pair?.other
+    ? `switches between "${s.name}" and "${pair.other.name}"`
+    : `this server offers no stream of "${s.name}" without wrinkles (a pair is named NAME and NAME${NO_WRINKLES_SUFFIX})`;
+  $('timeline').hidden = !s || s.kind !== 'replay';
+  publishing.update(s);
+}
+
+// --- replay control ---------------------------------------------------------------------------
+let playbackAt = 0;  // performance.now() when hc.playback arrived
+let dragging = false;
+let lastSeekSent = 0;
+
+function control(action, value = 0) {
+  if (!sub) return false;
+  const note = $('control-note');
+  if (!(hc.roles & Role.controller)) {
+    note.className = 'small';
+    note.textContent = 'this session has no controller role (token?); the server will refuse';
+  }
+  return conn.send({ type: 'PLAYBACK_CONTROL', stream_id: sub.stream_id, action, value });
+}
+hc.control = control;
+
+function onPlaybackState(m) {
+  if (!sub || m.stream_id !== sub.stream_id) return;
+  hc.playback = { playing: m.playing, loop: m.loop, speed: m.speed, position_s: m.position_s, duration_s: m.duration_s, at: Date.now() };
+  playbackAt = performance.now();
+  $('play').textContent = m.playing ? '❚❚' : '▶';
+  $('loop').checked = m.loop;
+  const speed = $('speed');
+  if ([...speed.options].some((o) => Number(o.value) === m.speed)) speed.value = String(m.speed);
+  $('seek').max = String(m.duration_s);
+  updateTimeline();
+}
+
+function playbackPosition() {
+  const p = hc.playback;
+  if (!p) return 0;
+  if (!p.playing) return p.position_s;
+  let t = p.position_s + ((performance.now() - playbackAt) / 1000) * p.speed;
+  if (p.duration_s > 0) t = p.loop ? t % p.duration_s : Math.min(t, p.duration_s);
+  return t;
+}
+
+function updateTimeline() {
+  if (!hc.playback) { $('time').textContent = '— / — s'; return; }
+  const t = playbackPosition();
+  if (!dragging) $('seek').value = String(t);
+  $('time').textContent = `${(dragging ? Number($('seek').value) : t).toFixed(1)} / ${hc.playback.duration_s.toFixed(1)} s`;
+}
+
+$('play').addEventListener('click', () => control(hc.playback?.playing ? 'pause' : 'play'));
+$('speed').addEventListener('change', (e) => control('speed', Number(e.target.value)));
+$('loop').addEventListener('change', (e) => control('loop', e.target.checked ? 1 : 0));
+const seek = $('seek');
+seek.addEventListener('pointerdown', () => { dragging = true; });
+seek.addEventListener('input', () => {
+  dragging = true;
+  const now = performance.now();
+  if (now - lastSeekSent > 100) { lastSeekSent = now; control('seek', Number(seek.value)); }
+});
+seek.addEventListener('change', () => { dragging = false; control('seek', Number(seek.value)); });
+
+// --- options --------------------------------------------------------------------------------
+$('lod').addEventListener('change', (e) => { hc.lod = Number(e.target.value); subscribe(); });
+$('stretch').checked = hc.stretch;
+$('stretch').addEventListener('change', (e) => {
+  hc.stretch = e.target.checked;
+  hand.setShowStretch(hc.stretch);
+  subscribe();  // asks for the stretch attribute, or stops it (fewer bytes)
+});
+$('wrinkles').addEventListener('change', () => {
+  const pair = wrinklesCounterpart(streamByName(hc.selected));
+  if (pair?.other) select(pair.other.name);
+});
+const tokenInput = $('token');
+tokenInput.value = params.get('token') ?? sessionStorage.getItem('handcast-token') ?? '';
+tokenInput.addEventListener('change', () => {
+  sessionStorage.setItem('handcast-token', tokenInput.value);
+  conn.setToken(tokenInput.value);
+});
+hc.select = select;
+hc.setLod = (lod) => { hc.lod = lod; subscribe(); };
+
+// --- the session ------------------------------------------------------------------------------
+const conn = new Connection({
+  url: params.get('ws') ?? defaultUrl(location),
+  token: tokenInput.value,
+  handlers: {
+    onState(state, detail) {
+      hc.connection = state;
+      hc.connectionDetail = detail;
+      hc.reconnects = conn.reconnects;
+      if (state !== 'open') { sub = null; hc.subscribed = null; }
+      renderStreams();
+    },
+    onWelcome(w) {
+      hc.sessions++;
+      hc.roles = w.roles;
+      $('control-note').textContent = (w.roles & Role.controller) ? '' : 'no controller role: playback control needs the token';
+    },
+    onError(e) { recordError(e); },
+    onMessage(m) {
+      switch (m.type) {
+        case 'FRAME': return onFrame(m);
+        case 'STREAM_LIST': return setStreams(m.streams);
+        case 'STREAM_ADVERTISE': return advertise(m.stream);
+        case 'STREAM_REMOVED': return removed(m.stream_id);
+        case 'PLAYBACK_STATE': return onPlaybackState(m);
+        case 'ERROR': {
+          const e = { source: 'server', code: m.code, codeName: errorCodeName(m.code), related_type: m.related_type, stream_id: m.stream_id, text: m.text };
+          recordError(e);
+          if (m.related_type === MessageType.PLAYBACK_CONTROL) {
+            const note = $('control-note');
+            note.className = 'small';
+            note.textContent = `refused (${e.codeName}): ${m.text}`;
+          }
+          return undefined;
+        }
+        default: return undefined;
+      }
+    },
+  },
+});
+const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName });
+
+// --- overlay and render loop ------------------------------------------------------------------
+function updateOverlay(now) {
+  const dt = (now - second.start) / 1000;
+  if (dt >= 1) {
+    hc.fps = second.frames / dt;
+    hc.bytesPerFrame = second.received ? second.bytes / second.received : 0;
+    second.frames = second.bytes = second.received = 0;
+    second.start = now;
+    hc.clockOffsetMs = conn.offsetUs / 1000;
+    hc.rttMs = conn.rttUs === null ? null : conn.rttUs / 1000;
+    const c = hc.connection === 'open' ? `open${hc.reconnects ? ` (${hc.reconnects} reconnects)` : ''}` : hc.connection;
+    $('o-connection').textContent = c;
+    $('o-stream').textContent = sub ? `${sub.name} · lod ${sub.lod}` : '—';
+    $('o-fps').textContent = hc.fps.toFixed(1);
+    $('o-latency').textContent = hc.lastLatencyMs === null ? '—'
+      : `${hc.lastLatencyMs.toFixed(1)} ms (clock offset ${hc.clockOffsetMs.toFixed(1)} ms${hc.rttMs === null ? '' : `, rtt ${hc.rttMs.toFixed(1)}`})`;
+    $('o-bytes').textContent = hc.bytesPerFrame ? `${Math.round(hc.bytesPerFrame).toLocaleString('en')} B` : '—';
+    $('o-dropped').textContent = `${hc.droppedByServer} by server · ${hc.droppedByViewer} here`;
+    $('o-vertices').textContent = hc.vertexCount ? hc.vertexCount.toLocaleString('en') : '—';
+    const banner = $('banner');
+    const problem = hc.connection !== 'open' ? `disconnected: ${hc.connectionDetail}` : hc.streamEvent;
+    banner.hidden = !problem;
+    banner.className = hc.connection !== 'open' ? 'bad' : '';
+    banner.textContent = problem ?? '';
+  }
+  if (sub && streamByName(hc.selected)?.kind === 'replay') updateTimeline();
+}
+
+renderer.setAnimationLoop((time, xrFrame) => {
+  resize();
+  controls.update();
+  publishing.onXrFrame(xrFrame);
+  renderer.render(scene, camera);
+  if (toDisplay !== null) {
+    hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
+    hc.framesDisplayed++;
+    second.frames++;
+    toDisplay = null;
+  }
+  updateOverlay(performance.now());
+});
+window.addEventListener('resize', resize);
+hc.selected = params.get('stream');
+conn.start();

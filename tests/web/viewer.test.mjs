@@ -1,0 +1,301 @@
+// The browser viewer in a real browser: Debian's chromium, headless with software WebGL
+// (SwiftShader), driven by npm playwright-core, against the real handcast-server binary on free
+// ports with tests/web/viewer-config.json (the replay stream "hand", its pair without wrinkles,
+// and a live stream) and a token for control.
+//
+//   node tests/web/viewer.test.mjs [--server build/server/app/handcast-server] [--artifacts DIR]
+//
+// Checks, in order: frames decode and the vertex count matches /api/streams; the screenshot of
+// the hand is not blank; level-of-detail and wrinkles switching; pause, seek by dragging the
+// timeline and play, each followed by the server's PLAYBACK_STATE; control without the token is
+// refused and shown; a live publisher that leaves is shown; the server is killed and restarted
+// on the same ports and the page reconnects, resubscribes and decodes again.
+// Screenshots go to the artefacts folder (default build/test-artifacts/web). Exit status 0 pass,
+// 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing).
+import { spawn } from 'node:child_process';
+import { existsSync, mkdirSync } from 'node:fs';
+import { createServer, connect } from 'node:net';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+
+const root = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
+const args = process.argv.slice(2);
+const arg = (name, fallback) => { const i = args.indexOf(name); return i >= 0 ? args[i + 1] : fallback; };
+const serverBin = resolve(arg('--server', join(root, 'build/server/app/handcast-server')));
+const artifacts = resolve(arg('--artifacts', join(root, 'build/test-artifacts/web')));
+const chromiumBin = process.env.HANDCAST_CHROMIUM ?? '/usr/bin/chromium';
+const config = join(root, 'tests/web/viewer-config.json');
+const TOKEN = 'viewer-test-token';
+const SKIP = 77;
+
+function skip(why) {
+  console.log(`skipped: ${why}`);
+  process.exit(SKIP);
+}
+if (!existsSync(chromiumBin)) skip(`${chromiumBin} not found (scripts/setup.sh --tests installs Debian's chromium)`);
+if (!existsSync(join(root, 'clients/web/dist/index.html'))) skip('the viewer is not built (npm run build:web; scripts/setup.sh runs it)');
+if (!existsSync(serverBin)) skip(`${serverBin} not found (build handcast-server first)`);
+const playwrightPath = join(root, 'node_modules/playwright-core/index.mjs');
+if (!existsSync(playwrightPath)) skip('npm playwright-core not installed (npm ci)');
+const { chromium } = await import(pathToFileURL(playwrightPath).href);
+const protocol = await import(pathToFileURL(join(root, 'protocol/js/handcast-protocol.mjs')).href);
+
+const started = Date.now();
+let passed = 0;
+let failed = 0;
+const elapsed = () => `${((Date.now() - started) / 1000).toFixed(1)} s`;
+function check(ok, what, detail = '') {
+  if (ok) { passed++; console.log(`ok   ${what}${detail ? ` (${detail})` : ''}`); }
+  else { failed++; console.log(`FAIL ${what}${detail ? `: ${detail}` : ''}`); }
+  return ok;
+}
+
+async function freePort() {
+  return new Promise((res, rej) => {
+    const s = createServer();
+    s.once('error', rej);
+    s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => res(port)); });
+  });
+}
+
+const httpPort = await freePort();
+const tcpPort = await freePort();
+const base = `http://127.0.0.1:${httpPort}`;
+let server = null;
+let serverLog = '';
+
+async function startServer() {
+  server = spawn(serverBin, ['--config', config, '--port', String(httpPort), '--tcp-port', String(tcpPort), '--token', TOKEN],
+    { stdio: ['ignore', 'pipe', 'pipe'] });
+  const keep = (d) => { serverLog = (serverLog + d).slice(-20000); };
+  server.stdout.on('data', keep);
+  server.stderr.on('data', keep);
+  const deadline = Date.now() + 30000;
+  while (Date.now() < deadline) {
+    if (server.exitCode !== null) throw new Error(`handcast-server exited with ${server.exitCode}:\n${serverLog}`);
+    try {
+      const r = await fetch(`${base}/healthz`);
+      if (r.ok) return;
+    } catch { /* not listening yet */ }
+    await sleep(100);
+  }
+  throw new Error(`handcast-server did not answer /healthz within 30 s:\n${serverLog}`);
+}
+
+async function stopServer() {
+  if (!server || server.exitCode !== null) return;
+  const exited = new Promise((res) => server.once('exit', res));
+  server.kill('SIGTERM');
+  const t = setTimeout(() => server.kill('SIGKILL'), 10000);
+  await exited;
+  clearTimeout(t);
+}
+
+const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
+const hc = (page) => page.evaluate(() => {
+  const h = window.handcast;
+  return JSON.parse(JSON.stringify({ ...h, select: undefined, control: undefined, setLod: undefined }));
+});
+async function waitFor(page, what, predicate, arg, timeoutMs = 20000) {
+  try {
+    await page.waitForFunction(predicate, arg, { timeout: timeoutMs, polling: 100 });
+    return true;
+  } catch {
+    const h = await hc(page).catch(() => ({}));
+    console.log(`     (waited ${timeoutMs / 1000} s for ${what}; window.handcast: ${JSON.stringify({ ...h, streams: h.streams?.map((s) => `${s.name}:${s.state}`) })})`);
+    return false;
+  }
+}
+
+// Pixel standard deviation (0..255, luminance) of a region of a PNG, computed by the browser's
+// own image decoder in a blank page.
+async function regionStdDev(browser, png, region) {
+  const page = await browser.newPage();
+  try {
+    return await page.evaluate(async ({ b64, r }) => {
+      const bytes = Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+      const bmp = await createImageBitmap(new Blob([bytes], { type: 'image/png' }));
+      const c = new OffscreenCanvas(bmp.width, bmp.height);
+      const g = c.getContext('2d');
+      g.drawImage(bmp, 0, 0);
+      const d = g.getImageData(r.x, r.y, r.width, r.height).data;
+      let sum = 0, sum2 = 0;
+      const n = d.length / 4;
+      for (let i = 0; i < d.length; i += 4) {
+        const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
+        sum += y; sum2 += y * y;
+      }
+      const mean = sum / n;
+      return Math.sqrt(Math.max(0, sum2 / n - mean * mean));
+    }, { b64: png.toString('base64'), r: region });
+  } finally {
+    await page.close();
+  }
+}
+
+// A publisher over raw TCP (the protocol's framing): one sample to the live stream, then it
+// leaves.
+async function publishOnceAndLeave(streamName) {
+  const { encodeMessage, MessageReader, decodeMessage, Role } = protocol;
+  const socket = connect(tcpPort, '127.0.0.1');
+  const reader = new MessageReader();
+  const got = [];
+  socket.on('data', (chunk) => { for (const m of reader.push(chunk)) got.push(decodeMessage(m)); });
+  await new Promise((res, rej) => { socket.once('connect', res); socket.once('error', rej); });
+  socket.write(encodeMessage({ type: 'HELLO', protocol_version: 1, roles: Role.publisher, capabilities: 0, token: TOKEN, client_name: 'viewer.test' }));
+  const deadline = Date.now() + 5000;
+  while (!got.some((m) => m.type === 'WELCOME') && Date.now() < deadline) await sleep(20);
+  for (let i = 0; i < 10; i++) {
+    socket.write(encodeMessage({
+      type: 'PUBLISH_SAMPLE', stream_id: 0, stream_name: streamName, format: 'angles', capture_us: protocol.nowUs(),
+      joints: [{ index: 7, angles_rad: [0.4 + 0.05 * i, 0, 0] }], root: null,
+    }));
+    await sleep(40);
+  }
+  await sleep(300);
+  socket.destroy();
+  return got.filter((m) => m.type === 'ERROR');
+}
+
+let browser = null;
+let exitCode = 0;
+try {
+  mkdirSync(artifacts, { recursive: true });
+  await startServer();
+  const streams = (await (await fetch(`${base}/api/streams`)).json()).streams;
+  const handInfo = streams.find((s) => s.name === 'hand');
+  check(!!handInfo, '/api/streams lists the replay stream "hand"');
+
+  browser = await chromium.launch({
+    executablePath: chromiumBin,
+    headless: true,
+    args: [
+      '--no-sandbox', '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      '--disable-default-apps', '--no-first-run', '--disable-extensions', '--disable-features=Translate,MediaRouter',
+      '--disable-background-timer-throttling', '--disable-renderer-backgrounding', '--disable-backgrounding-occluded-windows',
+      '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist',
+    ],
+  });
+  const context = await browser.newContext({ viewport: { width: 1000, height: 640 } });
+  const page = await context.newPage();
+  const pageErrors = [];
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  await page.goto(`${base}/?stream=hand&lod=1&token=${TOKEN}`);
+  check(await page.evaluate(() => window.handcast?.webgl === true), 'WebGL works in headless chromium (SwiftShader)');
+
+  // 1. Frames decode; the vertex count is the server's.
+  check(await waitFor(page, 'frames to decode', () => window.handcast.framesDecoded >= 20 && window.handcast.keyframesDecoded >= 1, null, 30000),
+    'frames decode (keyframe and per-frame updates)');
+  let h = await hc(page);
+  check(h.vertexCount === handInfo.vertex_counts[1], 'vertex count at lod 1 matches /api/streams', `${h.vertexCount} vs ${handInfo.vertex_counts[1]}`);
+  check(h.framesDecoded > h.keyframesDecoded, 'delta frames decode too', `${h.framesDecoded} frames, ${h.keyframesDecoded} keyframes`);
+  check(h.lastLatencyMs !== null && h.lastLatencyMs > 0 && h.lastLatencyMs < 5000, 'latency is measured', `${h.lastLatencyMs?.toFixed(1)} ms`);
+  check(h.connection === 'open' && (h.roles & 0x04) !== 0, 'connected with the controller role (token)');
+  check(h.streams.length === streams.length, 'the page lists every stream', h.streams.map((s) => s.name).join(', '));
+
+  // 2. A screenshot that shows the hand.
+  await sleep(1500);  // overlay refreshes once a second
+  const shot = await page.screenshot({ path: join(artifacts, 'viewer-hand-stretch.png') });
+  const box = await page.locator('#view').boundingBox();
+  const region = { x: Math.round(box.x + box.width * 0.3), y: Math.round(box.y + box.height * 0.2), width: Math.round(box.width * 0.4), height: Math.round(box.height * 0.6) };
+  const sd = await regionStdDev(browser, shot, region);
+  check(sd > 8, 'the screenshot of the hand is not blank', `luminance std dev ${sd.toFixed(1)} in the hand region`);
+  await page.click('#stretch');
+  await waitFor(page, 'resubscribe without stretch', () => window.handcast.subscribed && !window.handcast.subscribed.stretch && window.handcast.framesDecoded > 0);
+  await sleep(800);
+  const plain = await page.screenshot({ path: join(artifacts, 'viewer-hand-shaded.png') });
+  check((await regionStdDev(browser, plain, region)) > 8, 'the shaded hand (stretch map off) is not blank');
+  await page.click('#stretch');
+
+  // 3. Level of detail and wrinkles.
+  await page.selectOption('#lod', '0');
+  check(await waitFor(page, 'lod 0', (n) => window.handcast.subscribed?.lod === 0 && window.handcast.vertexCount === n, handInfo.vertex_counts[0]),
+    'lod 0 decodes with its vertex count', String(handInfo.vertex_counts[0]));
+  await page.selectOption('#lod', '1');
+  await waitFor(page, 'lod 1 again', (n) => window.handcast.vertexCount === n, handInfo.vertex_counts[1]);
+  const wrinklesEnabled = await page.isEnabled('#wrinkles');
+  check(wrinklesEnabled, 'the wrinkles toggle is offered (the server has "hand" and "hand-nowrinkles")');
+  if (wrinklesEnabled) {
+    const before = (await hc(page)).keyframesDecoded;
+    await page.click('#wrinkles');
+    check(await waitFor(page, 'the stream without wrinkles', (k) => window.handcast.subscribed?.name === 'hand-nowrinkles' && window.handcast.keyframesDecoded > k, before),
+      'wrinkles off switches to "hand-nowrinkles" and decodes');
+    await page.click('#wrinkles');
+    await waitFor(page, 'back to "hand"', () => window.handcast.subscribed?.name === 'hand' && window.handcast.playback !== null);
+  }
+
+  // 4. Replay control: pause, seek by dragging the timeline, play.
+  check(await waitFor(page, 'playback state', () => window.handcast.playback?.playing === true), 'PLAYBACK_STATE shows "hand" playing');
+  await page.click('#play');
+  check(await waitFor(page, 'paused', () => window.handcast.playback?.playing === false), 'pause: the server reports paused');
+  await sleep(500);
+  const pausedAt = (await hc(page)).playback.position_s;
+  await sleep(700);
+  h = await hc(page);
+  check(Math.abs(h.playback.position_s - pausedAt) < 1e-6, 'paused position holds', `${pausedAt.toFixed(3)} s`);
+  const slider = await page.locator('#seek').boundingBox();
+  const y = slider.y + slider.height / 2;
+  await page.mouse.move(slider.x + slider.width * 0.1, y);
+  await page.mouse.down();
+  for (let i = 1; i <= 8; i++) await page.mouse.move(slider.x + slider.width * (0.1 + 0.08 * i), y, { steps: 2 });
+  await page.mouse.up();
+  const duration = h.playback.duration_s;
+  const target = duration * 0.74;  // the slider's 10 % + 8 × 8 %
+  check(await waitFor(page, 'the seek', (t) => Math.abs(window.handcast.playback.position_s - t) < window.handcast.playback.duration_s * 0.06 && !window.handcast.playback.playing, target),
+    'seek by dragging: the server reports the new position', `${(await hc(page)).playback.position_s.toFixed(3)} s, dragged to ~${target.toFixed(3)} s of ${duration.toFixed(3)}`);
+  await page.selectOption('#speed', '0.5');
+  check(await waitFor(page, 'speed 0.5', () => window.handcast.playback.speed === 0.5), 'speed: the server reports 0.5×');
+  await page.click('#play');
+  check(await waitFor(page, 'playing', () => window.handcast.playback.playing === true), 'play: the server reports playing');
+  await page.selectOption('#speed', '1');
+  h = await hc(page);
+  check(!h.errors.some((e) => e.source === 'server'), 'no server errors with the token', JSON.stringify(h.errors.slice(-2)));
+
+  // 5. Without the token, control is refused and the page says so; a live publisher leaving is shown.
+  const page2 = await context.newPage();
+  await page2.goto(`${base}/?stream=hand&lod=0&token=`);
+  await waitFor(page2, 'frames in the second page', () => window.handcast.framesDecoded >= 5, null, 30000);
+  check(((await hc(page2)).roles & 0x04) === 0, 'without the token the session has no controller role');
+  await page2.click('#play');
+  check(await waitFor(page2, 'the refusal', () => window.handcast.errors.some((e) => e.source === 'server' && e.related_type === 0x30)),
+    'refused PLAYBACK_CONTROL is recorded', JSON.stringify((await hc(page2)).errors.at(-1) ?? null));
+  const note = await page2.textContent('#control-note');
+  check(/refused/.test(note), 'refused control is shown on the timeline', note);
+  await page2.screenshot({ path: join(artifacts, 'viewer-control-refused.png') });
+  await page2.evaluate(() => window.handcast.select('live'));
+  await waitFor(page2, 'subscribed to live', () => window.handcast.subscribed?.name === 'live');
+  const publishErrors = await publishOnceAndLeave('live');
+  check(publishErrors.length === 0, 'a publisher drives the live stream', JSON.stringify(publishErrors));
+  check(await waitFor(page2, 'publisher gone', () => /left/.test(window.handcast.streamEvent ?? '') && !document.getElementById('banner').hidden),
+    'the publisher leaving is shown', (await hc(page2)).streamEvent ?? 'nothing');
+  await page2.close();
+
+  // 6. Kill the server, restart it on the same ports: the page reconnects and decodes again.
+  const beforeRestart = await hc(page);
+  await stopServer();
+  check(await waitFor(page, 'the disconnect', () => window.handcast.connection !== 'open'), 'the page sees the server go away');
+  check(await waitFor(page, 'the banner', () => !document.getElementById('banner').hidden && /disconnected/.test(document.getElementById('banner').textContent), null, 5000),
+    'a banner shows the disconnect');
+  await page.screenshot({ path: join(artifacts, 'viewer-disconnected.png') });
+  await startServer();
+  check(await waitFor(page, 'reconnect', (s) => window.handcast.connection === 'open' && window.handcast.sessions > s, beforeRestart.sessions, 30000),
+    'the page reconnects by itself');
+  const decodedAtReconnect = (await hc(page)).framesDecoded;
+  check(await waitFor(page, 'frames after reconnect', (n) => window.handcast.framesDecoded >= n + 20 && window.handcast.subscribed?.name === 'hand', decodedAtReconnect, 30000),
+    'it resubscribes to "hand" and decodes again');
+  check(pageErrors.length === 0, 'no uncaught page errors', pageErrors.join(' | '));
+  h = await hc(page);
+  console.log(`     figures: ${h.framesDecoded} frames decoded, ${h.keyframesDecoded} keyframes, ${h.fps.toFixed(1)} frames/s drawn, ` +
+    `latency ${h.lastLatencyMs?.toFixed(1)} ms, ${Math.round(h.bytesPerFrame)} B/frame, dropped ${h.droppedByServer} by server / ${h.droppedByViewer} in the page, ${h.reconnects} reconnects`);
+} catch (e) {
+  check(false, 'the test ran to the end', e.stack ?? String(e));
+} finally {
+  await browser?.close().catch(() => {});
+  await stopServer().catch(() => {});
+}
+if (failed) {
+  console.log(`--- server log (tail) ---\n${serverLog.slice(-3000)}`);
+  exitCode = 1;
+}
+console.log(`${passed} passed, ${failed} failed (${elapsed()}; screenshots in ${artifacts})`);
+process.exit(exitCode);
