@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Installs everything handcast needs on a Debian bookworm machine, as root: the compiler and
 # build tools, the libraries (all Debian packages), and the npm packages (the WebXR hand asset,
-# the Leap recording). Idempotent: a second run installs nothing and takes a second.
+# the Leap recording, three.js and the Draco decoder), then builds the browser viewer into
+# clients/web/dist (served by handcast-server at /). Idempotent: a second run installs nothing
+# and takes a second.
 #
 #   scripts/setup.sh            build and run
 #   scripts/setup.sh --tests    also what the test suite drives (clang for the fuzzers,
-#                               Blender for the curve exporter)
+#                               Blender for the curve exporter, Chromium for the viewer test)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -16,7 +18,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
 )
 if [[ "${1:-}" == "--tests" ]]; then
-  packages+=(clang libclang-rt-14-dev blender python3-numpy)
+  packages+=(clang libclang-rt-14-dev blender python3-numpy chromium)
 fi
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 
@@ -38,4 +40,11 @@ if [[ "$(cat node_modules/.handcast-lock 2>/dev/null)" != "$lock_hash" ]]; then
   echo "$lock_hash" > node_modules/.handcast-lock
 fi
 test -f node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb
+# The web viewer (esbuild, a second): rebuilt when it is missing or a source is newer.
+if [[ ! -f clients/web/dist/viewer.js ]] ||
+   [[ -n "$(find clients/web/src clients/web/build.mjs protocol/js/handcast-protocol.mjs package-lock.json \
+            -newer clients/web/dist/viewer.js -print -quit)" ]]; then
+  npm run --silent build:web
+fi
+test -f clients/web/dist/index.html
 echo "setup: ok"

@@ -16,7 +16,10 @@ step "release build"
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$jobs"
 step "release tests"
-ctest --preset release -j "$jobs" | tee build/release/ctest-summary.txt
+ctest --preset release -j "$jobs" -LE web | tee build/release/ctest-summary.txt
+step "browser viewer test (headless Chromium, the real server)"
+npm run --silent build:web
+ctest --preset release -L web | tee build/release/ctest-web-summary.txt
 
 step "ASan+UBSan build (unit tests)"
 cmake --preset asan >/dev/null
@@ -56,6 +59,6 @@ else
   exit 1
 fi
 count() { grep -oE 'tests failed out of [0-9]+' "$1" | grep -oE '[0-9]+$' | tail -n 1; }
-total=$(( $(count build/release/ctest-summary.txt) + $(count build/asan/ctest-summary.txt) + $(count build/tsan/ctest-summary.txt) ))
+total=$(( $(count build/release/ctest-summary.txt) + $(count build/release/ctest-web-summary.txt) + $(count build/asan/ctest-summary.txt) + $(count build/tsan/ctest-summary.txt) ))
 step "all tests passed"
 echo "${total} passed, 0 failed"

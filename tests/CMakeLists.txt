@@ -67,6 +67,17 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   set_tests_properties(protocol_js protocol_vectors_unchanged PROPERTIES LABELS unit)
 endif()
 
+# The browser viewer in Debian's chromium against the real server (tests/web/viewer.test.mjs).
+# It reports itself skipped (exit status 77) without chromium (scripts/setup.sh --tests installs
+# it), playwright-core or the built viewer (scripts/setup.sh builds clients/web/dist). It starts
+# a server and a browser, so it runs alone. Screenshots: <build>/test-artifacts/web/.
+if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE AND TARGET handcast-server)
+  add_test(NAME web_viewer
+    COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/viewer.test.mjs
+            --server $<TARGET_FILE:handcast-server> --artifacts ${CMAKE_BINARY_DIR}/test-artifacts/web)
+  set_tests_properties(web_viewer PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+endif()
+
 # Test binaries that check "allocates nothing" link the counting operator new.
 foreach(t test_subdiv test_deform)
   if(TARGET ${t})

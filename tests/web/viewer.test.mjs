@@ -8,8 +8,9 @@
 // Checks, in order: frames decode and the vertex count matches /api/streams; the screenshot of
 // the hand is not blank; level-of-detail and wrinkles switching; pause, seek by dragging the
 // timeline and play, each followed by the server's PLAYBACK_STATE; control without the token is
-// refused and shown; a live publisher that leaves is shown; the server is killed and restarted
-// on the same ports and the page reconnects, resubscribes and decodes again.
+// refused and shown; a live publisher that leaves is shown; WebXR "publish my hand" under npm
+// iwer's emulated headset sends joint poses; the server is killed and restarted on the same
+// ports and the page reconnects, resubscribes and decodes again.
 // Screenshots go to the artefacts folder (default build/test-artifacts/web). Exit status 0 pass,
 // 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing).
 import { spawn } from 'node:child_process';
@@ -157,6 +158,24 @@ async function publishOnceAndLeave(streamName) {
   return got.filter((m) => m.type === 'ERROR');
 }
 
+// iwer bundled for the page (esbuild, as the viewer's build does), or null without iwer.
+async function iwerInitScript() {
+  if (!existsSync(join(root, 'node_modules/iwer/package.json'))) return null;
+  const esbuild = await import(pathToFileURL(join(root, 'node_modules/esbuild/lib/main.js')).href);
+  const out = await esbuild.build({
+    stdin: {
+      contents: "import { XRDevice, metaQuest3 } from 'iwer';\n" +
+        'const device = new XRDevice(metaQuest3);\n' +
+        'device.installRuntime({ forceInstall: true });\n' +
+        "device.primaryInputMode = 'hand';\n" +
+        'window.__iwerDevice = device;\n',
+      resolveDir: root,
+    },
+    bundle: true, format: 'iife', write: false, logLevel: 'error',
+  });
+  return out.outputFiles[0].text;
+}
+
 let browser = null;
 let exitCode = 0;
 try {
@@ -270,7 +289,35 @@ try {
     'the publisher leaving is shown', (await hc(page2)).streamEvent ?? 'nothing');
   await page2.close();
 
-  // 6. Kill the server, restart it on the same ports: the page reconnects and decodes again.
+  // 6. WebXR "publish my hand", with npm iwer's emulated Quest 3 in hand-tracking mode installed
+  // in the page before the viewer starts.
+  const iwer = await iwerInitScript();
+  if (!iwer) {
+    console.log('skip WebXR publishing: npm iwer is not installed');
+  } else {
+    const xrContext = await browser.newContext({ viewport: { width: 800, height: 500 } });
+    await xrContext.addInitScript({ content: iwer });
+    const page3 = await xrContext.newPage();
+    page3.on('pageerror', (e) => pageErrors.push(`xr page: ${e.message}`));
+    await page3.goto(`${base}/?stream=live&lod=0&token=${TOKEN}`);
+    check(await waitFor(page3, 'WebXR support', () => window.handcast.xr?.supported === true && window.handcast.subscribed?.name === 'live'),
+      'the emulated headset offers immersive-vr: the publish button is shown', String(await page3.isVisible('#publish')));
+    await page3.click('#publish');
+    check(await waitFor(page3, 'joint samples', () => window.handcast.xr.publishing && window.handcast.xr.samplesSent >= 10),
+      'publish my hand: tracked joints go out as PUBLISH_SAMPLE joint_poses', `${(await hc(page3)).xr.samplesSent} samples`);
+    const caps = (await hc(page3)).serverCapabilities;
+    if (caps & protocol.Capability.samples_joint_poses) {
+      check(await waitFor(page3, 'the live stream to get its publisher', () => window.handcast.streams.some((s) => s.name === 'live' && s.publisher_present)),
+        'the server takes the joint poses: "live" has a publisher');
+    } else {
+      check(await waitFor(page3, 'the refusal of joint_poses', () => window.handcast.xr.refused > 0 && /refused/.test(document.getElementById('xr-note').textContent)),
+        'this server does not take joint_poses yet (no samples_joint_poses capability): the refusal is shown', await page3.textContent('#xr-note'));
+    }
+    await page3.screenshot({ path: join(artifacts, 'viewer-webxr-publish.png') });
+    await xrContext.close();
+  }
+
+  // 7. Kill the server, restart it on the same ports: the page reconnects and decodes again.
   const beforeRestart = await hc(page);
   await stopServer();
   check(await waitFor(page, 'the disconnect', () => window.handcast.connection !== 'open'), 'the page sees the server go away');

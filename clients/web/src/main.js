@@ -30,6 +30,7 @@ const hc = {
   reconnects: 0,
   sessions: 0,              // WELCOMEs received
   roles: 0,                 // granted in WELCOME
+  serverCapabilities: 0,    // WELCOME.capabilities
   streams: [],              // stream records (PROTOCOL.md section 5), as the codec gives them
   selected: null,           // name of the selected stream
   subscribed: null,         // {stream_id, name, lod, stretch} while subscribed
@@ -51,7 +52,7 @@ const hc = {
   playback: null,           // the last PLAYBACK_STATE of the selected stream
   errors: [],               // {at, source: 'server'|'client', code, codeName, related_type, stream_id, text}
   webgl: false,
-  drawingBuffer: null,
+  gpuMemory: null,          // three's count of live GPU geometries and textures
   streamEvent: null,        // the last thing that happened to the selected stream (removed, ended, …)
 };
 window.handcast = hc;
@@ -398,6 +399,7 @@ const conn = new Connection({
     onWelcome(w) {
       hc.sessions++;
       hc.roles = w.roles;
+      hc.serverCapabilities = w.capabilities;
       $('control-note').textContent = (w.roles & Role.controller) ? '' : 'no controller role: playback control needs the token';
     },
     onError(e) { recordError(e); },
@@ -416,6 +418,7 @@ const conn = new Connection({
             note.className = 'small';
             note.textContent = `refused (${e.codeName}): ${m.text}`;
           }
+          if (m.related_type === MessageType.PUBLISH_SAMPLE) publishing.refused(e);
           return undefined;
         }
         default: return undefined;
@@ -423,7 +426,7 @@ const conn = new Connection({
     },
   },
 });
-const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName });
+const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName, mesh: hand.mesh });
 
 // --- overlay and render loop ------------------------------------------------------------------
 function updateOverlay(now) {
@@ -434,6 +437,7 @@ function updateOverlay(now) {
     second.frames = second.bytes = second.received = 0;
     second.start = now;
     hc.clockOffsetMs = conn.offsetUs / 1000;
+    hc.gpuMemory = { ...renderer.info.memory };
     hc.rttMs = conn.rttUs === null ? null : conn.rttUs / 1000;
     const c = hc.connection === 'open' ? `open${hc.reconnects ? ` (${hc.reconnects} reconnects)` : ''}` : hc.connection;
     $('o-connection').textContent = c;

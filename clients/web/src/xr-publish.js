@@ -14,7 +14,7 @@ function rigSide(rig) {
   return null;
 }
 
-export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByName }) {
+export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByName, mesh }) {
   const section = document.getElementById('xr');
   const button = document.getElementById('publish');
   const note = document.getElementById('xr-note');
@@ -25,7 +25,7 @@ export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByNam
   let target = null;        // the live stream record being published to
   let minIntervalMs = 1000 / 60;
   let lastSentMs = 0;
-  hc.xr = { supported: false, publishing: false, samplesSent: 0 };
+  hc.xr = { supported: false, publishing: false, samplesSent: 0, refused: 0 };
 
   if (navigator.xr?.isSessionSupported) {
     navigator.xr.isSessionSupported('immersive-vr').then((ok) => {
@@ -62,14 +62,19 @@ export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByNam
     renderer.xr.setReferenceSpaceType('local');
     await renderer.xr.setSession(session);
     hc.xr.publishing = true;
+    // In the headset the mesh floats half a metre in front of where the session started.
+    const c = mesh.geometry.boundingSphere?.center;
+    if (c) mesh.position.set(-c.x, -c.y - 0.15, -c.z - 0.5);
     session.addEventListener('end', () => {
       session = null;
       target = null;
       renderer.xr.enabled = false;
       hc.xr.publishing = false;
+      mesh.position.set(0, 0, 0);
       update(streamByName(hc.selected));
     });
     update(selected);
+    note.textContent = `publishing to "${selected.name}"`;
   }
 
   button.addEventListener('click', () => { if (session) session.end(); else start(); });
@@ -99,5 +104,12 @@ export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByNam
     }
   }
 
-  return { update, onXrFrame };
+  // The server refused a sample (e.g. bad_sample: a format it does not take, or
+  // publisher_exists): say so instead of sending on silently.
+  function refused(e) {
+    hc.xr.refused++;
+    note.textContent = `the server refused the samples (${e.codeName}): ${e.text}`;
+  }
+
+  return { update, onXrFrame, refused };
 }
