@@ -7,7 +7,8 @@
 //
 // Checks, in order: frames decode and the vertex count matches /api/streams; the screenshot of
 // the hand is not blank; level-of-detail and wrinkles switching; pause, seek by dragging the
-// timeline and play, each followed by the server's PLAYBACK_STATE; control without the token is
+// timeline, speed, play and loop off until the replay ends, each followed by the server's
+// PLAYBACK_STATE and stream state; control without the token is
 // refused and shown; a live publisher that leaves is shown; WebXR "publish my hand" under npm
 // iwer's emulated headset sends joint poses; the server is killed and restarted on the same
 // ports and the page reconnects, resubscribes and decodes again.
@@ -208,7 +209,11 @@ try {
   let h = await hc(page);
   check(h.vertexCount === handInfo.vertex_counts[1], 'vertex count at lod 1 matches /api/streams', `${h.vertexCount} vs ${handInfo.vertex_counts[1]}`);
   check(h.framesDecoded > h.keyframesDecoded, 'delta frames decode too', `${h.framesDecoded} frames, ${h.keyframesDecoded} keyframes`);
-  check(h.lastLatencyMs !== null && h.lastLatencyMs > 0 && h.lastLatencyMs < 5000, 'latency is measured', `${h.lastLatencyMs?.toFixed(1)} ms`);
+  await waitFor(page, 'a latency figure', () => window.handcast.lastLatencyMs !== null);
+  h = await hc(page);
+  // Capture → drawn on one host: positive, give or take the clock offset's error (≤ rtt / 2).
+  check(h.lastLatencyMs !== null && h.lastLatencyMs > -(h.rttMs / 2 + 1) && h.lastLatencyMs < 5000, 'latency is measured',
+    `${h.lastLatencyMs?.toFixed(1)} ms, rtt ${h.rttMs?.toFixed(1)} ms`);
   check(h.connection === 'open' && (h.roles & 0x04) !== 0, 'connected with the controller role (token)');
   check(h.streams.length === streams.length, 'the page lists every stream', h.streams.map((s) => s.name).join(', '));
 
@@ -267,13 +272,27 @@ try {
   await page.click('#play');
   check(await waitFor(page, 'playing', () => window.handcast.playback.playing === true), 'play: the server reports playing');
   await page.selectOption('#speed', '1');
+  await waitFor(page, 'speed 1', () => window.handcast.playback.speed === 1);
+  await page.click('#loop');
+  check(await waitFor(page, 'loop off', () => window.handcast.playback.loop === false), 'loop off: the server reports it');
+  check(await waitFor(page, 'the end of the replay', () => /ended/.test(window.handcast.streamEvent ?? '') && /ended/.test(document.getElementById('banner').textContent), null, 15000),
+    'a replay that ends is shown', (await hc(page)).streamEvent ?? 'nothing');
+  await page.click('#loop');
+  await waitFor(page, 'loop on', () => window.handcast.playback.loop === true);
+  await sleep(300);
+  // Looping again, the server may have gone on playing by itself; if not, play.
+  if ((await page.textContent('#play')) === '▶') await page.click('#play');
+  check(await waitFor(page, 'playing after the end', () => window.handcast.playback.playing === true && window.handcast.playback.loop && window.handcast.streamEvent === null),
+    'play after the end: playing again, looping');
+  const streamState = (await hc(page)).streams.find((x) => x.name === 'hand')?.state;
+  console.log(`     (the server's stream record for "hand" said "${streamState}" after the replay ended and restarted)`);
   h = await hc(page);
   check(!h.errors.some((e) => e.source === 'server'), 'no server errors with the token', JSON.stringify(h.errors.slice(-2)));
 
   // 5. Without the token, control is refused and the page says so; a live publisher leaving is shown.
   const page2 = await context.newPage();
   await page2.goto(`${base}/?stream=hand&lod=0&token=`);
-  await waitFor(page2, 'frames in the second page', () => window.handcast.framesDecoded >= 5, null, 30000);
+  await waitFor(page2, 'a keyframe in the second page', () => window.handcast.keyframesDecoded >= 1 && window.handcast.playback !== null, null, 30000);
   check(((await hc(page2)).roles & 0x04) === 0, 'without the token the session has no controller role');
   await page2.click('#play');
   check(await waitFor(page2, 'the refusal', () => window.handcast.errors.some((e) => e.source === 'server' && e.related_type === 0x30)),
@@ -317,6 +336,8 @@ try {
     await xrContext.close();
   }
 
+  await page.bringToFront();  // a background tab draws nothing (no animation frames)
+
   // 7. Kill the server, restart it on the same ports: the page reconnects and decodes again.
   const beforeRestart = await hc(page);
   await stopServer();
@@ -330,6 +351,10 @@ try {
   const decodedAtReconnect = (await hc(page)).framesDecoded;
   check(await waitFor(page, 'frames after reconnect', (n) => window.handcast.framesDecoded >= n + 20 && window.handcast.subscribed?.name === 'hand', decodedAtReconnect, 30000),
     'it resubscribes to "hand" and decodes again');
+  const drawn = (await hc(page)).framesDisplayed;
+  check(await waitFor(page, 'frames drawn after reconnect', (n) => window.handcast.framesDisplayed >= n + 5 && window.handcast.fps > 0, drawn),
+    'and draws them');
+  await page.screenshot({ path: join(artifacts, 'viewer-reconnected.png') });
   check(pageErrors.length === 0, 'no uncaught page errors', pageErrors.join(' | '));
   h = await hc(page);
   console.log(`     figures: ${h.framesDecoded} frames decoded, ${h.keyframesDecoded} keyframes, ${h.fps.toFixed(1)} frames/s drawn, ` +

@@ -128,6 +128,7 @@ export class Connection {
         this.welcome = m;
         this.retryMs = RECONNECT_MIN_MS;
         this.clockSamples.length = 0;
+        this.rttUs = null;
         this.offsetUs = Number(BigInt(m.server_time_us) - nowUs());  // first estimate; pings refine it
         this.setState('open', `session ${m.session_id.toString(16)}`);
         this.handlers.onWelcome?.(m);

@@ -9,8 +9,11 @@
 //    per keyframe vertex in keyframe order.
 //
 // The integer delta formats (kFromKeyframe: GENERIC int32, unique id 4, the change of the
-// quantised values since the keyframe) need the stream's quantisation grid; decodeDelta is where
-// they plug in (protocol module helpers keyframeQuantised / applyDeltaFromKeyframe).
+// quantised values since the keyframe) need the stream's quantisation grid, which the stream
+// record (`stream`, passed to both functions) is to carry: they plug in here, in decodeKeyframe
+// (keep the keyframe's quantised values, keyframeQuantised) and decodeDelta (decode unique id 4
+// as Int32Array with useUniqueIDs, then applyDeltaFromKeyframe into positions and stretch).
+// Nothing outside this file changes.
 import { LinearSRGBColorSpace } from 'three';
 
 // Attributes looked up by Draco attribute type (useUniqueIDs false); a missing one is skipped.
@@ -37,10 +40,10 @@ function take(geometry, name) {
 }
 
 /**
- * Decodes a keyframe payload. Returns {vertexCount, index (Uint32Array), positions, normals|null,
+ * Decodes a keyframe payload of `stream` (its record). Returns {vertexCount, index (Uint32Array), positions, normals|null,
  * stretch|null} (Float32Arrays, keyframe order).
  */
-export async function decodeKeyframe(loader, payload) {
+export async function decodeKeyframe(loader, payload, stream) {
   const g = await loader.decodeGeometry(ownBuffer(payload), KEYFRAME_TASK);
   try {
     const positions = take(g, 'position');
@@ -61,7 +64,7 @@ export async function decodeKeyframe(loader, payload) {
  * Decodes a delta payload over the keyframe it belongs to (the result of decodeKeyframe).
  * Returns {positions, stretch|null}, each with one entry per keyframe vertex.
  */
-export async function decodeDelta(loader, payload, keyframe) {
+export async function decodeDelta(loader, payload, keyframe, stream) {
   const g = await loader.decodeGeometry(ownBuffer(payload), POSITIONS_DELTA_TASK);
   try {
     const positions = take(g, 'position');

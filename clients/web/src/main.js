@@ -149,11 +149,12 @@ function pump() {
   const s = sub, gen = s.generation;
   if (!m.keyframe && !s.keyframe) return pump();
   decoding = true;
-  const work = m.keyframe ? decodeKeyframe(loader, m.payload) : decodeDelta(loader, m.payload, s.keyframe);
+  const stream = streamsById.get(s.stream_id);
+  const work = m.keyframe ? decodeKeyframe(loader, m.payload, stream) : decodeDelta(loader, m.payload, s.keyframe, stream);
   work.then((result) => {
     if (!sub || sub.generation !== gen) return;
     if (m.keyframe) {
-      s.keyframe = { vertexCount: result.vertexCount };
+      s.keyframe = result;  // what later delta frames decode against
       s.awaitingKeyframe = false;
       hand.applyKeyframe(result);
       hc.keyframesDecoded++;
@@ -327,11 +328,11 @@ function onPlaybackState(m) {
   if (!sub || m.stream_id !== sub.stream_id) return;
   hc.playback = { playing: m.playing, loop: m.loop, speed: m.speed, position_s: m.position_s, duration_s: m.duration_s, at: Date.now() };
   playbackAt = performance.now();
-  $('play').textContent = m.playing ? '❚❚' : '▶';
   $('loop').checked = m.loop;
   const speed = $('speed');
   if ([...speed.options].some((o) => Number(o.value) === m.speed)) speed.value = String(m.speed);
   $('seek').max = String(m.duration_s);
+  if (hc.streamEvent?.startsWith('replay')) hc.streamEvent = null;
   updateTimeline();
 }
 
@@ -344,14 +345,25 @@ function playbackPosition() {
   return t;
 }
 
+// A replay that does not loop stops at its end: the server's state says so, or, between its
+// states (it sends none when the end is reached), the position extrapolated from the last one.
+function replayEnded() {
+  const p = hc.playback;
+  if (!p || p.loop || !(p.duration_s > 0)) return false;
+  return playbackPosition() >= p.duration_s - 1e-3;
+}
+
 function updateTimeline() {
   if (!hc.playback) { $('time').textContent = '— / — s'; return; }
+  const ended = replayEnded();
+  if (ended && !hc.streamEvent) hc.streamEvent = `replay "${sub.name}" ended`;
+  $('play').textContent = hc.playback.playing && !ended ? '❚❚' : '▶';
   const t = playbackPosition();
   if (!dragging) $('seek').value = String(t);
   $('time').textContent = `${(dragging ? Number($('seek').value) : t).toFixed(1)} / ${hc.playback.duration_s.toFixed(1)} s`;
 }
 
-$('play').addEventListener('click', () => control(hc.playback?.playing ? 'pause' : 'play'));
+$('play').addEventListener('click', () => control(hc.playback?.playing && !replayEnded() ? 'pause' : 'play'));
 $('speed').addEventListener('change', (e) => control('speed', Number(e.target.value)));
 $('loop').addEventListener('change', (e) => control('loop', e.target.checked ? 1 : 0));
 const seek = $('seek');
@@ -463,7 +475,8 @@ renderer.setAnimationLoop((time, xrFrame) => {
   publishing.onXrFrame(xrFrame);
   renderer.render(scene, camera);
   if (toDisplay !== null) {
-    hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
+    // Only once a PONG measured the clock offset (WELCOME's estimate is off by the one-way delay).
+    if (conn.rttUs !== null) hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
     hc.framesDisplayed++;
     second.frames++;
     toDisplay = null;
