@@ -1,7 +1,8 @@
 // The displayed hand: one three.js mesh whose buffers are sized at a keyframe and refilled in
 // place by every frame after it (no per-frame GPU buffer or typed-array allocation while the
 // vertex count stays the same). Smooth shading from per-vertex normals: the keyframe's, then
-// recomputed from the triangles for each delta frame (delta frames carry no normals).
+// recomputed from the triangles for each delta frame (delta frames carry no normals), welded
+// across seams.
 //
 // The stretch map colours each vertex by the server's compression scalar c in [0, 1]
 // (server/wrinkle/stretch_field: max(0, 1 − λ1)) on the ramp of the README's figure: blue (no
@@ -39,6 +40,8 @@ export class HandMesh {
     this.vertexCount = 0;
     this.indexCount = 0;
     this.stretch = new Float32Array(0);
+    this.weldOf = new Uint32Array(0);
+    this.welded = false;
     this.hasStretch = false;
     this.showStretch = true;
   }
@@ -63,11 +66,12 @@ export class HandMesh {
     g.index.needsUpdate = true;
     g.attributes.position.array.set(kf.positions);
     g.attributes.position.needsUpdate = true;
+    this.weld(kf.positions);
     if (kf.normals && kf.normals.length === 3 * n) {
       g.attributes.normal.array.set(kf.normals);
       g.attributes.normal.needsUpdate = true;
     } else {
-      g.computeVertexNormals();
+      this.computeNormals();
     }
     this.hasStretch = !!kf.stretch;
     if (kf.stretch) this.stretch.set(kf.stretch);
@@ -81,11 +85,58 @@ export class HandMesh {
     const g = this.geometry;
     g.attributes.position.array.set(d.positions);
     g.attributes.position.needsUpdate = true;
-    g.computeVertexNormals();
+    this.computeNormals();
     if (d.stretch) {
       this.stretch.set(d.stretch);
       if (this.showStretch && this.hasStretch) this.updateColours();
     }
+  }
+
+  // Vertices that share a position in the keyframe (a mesh's seams: Draco keeps a vertex per
+  // distinct attribute set) are one surface point: their normals are summed over all of them, so
+  // a seam does not show as a crease. weldOf[v] is the first vertex at v's position.
+  weld(positions) {
+    const n = this.vertexCount;
+    const first = new Map();
+    let shared = 0;
+    for (let v = 0; v < n; v++) {
+      const key = `${positions[3 * v]},${positions[3 * v + 1]},${positions[3 * v + 2]}`;
+      const w = first.get(key);
+      if (w === undefined) { first.set(key, v); this.weldOf[v] = v; } else { this.weldOf[v] = w; shared++; }
+    }
+    this.welded = shared > 0;
+  }
+
+  // Smooth normals: area-weighted face normals summed per (welded) vertex, then normalised.
+  // Written into the normal attribute in place; allocates nothing.
+  computeNormals() {
+    const g = this.geometry;
+    const p = g.attributes.position.array, nrm = g.attributes.normal.array, idx = g.index.array;
+    const weldOf = this.weldOf, welded = this.welded;
+    nrm.fill(0);
+    for (let t = 0; t < idx.length; t += 3) {
+      const a = 3 * idx[t], b = 3 * idx[t + 1], c = 3 * idx[t + 2];
+      const abx = p[b] - p[a], aby = p[b + 1] - p[a + 1], abz = p[b + 2] - p[a + 2];
+      const acx = p[c] - p[a], acy = p[c + 1] - p[a + 1], acz = p[c + 2] - p[a + 2];
+      const nx = aby * acz - abz * acy, ny = abz * acx - abx * acz, nz = abx * acy - aby * acx;
+      const wa = welded ? 3 * weldOf[a / 3] : a, wb = welded ? 3 * weldOf[b / 3] : b, wc = welded ? 3 * weldOf[c / 3] : c;
+      nrm[wa] += nx; nrm[wa + 1] += ny; nrm[wa + 2] += nz;
+      nrm[wb] += nx; nrm[wb + 1] += ny; nrm[wb + 2] += nz;
+      nrm[wc] += nx; nrm[wc + 1] += ny; nrm[wc + 2] += nz;
+    }
+    for (let v = 0; v < this.vertexCount; v++) {
+      const w = welded ? 3 * weldOf[v] : 3 * v;
+      const x = nrm[w], y = nrm[w + 1], z = nrm[w + 2];
+      const len = Math.hypot(x, y, z) || 1;
+      if (w !== 3 * v) { nrm[3 * v] = x / len; nrm[3 * v + 1] = y / len; nrm[3 * v + 2] = z / len; }
+    }
+    for (let v = 0; v < this.vertexCount; v++) {
+      if (welded && weldOf[v] !== v) continue;
+      const x = nrm[3 * v], y = nrm[3 * v + 1], z = nrm[3 * v + 2];
+      const len = Math.hypot(x, y, z) || 1;
+      nrm[3 * v] = x / len; nrm[3 * v + 1] = y / len; nrm[3 * v + 2] = z / len;
+    }
+    g.attributes.normal.needsUpdate = true;
   }
 
   updateColours() {
@@ -110,6 +161,7 @@ export class HandMesh {
     this.geometry = g;
     this.mesh.geometry = g;
     this.stretch = new Float32Array(vertexCount);
+    this.weldOf = new Uint32Array(vertexCount);
     this.vertexCount = vertexCount;
     this.indexCount = indexCount;
   }
