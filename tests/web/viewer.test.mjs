@@ -109,9 +109,10 @@ async function waitFor(page, what, predicate, arg, timeoutMs = 20000) {
   }
 }
 
-// Pixel standard deviation (0..255, luminance) of a region of a PNG, computed by the browser's
-// own image decoder in a blank page.
-async function regionStdDev(browser, png, region) {
+// Pixel statistics of a region of a PNG, computed by the browser's own image decoder in a blank
+// page: {sd: luminance standard deviation (0..255), blueOverRed: mean of (b − r) over the pixels
+// that differ from the background}.
+async function regionStats(browser, png, region) {
   const page = await browser.newPage();
   try {
     return await page.evaluate(async ({ b64, r }) => {
@@ -121,14 +122,16 @@ async function regionStdDev(browser, png, region) {
       const g = c.getContext('2d');
       g.drawImage(bmp, 0, 0);
       const d = g.getImageData(r.x, r.y, r.width, r.height).data;
-      let sum = 0, sum2 = 0;
+      let sum = 0, sum2 = 0, br = 0, fg = 0;
       const n = d.length / 4;
+      const bg = [d[0], d[1], d[2]];  // the region's corner is background
       for (let i = 0; i < d.length; i += 4) {
         const y = 0.2126 * d[i] + 0.7152 * d[i + 1] + 0.0722 * d[i + 2];
         sum += y; sum2 += y * y;
+        if (Math.abs(d[i] - bg[0]) + Math.abs(d[i + 1] - bg[1]) + Math.abs(d[i + 2] - bg[2]) > 40) { br += d[i + 2] - d[i]; fg++; }
       }
       const mean = sum / n;
-      return Math.sqrt(Math.max(0, sum2 / n - mean * mean));
+      return { sd: Math.sqrt(Math.max(0, sum2 / n - mean * mean)), blueOverRed: fg ? br / fg : 0, foreground: fg / n };
     }, { b64: png.toString('base64'), r: region });
   } finally {
     await page.close();
@@ -222,13 +225,18 @@ try {
   const shot = await page.screenshot({ path: join(artifacts, 'viewer-hand-stretch.png') });
   const box = await page.locator('#view').boundingBox();
   const region = { x: Math.round(box.x + box.width * 0.3), y: Math.round(box.y + box.height * 0.2), width: Math.round(box.width * 0.4), height: Math.round(box.height * 0.6) };
-  const sd = await regionStdDev(browser, shot, region);
-  check(sd > 8, 'the screenshot of the hand is not blank', `luminance std dev ${sd.toFixed(1)} in the hand region`);
+  const coloured = await regionStats(browser, shot, region);
+  check(coloured.sd > 8 && coloured.foreground > 0.05, 'the screenshot of the hand is not blank',
+    `luminance std dev ${coloured.sd.toFixed(1)}, ${(100 * coloured.foreground).toFixed(0)} % of the hand region covered`);
+  // The stretch map is mostly blue (little compression in this recording); the skin is not.
+  check(coloured.blueOverRed > 40, 'the stretch map colours the hand (mostly blue: little compression)', `mean b − r ${coloured.blueOverRed.toFixed(0)}`);
   await page.click('#stretch');
   await waitFor(page, 'resubscribe without stretch', () => window.handcast.subscribed && !window.handcast.subscribed.stretch && window.handcast.framesDecoded > 0);
   await sleep(800);
   const plain = await page.screenshot({ path: join(artifacts, 'viewer-hand-shaded.png') });
-  check((await regionStdDev(browser, plain, region)) > 8, 'the shaded hand (stretch map off) is not blank');
+  const shaded = await regionStats(browser, plain, region);
+  check(shaded.sd > 8 && shaded.foreground > 0.05, 'the shaded hand (stretch map off) is not blank', `luminance std dev ${shaded.sd.toFixed(1)}`);
+  check(shaded.blueOverRed < 0, 'stretch map off: skin colour, not the ramp', `mean b − r ${shaded.blueOverRed.toFixed(0)}`);
   await page.click('#stretch');
 
   // 3. Level of detail and wrinkles.
