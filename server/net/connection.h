@@ -42,6 +42,8 @@ class Connection {
   virtual void SendFrame(OutboundFrame frame) = 0;
   // Sends what is queued for control (e.g. an ERROR), then closes with `reason`.
   virtual void Close(std::string reason) = 0;
+  // Closes the socket at once (pending writes dropped); the server's shutdown uses it.
+  virtual void Terminate() = 0;
 
  protected:
   Connection(std::uint64_t id, std::string remote, Transport t)

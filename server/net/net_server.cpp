@@ -102,6 +102,8 @@ struct NetServer::Impl {
   mutable std::mutex mu;
   std::unordered_map<std::string, std::size_t> per_address;
   std::unordered_map<std::uint64_t, std::weak_ptr<Connection>> connections;
+  // Plain HTTP sessions (not Connections): how Stop() cancels each one.
+  std::unordered_map<std::uint64_t, std::function<void()>> http_cancels;
   std::size_t open_sockets = 0;
 
   bool Admit(const std::string& address) {
@@ -126,6 +128,14 @@ struct NetServer::Impl {
   void Unregister(std::uint64_t id) {
     std::lock_guard lock(mu);
     connections.erase(id);
+  }
+  void RegisterHttp(std::uint64_t id, std::function<void()> cancel) {
+    std::lock_guard lock(mu);
+    http_cancels[id] = std::move(cancel);
+  }
+  void UnregisterHttp(std::uint64_t id) {
+    std::lock_guard lock(mu);
+    http_cancels.erase(id);
   }
 };
 
@@ -178,6 +188,16 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
       self->closing_ = true;
       self->close_reason_ = std::move(r);
       if (!self->writing_) self->derived().Shutdown();
+    });
+  }
+
+  // Closes the socket now, whatever is pending (its operations end with errors): Stop() uses it
+  // on connections whose peers did not finish the close in time.
+  void Terminate() override {
+    asio::post(strand_, [self = this->shared_from_this()] {
+      if (self->close_reason_.empty()) self->close_reason_ = "server shutting down";
+      self->derived().CloseSocket();
+      self->Finished("closed");
     });
   }
 
@@ -317,6 +337,12 @@ class WsSession : public QueuedSession<WsSession> {
                     }));
   }
 
+  void CloseSocket() {
+    beast::error_code ignored;
+    ws_.next_layer().shutdown(tcp::socket::shutdown_both, ignored);
+    ws_.next_layer().close(ignored);
+  }
+
   void Shutdown() {
     if (shut_) return;
     shut_ = true;
@@ -404,10 +430,14 @@ class TcpSession : public QueuedSession<TcpSession> {
                       }));
   }
 
-  void Shutdown() {
+  void CloseSocket() {
     beast::error_code ignored;
     socket_.shutdown(tcp::socket::shutdown_both, ignored);
     socket_.close(ignored);
+  }
+
+  void Shutdown() {
+    CloseSocket();
     Finished("closed");
   }
 
@@ -461,9 +491,19 @@ class TcpSession : public QueuedSession<TcpSession> {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(ImplPtr impl, tcp::socket socket, std::unique_ptr<AdmissionTicket> ticket)
-      : impl_(impl), stream_(std::move(socket)), ticket_(std::move(ticket)), remote_(ticket_->address) {}
+      : impl_(impl), stream_(std::move(socket)), ticket_(std::move(ticket)), remote_(ticket_->address), id_(impl->next_id++) {}
+  ~HttpSession() { impl_->UnregisterHttp(id_); }
 
   void Run() {
+    std::weak_ptr<HttpSession> weak = shared_from_this();
+    impl_->RegisterHttp(id_, [weak] {
+      if (auto self = weak.lock())
+        asio::post(self->stream_.get_executor(), [self] {
+          beast::error_code ignored;
+          self->stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+          self->stream_.close();
+        });
+    });
     asio::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->Read(); });
   }
 
@@ -549,6 +589,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::string remote_;
+  std::uint64_t id_;
 };
 
 template <class Accept>
@@ -636,18 +677,35 @@ void NetServer::Stop() {
     if (impl->http_acceptor) impl->http_acceptor->close(ignored);
     if (impl->tcp_acceptor) impl->tcp_acceptor->close(ignored);
   });
-  std::vector<ConnectionPtr> open;
-  {
+  auto open_connections = [this] {
+    std::vector<ConnectionPtr> open;
     std::lock_guard lock(impl_->mu);
     for (auto& [id, weak] : impl_->connections)
       if (auto c = weak.lock()) open.push_back(std::move(c));
+    return open;
+  };
+  // Tell every client (close frames), and cancel the plain HTTP sessions.
+  for (auto& c : open_connections()) c->Close("server shutting down");
+  std::vector<std::function<void()>> cancels;
+  {
+    std::lock_guard lock(impl_->mu);
+    for (auto& [id, cancel] : impl_->http_cancels) cancels.push_back(cancel);
   }
-  for (auto& c : open) c->Close("server shutting down");
-  // Give the close handshakes a moment, then stop the loop.
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-  while (connection_count() > 0 && std::chrono::steady_clock::now() < deadline)
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  impl_->ioc.stop();
+  for (auto& cancel : cancels) cancel();
+  // Give the close handshakes a moment; then close what is left, so that no operation stays
+  // pending: the loop runs out of work, its threads return, and no handler is left holding a
+  // session (which would keep this server's state alive after Stop).
+  auto wait_for = [](auto done, std::chrono::milliseconds limit) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    return done();
+  };
+  wait_for([this] { return connection_count() == 0; }, std::chrono::seconds(2));
+  for (auto& c : open_connections()) c->Terminate();
+  if (!wait_for([this] { return impl_->ioc.stopped(); }, std::chrono::seconds(2))) {
+    spdlog::warn("net: shutdown: operations still pending after 4 s; stopping the loop");
+    impl_->ioc.stop();
+  }
   for (auto& t : impl_->threads)
     if (t.joinable()) t.join();
   impl_->threads.clear();
