@@ -1,1 +1,1 @@
-handcast_module(pose SOURCES joint_sample.cpp forward_kinematics.cpp DEPS handcast_rig)
+handcast_module(pose SOURCES joint_sample.cpp forward_kinematics.cpp joint_poses.cpp DEPS handcast_rig)

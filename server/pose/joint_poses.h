@@ -1,0 +1,83 @@
+// Joint poses (WebXR / OpenXR hand tracking: per joint a position and an orientation in the
+// publisher's reference space) to the canonical joint sample of a rig.
+//
+// Why angles, not local rotations: the pipeline, the recordings (handcast-log), the replay's
+// interpolation and the limits all speak joint angles (joint_sample.h), so a joint-pose stream
+// becomes the same kind of sample as every other source: it is clamped to the rig's limits,
+// recorded and replayed like the others, and nothing downstream has a second input form.
+//
+// Method, per rig joint in evaluation order (parents first), in double precision:
+//   posed_j = posed_parent * bind_local_j * delta_j          (forward_kinematics.h)
+// so the observed orientation Q_j gives delta_j = (posed_parent * bind_local_j)^-1 * Q_j, with
+// posed_parent the parent as already converted (after its clamping: a child compensates for a
+// clamped parent as far as its own limits allow). delta_j is split into (flex, abd, twist) for
+// delta = R(abd_axis, abd) * R(flex_axis, flex) * R(twist_axis, twist): an Euler decomposition in
+// the frame of the rig's (perpendicular) axes; of its two solutions, the one inside the limits
+// (then the one with the least abduction and twist). At flexion +-90 degrees abduction and twist
+// turn about the same axis and only their sum is defined: twist takes it up to its limits.
+// Angles outside the rig's limits are clamped (counted).
+//
+// Root: the wrist's pose places the hand: root_rotation = Q_wrist * bind_wrist^-1 and
+// root_position = p_wrist - root_rotation * bind_position_wrist; the wrist's own angles stay 0.
+// Positions of the other joints are not used (the rig keeps its bone lengths). The publisher's
+// space is taken as the rig's model space (metres, right-handed, +Y up: WebXR's and glTF's
+// convention); the rig's joint frames are WebXR's (bones along -Z, +Y out of the back of the
+// hand), as the WebXR hand rigs of configs/rigs are.
+//
+// Checks (errors name the field): index < 25 (the WebXR joint order, webxr_joints.h), no index
+// twice, finite numbers, unit quaternions (|norm - 1| <= 1e-3; the orientation is then
+// normalised), the wrist present. Joints the rig does not have are ignored; rig joints not in
+// the sample keep their bind angles.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+#include "core/status.h"
+#include "pose/joint_sample.h"
+#include "rig/rig.h"
+
+namespace handcast {
+
+inline constexpr int kWebXrJointCount = 25;
+inline constexpr float kUnitQuaternionTolerance = 1e-3f;
+
+struct JointPoseInput {
+  int index = 0;  // WebXR joint order: wrist 0 ... pinky-finger-tip 24
+  glm::vec3 position_m{0.0f};
+  glm::quat orientation{1.0f, 0.0f, 0.0f, 0.0f};
+};
+
+// (flex, abd, twist) in radians with JointDelta(axes, angles) == delta, chosen as above and
+// clamped to `limits` (the number of clamped angles is added to *clamped). Needs perpendicular
+// axes.
+glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta, const JointLimitsDeg& limits,
+                          int* clamped = nullptr);
+
+class JointPoseConverter {
+ public:
+  // Needs a rig with the WebXR wrist and perpendicular axes.
+  static StatusOr<JointPoseConverter> Create(const Rig& rig);
+
+  // One sample from the poses; `out` reuses its storage. t_s is left as it is.
+  Status Convert(std::span<const JointPoseInput> joints, JointSample* out, int* clamped = nullptr) const;
+
+ private:
+  JointPoseConverter() = default;
+  const Rig* rig_ = nullptr;
+  std::vector<int> rig_joint_of_webxr_;  // -1: the rig has no such joint
+  std::vector<int> webxr_of_rig_joint_;  // -1: not a WebXR joint
+  std::vector<glm::dquat> bind_local_rotation_;
+  glm::dquat bind_wrist_rotation_{1.0, 0.0, 0.0, 0.0};
+  glm::dvec3 bind_wrist_position_m_{0.0};
+};
+
+// The world poses of the rig's WebXR joints for a sample (forward kinematics): what a headset
+// would report for the rig in that pose. For tests and publishers (handcast-send).
+StatusOr<std::vector<JointPoseInput>> WebXrJointPosesOf(const Rig& rig, const JointSample& sample);
+
+}  // namespace handcast
