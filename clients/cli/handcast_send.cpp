@@ -1,12 +1,16 @@
 // handcast-send: publishes joint samples to a live stream, with their original timing.
 //
 //   handcast-send --url URL --stream NAME (--log FILE | --leap FILE.json.lz | --stdin)
-//                 [--rate X] [--loop] [--token T] [--rig RIG]
+//                 [--format json|angles|joint_poses|leap] [--rate X] [--loop] [--token T] [--rig RIG]
 //
 // --log: a handcast log (JSON Lines: a header, then one canonical sample per line, t in
 // seconds). --leap: a LeapJS Playback recording, converted to joint angles for --rig (default
-// the WebXR right hand). --stdin: one canonical sample per line, sent as it arrives. --rate
-// scales the timing (2 = twice as fast).
+// the WebXR right hand). --stdin: one sample per line, sent as it arrives (canonical JSON, or a
+// Leap v6 frame with --format leap). --rate scales the timing (2 = twice as fast).
+// --format, the PUBLISH_SAMPLE format (PROTOCOL.md §5): json (default; the canonical sample),
+// angles (the compact binary form, joint indices of --rig), joint_poses (the WebXR joint poses of
+// --rig in each sample's pose, as a headset would send them), leap (--leap or --stdin only: the
+// recording's frames as Leap v6 JSON, as the Leap service sends them; the server converts them).
 #include <chrono>
 #include <utility>
 #include <cstdio>
@@ -21,6 +25,7 @@
 #include "pose/joint_sample.h"
 #include "protocol/cpp/codec.h"
 #include "rig/rig_config.h"
+#include "pose/joint_poses.h"
 #include "source/leap_to_angles.h"
 #include "source/sample_log.h"
 
@@ -31,7 +36,7 @@ std::uint64_t Now() { return ClientNowMicros(); }
 std::vector<std::uint8_t> Encode(const protocol::Message& m) { return EncodeClientMessage(m); }
 
 struct Args {
-  std::string url, stream, log, leap, token, rig;
+  std::string url, stream, log, leap, token, rig, format = "json";
   bool from_stdin = false, loop = false;
   double rate = 1.0;
 };
@@ -42,35 +47,57 @@ int Run(const Args& a) {
     std::fprintf(stderr, "handcast-send: %s\n", url.status().message().c_str());
     return 2;
   }
-  // The samples, as canonical JSON texts with their times.
-  std::vector<std::pair<double, std::string>> samples;
-  if (!a.log.empty() || !a.leap.empty()) {
+  // The samples, as PUBLISH_SAMPLE bodies with their times.
+  std::vector<std::pair<double, protocol::SampleBody>> samples;
+  auto fail = [](const Status& st) {
+    std::fprintf(stderr, "handcast-send: %s\n", st.ToString().c_str());
+    return 2;
+  };
+  if (a.format == "leap" && !a.log.empty()) return fail(InvalidArgument("--format leap needs --leap or --stdin"));
+  if (a.format != "json" && a.format != "leap" && a.from_stdin)
+    return fail(InvalidArgument("--stdin sends json or leap lines"));
+  if (a.format == "leap" && !a.leap.empty()) {
+    auto frames = LoadLeapFrameObjects(a.leap);
+    if (!frames.ok()) return fail(frames.status());
+    for (std::size_t i = 0; i < frames->objects.size(); ++i)
+      samples.emplace_back(frames->recording.frames[i].t_s, protocol::SampleLeap{frames->objects[i].dump()});
+  } else if (!a.log.empty() || !a.leap.empty()) {
     auto rig = LoadRig(a.rig);
-    if (!rig.ok()) {
-      std::fprintf(stderr, "handcast-send: %s\n", rig.status().ToString().c_str());
-      return 2;
-    }
+    if (!rig.ok()) return fail(rig.status());
     std::vector<JointSample> js;
     if (!a.log.empty()) {
       auto log = ReadSampleLog(a.log, rig->rig);
-      if (!log.ok()) {
-        std::fprintf(stderr, "handcast-send: %s\n", log.status().ToString().c_str());
-        return 2;
-      }
+      if (!log.ok()) return fail(log.status());
       js = std::move(log->samples);
     } else {
       auto conv = ConvertLeapRecording(a.leap, rig->rig);
-      if (!conv.ok()) {
-        std::fprintf(stderr, "handcast-send: %s\n", conv.status().ToString().c_str());
-        return 2;
-      }
+      if (!conv.ok()) return fail(conv.status());
       js = std::move(conv).value();
     }
-    for (const auto& s : js) samples.emplace_back(s.t_s, JointSampleToJson(s, rig->rig.skeleton).dump());
-    if (samples.empty()) {
-      std::fprintf(stderr, "handcast-send: no samples to send\n");
-      return 2;
+    for (const auto& s : js) {
+      if (a.format == "json") {
+        samples.emplace_back(s.t_s, protocol::SampleJson{JointSampleToJson(s, rig->rig.skeleton).dump()});
+      } else if (a.format == "angles") {
+        protocol::SampleAngles body;
+        for (std::size_t j = 0; j < s.angles_rad.size(); ++j)
+          body.joints.push_back({static_cast<std::uint16_t>(j), {s.angles_rad[j].x, s.angles_rad[j].y, s.angles_rad[j].z}});
+        const glm::quat& q = s.root_rotation;
+        body.root = protocol::RootPose{{s.root_position_m.x, s.root_position_m.y, s.root_position_m.z}, {q.x, q.y, q.z, q.w}};
+        samples.emplace_back(s.t_s, std::move(body));
+      } else {
+        auto poses = WebXrJointPosesOf(rig->rig, s);
+        if (!poses.ok()) return fail(poses.status());
+        protocol::SampleJointPoses body;
+        for (const auto& p : *poses)
+          body.joints.push_back({static_cast<std::uint16_t>(p.index), {p.position_m.x, p.position_m.y, p.position_m.z},
+                                 {p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w}});
+        samples.emplace_back(s.t_s, std::move(body));
+      }
     }
+  }
+  if (!a.from_stdin && samples.empty()) {
+    std::fprintf(stderr, "handcast-send: no samples to send\n");
+    return 2;
   }
   boost::asio::io_context io;
   auto transport = ClientTransport::Connect(io, *url, std::chrono::seconds(5));
@@ -126,18 +153,19 @@ int Run(const Args& a) {
     std::fprintf(stderr, "handcast-send: %s\n", failure.empty() ? "no answer from the server within 10 s" : failure.c_str());
     return 1;
   }
-  auto publish = [&](const std::string& text) {
+  auto publish = [&](const protocol::SampleBody& body) {
     protocol::PublishSample p;
     p.stream_id = stream_id;
     p.capture_us = Now();
-    p.body = protocol::SampleJson{text};
+    p.body = body;
     t->Send(Encode(p));
   };
   long sent = 0;
   if (a.from_stdin) {
     for (std::string line; std::getline(std::cin, line) && failure.empty();) {
       if (line.empty()) continue;
-      publish(line);
+      if (a.format == "leap") publish(protocol::SampleLeap{line});
+      else publish(protocol::SampleJson{line});
       ++sent;
       io.restart();
       io.poll();
@@ -146,14 +174,14 @@ int Run(const Args& a) {
     do {
       const auto start = std::chrono::steady_clock::now();
       const double t0 = samples.front().first;
-      for (const auto& [ts, text] : samples) {
+      for (const auto& [ts, body] : samples) {
         const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>((ts - t0) / a.rate));
         while (std::chrono::steady_clock::now() < due && failure.empty()) {
           io.restart();
           io.run_until(due);
         }
         if (!failure.empty()) break;
-        publish(text);
+        publish(body);
         ++sent;
       }
     } while (a.loop && failure.empty());
@@ -192,6 +220,8 @@ int main(int argc, char** argv) {
   app.add_flag("--loop", a.loop, "start again at the end");
   app.add_option("--token", a.token, "publisher token");
   app.add_option("--rig", a.rig, "rig the samples are for (--log, --leap)");
+  app.add_option("--format", a.format, "sample format on the wire: json, angles, joint_poses, leap (--leap/--stdin)")
+      ->check(CLI::IsMember({"json", "angles", "joint_poses", "leap"}));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -109,7 +109,7 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   if (!doc.is_object()) return r.Fail("(top level)", "a JSON object");
   if (!doc.contains("format") || doc["format"] != "handcast-server") return r.Fail("format", "\"handcast-server\"");
   if (!doc.contains("version") || doc["version"] != 1) return r.Fail("version", "1");
-  HANDCAST_RETURN_IF_ERROR(r.Only(doc, "(top level)", {"format", "version", "listen", "security", "static_root", "cache_dir", "streams", "tick_threads"}));
+  HANDCAST_RETURN_IF_ERROR(r.Only(doc, "(top level)", {"format", "version", "listen", "security", "static_root", "cache_dir", "streams", "tick_threads", "clamp_to_limits", "recordings_dir", "publisher_timeout_s"}));
   const std::string base = std::filesystem::path(path).parent_path().string();
   ServerConfig c;
   c.path = path;
@@ -153,6 +153,7 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   if (!static_root.empty()) c.net.static_root = Resolve(base, static_root);
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "cache_dir", "(top level)", c.cache_dir));
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "tick_threads", "(top level)", c.hub.tick_threads));
+  HANDCAST_RETURN_IF_ERROR(r.Get(doc, "clamp_to_limits", "(top level)", c.hub.clamp_to_limits));
   if (!doc.contains("streams") || !doc["streams"].is_array() || doc["streams"].empty())
     return r.Fail("streams", "a non-empty array of streams");
   for (std::size_t i = 0; i < doc["streams"].size(); ++i) {

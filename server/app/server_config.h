@@ -7,6 +7,7 @@
 //    "security": {"token": "", "token_env": "HANDCAST_TOKEN", "token_for_viewing": false,
 //                 "allowed_origins": [], "max_connections_per_address": 256},
 //    "static_root": "../clients/web/dist", "cache_dir": "",
+//    "clamp_to_limits": true (out-of-range sample angles clamped and counted; false: refused),
 //    "streams": [{"name": "hand", "rig": "rigs/webxr-right.json",
 //                 "source": {"type": "leap", "path": "..."} | {"type": "log", "path": "..."} |
 //                           {"type": "flex-cycle", "seconds": 4} | {"type": "live"},

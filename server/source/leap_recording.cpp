@@ -285,8 +285,11 @@ StatusOr<LeapFrame> ParseLeapFrameJson(const json& frame, const std::string& wha
   return out;
 }
 
-StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::string& what,
-                                           const LeapLoadLimits& limits) {
+namespace {
+
+// ParseLeapRecording, and the kept frames as v6 frame objects when `objects` is given.
+StatusOr<LeapRecording> ParseRecording(std::string_view bytes, const std::string& what,
+                                       const LeapLoadLimits& limits, std::vector<json>* objects) {
   std::size_t first = 0;
   while (first < bytes.size() && (bytes[first] == ' ' || bytes[first] == '\t' ||
                                   bytes[first] == '\r' || bytes[first] == '\n'))
@@ -345,8 +348,9 @@ StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::st
   for (std::size_t i = begin; i < frames->size(); ++i) {
     const std::string field = what + ": frames[" + std::to_string(i) + "]";
     StatusOr<LeapFrame> frame = Status(StatusCode::kInternal, "unset");
+    json unpacked;
     if (packed) {
-      HANDCAST_ASSIGN_OR_RETURN(json unpacked, Unpack((*frames)[0], (*frames)[i], field, 0));
+      HANDCAST_ASSIGN_OR_RETURN(unpacked, Unpack((*frames)[0], (*frames)[i], field, 0));
       frame = ParseLeapFrameJson(unpacked, field, limits);
     } else {
       frame = ParseLeapFrameJson((*frames)[i], field, limits);
@@ -357,11 +361,26 @@ StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::st
       continue;
     }
     rec.frames.push_back(std::move(frame).value());
+    if (objects) objects->push_back(packed ? std::move(unpacked) : (*frames)[i]);
   }
   if (rec.frames.empty()) return InvalidArgument(what + ": the recording has no frames");
   const double t0 = rec.frames.front().timestamp_us;
   for (LeapFrame& f : rec.frames) f.t_s = (f.timestamp_us - t0) * 1e-6;
   return rec;
+}
+
+}  // namespace
+
+StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::string& what,
+                                           const LeapLoadLimits& limits) {
+  return ParseRecording(bytes, what, limits, nullptr);
+}
+
+StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path, const LeapLoadLimits& limits) {
+  HANDCAST_ASSIGN_OR_RETURN(std::string bytes, ReadFileToString(path, limits.max_file_bytes));
+  LeapFrameObjects out;
+  HANDCAST_ASSIGN_OR_RETURN(out.recording, ParseRecording(bytes, path, limits, &out.objects));
+  return out;
 }
 
 StatusOr<LeapRecording> LoadLeapRecording(const std::string& path, const LeapLoadLimits& limits) {

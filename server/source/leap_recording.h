@@ -29,7 +29,7 @@
 #include <cstdint>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -104,6 +104,16 @@ StatusOr<LeapRecording> LoadLeapRecording(const std::string& path,
 // first non-blank character '{' or '['; anything else is taken as lz-string base64.
 StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::string& what,
                                            const LeapLoadLimits& limits = {});
+// A recording and its kept frames as Leap WebSocket v6 frame objects (format 2 unpacked into the
+// objects its key structure describes; 0.1 and 1 as they are): objects[i] is the frame the
+// service sent for recording.frames[i]. For a publisher that sends a recording's frames as the
+// Leap service would (handcast-send --format leap).
+struct LeapFrameObjects {
+  LeapRecording recording;
+  std::vector<nlohmann::json> objects;
+};
+StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path, const LeapLoadLimits& limits = {});
+
 // One unpacked v6 frame object (a format 0.1/1 entry, or a frame the Leap service sends).
 // t_s is left 0. `what` prefixes field names in messages ("frames[3]").
 StatusOr<LeapFrame> ParseLeapFrameJson(const nlohmann::json& frame, const std::string& what,

@@ -26,39 +26,18 @@ std::uint64_t RandomSessionId() {
   return rng() | 1;
 }
 
-// Converts the compact binary sample (radians, joint indices) to the canonical sample.
-StatusOr<JointSample> FromAngles(const protocol::SampleAngles& a, const Rig& rig) {
-  JointSample s = JointSample::Bind(rig.skeleton.joint_count());
-  for (const auto& j : a.joints) {
-    if (j.index >= s.angles_rad.size())
-      return InvalidArgument("joint index " + std::to_string(j.index) + " out of range (rig '" + rig.name + "' has " +
-                             std::to_string(s.angles_rad.size()) + " joints)");
-    for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(j.angles_rad[static_cast<std::size_t>(k)]))
-        return InvalidArgument("joint " + std::to_string(j.index) + ": non-finite angle");
-      const float deg = glm::degrees(j.angles_rad[static_cast<std::size_t>(k)]);
-      const JointLimitsDeg& lim = rig.limits[j.index];
-      s.angles_rad[j.index][k] = glm::radians(std::clamp(deg, lim.min[k], lim.max[k]));
-    }
-  }
-  if (a.root) {
-    s.root_position_m = {a.root->position_m[0], a.root->position_m[1], a.root->position_m[2]};
-    const auto& q = a.root->rotation;
-    const glm::quat r(q[3], q[0], q[1], q[2]);
-    const float n = glm::length(r);
-    if (!std::isfinite(n) || n < 1e-6f) return InvalidArgument("root.rotation: expected a non-zero quaternion");
-    s.root_rotation = r / n;
-  }
-  return s;
-}
-
 }  // namespace
 
 Hub::Hub(HubOptions options) : options_(std::move(options)) {}
 
 Hub::~Hub() { Stop(); }
 
-void Hub::AddStream(std::unique_ptr<Stream> stream) { streams_.push_back(std::move(stream)); }
+void Hub::AddStream(std::unique_ptr<Stream> stream) {
+  SampleParseOptions parse;
+  parse.clamp_to_limits = options_.clamp_to_limits;
+  decoders_[stream.get()] = std::make_unique<SampleDecoder>(stream->rig(), parse);
+  streams_.push_back(std::move(stream));
+}
 
 std::size_t Hub::stream_count() const { return streams_.size(); }
 
@@ -264,6 +243,7 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
     w.session_id = RandomSessionId();
     w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals | protocol::kCapSamplesJson |
                      protocol::kCapSamplesAngles | protocol::kCapPlaybackControl;
+    for (const auto& [stream, decoder] : decoders_) w.capabilities |= decoder->capabilities();
     w.server_time_us = NowMicros();
     Send(c, w);
     Send(c, List());
@@ -357,18 +337,17 @@ void Hub::HandlePublish(const ConnectionPtr& c, Client& client, const protocol::
   if (!s) return SendError(c, ErrorCode::kUnknownStream, "no stream " + (p.stream_id ? std::to_string(p.stream_id) : "'" + p.stream_name + "'"), type);
   if (!s->live()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is a replay, not live", type, s->id());
   if (!holds_slot) return SendError(c, ErrorCode::kPublisherExists, "stream '" + s->name() + "' already has a publisher", type, s->id());
-  StatusOr<JointSample> sample = InvalidArgument("unsupported sample format");
-  if (auto* j = std::get_if<protocol::SampleJson>(&p.body)) {
-    SampleParseReport report;
-    sample = ParseJointSample(j->text, s->rig(), {}, &report);
-  } else if (auto* a = std::get_if<protocol::SampleAngles>(&p.body)) {
-    sample = FromAngles(*a, s->rig());
-  } else {
-    return SendError(c, ErrorCode::kBadSample, "this server accepts the json and angles sample formats", type, s->id());
-  }
-  if (!sample.ok()) return SendError(c, ErrorCode::kBadSample, sample.status().message(), type, s->id());
+  JointSample sample;
+  const auto decoded = decoders_.at(s)->Decode(p.body, &sample);
+  if (!decoded.ok()) return SendError(c, ErrorCode::kBadSample, decoded.status().message(), type, s->id());
   samples_received_.fetch_add(1, std::memory_order_relaxed);
-  s->live()->Publish(std::move(sample).value(), p.capture_us ? p.capture_us : receipt, receipt);
+  if (decoded->clamped > 0) samples_clamped_.fetch_add(1, std::memory_order_relaxed);
+  if (decoded->has_sample) {
+    sample.t_s = static_cast<double>(p.capture_us ? p.capture_us : receipt) * 1e-6;
+    s->live()->Publish(std::move(sample), p.capture_us ? p.capture_us : receipt, receipt);
+  } else {
+    samples_without_hand_.fetch_add(1, std::memory_order_relaxed);
+  }
   if (newly_publishing) Broadcast(protocol::StreamAdvertise{s->Info()});
 }
 
@@ -403,6 +382,10 @@ std::string Hub::MetricsText() const {
   o << "# TYPE handcast_connections_total counter\nhandcast_connections_total " << connections_total_.load() << "\n";
   o << "# TYPE handcast_streams gauge\nhandcast_streams " << streams_.size() << "\n";
   o << "# TYPE handcast_samples_received_total counter\nhandcast_samples_received_total " << samples_received_.load() << "\n";
+  o << "# HELP handcast_samples_clamped_total Samples with angles clamped to the rig's limits.\n";
+  o << "# TYPE handcast_samples_clamped_total counter\nhandcast_samples_clamped_total " << samples_clamped_.load() << "\n";
+  o << "# HELP handcast_samples_without_hand_total Leap frames without a hand of the rig's side (the stream held its pose).\n";
+  o << "# TYPE handcast_samples_without_hand_total counter\nhandcast_samples_without_hand_total " << samples_without_hand_.load() << "\n";
   o << "# TYPE handcast_stream_viewers gauge\n";
   for (const auto& s : streams_) o << "handcast_stream_viewers{stream=\"" << s->name() << "\"} " << s->subscriber_count() << "\n";
   o << "# TYPE handcast_stream_publishers gauge\n";

@@ -24,6 +24,7 @@ struct HubOptions {
   bool token_for_viewing = false;
   int tick_threads = 0;           // 0: one per core
   double max_samples_per_second = 1000.0;  // per publisher connection (rate limit)
+  bool clamp_to_limits = true;    // angles outside a rig's limits: clamped (counted) or refused
 };
 
 class Hub {
@@ -68,6 +69,7 @@ class Hub {
 
   HubOptions options_;
   std::vector<std::unique_ptr<Stream>> streams_;  // fixed after Start()
+  std::map<const Stream*, std::unique_ptr<SampleDecoder>> decoders_;  // fixed after Start()
   mutable std::mutex clients_mu_;
   std::map<std::uint64_t, Client> clients_;
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
@@ -76,7 +78,7 @@ class Hub {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   // Counters for /metrics.
   std::atomic<std::uint64_t> errors_by_code_[16] = {};
-  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0};
+  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0}, samples_clamped_{0}, samples_without_hand_{0};
 };
 
 }  // namespace handcast

@@ -10,7 +10,10 @@
 #include <optional>
 #include <string>
 
+#include "pose/joint_poses.h"
 #include "pose/joint_sample.h"
+#include "protocol/cpp/message.h"
+#include "source/leap_to_angles.h"
 #include "source/replay.h"
 
 namespace handcast {
@@ -56,6 +59,35 @@ class ReplaySource {
   JointSample current_;
   std::string origin_;
   bool changed_ = true;  // a control call moved the position: the next tick shows it
+};
+
+// A PUBLISH_SAMPLE body to the stream rig's canonical sample (PROTOCOL.md §5, PUBLISH_SAMPLE):
+//   json         the canonical JSON (joint names, degrees), pose/joint_sample.h
+//   angles       joint indices of the rig, radians
+//   joint_poses  WebXR joint poses (pose/joint_poses.h), for a rig with the WebXR joints
+//   leap         one Leap v6 frame, the hand of the rig's side converted by LeapToAngles
+//                (source/leap_to_angles.h), for a WebXR hand rig
+// Angles outside the rig's limits are clamped and counted (or refused with clamp_to_limits off).
+// Prepared once per stream; Decode only reads it (any thread).
+struct DecodeResult {
+  bool has_sample = false;  // false: a Leap frame without the rig's hand (nothing to show)
+  int clamped = 0;
+};
+
+class SampleDecoder {
+ public:
+  explicit SampleDecoder(const Rig& rig, SampleParseOptions options = {});
+  // Errors are the text of a bad_sample ERROR, naming the field.
+  StatusOr<DecodeResult> Decode(const protocol::SampleBody& body, JointSample* out) const;
+  std::uint32_t capabilities() const;  // the samples_* bits this rig takes
+
+ private:
+  const Rig* rig_;
+  SampleParseOptions options_;
+  std::optional<LeapToAngles> leap_;
+  std::string no_leap_;  // why not, when !leap_
+  std::optional<JointPoseConverter> poses_;
+  std::string no_poses_;
 };
 
 }  // namespace handcast

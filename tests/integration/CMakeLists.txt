@@ -1,6 +1,7 @@
 # Integration tests: the real server binary on ephemeral loopback ports, the real clients.
 add_executable(test_integration server_test.cpp)
-target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings)
+target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings
+                      handcast_client_transport handcast_codec)
 target_compile_definitions(test_integration PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"

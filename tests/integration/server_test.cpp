@@ -15,12 +15,20 @@
 #include <regex>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <glm/geometric.hpp>
 
 #include <boost/asio.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "test_client.h"
+
 namespace {
+
+using handcast::test::TestClient;
+namespace protocol = handcast::protocol;
 
 const std::string kSource = HANDCAST_SOURCE_DIR;
 
@@ -286,6 +294,128 @@ TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
   ASSERT_TRUE(again.up()) << again.output;
   auto v = Shell(View("--url " + again.tcp() + " --stream again --frames 10"));
   EXPECT_EQ(v.exit_code, 0) << v.output;
+}
+
+std::string Send(const std::string& args) { return std::string(HANDCAST_SEND_BIN) + " " + args; }
+
+// A config with live streams of the WebXR right hand (`extra` goes into each stream object).
+std::string LiveHandConfig(const std::string& file, const std::vector<std::string>& names, const std::string& extra = "",
+                           const std::string& top = "") {
+  const std::string path = Temp(file);
+  std::ofstream out(path);
+  out << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)";
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out << (i ? ", " : "") << R"({"name": ")" << names[i] << R"(", "rig": ")" << kSource
+        << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0], "wrinkles": false)" << extra << "}";
+  out << "]}";
+  return path;
+}
+
+std::string FingerTap() { return kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz"; }
+
+// The last decoded mesh of each distinct capture time of a stream's frames, in order.
+std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> MeshesByCapture(const TestClient& c, std::uint32_t id) {
+  std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> out;
+  for (const auto& f : c.frames) {
+    if (f.header.stream_id != id || !f.decoded) continue;
+    if (out.empty() || out.back().first != f.header.capture_us) out.emplace_back(f.header.capture_us, f.positions_m);
+    else out.back().second = f.positions_m;
+  }
+  return out;
+}
+
+double MaxDistance(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
+  if (a.size() != b.size() || a.empty()) return 1e9;
+  double d = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, static_cast<double>(glm::distance(a[i], b[i])));
+  return d;
+}
+
+// Leap v6 frames published as they are (format leap: the server converts them) and as the
+// angles the client converted (format json) give the same meshes.
+TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("--config " + LiveHandConfig("leap.json", {"frames", "angles"}));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t a = viewer->StreamId("frames"), b = viewer->StreamId("angles");
+  viewer->Subscribe(a);
+  viewer->Subscribe(b);
+  std::thread sender([&] {
+    auto r = Shell(Send("--url " + server.tcp() + " --stream frames --leap " + FingerTap() + " --format leap --rate 0.5"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(r.output.find("server:"), std::string::npos) << r.output;  // no error came back
+  });
+  std::thread sender2([&] {
+    auto r = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format json --rate 0.5"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  });
+  viewer->WaitFor([&] { return false; }, std::chrono::milliseconds(200));
+  sender.join();
+  sender2.join();
+  viewer->Pump(std::chrono::milliseconds(300));
+  const auto fa = MeshesByCapture(*viewer, a), fb = MeshesByCapture(*viewer, b);
+  ASSERT_GT(fa.size(), 20u);
+  ASSERT_GT(fb.size(), 20u);
+  EXPECT_EQ(fa.back().second.size(), 1360u) << "the WebXR hand at level 0";
+  // Both streams end on the recording's last frame: the same pose, the same mesh.
+  EXPECT_LT(MaxDistance(fa.back().second, fb.back().second), 1e-6);
+  // And the hand moved: the first and last meshes differ.
+  EXPECT_GT(MaxDistance(fa.front().second, fa.back().second), 1e-3);
+}
+
+// Joint poses (a headset's form) of the log's samples give the meshes of the samples' angles.
+TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("--config " + LiveHandConfig("poses.json", {"poses", "angles"}));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t a = viewer->StreamId("poses"), b = viewer->StreamId("angles");
+  viewer->Subscribe(a);
+  viewer->Subscribe(b);
+  viewer->Pump(std::chrono::milliseconds(100));
+  auto r1 = Shell(Send("--url " + server.ws() + " --stream poses --leap " + FingerTap() + " --format joint_poses --rate 4"));
+  EXPECT_EQ(r1.exit_code, 0) << r1.output;
+  EXPECT_EQ(r1.output.find("server:"), std::string::npos) << r1.output;
+  auto r2 = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format angles --rate 4"));
+  EXPECT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_EQ(r2.output.find("server:"), std::string::npos) << r2.output;
+  viewer->Pump(std::chrono::milliseconds(300));
+  const auto fa = MeshesByCapture(*viewer, a), fb = MeshesByCapture(*viewer, b);
+  ASSERT_GT(fa.size(), 5u);
+  ASSERT_GT(fb.size(), 5u);
+  // Float error of the pose round trip, well under a quantisation step (about 0.1 mm at 14 bits).
+  EXPECT_LT(MaxDistance(fa.back().second, fb.back().second), 2e-4);
+  // Bad joint poses: refused with bad_sample naming the field; the stream keeps going.
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  protocol::PublishSample p;
+  p.stream_name = "poses";
+  protocol::SampleJointPoses body;
+  body.joints.push_back({0, {0, 1, 0}, {0, 0, 0, 1}});
+  body.joints.push_back({0, {0, 1, 0}, {0, 0, 0, 1}});
+  p.body = body;
+  pub->Send(p);  // "poses" has a publisher no more (handcast-send left): this one takes it
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample).find("joints[1].index: 0 (wrist) appears twice"), std::string::npos);
+  body.joints.pop_back();
+  body.joints.push_back({40, {0, 1, 0}, {0, 0, 0, 1}});
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 1).find("joints[1].index: 40"), std::string::npos);
+  body.joints.back() = {3, {0, 1, 0}, {0, 0, 0.5f, 0.5f}};
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 2).find("joints[1].orientation: not a unit quaternion"), std::string::npos);
+  body.joints.back() = {3, {0, NAN, 0}, {0, 0, 0, 1}};
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 3).find("joints[1].position_m[1]"), std::string::npos);
+  for (const auto& e : pub->errors) std::printf("  bad_sample: %s\n", e.text.c_str());
+  EXPECT_TRUE(pub->closed().empty());
 }
 
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
