@@ -25,7 +25,8 @@
 int main(int argc, char** argv) {
   using namespace handcast;
   CLI::App app{"handcast-server: streams deformed, wrinkled hand meshes to viewers (WebSocket, TCP)"};
-  std::string config_path, bind, token, static_root, cache_dir, log_level = "info", role = "all";
+  std::string config_path, bind, token, static_root, cache_dir, recordings_dir, log_level = "info", role = "all";
+  double publisher_timeout_s = -1.0;
   std::string configs_dir = HANDCAST_DEFAULT_CONFIGS_DIR;
   int port = -1, tcp_port = -1, threads = 0;
   app.add_option("--config", config_path, "server config JSON (configs/*.json); default: the embedded demo");
@@ -35,6 +36,10 @@ int main(int argc, char** argv) {
   app.add_option("--token", token, "token publishers and controllers must present (or $HANDCAST_TOKEN)");
   app.add_option("--static-root", static_root, "folder served at / (the web viewer)");
   app.add_option("--cache-dir", cache_dir, "heat-weight cache folder");
+  app.add_option("--recordings-dir", recordings_dir, "folder RECORD_CONTROL writes live recordings to (default: off)");
+  app.add_option("--publisher-timeout", publisher_timeout_s,
+                 "seconds a live stream holds its last pose after its publisher left, then it is removed and offered anew (0: forever; default 60)")
+      ->check(CLI::Range(0.0, 86400.0));
   app.add_option("--threads", threads, "stream tick threads (0: one per core)")->check(CLI::Range(0, 256));
   app.add_option("--configs-dir", configs_dir, "where the embedded default finds rigs and recordings");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
@@ -62,6 +67,8 @@ int main(int argc, char** argv) {
   if (!token.empty()) config.hub.token = token;
   if (!static_root.empty()) config.net.static_root = static_root;
   if (!cache_dir.empty()) config.cache_dir = cache_dir;
+  if (!recordings_dir.empty()) config.hub.recordings_dir = recordings_dir;
+  if (publisher_timeout_s >= 0.0) config.hub.publisher_timeout_s = publisher_timeout_s;
   if (threads > 0) config.hub.tick_threads = threads;
 
   // Signals go to this thread only (sigwait below), never to the network or tick threads.

@@ -154,6 +154,11 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "cache_dir", "(top level)", c.cache_dir));
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "tick_threads", "(top level)", c.hub.tick_threads));
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "clamp_to_limits", "(top level)", c.hub.clamp_to_limits));
+  HANDCAST_RETURN_IF_ERROR(r.Get(doc, "recordings_dir", "(top level)", c.hub.recordings_dir));
+  if (!c.hub.recordings_dir.empty()) c.hub.recordings_dir = Resolve(base, c.hub.recordings_dir);
+  HANDCAST_RETURN_IF_ERROR(r.Get(doc, "publisher_timeout_s", "(top level)", c.hub.publisher_timeout_s));
+  if (!(c.hub.publisher_timeout_s >= 0.0 && c.hub.publisher_timeout_s <= 86400.0))
+    return r.Fail("publisher_timeout_s", "0 (hold forever) .. 86400 seconds");
   if (!doc.contains("streams") || !doc["streams"].is_array() || doc["streams"].empty())
     return r.Fail("streams", "a non-empty array of streams");
   for (std::size_t i = 0; i < doc["streams"].size(); ++i) {

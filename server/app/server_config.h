@@ -8,6 +8,9 @@
 //                 "allowed_origins": [], "max_connections_per_address": 256},
 //    "static_root": "../clients/web/dist", "cache_dir": "",
 //    "clamp_to_limits": true (out-of-range sample angles clamped and counted; false: refused),
+//    "recordings_dir": "" (RECORD_CONTROL writes live recordings here; empty: off),
+//    "publisher_timeout_s": 60 (a live stream whose publisher left is removed and offered anew
+//                           after this; 0: it holds the last pose until the publisher returns),
 //    "streams": [{"name": "hand", "rig": "rigs/webxr-right.json",
 //                 "source": {"type": "leap", "path": "..."} | {"type": "log", "path": "..."} |
 //                           {"type": "flex-cycle", "seconds": 4} | {"type": "live"},

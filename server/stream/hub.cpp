@@ -1,6 +1,9 @@
 #include "stream/hub.h"
 
+#include <cctype>
 #include <cmath>
+#include <ctime>
+#include <filesystem>
 #include <random>
 #include <sstream>
 
@@ -36,6 +39,7 @@ void Hub::AddStream(std::unique_ptr<Stream> stream) {
   SampleParseOptions parse;
   parse.clamp_to_limits = options_.clamp_to_limits;
   decoders_[stream.get()] = std::make_unique<SampleDecoder>(stream->rig(), parse);
+  if (stream->id() >= next_stream_id_) next_stream_id_ = stream->id() + 1;
   streams_.push_back(std::move(stream));
 }
 
@@ -82,6 +86,7 @@ void Hub::TickLoop(int thread_index, int thread_count) {
     if (soonest == mine.end()) return;
     std::this_thread::sleep_until(std::min(soonest->next, Clock::now() + std::chrono::milliseconds(50)));
     const auto now = Clock::now();
+    if (thread_index == 0) Housekeeping();
     for (auto& d : mine) {
       if (now < d.next) continue;
       d.stream->Tick(NowSeconds(), NowMicros());
@@ -89,6 +94,64 @@ void Hub::TickLoop(int thread_index, int thread_count) {
       d.next += period;
       if (d.next < now) d.next = now + period;  // fell behind: skip, don't burst
     }
+  }
+}
+
+void Hub::SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m, const ConnectionPtr& also) {
+  const SharedBytes bytes = Encode(m);
+  std::vector<ConnectionPtr> to;
+  {
+    std::lock_guard lock(clients_mu_);
+    for (auto& [id, client] : clients_) {
+      const bool subscribed = std::find(client.subscriptions.begin(), client.subscriptions.end(), stream_id) != client.subscriptions.end();
+      if (!subscribed && !(also && also->id() == id)) continue;
+      if (auto it = connections_.find(id); it != connections_.end())
+        if (auto c = it->second.lock()) to.push_back(std::move(c));
+    }
+  }
+  for (auto& c : to) c->SendControl(bytes);
+}
+
+void Hub::Housekeeping() {
+  const auto now = std::chrono::steady_clock::now();
+  // Live streams whose publisher has not come back in time: removed, and offered again anew.
+  std::vector<Stream*> expired;
+  if (options_.publisher_timeout_s > 0) {
+    std::lock_guard lock(clients_mu_);
+    for (auto it = publisher_gone_since_.begin(); it != publisher_gone_since_.end();) {
+      if (std::chrono::duration<double>(now - it->second).count() >= options_.publisher_timeout_s) {
+        expired.push_back(it->first);
+        it = publisher_gone_since_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+  }
+  for (Stream* s : expired) {
+    if (s->publisher_present()) continue;  // came back just now
+    const std::uint32_t old_id = s->id();
+    const std::uint32_t new_id = next_stream_id_.fetch_add(1);
+    {
+      std::lock_guard lock(clients_mu_);
+      for (auto& [id, client] : clients_) {
+        std::erase(client.subscriptions, old_id);
+        std::erase(client.publishing, old_id);
+      }
+    }
+    s->Reassign(new_id);
+    streams_expired_.fetch_add(1, std::memory_order_relaxed);
+    spdlog::info("stream {}: no publisher for {} s; removed (id {}), offered again as id {}", s->name(),
+                 options_.publisher_timeout_s, old_id, new_id);
+    Broadcast(protocol::StreamRemoved{old_id});
+    Broadcast(protocol::StreamAdvertise{s->Info()});
+  }
+  // PLAYBACK_STATE to every subscriber once a second while a replay plays.
+  if (now >= next_playback_report_) {
+    next_playback_report_ = now + std::chrono::seconds(1);
+    const double t = NowSeconds();
+    for (auto& s : streams_)
+      if (s->replay() && s->replay()->State(t).playing)
+        if (auto p = s->Playback(t)) SendToSubscribers(s->id(), *p);
   }
 }
 
@@ -194,6 +257,10 @@ void Hub::OnClose(const ConnectionPtr& c, std::string_view reason) {
   for (std::uint32_t id : gone.publishing)
     if (Stream* s = Find(id, "")) {
       s->ReleasePublisherSlot(c->id());
+      {
+        std::lock_guard lock(clients_mu_);
+        publisher_gone_since_[s] = std::chrono::steady_clock::now();
+      }
       spdlog::info("stream {}: publisher left ({}); holding the last pose", s->name(), reason);
       Broadcast(protocol::StreamAdvertise{s->Info()});
     }
@@ -244,6 +311,7 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
     w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals | protocol::kCapSamplesJson |
                      protocol::kCapSamplesAngles | protocol::kCapPlaybackControl;
     for (const auto& [stream, decoder] : decoders_) w.capabilities |= decoder->capabilities();
+    if (!options_.recordings_dir.empty()) w.capabilities |= protocol::kCapRecording;
     w.server_time_us = NowMicros();
     Send(c, w);
     Send(c, List());
@@ -298,16 +366,83 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
     if (!s) return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(pc->stream_id), type);
     if (!allowed) return SendError(c, ErrorCode::kForbidden, "playback control needs the controller role", type, s->id());
     if (!s->replay()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is live, not a replay", type, s->id());
-    const Status st = s->replay()->Control(static_cast<int>(pc->action), pc->value, NowSeconds());
-    if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, st.message(), type, s->id());
-    if (auto p = s->Playback(NowSeconds())) Broadcast(*p);
+    const double now = NowSeconds();
+    const ReplayState before = s->replay()->State(now);
+    if (pc->action == protocol::PlaybackAction::kSeek && !(pc->value >= 0.0 && pc->value <= before.end_s - before.start_s))
+      return SendError(c, ErrorCode::kInvalidArgument,
+                       "PLAYBACK_CONTROL.value: seek to " + std::to_string(pc->value) + " s, stream '" + s->name() + "' has 0.." +
+                           std::to_string(before.end_s - before.start_s) + " s", type, s->id());
+    if (pc->action == protocol::PlaybackAction::kSeek) {
+      const Status st = s->replay()->Control(3, before.start_s + pc->value, now);
+      if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, st.message(), type, s->id());
+    } else {
+      const Status st = s->replay()->Control(static_cast<int>(pc->action), pc->value, now);
+      if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, "PLAYBACK_CONTROL.value: " + st.message(), type, s->id());
+    }
+    if (auto p = s->Playback(now)) SendToSubscribers(s->id(), *p, c);
+    Broadcast(protocol::StreamAdvertise{s->Info()});  // the state (playing, paused, ended) may have changed
     return;
+  }
+  if (auto* rc = std::get_if<protocol::RecordControl>(&m)) {
+    const bool allowed = (client.roles & protocol::kRoleController) != 0;
+    lock.unlock();
+    return HandleRecord(c, *rc, allowed);
   }
   if (auto* pub = std::get_if<protocol::PublishSample>(&m)) {
     return HandlePublish(c, client, *pub, lock);  // releases the lock
   }
   lock.unlock();
   SendError(c, ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client", type);
+}
+
+namespace {
+
+// A recording name from RECORD_CONTROL, or why it is refused (PROTOCOL.md §5 RECORD_CONTROL).
+std::string RecordNameFault(const std::string& name) {
+  if (name.find('/') != std::string::npos || name.find('\\') != std::string::npos) return "has a path separator";
+  if (!name.empty() && name[0] == '.') return "starts with a dot";
+  for (unsigned char ch : name)
+    if (ch < 0x20 || ch == 0x7f) return "has a control character";
+  return "";
+}
+
+std::string UtcStamp() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y%m%dT%H%M%SZ", &tm);
+  return buf;
+}
+
+}  // namespace
+
+void Hub::HandleRecord(const ConnectionPtr& c, const protocol::RecordControl& r, bool allowed) {
+  const auto type = static_cast<std::uint8_t>(protocol::MessageType::kRecordControl);
+  Stream* s = Find(r.stream_id, "");
+  if (!s) return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(r.stream_id), type);
+  if (!allowed) return SendError(c, ErrorCode::kForbidden, "recording control needs the controller role", type, s->id());
+  if (!s->live()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is a replay; only live streams are recorded", type, s->id());
+  if (options_.recordings_dir.empty())
+    return SendError(c, ErrorCode::kInvalidArgument, "recording is not configured on this server (recordings_dir)", type, s->id());
+  if (r.action == protocol::RecordAction::kStop) {
+    if (s->recording_path().empty()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is not recording", type, s->id());
+    const Status st = s->CloseRecording();
+    if (!st.ok()) SendError(c, ErrorCode::kInternal, "closing the recording: " + st.message(), type, s->id());
+    Broadcast(protocol::StreamAdvertise{s->Info()});
+    return;
+  }
+  if (const std::string fault = RecordNameFault(r.name); !fault.empty())
+    return SendError(c, ErrorCode::kInvalidArgument, "RECORD_CONTROL.name: '" + r.name + "' " + fault, type, s->id());
+  std::string name = r.name;
+  if (name.empty()) {
+    for (unsigned char ch : s->name()) name += std::isalnum(ch) || ch == '-' || ch == '_' ? static_cast<char>(ch) : '_';
+    name += "-" + UtcStamp();
+  }
+  if (name.size() < 6 || name.compare(name.size() - 6, 6, ".jsonl") != 0) name += ".jsonl";
+  const Status st = s->StartRecording((std::filesystem::path(options_.recordings_dir) / name).string());
+  if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, st.message(), type, s->id());
+  Broadcast(protocol::StreamAdvertise{s->Info()});
 }
 
 void Hub::HandlePublish(const ConnectionPtr& c, Client& client, const protocol::PublishSample& p,
@@ -321,18 +456,40 @@ void Hub::HandlePublish(const ConnectionPtr& c, Client& client, const protocol::
   client.refill = now;
   const bool limited = client.tokens < 1.0;
   if (!limited) client.tokens -= 1.0;
+  // A flood is dropped, counted, and told once a second (an ERROR per dropped sample would fill
+  // the control queue and cost the publisher its connection).
+  bool tell = false;
+  std::uint64_t dropped = 0;
+  if (limited) {
+    ++client.rate_dropped;
+    if (now - client.last_rate_error >= std::chrono::seconds(1)) {
+      tell = true;
+      dropped = client.rate_dropped;
+      client.rate_dropped = 0;
+      client.last_rate_error = now;
+    }
+  }
   const bool publisher = (client.roles & protocol::kRolePublisher) != 0;
   Stream* s = Find(p.stream_id, p.stream_name);
   bool newly_publishing = false;
   if (s && publisher && s->live() && std::find(client.publishing.begin(), client.publishing.end(), s->id()) == client.publishing.end()) {
     if (s->TakePublisherSlot(c->id())) {
       client.publishing.push_back(s->id());
+      publisher_gone_since_.erase(s);
       newly_publishing = true;
     }
   }
   const bool holds_slot = s && std::find(client.publishing.begin(), client.publishing.end(), s->id()) != client.publishing.end();
   lock.unlock();  // `client` is not touched after this
-  if (limited) return SendError(c, ErrorCode::kRateLimited, "more than " + std::to_string(static_cast<int>(options_.max_samples_per_second)) + " samples per second", type);
+  if (limited) {
+    samples_rate_limited_.fetch_add(1, std::memory_order_relaxed);
+    if (tell)
+      SendError(c, ErrorCode::kRateLimited,
+                "more than " + std::to_string(static_cast<int>(options_.max_samples_per_second)) + " samples per second; " +
+                    std::to_string(dropped) + " dropped",
+                type);
+    return;
+  }
   if (!publisher) return SendError(c, ErrorCode::kForbidden, "publishing needs the publisher role", type);
   if (!s) return SendError(c, ErrorCode::kUnknownStream, "no stream " + (p.stream_id ? std::to_string(p.stream_id) : "'" + p.stream_name + "'"), type);
   if (!s->live()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is a replay, not live", type, s->id());
@@ -360,6 +517,8 @@ std::string Hub::StreamsJson() const {
                         {"rig", info.rig},
                         {"kind", info.kind == protocol::StreamKind::kLive ? "live" : "replay"},
                         {"publisher_present", info.publisher_present},
+                        {"state", static_cast<int>(info.state)},
+                        {"recording", s->recording_path()},
                         {"vertex_counts", info.vertex_counts},
                         {"joints", s->rig().skeleton.names},
                         {"subscribers", s->subscriber_count()},
@@ -381,7 +540,10 @@ std::string Hub::MetricsText() const {
   o << "# HELP handcast_connections Open connections.\n# TYPE handcast_connections gauge\nhandcast_connections " << clients << "\n";
   o << "# TYPE handcast_connections_total counter\nhandcast_connections_total " << connections_total_.load() << "\n";
   o << "# TYPE handcast_streams gauge\nhandcast_streams " << streams_.size() << "\n";
+  o << "# HELP handcast_streams_expired_total Live streams removed after their publisher stayed away too long.\n";
+  o << "# TYPE handcast_streams_expired_total counter\nhandcast_streams_expired_total " << streams_expired_.load() << "\n";
   o << "# TYPE handcast_samples_received_total counter\nhandcast_samples_received_total " << samples_received_.load() << "\n";
+  o << "# TYPE handcast_samples_rate_limited_total counter\nhandcast_samples_rate_limited_total " << samples_rate_limited_.load() << "\n";
   o << "# HELP handcast_samples_clamped_total Samples with angles clamped to the rig's limits.\n";
   o << "# TYPE handcast_samples_clamped_total counter\nhandcast_samples_clamped_total " << samples_clamped_.load() << "\n";
   o << "# HELP handcast_samples_without_hand_total Leap frames without a hand of the rig's side (the stream held its pose).\n";

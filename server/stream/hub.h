@@ -25,6 +25,11 @@ struct HubOptions {
   int tick_threads = 0;           // 0: one per core
   double max_samples_per_second = 1000.0;  // per publisher connection (rate limit)
   bool clamp_to_limits = true;    // angles outside a rig's limits: clamped (counted) or refused
+  // RECORD_CONTROL writes here only (empty: recording on request is off).
+  std::string recordings_dir;
+  // A live stream whose publisher left holds its last pose (publisher_gone) this long, then is
+  // removed (STREAM_REMOVED) and offered again under a new id, waiting. 0: held until it returns.
+  double publisher_timeout_s = 60.0;
 };
 
 class Hub {
@@ -51,6 +56,8 @@ class Hub {
     std::vector<std::uint32_t> subscriptions;
     std::vector<std::uint32_t> publishing;
     double tokens = 0.0;  // rate-limit bucket
+    std::chrono::steady_clock::time_point last_rate_error{};  // one rate_limited ERROR a second at most
+    std::uint64_t rate_dropped = 0;
     std::chrono::steady_clock::time_point refill = std::chrono::steady_clock::now();
   };
   void OnOpen(const ConnectionPtr& c);
@@ -64,7 +71,11 @@ class Hub {
   void Broadcast(const protocol::Message& m);
   void HandlePublish(const ConnectionPtr& c, Client& client, const protocol::PublishSample& p,
                      std::unique_lock<std::mutex>& lock);
+  void HandleRecord(const ConnectionPtr& c, const protocol::RecordControl& r, bool allowed);
   void TickLoop(int thread_index, int thread_count);
+  // Housekeeping on tick thread 0: publishers gone too long, PLAYBACK_STATE once a second.
+  void Housekeeping();
+  void SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m, const ConnectionPtr& also = nullptr);
   double NowSeconds() const;
 
   HubOptions options_;
@@ -75,10 +86,14 @@ class Hub {
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::vector<std::thread> tick_threads_;
   std::atomic<bool> running_{false};
+  std::map<Stream*, std::chrono::steady_clock::time_point> publisher_gone_since_;  // under clients_mu_
+  std::atomic<std::uint32_t> next_stream_id_{1};
+  std::chrono::steady_clock::time_point next_playback_report_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   // Counters for /metrics.
   std::atomic<std::uint64_t> errors_by_code_[16] = {};
-  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0}, samples_clamped_{0}, samples_without_hand_{0};
+  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0}, samples_clamped_{0}, samples_without_hand_{0}, samples_rate_limited_{0};
+  std::atomic<std::uint64_t> streams_expired_{0};
 };
 
 }  // namespace handcast

@@ -64,6 +64,14 @@ std::uint64_t LiveSource::coalesced() const {
   return coalesced_;
 }
 
+void LiveSource::Reset() {
+  std::lock_guard lock(mu_);
+  pending_ = JointSample::Bind(static_cast<int>(current_.angles_rad.size()));
+  pending_capture_us_ = pending_receipt_us_ = 0;
+  has_pending_ = true;
+  received_ = 0;
+}
+
 std::uint64_t LiveSource::received() const {
   std::lock_guard lock(mu_);
   return received_;

@@ -34,6 +34,8 @@ class LiveSource {
   SourceSample Take();
   std::uint64_t coalesced() const;
   std::uint64_t received() const;
+  // Back to the bind pose (shown by the next Take) and no sample received.
+  void Reset();
 
  private:
   mutable std::mutex mu_;

@@ -81,18 +81,7 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
   const int joints = s->loaded_.rig.skeleton.joint_count();
   if (settings.live) {
     s->live_ = std::make_unique<LiveSource>(joints);
-    if (!settings.record_path.empty()) {
-      std::string path = settings.record_path;
-      std::error_code ec;
-      if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir, ec);
-      for (int i = 1; std::filesystem::exists(path) && i < 1000; ++i) path = settings.record_path + "." + std::to_string(i);
-      SampleLogWriterOptions wo;
-      wo.sync = LogSyncPolicy::kPeriodic;
-      auto writer = SampleLogWriter::Create(path, s->loaded_.rig, settings.rate_hz, wo);
-      if (!writer.ok()) return writer.status().WithContext(where + ": record");
-      s->recorder_ = std::move(writer).value();
-      spdlog::info("{}: recording to {}", where, path);
-    }
+    if (!settings.record_path.empty()) HANDCAST_RETURN_IF_ERROR(s->StartRecording(settings.record_path).WithContext(where + ": record"));
   } else {
     if (!settings.replay_samples || settings.replay_samples->empty())
       return InvalidArgument(where + ": a replay stream needs samples");
@@ -108,11 +97,45 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
   return s;
 }
 
+Status Stream::StartRecording(const std::string& requested) {
+  if (!live_) return InvalidArgument("stream '" + name() + "' is a replay; only live streams are recorded");
+  std::lock_guard lock(recorder_mu_);
+  if (recorder_) return InvalidArgument("stream '" + name() + "' is already recording to " + recorder_->path());
+  std::string path = requested;
+  std::error_code ec;
+  if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir, ec);
+  for (int i = 1; std::filesystem::exists(path) && i < 1000; ++i) path = requested + "." + std::to_string(i);
+  SampleLogWriterOptions wo;
+  wo.sync = LogSyncPolicy::kPeriodic;
+  HANDCAST_ASSIGN_OR_RETURN(recorder_, SampleLogWriter::Create(path, loaded_.rig, settings_.rate_hz, wo));
+  spdlog::info("stream {}: recording to {}", name(), path);
+  return Status::Ok();
+}
+
+std::string Stream::recording_path() const {
+  std::lock_guard lock(recorder_mu_);
+  return recorder_ ? recorder_->path() : "";
+}
+
 Status Stream::CloseRecording() {
+  std::lock_guard lock(recorder_mu_);
   if (!recorder_) return Status::Ok();
   const Status st = recorder_->Close();
   spdlog::info("stream {}: recording {} closed ({} records)", name(), recorder_->path(), recorder_->records());
+  recorder_.reset();
   return st;
+}
+
+void Stream::Reassign(std::uint32_t new_id) {
+  {
+    std::lock_guard lock(subscribers_mu_);
+    subscribers_.clear();
+  }
+  const Status st = CloseRecording();
+  if (!st.ok()) spdlog::error("stream {}: {}", name(), st.ToString());
+  if (live_) live_->Reset();
+  publisher_.store(0);
+  id_.store(new_id, std::memory_order_release);
 }
 
 std::chrono::nanoseconds Stream::period() const {
@@ -121,12 +144,16 @@ std::chrono::nanoseconds Stream::period() const {
 
 protocol::StreamInfo Stream::Info() const {
   protocol::StreamInfo info;
-  info.stream_id = id_;
+  info.stream_id = id();
   info.name = settings_.name;
   info.rig = loaded_.rig.name.substr(0, protocol::kMaxNameBytes);
   info.kind = live_ ? protocol::StreamKind::kLive : protocol::StreamKind::kReplay;
   info.has_stretch = settings_.stretch;
   info.publisher_present = publisher_present();
+  {
+    std::lock_guard lock(recorder_mu_);
+    info.recording = recorder_ != nullptr;
+  }
   for (const auto& lod : lods_) info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
   if (live_) {
     info.state = publisher_present() ? protocol::StreamState::kPlaying : protocol::StreamState::kPublisherGone;
@@ -142,7 +169,7 @@ std::optional<protocol::PlaybackState> Stream::Playback(double now_s) const {
   if (!replay_) return std::nullopt;
   const ReplayState r = replay_->State(now_s);
   protocol::PlaybackState p;
-  p.stream_id = id_;
+  p.stream_id = id();
   p.playing = r.playing;
   p.loop = r.loop;
   p.speed = r.speed;
@@ -216,16 +243,20 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
   }
   // 1. Sample (recorded as rendered, so replaying the recording gives the same meshes).
   const SourceSample sample = live_ ? live_->Take() : replay_->Take(now_s, now_us);
-  if (recorder_ && sample.fresh) {
-    record_scratch_ = *sample.sample;
-    record_scratch_.t_s = static_cast<double>(sample.capture_us) * 1e-6;
-    const Status st = recorder_->Append(record_scratch_);
-    if (!st.ok()) {
-      spdlog::error("stream {}: recording stopped: {}", name(), st.ToString());
-      recorder_.reset();
+  if (sample.fresh) {
+    std::lock_guard lock(recorder_mu_);
+    if (recorder_) {
+      record_scratch_ = *sample.sample;
+      record_scratch_.t_s = static_cast<double>(sample.capture_us) * 1e-6;
+      const Status st = recorder_->Append(record_scratch_);
+      if (!st.ok()) {
+        spdlog::error("stream {}: recording stopped: {}", name(), st.ToString());
+        recorder_.reset();
+      }
     }
   }
   const std::uint64_t sequence = ++sequence_;
+  const std::uint32_t stream_id = id();
   for (std::size_t l = 0; l < lods_.size(); ++l) {
     Lod& lod = lods_[l];
     bool any = false, any_keyframe = false;
@@ -249,7 +280,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     const bool interval_keyframe = lod.ticks_since_keyframe == 0 ||
                                    lod.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval);
     protocol::FrameHeader header;
-    header.stream_id = id_;
+    header.stream_id = stream_id;
     header.sequence = sequence;
     header.lod = static_cast<std::uint8_t>(l);
     header.stretch = settings_.stretch;
@@ -296,7 +327,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       if (t.lod != static_cast<int>(l)) continue;
       const SharedBytes& msg = (t.needs_keyframe || interval_keyframe) ? keyframe : update;
       if (!msg) continue;
-      t.connection->SendFrame({id_, msg == keyframe, msg});
+      t.connection->SendFrame({stream_id, msg == keyframe, msg});
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }

@@ -66,7 +66,7 @@ class Stream {
   static StatusOr<std::unique_ptr<Stream>> Create(std::uint32_t id, const StreamSettings& settings,
                                                   const std::string& cache_dir);
 
-  std::uint32_t id() const { return id_; }
+  std::uint32_t id() const { return id_.load(std::memory_order_acquire); }
   const std::string& name() const { return settings_.name; }
   const StreamSettings& settings() const { return settings_; }
   bool is_live() const { return live_ != nullptr; }
@@ -88,9 +88,17 @@ class Stream {
   bool TakePublisherSlot(std::uint64_t connection_id);  // false: another publisher holds it
   void ReleasePublisherSlot(std::uint64_t connection_id);
   bool publisher_present() const { return publisher_.load() != 0; }
-  // The recording's path ("" when not recording); Close flushes and closes it.
-  std::string recording_path() const { return recorder_ ? recorder_->path() : ""; }
+  // Recording (live streams): every sample the stream renders, to a handcast log (append-only,
+  // flushed per record). An existing file is never overwritten: ".1", ".2", ... are tried.
+  // StartRecording refuses while recording; CloseRecording (stop) flushes and closes it (no-op
+  // when not recording). Thread-safe.
+  Status StartRecording(const std::string& path);
+  std::string recording_path() const;  // "" when not recording
   Status CloseRecording();
+  // The stream as at start under a new id (PROTOCOL.md: ids are not reused): subscribers dropped,
+  // the pose back to bind (on the next tick), no samples received (state waiting), recording
+  // closed. For a live stream whose publisher did not come back in time. Thread-safe.
+  void Reassign(std::uint32_t new_id);
 
   // The frame pipeline for one tick (called by the scheduler's thread for this stream only).
   void Tick(double now_s, std::uint64_t now_us);
@@ -118,7 +126,7 @@ class Stream {
   Stream() = default;
   SharedBytes FrameMessage(const protocol::FrameHeader& header, std::span<const std::uint8_t> payload) const;
 
-  std::uint32_t id_ = 0;
+  std::atomic<std::uint32_t> id_{0};
   StreamSettings settings_;
   LoadedRig loaded_;
   SkinWeights weights_;
@@ -131,7 +139,8 @@ class Stream {
   std::vector<Subscriber> subscribers_;
   std::vector<Target> targets_;  // Tick's scratch
   std::atomic<std::uint64_t> publisher_{0};
-  std::unique_ptr<SampleLogWriter> recorder_;  // written by the tick thread only
+  mutable std::mutex recorder_mu_;  // the tick appends, control messages start and stop
+  std::unique_ptr<SampleLogWriter> recorder_;
   JointSample record_scratch_;
   StreamCounters counters_;
 };

@@ -418,6 +418,168 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   EXPECT_TRUE(pub->closed().empty());
 }
 
+std::string FingerConfig(const std::string& file, const std::string& stream_json, const std::string& top = "") {
+  const std::string path = Temp(file);
+  std::ofstream(path) << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)" << stream_json << "]}";
+  return path;
+}
+std::string LiveFinger(const std::string& name) {
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]})";
+}
+protocol::PublishSample FingerSample(const std::string& stream, double pip_deg, std::uint64_t capture_us = 0) {
+  protocol::PublishSample p;
+  p.stream_name = stream;
+  p.capture_us = capture_us;
+  p.body = protocol::SampleJson{R"({"angles": {"index-finger-phalanx-intermediate": [)" + std::to_string(pip_deg) + ", 0, 0]}}"};
+  return p;
+}
+const protocol::StreamAdvertise* LastAdvert(const TestClient& c, const std::string& name) {
+  for (auto it = c.adverts.rbegin(); it != c.adverts.rend(); ++it)
+    if (it->stream.name == name) return &*it;
+  return nullptr;
+}
+
+// RECORD_CONTROL: names checked, the token needed, the file in the recordings folder, the
+// recording flag advertised.
+TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
+  const std::string dir = Temp("recs");
+  std::filesystem::remove_all(dir);
+  Server server("--token s3cret --config " + FingerConfig("rec.json", LiveFinger("live"), R"("recordings_dir": ")" + dir + R"(", )"));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  EXPECT_FALSE(TestClient::Connect(server.ws(), protocol::kRoleController, &why));  // no token
+  EXPECT_NE(why.find("token"), std::string::npos) << why;
+  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why, "s3cret");
+  ASSERT_TRUE(ctl) << why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t id = ctl->StreamId("live");
+  ASSERT_NE(id, 0u);
+  EXPECT_FALSE(ctl->Stream("live")->recording);
+  // Refused: not a controller; names with a path, a leading dot, a control character.
+  viewer->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "x"});
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  std::size_t n = 0;
+  for (const auto& [name, why_refused] : std::vector<std::pair<std::string, std::string>>{
+           {"../escape", "path separator"}, {"sub\\dir", "path separator"}, {".hidden", "starts with a dot"}, {"a\x01b", "control character"}}) {
+    ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, name});
+    EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find(why_refused), std::string::npos) << name;
+  }
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("not recording"), std::string::npos);
+  // Start: advertised with the recording flag.
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take1"});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take2"});
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("already recording"), std::string::npos);
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why, "s3cret");
+  ASSERT_TRUE(pub) << why;
+  for (int i = 0; i < 10; ++i) {
+    pub->Send(FingerSample("live", i * 5.0));
+    pub->Pump(std::chrono::milliseconds(40));
+  }
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && !a->stream.recording; }, std::chrono::seconds(5)));
+  // The file: in the folder, a header and the samples, the last one the last sent.
+  std::ifstream in(dir + "/take1.jsonl");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 6u);
+  EXPECT_NE(lines[0].find("handcast-log"), std::string::npos);
+  const auto last = nlohmann::json::parse(lines.back(), nullptr, false);
+  ASSERT_FALSE(last.is_discarded());
+  EXPECT_NEAR(last["angles"]["index-finger-phalanx-intermediate"][0].get<double>(), 45.0, 1e-3);
+  std::size_t files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1u);
+  // An empty name: the server picks one (the stream's name and the time).
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, ""});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  EXPECT_EQ(server.Terminate(), 0);
+  files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().filename().string().rfind("live-", 0) == 0) ++files;
+  EXPECT_EQ(files, 1u);
+}
+
+// A publisher that leaves: its stream holds the pose (publisher_gone); one that comes back in
+// time takes it on; after the timeout the stream is removed and offered again under a new id.
+TEST(Server, PublisherGoneHoldsThenTimesOut) {
+  Server server("--publisher-timeout 1.5 --config " + FingerConfig("gone.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t id = viewer->StreamId("live");
+  EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
+  viewer->Subscribe(id);
+  auto state_is = [&](protocol::StreamState st, std::uint32_t want_id) {
+    return viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.state == st && a->stream.stream_id == want_id; },
+                           std::chrono::seconds(5));
+  };
+  {
+    auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    pub->Send(FingerSample("live", 60.0));
+    ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, id));
+    pub->Close();
+  }
+  ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
+  EXPECT_FALSE(LastAdvert(*viewer, "live")->stream.publisher_present);
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->frames.empty(); }, std::chrono::seconds(5)));  // the held pose
+  {
+    auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    pub->Send(FingerSample("live", 30.0));
+    ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, id));  // the same stream, the same id
+    pub->Close();
+  }
+  ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->removed.empty(); }, std::chrono::seconds(10)));
+  EXPECT_EQ(viewer->removed.front(), id);
+  ASSERT_TRUE(viewer->WaitFor([&] { return viewer->StreamId("live") != 0; }, std::chrono::seconds(2)));
+  const std::uint32_t again = viewer->StreamId("live");
+  EXPECT_NE(again, id);
+  EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
+  // The old id is gone for good; the new one takes a publisher.
+  viewer->Subscribe(id);
+  EXPECT_FALSE(viewer->WaitForError(protocol::ErrorCode::kUnknownStream).empty());
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  pub->Send(FingerSample("live", 10.0));
+  ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, again));
+}
+
+// A second publisher is refused while the first is connected; a flood is rate-limited; the
+// stream keeps going for its viewers.
+TEST(Server, SecondPublisherAndFloodsAreRefused) {
+  Server server("--config " + FingerConfig("flood.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto first = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(first) << why;
+  auto second = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(second) << why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Subscribe(viewer->StreamId("live"));
+  first->Send(FingerSample("live", 20.0));
+  first->Pump(std::chrono::milliseconds(100));
+  second->Send(FingerSample("live", 40.0));
+  EXPECT_NE(second->WaitForError(protocol::ErrorCode::kPublisherExists).find("already has a publisher"), std::string::npos);
+  // 3000 samples at once: more than the 1000 a second allowed.
+  for (int i = 0; i < 3000; ++i) first->Send(FingerSample("live", i % 90));
+  EXPECT_NE(first->WaitForError(protocol::ErrorCode::kRateLimited, 0, std::chrono::seconds(10)).find("samples per second"), std::string::npos);
+  // Still publishing after the flood (a second later the bucket has refilled).
+  first->Pump(std::chrono::milliseconds(1100));
+  const std::size_t before = viewer->frames.size();
+  viewer->Pump(std::chrono::milliseconds(100));
+  first->Send(FingerSample("live", 77.0));
+  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(first->closed().empty());
+}
+
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   const std::string config = Temp("bad.json");
   std::ofstream(config) << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
