@@ -580,6 +580,184 @@ TEST(Server, SecondPublisherAndFloodsAreRefused) {
   EXPECT_TRUE(first->closed().empty());
 }
 
+std::string ReplayFinger(const std::string& name, double seconds, bool loop) {
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "flex-cycle", "seconds": )" +
+         std::to_string(seconds) + R"(}, "lods": [0], "loop": )" + (loop ? "true" : "false") + "}";
+}
+
+// PLAYBACK_CONTROL from a controller: pause stops the frames, seek moves the position (and shows
+// it), speed scales the media clock; bad values and the wrong role or stream are refused.
+TEST(Server, ReplayPauseSeekSpeed) {
+  Server server("--config " + FingerConfig("playback.json", ReplayFinger("replay", 20.0, false) + ", " + LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  ASSERT_TRUE(ctl) << why;
+  ctl->keep_positions = false;
+  const std::uint32_t id = ctl->StreamId("replay");
+  ctl->Subscribe(id);
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && ctl->frames.size() > 5; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(ctl->playback.front().playing);
+  EXPECT_NEAR(ctl->playback.front().duration_s, 20.0, 1e-9);
+  auto state_after = [&](std::size_t n) {
+    EXPECT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > n; }, std::chrono::seconds(5)));
+    return ctl->playback.size() > n ? ctl->playback.back() : protocol::PlaybackState{};
+  };
+  // Pause: the state says so, and no frames come while paused.
+  std::size_t n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  EXPECT_FALSE(state_after(n).playing);
+  ctl->Pump(std::chrono::milliseconds(200));
+  const std::size_t paused_frames = ctl->frames.size();
+  ctl->Pump(std::chrono::milliseconds(500));
+  EXPECT_EQ(ctl->frames.size(), paused_frames);
+  // Seek while paused: the position, and one frame showing it.
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kSeek, 5.0);
+  const auto at5 = state_after(n);
+  EXPECT_NEAR(at5.position_s, 5.0, 1e-9);
+  EXPECT_FALSE(at5.playing);
+  EXPECT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > paused_frames; }, std::chrono::seconds(5)));
+  // Speed 4, play for a while, pause: the media clock ran four times as fast as the wall clock.
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 4.0);
+  EXPECT_DOUBLE_EQ(state_after(n).speed, 4.0);
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPlay);
+  EXPECT_TRUE(state_after(n).playing);
+  const auto played_at = ctl->playback_at.back();
+  ctl->Pump(std::chrono::milliseconds(700));
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  const auto stopped = state_after(n);
+  const double wall = std::chrono::duration<double>(ctl->playback_at.back() - played_at).count();
+  const double media = stopped.position_s - 5.0;
+  std::printf("  speed 4: %.3f s of media in %.3f s of wall clock\n", media, wall);
+  EXPECT_GT(media, 2.5 * wall);
+  EXPECT_LT(media, 5.0 * wall + 0.2);
+  // Refused: seek outside [0, duration], speed 0 and above 16, control of a live stream, a viewer.
+  std::size_t e = 0;
+  ctl->Control(id, protocol::PlaybackAction::kSeek, 25.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("PLAYBACK_CONTROL.value: seek to 25"), std::string::npos);
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 0.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 20.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  ctl->Control(ctl->StreamId("live"), protocol::PlaybackAction::kPause);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("live, not a replay"), std::string::npos);
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Control(id, protocol::PlaybackAction::kPlay);
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  for (const auto& err : ctl->errors) std::printf("  refused: %s\n", err.text.c_str());
+}
+
+// A viewer that joins a running stream gets a keyframe first, then frames that decode on it:
+// the same vertex count, sequences increasing by 1 + dropped_since_last.
+TEST(Server, LateJoinerGetsAKeyframeThenConsistentFrames) {
+  Server server("--config " + FingerConfig("late.json", ReplayFinger("replay", 4.0, true)));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::thread early([&] {
+    auto r = Shell(View("--url " + server.ws() + " --stream replay --seconds 3"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  std::string why;
+  auto late = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(late) << why;
+  late->Subscribe(late->StreamId("replay"));
+  ASSERT_TRUE(late->WaitFor([&] { return late->frames.size() >= 60; }, std::chrono::seconds(10)));
+  early.join();
+  ASSERT_TRUE(late->frames.front().header.keyframe);
+  EXPECT_GT(late->frames.front().header.sequence, 1u);  // the stream was well under way
+  int updates = 0;
+  for (std::size_t i = 0; i < late->frames.size(); ++i) {
+    const auto& f = late->frames[i];
+    EXPECT_TRUE(f.decoded) << i;
+    EXPECT_EQ(f.positions_m.size(), 1394u) << i;  // the builtin finger at level 0
+    updates += f.header.keyframe ? 0 : 1;
+    if (i > 0) {
+      const auto& prev = late->frames[i - 1].header;
+      EXPECT_EQ(f.header.sequence, prev.sequence + 1 + f.header.dropped_since_last) << i;
+    }
+  }
+  EXPECT_GT(updates, 30);  // per-frame updates, not keyframes only
+}
+
+// Record a live stream, replay the recording: for every recorded sample the replay, seeked to
+// it, shows the same mesh the live viewer saw.
+TEST(Server, RecordThenReplayGivesTheSameMeshes) {
+  const std::string recording = Temp("record-replay.jsonl");
+  std::filesystem::remove(recording);
+  const std::string live_cfg = FingerConfig("rr-live.json", R"({"name": "live", "rig": ")" + kSource +
+                                                                R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0], "record": ")" +
+                                                                recording + R"("})");
+  const std::string log = Temp("rr-in.jsonl");
+  {
+    std::ofstream out(log);
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 4})" << "\n";
+    for (int i = 0; i < 8; ++i)
+      out << R"({"t": )" << i * 0.2 << R"(, "angles": {"index-finger-phalanx-proximal": [)" << i * 9.5 << R"(, 0, 0], "index-finger-phalanx-intermediate": [)"
+          << 80 - i * 7.25 << ", 0, 0]}}\n";
+  }
+  std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> live_meshes;
+  {
+    Server server("--config " + live_cfg);
+    ASSERT_TRUE(server.up()) << server.output;
+    std::string why;
+    auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+    ASSERT_TRUE(viewer) << why;
+    const std::uint32_t id = viewer->StreamId("live");
+    viewer->Subscribe(id);
+    viewer->Pump(std::chrono::milliseconds(100));
+    std::thread sender([&] {
+      auto r = Shell(Send("--url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json"));
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+    });
+    viewer->Pump(std::chrono::milliseconds(2200));
+    sender.join();
+    viewer->Pump(std::chrono::milliseconds(200));
+    EXPECT_EQ(server.Terminate(), 0);
+    live_meshes = MeshesByCapture(*viewer, id);
+    std::erase_if(live_meshes, [](const auto& m) { return m.first == 0; });  // the bind pose before any sample
+  }
+  ASSERT_EQ(live_meshes.size(), 8u);
+  std::vector<double> times;
+  {
+    std::ifstream in(recording);
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) times.push_back(nlohmann::json::parse(line)["t"].get<double>());
+  }
+  ASSERT_EQ(times.size(), 8u);
+  Server replay("--config " + FingerConfig("rr-replay.json", R"({"name": "again", "rig": ")" + kSource +
+                                                               R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" + recording +
+                                                               R"("}, "lods": [0], "loop": false})"));
+  ASSERT_TRUE(replay.up()) << replay.output;
+  std::string why;
+  auto ctl = TestClient::Connect(replay.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  ASSERT_TRUE(ctl) << why;
+  const std::uint32_t id = ctl->StreamId("again");
+  ctl->Subscribe(id);
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; }, std::chrono::seconds(5)));
+  double worst = 0.0;
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const std::size_t states = ctl->playback.size();
+    ctl->Control(id, protocol::PlaybackAction::kSeek, times[k] - times[0]);
+    ASSERT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > states; }, std::chrono::seconds(5)));
+    const std::size_t frames = ctl->frames.size();
+    // The frame that shows the seek, then nothing (paused).
+    ASSERT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > frames; }, std::chrono::seconds(5)));
+    ctl->Pump(std::chrono::milliseconds(100));
+    ASSERT_TRUE(ctl->frames.back().decoded);
+    const double d = MaxDistance(ctl->frames.back().positions_m, live_meshes[k].second);
+    worst = std::max(worst, d);
+    EXPECT_LT(d, 1e-6) << "sample " << k;
+  }
+  std::printf("  record -> replay: worst vertex distance %.3g m over %zu samples\n", worst, times.size());
+}
+
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   const std::string config = Temp("bad.json");
   std::ofstream(config) << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
