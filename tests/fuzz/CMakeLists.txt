@@ -8,6 +8,7 @@ function(handcast_fuzzer name)
 endfunction()
 
 handcast_fuzzer(joint_sample handcast_pose)
+handcast_fuzzer(joint_poses handcast_pose)
 handcast_fuzzer(rig_json handcast_rig)
 handcast_fuzzer(gltf handcast_rig)
 handcast_fuzzer(weight_cache handcast_weights)

@@ -758,6 +758,44 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
   std::printf("  record -> replay: worst vertex distance %.3g m over %zu samples\n", worst, times.size());
 }
 
+// Bad samples in every format get bad_sample naming the field; the publisher keeps its
+// connection and its next good sample is shown.
+TEST(Server, BadSamplesNameTheFieldAndTheStreamGoesOn) {
+  Server server("--config " + FingerConfig("bad-samples.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Subscribe(viewer->StreamId("live"));
+  auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  auto with_body = [](protocol::SampleBody body) {
+    protocol::PublishSample p;
+    p.stream_name = "live";
+    p.body = std::move(body);
+    return p;
+  };
+  const std::vector<std::pair<protocol::PublishSample, std::string>> cases = {
+      {with_body(protocol::SampleJson{R"({"angles": {"pinky-finger-tip": [1, 2, 3]}})"}), "pinky-finger-tip"},
+      {with_body(protocol::SampleJson{R"({"angles": {"index-finger-phalanx-proximal": [1, "x", 3]}})"}), "index-finger-phalanx-proximal[1]"},
+      {with_body(protocol::SampleJson{R"({"angles": )"}), "line 1"},
+      {with_body(protocol::SampleAngles{{{9, {0, 0, 0}}}, {}}), "joints[0].index: 9"},
+      {with_body(protocol::SampleAngles{{{1, {0, NAN, 0}}}, {}}), "joints[0].angles_rad[1]"},
+      {with_body(protocol::SampleLeap{R"({"timestamp": 1, "hands": []})"}), "cannot take Leap frames"},
+      {with_body(protocol::SampleJson{""}), "PUBLISH_SAMPLE"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    pub->Send(cases[i].first);
+    const std::string text = pub->WaitForError(protocol::ErrorCode::kBadSample, i);
+    EXPECT_NE(text.find(cases[i].second), std::string::npos) << i << ": " << text;
+    std::printf("  bad_sample: %s\n", text.c_str());
+  }
+  const std::size_t before = viewer->frames.size();
+  pub->Send(FingerSample("live", 50.0));
+  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(pub->closed().empty());
+}
+
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   const std::string config = Temp("bad.json");
   std::ofstream(config) << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
