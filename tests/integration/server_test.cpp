@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <utility>
 #include <chrono>
 #include <cstdio>
@@ -343,16 +344,19 @@ TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
   const std::uint32_t a = viewer->StreamId("frames"), b = viewer->StreamId("angles");
   viewer->Subscribe(a);
   viewer->Subscribe(b);
+  std::atomic<int> done{0};
   std::thread sender([&] {
     auto r = Shell(Send("--url " + server.tcp() + " --stream frames --leap " + FingerTap() + " --format leap --rate 0.5"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     EXPECT_EQ(r.output.find("server:"), std::string::npos) << r.output;  // no error came back
+    ++done;
   });
   std::thread sender2([&] {
     auto r = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format json --rate 0.5"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
+    ++done;
   });
-  viewer->WaitFor([&] { return false; }, std::chrono::milliseconds(200));
+  viewer->WaitFor([&] { return done == 2; }, std::chrono::seconds(30));  // reading all along
   sender.join();
   sender2.join();
   viewer->Pump(std::chrono::milliseconds(300));
@@ -710,11 +714,13 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
     const std::uint32_t id = viewer->StreamId("live");
     viewer->Subscribe(id);
     viewer->Pump(std::chrono::milliseconds(100));
+    std::atomic<bool> sent{false};
     std::thread sender([&] {
       auto r = Shell(Send("--url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json"));
       EXPECT_EQ(r.exit_code, 0) << r.output;
+      sent = true;
     });
-    viewer->Pump(std::chrono::milliseconds(2200));
+    viewer->WaitFor([&] { return sent.load(); }, std::chrono::seconds(30));  // reading all along
     sender.join();
     viewer->Pump(std::chrono::milliseconds(200));
     EXPECT_EQ(server.Terminate(), 0);
@@ -741,15 +747,16 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
   ctl->Subscribe(id);
   ctl->Control(id, protocol::PlaybackAction::kPause);
   ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; }, std::chrono::seconds(5)));
+  ctl->Pump(std::chrono::milliseconds(200));  // the frame that showed the pause
   double worst = 0.0;
   for (std::size_t k = 0; k < times.size(); ++k) {
-    const std::size_t states = ctl->playback.size();
+    const std::size_t states = ctl->playback.size(), frames = ctl->frames.size();
     ctl->Control(id, protocol::PlaybackAction::kSeek, times[k] - times[0]);
     ASSERT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > states; }, std::chrono::seconds(5)));
-    const std::size_t frames = ctl->frames.size();
-    // The frame that shows the seek, then nothing (paused).
+    // The frame that shows the seek (it may come before or after the state), then nothing.
     ASSERT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > frames; }, std::chrono::seconds(5)));
-    ctl->Pump(std::chrono::milliseconds(100));
+    ctl->Pump(std::chrono::milliseconds(150));
+    EXPECT_EQ(ctl->frames.size(), frames + 1) << "paused: one frame per seek";
     ASSERT_TRUE(ctl->frames.back().decoded);
     const double d = MaxDistance(ctl->frames.back().positions_m, live_meshes[k].second);
     worst = std::max(worst, d);
