@@ -20,8 +20,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     float f[7];
     std::memcpy(&index, data + at, 2);
     std::memcpy(f, data + at + 2, sizeof f);
-    // Mostly valid WebXR indices, so the conversion itself runs often.
-    poses.push_back({index % 32, {f[0], f[1], f[2]}, glm::quat(f[6], f[3], f[4], f[5])});
+    // Mostly valid WebXR indices, and (top bit of the index) orientations normalised here, so
+    // that the conversion itself runs often, not only the checks.
+    glm::quat q(f[6], f[3], f[4], f[5]);
+    if (index & 0x8000) {
+      const float n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+      if (std::isfinite(n) && n > 1e-3f) q = q / n;
+    }
+    poses.push_back({index % 32, {f[0], f[1], f[2]}, q});
   }
   handcast::JointSample s;
   int clamped = 0;
