@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <utility>
 #include <chrono>
 #include <cstdio>
@@ -15,12 +16,20 @@
 #include <regex>
 #include <string>
 #include <thread>
+#include <vector>
+
+#include <glm/geometric.hpp>
 
 #include <boost/asio.hpp>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "test_client.h"
+
 namespace {
+
+using handcast::test::TestClient;
+namespace protocol = handcast::protocol;
 
 const std::string kSource = HANDCAST_SOURCE_DIR;
 
@@ -286,6 +295,512 @@ TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
   ASSERT_TRUE(again.up()) << again.output;
   auto v = Shell(View("--url " + again.tcp() + " --stream again --frames 10"));
   EXPECT_EQ(v.exit_code, 0) << v.output;
+}
+
+std::string Send(const std::string& args) { return std::string(HANDCAST_SEND_BIN) + " " + args; }
+
+// A config with live streams of the WebXR right hand (`extra` goes into each stream object).
+std::string LiveHandConfig(const std::string& file, const std::vector<std::string>& names, const std::string& extra = "",
+                           const std::string& top = "") {
+  const std::string path = Temp(file);
+  std::ofstream out(path);
+  out << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)";
+  for (std::size_t i = 0; i < names.size(); ++i)
+    out << (i ? ", " : "") << R"({"name": ")" << names[i] << R"(", "rig": ")" << kSource
+        << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0], "wrinkles": false)" << extra << "}";
+  out << "]}";
+  return path;
+}
+
+std::string FingerTap() { return kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz"; }
+
+// The last decoded mesh of each distinct capture time of a stream's frames, in order.
+std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> MeshesByCapture(const TestClient& c, std::uint32_t id) {
+  std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> out;
+  for (const auto& f : c.frames) {
+    if (f.header.stream_id != id || !f.decoded) continue;
+    if (out.empty() || out.back().first != f.header.capture_us) out.emplace_back(f.header.capture_us, f.positions_m);
+    else out.back().second = f.positions_m;
+  }
+  return out;
+}
+
+double MaxDistance(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
+  if (a.size() != b.size() || a.empty()) return 1e9;
+  double d = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, static_cast<double>(glm::distance(a[i], b[i])));
+  return d;
+}
+
+// Leap v6 frames published as they are (format leap: the server converts them) and as the
+// angles the client converted (format json) give the same meshes.
+TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("--config " + LiveHandConfig("leap.json", {"frames", "angles"}));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t a = viewer->StreamId("frames"), b = viewer->StreamId("angles");
+  viewer->Subscribe(a);
+  viewer->Subscribe(b);
+  std::atomic<int> done{0};
+  std::thread sender([&] {
+    auto r = Shell(Send("--url " + server.tcp() + " --stream frames --leap " + FingerTap() + " --format leap --rate 0.5"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_EQ(r.output.find("server:"), std::string::npos) << r.output;  // no error came back
+    ++done;
+  });
+  std::thread sender2([&] {
+    auto r = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format json --rate 0.5"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    ++done;
+  });
+  viewer->WaitFor([&] { return done == 2; }, std::chrono::seconds(30));  // reading all along
+  sender.join();
+  sender2.join();
+  viewer->Pump(std::chrono::milliseconds(300));
+  const auto fa = MeshesByCapture(*viewer, a), fb = MeshesByCapture(*viewer, b);
+  ASSERT_GT(fa.size(), 20u);
+  ASSERT_GT(fb.size(), 20u);
+  EXPECT_EQ(fa.back().second.size(), 1360u) << "the WebXR hand at level 0";
+  // Both streams end on the recording's last frame: the same pose, the same mesh.
+  EXPECT_LT(MaxDistance(fa.back().second, fb.back().second), 1e-6);
+  // And the hand moved: the first and last meshes differ.
+  EXPECT_GT(MaxDistance(fa.front().second, fa.back().second), 1e-3);
+}
+
+// Joint poses (a headset's form) of the log's samples give the meshes of the samples' angles.
+TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
+  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  Server server("--config " + LiveHandConfig("poses.json", {"poses", "angles"}));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t a = viewer->StreamId("poses"), b = viewer->StreamId("angles");
+  viewer->Subscribe(a);
+  viewer->Subscribe(b);
+  viewer->Pump(std::chrono::milliseconds(100));
+  auto r1 = Shell(Send("--url " + server.ws() + " --stream poses --leap " + FingerTap() + " --format joint_poses --rate 4"));
+  EXPECT_EQ(r1.exit_code, 0) << r1.output;
+  EXPECT_EQ(r1.output.find("server:"), std::string::npos) << r1.output;
+  auto r2 = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format angles --rate 4"));
+  EXPECT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_EQ(r2.output.find("server:"), std::string::npos) << r2.output;
+  viewer->Pump(std::chrono::milliseconds(300));
+  const auto fa = MeshesByCapture(*viewer, a), fb = MeshesByCapture(*viewer, b);
+  ASSERT_GT(fa.size(), 5u);
+  ASSERT_GT(fb.size(), 5u);
+  // Float error of the pose round trip, well under a quantisation step (about 0.1 mm at 14 bits).
+  EXPECT_LT(MaxDistance(fa.back().second, fb.back().second), 2e-4);
+  // Bad joint poses: refused with bad_sample naming the field; the stream keeps going.
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  protocol::PublishSample p;
+  p.stream_name = "poses";
+  protocol::SampleJointPoses body;
+  body.joints.push_back({0, {0, 1, 0}, {0, 0, 0, 1}});
+  body.joints.push_back({0, {0, 1, 0}, {0, 0, 0, 1}});
+  p.body = body;
+  pub->Send(p);  // "poses" has a publisher no more (handcast-send left): this one takes it
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample).find("joints[1].index: 0 (wrist) appears twice"), std::string::npos);
+  body.joints.pop_back();
+  body.joints.push_back({40, {0, 1, 0}, {0, 0, 0, 1}});
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 1).find("joints[1].index: 40"), std::string::npos);
+  body.joints.back() = {3, {0, 1, 0}, {0, 0, 0.5f, 0.5f}};
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 2).find("joints[1].orientation: not a unit quaternion"), std::string::npos);
+  body.joints.back() = {3, {0, NAN, 0}, {0, 0, 0, 1}};
+  p.body = body;
+  pub->Send(p);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 3).find("joints[1].position_m[1]"), std::string::npos);
+  for (const auto& e : pub->errors) std::printf("  bad_sample: %s\n", e.text.c_str());
+  EXPECT_TRUE(pub->closed().empty());
+}
+
+std::string FingerConfig(const std::string& file, const std::string& stream_json, const std::string& top = "") {
+  const std::string path = Temp(file);
+  std::ofstream(path) << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)" << stream_json << "]}";
+  return path;
+}
+std::string LiveFinger(const std::string& name) {
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]})";
+}
+protocol::PublishSample FingerSample(const std::string& stream, double pip_deg, std::uint64_t capture_us = 0) {
+  protocol::PublishSample p;
+  p.stream_name = stream;
+  p.capture_us = capture_us;
+  p.body = protocol::SampleJson{R"({"angles": {"index-finger-phalanx-intermediate": [)" + std::to_string(pip_deg) + ", 0, 0]}}"};
+  return p;
+}
+const protocol::StreamAdvertise* LastAdvert(const TestClient& c, const std::string& name) {
+  for (auto it = c.adverts.rbegin(); it != c.adverts.rend(); ++it)
+    if (it->stream.name == name) return &*it;
+  return nullptr;
+}
+
+// RECORD_CONTROL: names checked, the token needed, the file in the recordings folder, the
+// recording flag advertised.
+TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
+  const std::string dir = Temp("recs");
+  std::filesystem::remove_all(dir);
+  Server server("--token s3cret --config " + FingerConfig("rec.json", LiveFinger("live"), R"("recordings_dir": ")" + dir + R"(", )"));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  EXPECT_FALSE(TestClient::Connect(server.ws(), protocol::kRoleController, &why));  // no token
+  EXPECT_NE(why.find("token"), std::string::npos) << why;
+  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why, "s3cret");
+  ASSERT_TRUE(ctl) << why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t id = ctl->StreamId("live");
+  ASSERT_NE(id, 0u);
+  EXPECT_FALSE(ctl->Stream("live")->recording);
+  // Refused: not a controller; names with a path, a leading dot, a control character.
+  viewer->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "x"});
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  std::size_t n = 0;
+  for (const auto& [name, why_refused] : std::vector<std::pair<std::string, std::string>>{
+           {"../escape", "path separator"}, {"sub\\dir", "path separator"}, {".hidden", "starts with a dot"}, {"a\x01b", "control character"}}) {
+    ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, name});
+    EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find(why_refused), std::string::npos) << name;
+  }
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("not recording"), std::string::npos);
+  // Start: advertised with the recording flag.
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take1"});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take2"});
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("already recording"), std::string::npos);
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why, "s3cret");
+  ASSERT_TRUE(pub) << why;
+  for (int i = 0; i < 10; ++i) {
+    pub->Send(FingerSample("live", i * 5.0));
+    pub->Pump(std::chrono::milliseconds(40));
+  }
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && !a->stream.recording; }, std::chrono::seconds(5)));
+  // The file: in the folder, a header and the samples, the last one the last sent.
+  std::ifstream in(dir + "/take1.jsonl");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 6u);
+  EXPECT_NE(lines[0].find("handcast-log"), std::string::npos);
+  const auto last = nlohmann::json::parse(lines.back(), nullptr, false);
+  ASSERT_FALSE(last.is_discarded());
+  EXPECT_NEAR(last["angles"]["index-finger-phalanx-intermediate"][0].get<double>(), 45.0, 1e-3);
+  std::size_t files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1u);
+  // An empty name: the server picks one (the stream's name and the time).
+  ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, ""});
+  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  EXPECT_EQ(server.Terminate(), 0);
+  files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().filename().string().rfind("live-", 0) == 0) ++files;
+  EXPECT_EQ(files, 1u);
+}
+
+// A publisher that leaves: its stream holds the pose (publisher_gone); one that comes back in
+// time takes it on; after the timeout the stream is removed and offered again under a new id.
+TEST(Server, PublisherGoneHoldsThenTimesOut) {
+  Server server("--publisher-timeout 1.5 --config " + FingerConfig("gone.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t id = viewer->StreamId("live");
+  EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
+  viewer->Subscribe(id);
+  auto state_is = [&](protocol::StreamState st, std::uint32_t want_id) {
+    return viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.state == st && a->stream.stream_id == want_id; },
+                           std::chrono::seconds(5));
+  };
+  {
+    auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    pub->Send(FingerSample("live", 60.0));
+    ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, id));
+    pub->Close();
+  }
+  ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
+  EXPECT_FALSE(LastAdvert(*viewer, "live")->stream.publisher_present);
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->frames.empty(); }, std::chrono::seconds(5)));  // the held pose
+  {
+    auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    pub->Send(FingerSample("live", 30.0));
+    ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, id));  // the same stream, the same id
+    pub->Close();
+  }
+  ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->removed.empty(); }, std::chrono::seconds(10)));
+  EXPECT_EQ(viewer->removed.front(), id);
+  ASSERT_TRUE(viewer->WaitFor([&] { return viewer->StreamId("live") != 0; }, std::chrono::seconds(2)));
+  const std::uint32_t again = viewer->StreamId("live");
+  EXPECT_NE(again, id);
+  EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
+  // The old id is gone for good; the new one takes a publisher.
+  viewer->Subscribe(id);
+  EXPECT_FALSE(viewer->WaitForError(protocol::ErrorCode::kUnknownStream).empty());
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  pub->Send(FingerSample("live", 10.0));
+  ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, again));
+}
+
+// A second publisher is refused while the first is connected; a flood is rate-limited; the
+// stream keeps going for its viewers.
+TEST(Server, SecondPublisherAndFloodsAreRefused) {
+  Server server("--config " + FingerConfig("flood.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto first = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(first) << why;
+  auto second = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(second) << why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Subscribe(viewer->StreamId("live"));
+  first->Send(FingerSample("live", 20.0));
+  first->Pump(std::chrono::milliseconds(100));
+  second->Send(FingerSample("live", 40.0));
+  EXPECT_NE(second->WaitForError(protocol::ErrorCode::kPublisherExists).find("already has a publisher"), std::string::npos);
+  // 3000 samples at once: more than the 1000 a second allowed.
+  for (int i = 0; i < 3000; ++i) first->Send(FingerSample("live", i % 90));
+  EXPECT_NE(first->WaitForError(protocol::ErrorCode::kRateLimited, 0, std::chrono::seconds(10)).find("samples per second"), std::string::npos);
+  // Still publishing after the flood (a second later the bucket has refilled).
+  first->Pump(std::chrono::milliseconds(1100));
+  const std::size_t before = viewer->frames.size();
+  viewer->Pump(std::chrono::milliseconds(100));
+  first->Send(FingerSample("live", 77.0));
+  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(first->closed().empty());
+}
+
+std::string ReplayFinger(const std::string& name, double seconds, bool loop) {
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "flex-cycle", "seconds": )" +
+         std::to_string(seconds) + R"(}, "lods": [0], "loop": )" + (loop ? "true" : "false") + "}";
+}
+
+// PLAYBACK_CONTROL from a controller: pause stops the frames, seek moves the position (and shows
+// it), speed scales the media clock; bad values and the wrong role or stream are refused.
+TEST(Server, ReplayPauseSeekSpeed) {
+  Server server("--config " + FingerConfig("playback.json", ReplayFinger("replay", 20.0, false) + ", " + LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  ASSERT_TRUE(ctl) << why;
+  ctl->keep_positions = false;
+  const std::uint32_t id = ctl->StreamId("replay");
+  ctl->Subscribe(id);
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && ctl->frames.size() > 5; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(ctl->playback.front().playing);
+  EXPECT_NEAR(ctl->playback.front().duration_s, 20.0, 1e-9);
+  auto state_after = [&](std::size_t n) {
+    EXPECT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > n; }, std::chrono::seconds(5)));
+    return ctl->playback.size() > n ? ctl->playback.back() : protocol::PlaybackState{};
+  };
+  // Pause: the state says so, and no frames come while paused.
+  std::size_t n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  EXPECT_FALSE(state_after(n).playing);
+  ctl->Pump(std::chrono::milliseconds(200));
+  const std::size_t paused_frames = ctl->frames.size();
+  ctl->Pump(std::chrono::milliseconds(500));
+  EXPECT_EQ(ctl->frames.size(), paused_frames);
+  // Seek while paused: the position, and one frame showing it.
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kSeek, 5.0);
+  const auto at5 = state_after(n);
+  EXPECT_NEAR(at5.position_s, 5.0, 1e-9);
+  EXPECT_FALSE(at5.playing);
+  EXPECT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > paused_frames; }, std::chrono::seconds(5)));
+  // Speed 4, play for a while, pause: the media clock ran four times as fast as the wall clock.
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 4.0);
+  EXPECT_DOUBLE_EQ(state_after(n).speed, 4.0);
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPlay);
+  EXPECT_TRUE(state_after(n).playing);
+  const auto played_at = ctl->playback_at.back();
+  ctl->Pump(std::chrono::milliseconds(700));
+  n = ctl->playback.size();
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  const auto stopped = state_after(n);
+  const double wall = std::chrono::duration<double>(ctl->playback_at.back() - played_at).count();
+  const double media = stopped.position_s - 5.0;
+  std::printf("  speed 4: %.3f s of media in %.3f s of wall clock\n", media, wall);
+  EXPECT_GT(media, 2.5 * wall);
+  EXPECT_LT(media, 5.0 * wall + 0.2);
+  // Refused: seek outside [0, duration], speed 0 and above 16, control of a live stream, a viewer.
+  std::size_t e = 0;
+  ctl->Control(id, protocol::PlaybackAction::kSeek, 25.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("PLAYBACK_CONTROL.value: seek to 25"), std::string::npos);
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 0.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  ctl->Control(id, protocol::PlaybackAction::kSpeed, 20.0);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  ctl->Control(ctl->StreamId("live"), protocol::PlaybackAction::kPause);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("live, not a replay"), std::string::npos);
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Control(id, protocol::PlaybackAction::kPlay);
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  for (const auto& err : ctl->errors) std::printf("  refused: %s\n", err.text.c_str());
+}
+
+// A viewer that joins a running stream gets a keyframe first, then frames that decode on it:
+// the same vertex count, sequences increasing by 1 + dropped_since_last.
+TEST(Server, LateJoinerGetsAKeyframeThenConsistentFrames) {
+  Server server("--config " + FingerConfig("late.json", ReplayFinger("replay", 4.0, true)));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::thread early([&] {
+    auto r = Shell(View("--url " + server.ws() + " --stream replay --seconds 3"));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  std::string why;
+  auto late = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(late) << why;
+  late->Subscribe(late->StreamId("replay"));
+  ASSERT_TRUE(late->WaitFor([&] { return late->frames.size() >= 60; }, std::chrono::seconds(10)));
+  early.join();
+  ASSERT_TRUE(late->frames.front().header.keyframe);
+  EXPECT_GT(late->frames.front().header.sequence, 1u);  // the stream was well under way
+  int updates = 0;
+  for (std::size_t i = 0; i < late->frames.size(); ++i) {
+    const auto& f = late->frames[i];
+    EXPECT_TRUE(f.decoded) << i;
+    EXPECT_EQ(f.positions_m.size(), 1394u) << i;  // the builtin finger at level 0
+    updates += f.header.keyframe ? 0 : 1;
+    if (i > 0) {
+      const auto& prev = late->frames[i - 1].header;
+      EXPECT_EQ(f.header.sequence, prev.sequence + 1 + f.header.dropped_since_last) << i;
+    }
+  }
+  EXPECT_GT(updates, 30);  // per-frame updates, not keyframes only
+}
+
+// Record a live stream, replay the recording: for every recorded sample the replay, seeked to
+// it, shows the same mesh the live viewer saw.
+TEST(Server, RecordThenReplayGivesTheSameMeshes) {
+  const std::string recording = Temp("record-replay.jsonl");
+  std::filesystem::remove(recording);
+  const std::string live_cfg = FingerConfig("rr-live.json", R"({"name": "live", "rig": ")" + kSource +
+                                                                R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0], "record": ")" +
+                                                                recording + R"("})");
+  const std::string log = Temp("rr-in.jsonl");
+  {
+    std::ofstream out(log);
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 4})" << "\n";
+    for (int i = 0; i < 8; ++i)
+      out << R"({"t": )" << i * 0.2 << R"(, "angles": {"index-finger-phalanx-proximal": [)" << i * 9.5 << R"(, 0, 0], "index-finger-phalanx-intermediate": [)"
+          << 80 - i * 7.25 << ", 0, 0]}}\n";
+  }
+  std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> live_meshes;
+  {
+    Server server("--config " + live_cfg);
+    ASSERT_TRUE(server.up()) << server.output;
+    std::string why;
+    auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+    ASSERT_TRUE(viewer) << why;
+    const std::uint32_t id = viewer->StreamId("live");
+    viewer->Subscribe(id);
+    viewer->Pump(std::chrono::milliseconds(100));
+    std::atomic<bool> sent{false};
+    std::thread sender([&] {
+      auto r = Shell(Send("--url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json"));
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+      sent = true;
+    });
+    viewer->WaitFor([&] { return sent.load(); }, std::chrono::seconds(30));  // reading all along
+    sender.join();
+    viewer->Pump(std::chrono::milliseconds(200));
+    EXPECT_EQ(server.Terminate(), 0);
+    live_meshes = MeshesByCapture(*viewer, id);
+    std::erase_if(live_meshes, [](const auto& m) { return m.first == 0; });  // the bind pose before any sample
+  }
+  ASSERT_EQ(live_meshes.size(), 8u);
+  std::vector<double> times;
+  {
+    std::ifstream in(recording);
+    std::string line;
+    std::getline(in, line);  // header
+    while (std::getline(in, line)) times.push_back(nlohmann::json::parse(line)["t"].get<double>());
+  }
+  ASSERT_EQ(times.size(), 8u);
+  Server replay("--config " + FingerConfig("rr-replay.json", R"({"name": "again", "rig": ")" + kSource +
+                                                               R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" + recording +
+                                                               R"("}, "lods": [0], "loop": false})"));
+  ASSERT_TRUE(replay.up()) << replay.output;
+  std::string why;
+  auto ctl = TestClient::Connect(replay.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  ASSERT_TRUE(ctl) << why;
+  const std::uint32_t id = ctl->StreamId("again");
+  ctl->Subscribe(id);
+  ctl->Control(id, protocol::PlaybackAction::kPause);
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; }, std::chrono::seconds(5)));
+  ctl->Pump(std::chrono::milliseconds(200));  // the frame that showed the pause
+  double worst = 0.0;
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    const std::size_t states = ctl->playback.size(), frames = ctl->frames.size();
+    ctl->Control(id, protocol::PlaybackAction::kSeek, times[k] - times[0]);
+    ASSERT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > states; }, std::chrono::seconds(5)));
+    // The frame that shows the seek (it may come before or after the state), then nothing.
+    ASSERT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > frames; }, std::chrono::seconds(5)));
+    ctl->Pump(std::chrono::milliseconds(150));
+    EXPECT_EQ(ctl->frames.size(), frames + 1) << "paused: one frame per seek";
+    ASSERT_TRUE(ctl->frames.back().decoded);
+    const double d = MaxDistance(ctl->frames.back().positions_m, live_meshes[k].second);
+    worst = std::max(worst, d);
+    EXPECT_LT(d, 1e-6) << "sample " << k;
+  }
+  std::printf("  record -> replay: worst vertex distance %.3g m over %zu samples\n", worst, times.size());
+}
+
+// Bad samples in every format get bad_sample naming the field; the publisher keeps its
+// connection and its next good sample is shown.
+TEST(Server, BadSamplesNameTheFieldAndTheStreamGoesOn) {
+  Server server("--config " + FingerConfig("bad-samples.json", LiveFinger("live")));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  viewer->Subscribe(viewer->StreamId("live"));
+  auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  auto with_body = [](protocol::SampleBody body) {
+    protocol::PublishSample p;
+    p.stream_name = "live";
+    p.body = std::move(body);
+    return p;
+  };
+  const std::vector<std::pair<protocol::PublishSample, std::string>> cases = {
+      {with_body(protocol::SampleJson{R"({"angles": {"pinky-finger-tip": [1, 2, 3]}})"}), "pinky-finger-tip"},
+      {with_body(protocol::SampleJson{R"({"angles": {"index-finger-phalanx-proximal": [1, "x", 3]}})"}), "index-finger-phalanx-proximal[1]"},
+      {with_body(protocol::SampleJson{R"({"angles": )"}), "line 1"},
+      {with_body(protocol::SampleAngles{{{9, {0, 0, 0}}}, {}}), "joints[0].index: 9"},
+      {with_body(protocol::SampleAngles{{{1, {0, NAN, 0}}}, {}}), "joints[0].angles_rad[1]"},
+      {with_body(protocol::SampleLeap{R"({"timestamp": 1, "hands": []})"}), "cannot take Leap frames"},
+      {with_body(protocol::SampleJson{""}), "PUBLISH_SAMPLE"},
+  };
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    pub->Send(cases[i].first);
+    const std::string text = pub->WaitForError(protocol::ErrorCode::kBadSample, i);
+    EXPECT_NE(text.find(cases[i].second), std::string::npos) << i << ": " << text;
+    std::printf("  bad_sample: %s\n", text.c_str());
+  }
+  const std::size_t before = viewer->frames.size();
+  pub->Send(FingerSample("live", 50.0));
+  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(pub->closed().empty());
 }
 
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
