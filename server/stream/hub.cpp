@@ -309,7 +309,8 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
     w.roles = hello->roles;
     w.session_id = RandomSessionId();
     w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals | protocol::kCapSamplesJson |
-                     protocol::kCapSamplesAngles | protocol::kCapPlaybackControl;
+                     protocol::kCapSamplesAngles | protocol::kCapSamplesJointPoses | protocol::kCapSamplesLeap |
+                     protocol::kCapPlaybackControl;
     for (const auto& [stream, decoder] : decoders_) w.capabilities |= decoder->capabilities();
     if (!options_.recordings_dir.empty()) w.capabilities |= protocol::kCapRecording;
     w.server_time_us = NowMicros();
