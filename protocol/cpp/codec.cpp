@@ -42,7 +42,8 @@ constexpr std::uint8_t kRecordHasStretch = 0x01, kRecordPublisherPresent = 0x02,
                        kRecordRecording = 0x04;
 
 // Wire sizes used to bound counts before anything is reserved.
-constexpr std::size_t kMinStreamRecordBytes = 4 + 1 + 1 + 1 + (2 + 1) + 2 + 1 + 4;
+constexpr std::size_t kGridBytes = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
+constexpr std::size_t kMinStreamRecordBytes = 4 + 1 + 1 + 1 + (2 + 1) + 2 + 1 + 4 + kGridBytes;
 constexpr std::size_t kJointAnglesBytes = 2 + 3 * 4;
 constexpr std::size_t kJointPoseBytes = 2 + 7 * 4;
 constexpr std::size_t kRootBytes = 7 * 4;
@@ -260,6 +261,25 @@ StreamInfo ReadStreamInfo(Reader& r) {
   if (!r.Need(std::size_t{4} * lods, "vertex_counts")) return s;
   s.vertex_counts.resize(lods);
   for (auto& n : s.vertex_counts) n = r.U32("vertex_counts");
+  for (std::size_t a = 0; a < 3; ++a) {
+    s.grid_origin_m[a] = r.F32("grid_origin_m");
+    if (!r.failed() && !std::isfinite(s.grid_origin_m[a]))
+      r.Fail("grid_origin_m[" + std::to_string(a) + "]", "not a finite number");
+  }
+  s.grid_range_m = r.F32("grid_range_m");
+  if (!r.failed() && !(std::isfinite(s.grid_range_m) && s.grid_range_m > 0.0f))
+    r.Fail("grid_range_m", "expected a finite number > 0");
+  s.position_bits = r.U8("position_bits");
+  if (!r.failed() && (s.position_bits < kMinPositionBits || s.position_bits > kMaxPositionBits))
+    r.Fail("position_bits", std::to_string(s.position_bits) + ", expected " +
+                                std::to_string(kMinPositionBits) + ".." + std::to_string(kMaxPositionBits));
+  s.compression_bits = r.U8("compression_bits");
+  if (!r.failed() &&
+      (s.compression_bits < kMinCompressionBits || s.compression_bits > kMaxCompressionBits))
+    r.Fail("compression_bits", std::to_string(s.compression_bits) + ", expected " +
+                                   std::to_string(kMinCompressionBits) + ".." +
+                                   std::to_string(kMaxCompressionBits));
+  s.delta_format = ReadEnum(r, "delta_format", DeltaFormatName);
   return s;
 }
 
@@ -588,6 +608,11 @@ void WriteStreamInfo(Writer& w, const StreamInfo& s) {
   const std::size_t lods = std::min<std::size_t>(s.vertex_counts.size(), 0xFF);
   w.U8(static_cast<std::uint8_t>(lods));
   for (std::size_t i = 0; i < lods; ++i) w.U32(s.vertex_counts[i]);
+  for (float v : s.grid_origin_m) w.F32(v);
+  w.F32(s.grid_range_m);
+  w.U8(s.position_bits);
+  w.U8(s.compression_bits);
+  w.U8(static_cast<std::uint8_t>(s.delta_format));
 }
 
 void WriteFrameFields(Writer& w, const FrameHeader& h) {

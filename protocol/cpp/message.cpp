@@ -125,6 +125,18 @@ const char* StreamKindName(StreamKind kind) {
   return nullptr;
 }
 
+const char* DeltaFormatName(DeltaFormat format) {
+  switch (format) {
+    case DeltaFormat::kPositions:
+      return "positions";
+    case DeltaFormat::kFromPrevious:
+      return "from_previous";
+    case DeltaFormat::kFromKeyframe:
+      return "from_keyframe";
+  }
+  return nullptr;
+}
+
 const char* StreamStateName(StreamState state) {
   switch (state) {
     case StreamState::kPlaying:

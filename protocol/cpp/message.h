@@ -42,6 +42,9 @@ inline constexpr std::size_t kMaxNameBytes = 128;  // stream, rig, client and re
 inline constexpr std::size_t kMaxTokenBytes = 1024;
 inline constexpr std::size_t kMaxErrorTextBytes = 4096;
 inline constexpr std::size_t kMaxLods = 8;
+// The stream record's grid (section 5): the ranges server/codec accepts.
+inline constexpr int kMinPositionBits = 8, kMaxPositionBits = 24;
+inline constexpr int kMinCompressionBits = 4, kMaxCompressionBits = 16;
 inline constexpr std::size_t kMaxSampleJoints = 256;
 
 enum class MessageType : std::uint8_t {
@@ -120,6 +123,8 @@ enum class PlaybackAction : std::uint8_t {
   kLoop = 5
 };
 enum class RecordAction : std::uint8_t { kStart = 1, kStop = 2 };
+// The payload of FRAMEs that are not keyframes (server/codec/frame_codec.h defines them).
+enum class DeltaFormat : std::uint8_t { kPositions = 1, kFromPrevious = 2, kFromKeyframe = 3 };
 enum class SampleFormat : std::uint8_t { kJson = 1, kAngles = 2, kJointPoses = 3, kLeap = 4 };
 
 // --- Messages (PROTOCOL.md section 5) -----------------------------------------------------
@@ -178,6 +183,13 @@ struct StreamInfo {             // the stream record of STREAM_LIST and STREAM_A
   bool publisher_present = false;
   bool recording = false;
   std::vector<std::uint32_t> vertex_counts;  // per level of detail, 1..kMaxLods entries
+  // The stream's quantisation grid (PROTOCOL.md section 5, "the grid"), the same at every level
+  // of detail: a position is q = round((p - origin) / step) per axis, step = range / (2^bits - 1).
+  std::array<float, 3> grid_origin_m{0.0f, 0.0f, 0.0f};  // finite
+  float grid_range_m = 1.0f;                              // finite, > 0
+  std::uint8_t position_bits = 14;                        // kMinPositionBits..kMaxPositionBits
+  std::uint8_t compression_bits = 8;                      // kMinCompressionBits..kMaxCompressionBits
+  DeltaFormat delta_format = DeltaFormat::kPositions;
   bool operator==(const StreamInfo&) const = default;
 };
 
@@ -331,6 +343,7 @@ bool IsKnownMessageType(std::uint8_t type);
 const char* ErrorCodeName(ErrorCode code);
 const char* StreamKindName(StreamKind kind);
 const char* StreamStateName(StreamState state);
+const char* DeltaFormatName(DeltaFormat format);
 const char* PlaybackActionName(PlaybackAction action);
 const char* RecordActionName(RecordAction action);
 const char* SampleFormatName(SampleFormat format);

@@ -39,6 +39,11 @@ export const MAX_TOKEN_BYTES = 1024;
 export const MAX_ERROR_TEXT_BYTES = 4096;
 export const MAX_LODS = 8;
 export const MAX_SAMPLE_JOINTS = 256;
+// The stream record's grid (section 5).
+export const MIN_POSITION_BITS = 8;
+export const MAX_POSITION_BITS = 24;
+export const MIN_COMPRESSION_BITS = 4;
+export const MAX_COMPRESSION_BITS = 16;
 
 export const MessageType = Object.freeze({
   HELLO: 0x01, WELCOME: 0x02, ERROR: 0x03, PING: 0x04, PONG: 0x05, STATUS: 0x06,
@@ -70,13 +75,15 @@ const STATES = ['playing', 'paused', 'publisher_gone', 'ended', 'waiting'];
 const ACTIONS = ['play', 'pause', 'seek', 'speed', 'loop'];
 const RECORD_ACTIONS = ['start', 'stop'];
 const FORMATS = ['json', 'angles', 'joint_poses', 'leap'];
+const DELTA_FORMATS = ['positions', 'from_previous', 'from_keyframe'];
 
 // Flag bits each type defines (section 4).
 const DEFINED_FLAGS = {
   [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x03, [MessageType.FRAME]: 0x07,
   [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01,
 };
-const MIN_STREAM_RECORD_BYTES = 4 + 1 + 1 + 1 + (2 + 1) + 2 + 1 + 4;
+const GRID_BYTES = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
+const MIN_STREAM_RECORD_BYTES = 4 + 1 + 1 + 1 + (2 + 1) + 2 + 1 + 4 + GRID_BYTES;
 const JOINT_ANGLES_BYTES = 2 + 3 * 4;
 const JOINT_POSE_BYTES = 2 + 7 * 4;
 const ROOT_BYTES = 7 * 4;
@@ -247,6 +254,21 @@ function readStreamRecord(r) {
   r.need(4 * lods, 'vertex_counts');
   s.vertex_counts = [];
   for (let i = 0; i < lods; i++) s.vertex_counts.push(r.u32('vertex_counts'));
+  s.grid_origin_m = [];
+  for (let a = 0; a < 3; a++) {
+    const v = r.f32('grid_origin_m');
+    if (!Number.isFinite(v)) r.fail(`grid_origin_m[${a}]`, 'not a finite number');
+    s.grid_origin_m.push(v);
+  }
+  s.grid_range_m = r.f32('grid_range_m');
+  if (!(Number.isFinite(s.grid_range_m) && s.grid_range_m > 0)) r.fail('grid_range_m', 'expected a finite number > 0');
+  s.position_bits = r.u8('position_bits');
+  if (s.position_bits < MIN_POSITION_BITS || s.position_bits > MAX_POSITION_BITS)
+    r.fail('position_bits', `${s.position_bits}, expected ${MIN_POSITION_BITS}..${MAX_POSITION_BITS}`);
+  s.compression_bits = r.u8('compression_bits');
+  if (s.compression_bits < MIN_COMPRESSION_BITS || s.compression_bits > MAX_COMPRESSION_BITS)
+    r.fail('compression_bits', `${s.compression_bits}, expected ${MIN_COMPRESSION_BITS}..${MAX_COMPRESSION_BITS}`);
+  s.delta_format = r.enumValue('delta_format', DELTA_FORMATS);
   return s;
 }
 
@@ -453,6 +475,13 @@ function writeStreamRecord(w, s) {
   const lods = s.vertex_counts.slice(0, 0xff);
   w.u8(lods.length, 'lod_count');
   for (const n of lods) w.u32(n, 'vertex_counts');
+  const origin = s.grid_origin_m;
+  if (!Array.isArray(origin) || origin.length !== 3) throw new TypeError('grid_origin_m: expected [x, y, z]');
+  for (const v of origin) w.f32(v, 'grid_origin_m');
+  w.f32(s.grid_range_m, 'grid_range_m');
+  w.u8(s.position_bits, 'position_bits');
+  w.u8(s.compression_bits, 'compression_bits');
+  w.u8(enumCode(s.delta_format, DELTA_FORMATS, 'delta_format'), 'delta_format');
 }
 
 function writeFrameFields(w, m) {
@@ -680,4 +709,98 @@ export function clockSample(pong, t3Us) {
   const t0 = BigInt(pong.ping_send_us), t1 = BigInt(pong.receive_us), t2 = BigInt(pong.send_us);
   const t3 = BigInt(t3Us);
   return { rtt_us: Number((t3 - t0) - (t2 - t1)), offset_us: Number(((t1 - t0) + (t2 - t3)) / 2n) };
+}
+
+// --- the stream's quantisation grid (section 5, "the grid") ---------------------------------
+// The integer per-frame updates (delta_format from_keyframe) carry, per vertex in keyframe order,
+// the change of the quantised values (qx, qy, qz[, qc]) since the keyframe: a Draco point cloud
+// with one GENERIC int32 attribute of unique id 4 (DRACOLoader: attributeIDs {delta: 4},
+// attributeTypes {delta: 'Int32Array'}). The arithmetic below is the C++ codec's
+// (server/codec/frame_codec.h, GridQuantizer in draco_geometry.h) in binary32, bit for bit:
+//   step = range / (2^bits - 1), p = q * step + origin, q = round((p - origin) * (2^bits - 1) / range),
+// and for the stretch scalar the same on origin 0, range 1, compression_bits.
+const f32 = Math.fround;
+
+function gridAxes(grid) {
+  const bits = grid.position_bits, cbits = grid.compression_bits;
+  if (!Number.isInteger(bits) || bits < MIN_POSITION_BITS || bits > MAX_POSITION_BITS)
+    throw new RangeError(`position_bits: ${bits}, expected ${MIN_POSITION_BITS}..${MAX_POSITION_BITS}`);
+  if (!Number.isInteger(cbits) || cbits < MIN_COMPRESSION_BITS || cbits > MAX_COMPRESSION_BITS)
+    throw new RangeError(`compression_bits: ${cbits}, expected ${MIN_COMPRESSION_BITS}..${MAX_COMPRESSION_BITS}`);
+  const range = f32(grid.grid_range_m);
+  if (!(Number.isFinite(range) && range > 0)) throw new RangeError('grid_range_m: expected a finite number > 0');
+  const origin = grid.grid_origin_m;
+  if (!origin || origin.length !== 3 || ![0, 1, 2].every((a) => Number.isFinite(origin[a])))
+    throw new RangeError('grid_origin_m: expected three finite numbers');
+  const axis = (o, r, b) => {
+    const max = f32((2 ** b) - 1);
+    return { origin: f32(o), step: f32(r / max), inverse: f32(max / r) };
+  };
+  return [axis(origin[0], range, bits), axis(origin[1], range, bits), axis(origin[2], range, bits),
+    axis(0, 1, cbits)];
+}
+
+// lround of a binary32 product: half away from zero; values no grid point gives map to 0.
+function requantise(value, ax) {
+  const t = f32(f32(value - ax.origin) * ax.inverse);
+  if (!(t > -1e9 && t < 1e9)) return 0;
+  return t < 0 ? -Math.floor(-t + 0.5) : Math.floor(t + 0.5);
+}
+
+function vertexCountOf(positions, what) {
+  if (positions.length % 3 !== 0) throw new RangeError(`${what}: ${positions.length} values, not 3 per vertex`);
+  return positions.length / 3;
+}
+
+/**
+ * The integers a client holds from a keyframe: per vertex q = (qx, qy, qz), and qc too when
+ * `compression` (the keyframe's stretch scalars, one per vertex) is given. `positions` are the
+ * keyframe's decoded positions (x, y, z per vertex, as DRACOLoader gives them); `grid` has the
+ * stream record's grid_origin_m, grid_range_m, position_bits and compression_bits (a stream
+ * record itself will do). Exact: a decoded position is a grid point. Returns an Int32Array of
+ * 3 (or 4) values per vertex.
+ */
+export function keyframeQuantised(positions, grid, compression = null) {
+  const axes = gridAxes(grid);
+  const n = vertexCountOf(positions, 'positions');
+  if (compression && compression.length !== n)
+    throw new RangeError(`compression: ${compression.length} values, expected ${n} (one per vertex)`);
+  const c = compression ? 4 : 3;
+  const q = new Int32Array(n * c);
+  for (let v = 0; v < n; v++) {
+    for (let a = 0; a < 3; a++) q[v * c + a] = requantise(positions[3 * v + a], axes[a]);
+    if (compression) q[v * c + 3] = requantise(compression[v], axes[3]);
+  }
+  return q;
+}
+
+/**
+ * Applies a from_keyframe update: q + delta per value (int32, wrapping, as the C++ decoder),
+ * then p = q * step + origin into `outPositions` (a Float32Array of 3 per vertex, e.g. the
+ * keyframe geometry's position attribute array) and, when q has 4 values per vertex and
+ * `outCompression` is given, the stretch scalar into it. `keyframeQ` comes from
+ * keyframeQuantised() for the last keyframe and is not modified; `delta` is the update's int32
+ * attribute (same length as keyframeQ). Throws RangeError when the lengths do not fit.
+ */
+export function applyDeltaFromKeyframe(keyframeQ, delta, grid, outPositions, outCompression = null) {
+  const axes = gridAxes(grid);
+  const n = vertexCountOf(outPositions, 'outPositions');
+  if (n === 0 || keyframeQ.length % n !== 0 || (keyframeQ.length / n !== 3 && keyframeQ.length / n !== 4))
+    throw new RangeError(`keyframeQ: ${keyframeQ.length} values for ${n} vertices, expected 3 or 4 per vertex`);
+  const c = keyframeQ.length / n;
+  if (delta.length !== keyframeQ.length)
+    throw new RangeError(`delta: ${delta.length} values, expected ${keyframeQ.length} (${c} per vertex; a different keyframe?)`);
+  if (outCompression && c === 4 && outCompression.length !== n)
+    throw new RangeError(`outCompression: ${outCompression.length} values, expected ${n}`);
+  for (let v = 0; v < n; v++) {
+    for (let a = 0; a < 3; a++) {
+      const q = (keyframeQ[v * c + a] + delta[v * c + a]) | 0;
+      outPositions[3 * v + a] = f32(f32(f32(q) * axes[a].step) + axes[a].origin);
+    }
+    if (c === 4 && outCompression) {
+      const q = (keyframeQ[v * c + 3] + delta[v * c + 3]) | 0;
+      outCompression[v] = f32(f32(f32(q) * axes[3].step) + axes[3].origin);
+    }
+  }
+  return outPositions;
 }

@@ -38,12 +38,15 @@ const STATE = { playing: 1, paused: 2, publisher_gone: 3, ended: 4, waiting: 5 }
 const ACTION = { play: 1, pause: 2, seek: 3, speed: 4, loop: 5 };
 const RECORD = { start: 1, stop: 2 };
 const FORMAT = { json: 1, angles: 2, joint_poses: 3, leap: 4 };
+const DELTA_FORMAT = { positions: 1, from_previous: 2, from_keyframe: 3 };
 const bits = (...flags) => flags.reduce((acc, f, i) => acc | (f ? 1 << i : 0), 0);
 
 function streamRecord(w, s) {
   w.u32(s.stream_id).u8(bits(s.has_stretch, s.publisher_present, s.recording))
     .u8(KIND[s.kind]).u8(STATE[s.state]).str(s.name).str(s.rig).u8(s.vertex_counts.length);
   for (const n of s.vertex_counts) w.u32(n);
+  for (const v of s.grid_origin_m) w.f32(v);
+  w.f32(s.grid_range_m).u8(s.position_bits).u8(s.compression_bits).u8(DELTA_FORMAT[s.delta_format]);
 }
 
 // Payload bytes and flags of one message description (PROTOCOL.md section 5).
@@ -100,15 +103,21 @@ const t = (d) => String(T0 + BigInt(d));
 const handRecord = {
   stream_id: 1, name: 'hand', rig: 'webxr-right', kind: 'replay', state: 'playing',
   has_stretch: true, publisher_present: false, recording: false, vertex_counts: [1360, 4630, 18514],
+  grid_origin_m: [-0.1875, 0.875, -0.25], grid_range_m: 0.375, position_bits: 14, compression_bits: 8,
+  delta_format: 'from_keyframe',
 };
 const liveRecord = {
   stream_id: 7, name: 'left hand ✋', rig: 'webxr-left', kind: 'live', state: 'publisher_gone',
   has_stretch: false, publisher_present: false, recording: true, vertex_counts: [1360],
+  grid_origin_m: [0, 0, 0], grid_range_m: 1, position_bits: 8, compression_bits: 4,
+  delta_format: 'positions',
 };
 const fingerRecord = {
   stream_id: 2, name: 'finger', rig: 'builtin:finger', kind: 'live', state: 'playing',
   has_stretch: true, publisher_present: true, recording: false,
   vertex_counts: [1394, 5570, 22274, 89090, 356354],
+  grid_origin_m: [-0.0625, -0.0625, -0.0078125], grid_range_m: 0.125, position_bits: 24, compression_bits: 16,
+  delta_format: 'from_previous',
 };
 const sampleJson = '{"t":0.5,"angles":{"index-finger-phalanx-proximal":[45,0,0]},"root":{"position":[0,0,0],"rotation":[0,0,0,1]}}';
 const leapJson = '{"id":12,"timestamp":123456789,"hands":[{"id":3,"type":"right","palmPosition":[0,200,0]}],"pointables":[]}';
@@ -131,6 +140,11 @@ const valid = [
   ['stream-advertise-paused-waiting', { type: 'STREAM_ADVERTISE', stream: { ...handRecord, stream_id: 9, state: 'paused', has_stretch: false, rig: '', vertex_counts: [1, 2, 3, 4, 5, 6, 7, 8] } }],
   ['stream-advertise-waiting', { type: 'STREAM_ADVERTISE', stream: { ...liveRecord, stream_id: 10, name: 'x', state: 'waiting', recording: false } }],
   ['stream-advertise-ended', { type: 'STREAM_ADVERTISE', stream: { ...handRecord, stream_id: 11, state: 'ended' } }],
+  // A grid as the server sends it: the rig's reach box rounded to micrometres, as binary32.
+  ['stream-advertise-grid-micrometres', { type: 'STREAM_ADVERTISE', stream: {
+    ...handRecord, stream_id: 12, name: 'webxr', has_stretch: false, vertex_counts: [4630],
+    grid_origin_m: [Math.fround(-0.141235), Math.fround(1.208765), Math.fround(-0.441235)],
+    grid_range_m: Math.fround(0.28247), position_bits: 14, compression_bits: 8, delta_format: 'from_keyframe' } }],
   ['stream-removed', { type: 'STREAM_REMOVED', stream_id: 7 }],
   ['subscribe-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false }],
   ['subscribe-by-id-normals', { type: 'SUBSCRIBE', stream_id: 2, stream_name: '', lod: 0, want_stretch: false, want_normals: true }],
@@ -190,6 +204,10 @@ const withBytes = (bytes, at, values) => { const b = [...bytes]; values.forEach(
 const frameLimit = 4194304, controlLimit = 65536;
 const header = (type, flags, length) => new Bytes().u8(0xc8).u8(1).u8(type).u8(flags).u32(length).b;
 const longName = 'n'.repeat(129);
+// The stream record's grid is its last 19 bytes (origin 12, range 4, three u8).
+const GRID_BYTES = 19;
+const atGrid = (m, offset, values) => { const b = message(m); return withBytes(b, b.length - GRID_BYTES + offset, values); };
+const withoutGrid = (bytes) => { const b = bytes.slice(0, bytes.length - GRID_BYTES); const n = b.length - 8; b[4] = n & 0xff; b[5] = (n >> 8) & 0xff; b[6] = 0; b[7] = 0; return b; };
 
 const invalid = [
   ['empty', [], 'malformed', 'no header at all'],
@@ -232,6 +250,19 @@ const invalid = [
   ['stream-record-empty-name', message({ type: 'STREAM_ADVERTISE', stream: { ...handRecord, name: '' } }), 'malformed', 'empty stream name'],
   ['stream-record-no-lods', message({ type: 'STREAM_ADVERTISE', stream: { ...handRecord, vertex_counts: [] } }), 'malformed', 'lod_count 0'],
   ['stream-record-nine-lods', message({ type: 'STREAM_ADVERTISE', stream: { ...handRecord, vertex_counts: [1, 2, 3, 4, 5, 6, 7, 8, 9] } }), 'malformed', 'lod_count 9'],
+  ['stream-record-grid-missing', withoutGrid(message(M['stream-advertise-live-recording'])), 'malformed', 'a record without the grid (the layout before it was added)'],
+  ['stream-record-grid-origin-nan', atGrid(M['stream-advertise-live-recording'], 4, [0x00, 0x00, 0xc0, 0x7f]), 'malformed', 'grid_origin_m[1] NaN'],
+  ['stream-record-grid-origin-infinite', atGrid(M['stream-advertise-live-recording'], 0, [0x00, 0x00, 0x80, 0xff]), 'malformed', 'grid_origin_m[0] -infinity'],
+  ['stream-record-grid-range-zero', atGrid(M['stream-advertise-live-recording'], 12, [0x00, 0x00, 0x00, 0x00]), 'malformed', 'grid_range_m 0'],
+  ['stream-record-grid-range-negative', atGrid(M['stream-advertise-live-recording'], 12, [0x00, 0x00, 0x80, 0xbf]), 'malformed', 'grid_range_m -1'],
+  ['stream-record-grid-range-infinite', atGrid(M['stream-advertise-live-recording'], 12, [0x00, 0x00, 0x80, 0x7f]), 'malformed', 'grid_range_m +infinity'],
+  ['stream-record-position-bits-7', atGrid(M['stream-advertise-live-recording'], 16, [7]), 'malformed', 'position_bits 7'],
+  ['stream-record-position-bits-25', atGrid(M['stream-advertise-live-recording'], 16, [25]), 'malformed', 'position_bits 25'],
+  ['stream-record-compression-bits-3', atGrid(M['stream-advertise-live-recording'], 17, [3]), 'malformed', 'compression_bits 3'],
+  ['stream-record-compression-bits-17', atGrid(M['stream-advertise-live-recording'], 17, [17]), 'malformed', 'compression_bits 17'],
+  ['stream-record-delta-format-0', atGrid(M['stream-advertise-live-recording'], 18, [0]), 'malformed', 'delta_format 0'],
+  ['stream-record-delta-format-4', atGrid(M['stream-advertise-live-recording'], 18, [4]), 'malformed', 'delta_format 4'],
+  ['stream-list-second-record-grid-nan', withBytes(message(M['stream-list-two']), message(M['stream-list-two']).length - 19 + 8, [0x00, 0x00, 0xc0, 0x7f]), 'malformed', 'the second record\'s grid_origin_m[2] NaN'],
   ['stream-removed-id-zero', message({ type: 'STREAM_REMOVED', stream_id: 0 }), 'malformed', 'stream_id 0'],
   ['subscribe-both-id-and-name', message({ ...M['subscribe-by-name'], stream_id: 1 }), 'malformed', 'stream ref with an id and a name'],
   ['subscribe-neither-id-nor-name', message({ ...M['subscribe-by-name'], stream_name: '' }), 'malformed', 'stream ref with neither'],

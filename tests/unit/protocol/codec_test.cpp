@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -188,6 +189,98 @@ TEST(ProtocolErrors, TextsNameTheMessageAndTheField) {
   }
 }
 
+StreamInfo GridRecord() {
+  StreamInfo s;
+  s.stream_id = 3;
+  s.name = "webxr";
+  s.vertex_counts = {4630, 18514};
+  s.grid_origin_m = {-0.141235f, 1.208765f, -0.441235f};
+  s.grid_range_m = 0.28247f;
+  s.position_bits = 14;
+  s.compression_bits = 10;
+  s.delta_format = DeltaFormat::kFromKeyframe;
+  return s;
+}
+
+TEST(ProtocolStreamGrid, RecordCarriesTheGridBitForBit) {
+  const StreamInfo s = GridRecord();
+  const Bytes bytes = Encode(StreamAdvertise{s});
+  // 8 header + 7 + "webxr" (2 + 5) + "" (2) + lod_count 1 + 2 × 4 + grid 19.
+  ASSERT_EQ(bytes.size(), 8u + 7 + 7 + 2 + 1 + 8 + 19);
+  auto decoded = DecodeMessage(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  const auto& got = std::get<StreamAdvertise>(*decoded).stream;
+  EXPECT_EQ(got, s);
+  for (int a = 0; a < 3; ++a)
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(got.grid_origin_m[static_cast<std::size_t>(a)]),
+              std::bit_cast<std::uint32_t>(s.grid_origin_m[static_cast<std::size_t>(a)]));
+  EXPECT_EQ(std::bit_cast<std::uint32_t>(got.grid_range_m), std::bit_cast<std::uint32_t>(s.grid_range_m));
+  // The grid's extremes are accepted.
+  for (std::uint8_t bits : {std::uint8_t{8}, std::uint8_t{24}}) {
+    StreamInfo t = s;
+    t.position_bits = bits;
+    t.compression_bits = bits == 8 ? 4 : 16;
+    t.delta_format = bits == 8 ? DeltaFormat::kPositions : DeltaFormat::kFromPrevious;
+    auto d = DecodeMessage(Encode(StreamList{{s, t}}));
+    ASSERT_TRUE(d.ok()) << d.status().ToString();
+    EXPECT_EQ(std::get<StreamList>(*d).streams.at(1), t);
+  }
+}
+
+TEST(ProtocolStreamGrid, InvalidGridsAreRefusedNamingTheField) {
+  struct Case {
+    void (*mutate)(StreamInfo&);
+    std::string text;
+  };
+  const std::vector<Case> cases = {
+      {[](StreamInfo& s) { s.grid_origin_m[1] = NAN; },
+       "STREAM_ADVERTISE.stream.grid_origin_m[1]: not a finite number"},
+      {[](StreamInfo& s) { s.grid_origin_m[2] = -INFINITY; },
+       "STREAM_ADVERTISE.stream.grid_origin_m[2]: not a finite number"},
+      {[](StreamInfo& s) { s.grid_range_m = 0.0f; },
+       "STREAM_ADVERTISE.stream.grid_range_m: expected a finite number > 0"},
+      {[](StreamInfo& s) { s.grid_range_m = -0.5f; },
+       "STREAM_ADVERTISE.stream.grid_range_m: expected a finite number > 0"},
+      {[](StreamInfo& s) { s.grid_range_m = INFINITY; },
+       "STREAM_ADVERTISE.stream.grid_range_m: expected a finite number > 0"},
+      {[](StreamInfo& s) { s.grid_range_m = NAN; },
+       "STREAM_ADVERTISE.stream.grid_range_m: expected a finite number > 0"},
+      {[](StreamInfo& s) { s.position_bits = 7; },
+       "STREAM_ADVERTISE.stream.position_bits: 7, expected 8..24"},
+      {[](StreamInfo& s) { s.position_bits = 25; },
+       "STREAM_ADVERTISE.stream.position_bits: 25, expected 8..24"},
+      {[](StreamInfo& s) { s.compression_bits = 3; },
+       "STREAM_ADVERTISE.stream.compression_bits: 3, expected 4..16"},
+      {[](StreamInfo& s) { s.compression_bits = 17; },
+       "STREAM_ADVERTISE.stream.compression_bits: 17, expected 4..16"},
+      {[](StreamInfo& s) { s.delta_format = static_cast<DeltaFormat>(0); },
+       "STREAM_ADVERTISE.stream.delta_format: 0 is not a defined value"},
+      {[](StreamInfo& s) { s.delta_format = static_cast<DeltaFormat>(4); },
+       "STREAM_ADVERTISE.stream.delta_format: 4 is not a defined value"},
+  };
+  for (const Case& c : cases) {
+    StreamInfo s = GridRecord();
+    c.mutate(s);
+    ErrorCode code = ErrorCode::kNone;
+    auto decoded = DecodeMessage(Encode(StreamAdvertise{s}), &code);
+    ASSERT_FALSE(decoded.ok()) << c.text;
+    EXPECT_EQ(code, ErrorCode::kMalformed) << c.text;
+    EXPECT_EQ(decoded.status().message(), c.text);
+  }
+  // A record in the layout before the grid (19 bytes short) is truncated.
+  Bytes bytes = Encode(StreamAdvertise{GridRecord()});
+  bytes.resize(bytes.size() - 19);
+  const auto n = static_cast<std::uint32_t>(bytes.size() - 8);
+  bytes[4] = static_cast<std::uint8_t>(n);
+  bytes[5] = static_cast<std::uint8_t>(n >> 8);
+  ErrorCode code = ErrorCode::kNone;
+  auto decoded = DecodeMessage(bytes, &code);
+  ASSERT_FALSE(decoded.ok());
+  EXPECT_EQ(code, ErrorCode::kMalformed);
+  EXPECT_NE(decoded.status().message().find("grid_origin_m"), std::string::npos)
+      << decoded.status().message();
+}
+
 TEST(ProtocolErrors, HeaderFailuresSayWhatWasExpected) {
   const Bytes http = {'G', 'E', 'T', ' ', '/', ' ', 'H', 'T', 'T', 'P'};
   ErrorCode code = ErrorCode::kNone;
@@ -230,6 +323,8 @@ TEST(ProtocolNames, EnumsAndCodesHaveTheirSpecNames) {
   EXPECT_STREQ(ErrorCodeName(ErrorCode::kTooManyConnections), "too_many_connections");
   EXPECT_STREQ(ErrorCodeName(static_cast<ErrorCode>(999)), "unknown");
   EXPECT_STREQ(StreamStateName(StreamState::kPublisherGone), "publisher_gone");
+  EXPECT_STREQ(DeltaFormatName(DeltaFormat::kFromKeyframe), "from_keyframe");
+  EXPECT_EQ(DeltaFormatName(static_cast<DeltaFormat>(4)), nullptr);
   EXPECT_STREQ(SampleFormatName(SampleFormat::kJointPoses), "joint_poses");
   EXPECT_EQ(FormatOf(SampleBody{SampleLeap{}}), SampleFormat::kLeap);
   EXPECT_EQ(WebSocketCloseCode(ErrorCode::kTooLarge), 1009);
@@ -407,6 +502,11 @@ class RandomMessages {
                  {}};
     if (s.name.empty()) s.name = "s";
     for (int i = Int(1, 8); i > 0; --i) s.vertex_counts.push_back(U32());
+    for (float& v : s.grid_origin_m) v = static_cast<float>(Int(-100000, 100000)) * 1e-5f;
+    s.grid_range_m = static_cast<float>(Int(1, 1000000)) * 1e-6f;
+    s.position_bits = static_cast<std::uint8_t>(Int(kMinPositionBits, kMaxPositionBits));
+    s.compression_bits = static_cast<std::uint8_t>(Int(kMinCompressionBits, kMaxCompressionBits));
+    s.delta_format = static_cast<DeltaFormat>(Int(1, 3));
     return s;
   }
 

@@ -78,6 +78,11 @@ StreamInfo StreamInfoFromJson(const json& d) {
   s.publisher_present = d.at("publisher_present");
   s.recording = d.at("recording");
   s.vertex_counts = d.at("vertex_counts").get<std::vector<std::uint32_t>>();
+  s.grid_origin_m = Floats<3>(d.at("grid_origin_m"));
+  s.grid_range_m = static_cast<float>(d.at("grid_range_m").get<double>());
+  s.position_bits = d.at("position_bits");
+  s.compression_bits = d.at("compression_bits");
+  s.delta_format = EnumNamed(d.at("delta_format").get<std::string>(), DeltaFormatName);
   return s;
 }
 
