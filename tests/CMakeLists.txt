@@ -33,8 +33,9 @@ if(HANDCAST_BUILD_TESTS)
       elseif(later STREQUAL "deform")
         handcast_unit_test(${later} handcast_${later} handcast_rig)
       elseif(later STREQUAL "codec")
-        # The round trips encode real deformed hand frames.
-        handcast_unit_test(${later} handcast_${later} handcast_deform handcast_rig)
+        # The round trips encode real deformed hand frames; the grid fixture reads Draco's own
+        # quantised integers (handcast_draco).
+        handcast_unit_test(${later} handcast_${later} handcast_deform handcast_rig handcast_draco)
       elseif(later STREQUAL "wrinkle")
         # The finger test skins a real rig (heat weights, DQS) before wrinkling it.
         handcast_unit_test(${later} handcast_${later} handcast_rig handcast_pose handcast_skin

@@ -6,7 +6,8 @@
 // Latency is sample capture → decoded here, on the server's clock: timestamps are system-clock
 // microseconds, so on one host they compare directly; across hosts the PING offset corrects them.
 // --dump writes each keyframe's Draco payload as DIR/keyframe-<seq>.drc (the bytes received)
-// and the first and last frames' meshes as DIR/frame-<seq>.ply.
+// and the first and last frames' meshes as DIR/frame-<seq>.ply. Per-frame updates in the integer
+// formats are applied on the quantisation grid of the stream's record (STREAM_LIST).
 #include <algorithm>
 #include <utility>
 #include <chrono>
@@ -35,6 +36,29 @@ double Percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
   return v[i];
+}
+
+// The stream's quantisation grid from its record (PROTOCOL.md section 5): what FrameDecoder needs
+// for the integer per-frame updates (kFromKeyframe, the server's default).
+FrameCodecOptions GridOf(const protocol::StreamInfo& s) {
+  FrameCodecOptions o;
+  o.box.origin_m = {s.grid_origin_m[0], s.grid_origin_m[1], s.grid_origin_m[2]};
+  o.box.range_m = s.grid_range_m;
+  o.position_bits = s.position_bits;
+  o.compression_bits = s.compression_bits;
+  o.compression = s.has_stretch;
+  switch (s.delta_format) {
+    case protocol::DeltaFormat::kPositions:
+      o.delta_format = DeltaFormat::kPositions;
+      break;
+    case protocol::DeltaFormat::kFromPrevious:
+      o.delta_format = DeltaFormat::kFromPrevious;
+      break;
+    case protocol::DeltaFormat::kFromKeyframe:
+      o.delta_format = DeltaFormat::kFromKeyframe;
+      break;
+  }
+  return o;
 }
 
 struct Args {
@@ -138,6 +162,7 @@ int Run(const Args& a) {
             names += (names.empty() ? "" : ", ") + s.name;
             if (s.name == a.stream) {
               stream_id = s.stream_id;
+              decoder = FrameDecoder(GridOf(s));
               if (a.lod >= static_cast<int>(s.vertex_counts.size()))
                 return finish(1, "stream '" + a.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1));
             }

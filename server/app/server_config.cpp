@@ -159,7 +159,7 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     const auto& s = doc["streams"][i];
     const std::string f = "streams[" + std::to_string(i) + "]";
     if (!s.is_object()) return r.Fail(f, "an object");
-    HANDCAST_RETURN_IF_ERROR(r.Only(s, f, {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch", "keyframe_interval", "position_bits", "record"}));
+    HANDCAST_RETURN_IF_ERROR(r.Only(s, f, {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch", "keyframe_interval", "position_bits", "delta_format", "record"}));
     StreamConfig sc;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "name", f, sc.settings.name));
     if (sc.settings.name.empty() || sc.settings.name.size() > 128) return r.Fail(f + ".name", "a name of 1..128 bytes");
@@ -198,6 +198,14 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     if (sc.settings.keyframe_interval < 1) return r.Fail(f + ".keyframe_interval", "a positive number of ticks");
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "position_bits", f, sc.settings.codec.position_bits));
     if (sc.settings.codec.position_bits < 8 || sc.settings.codec.position_bits > 20) return r.Fail(f + ".position_bits", "8..20");
+    // Per-frame updates between keyframes (server/codec/frame_codec.h): from_keyframe (default),
+    // positions or from_previous.
+    std::string delta_format;
+    HANDCAST_RETURN_IF_ERROR(r.Get(s, "delta_format", f, delta_format));
+    if (delta_format == "positions") sc.settings.codec.delta_format = DeltaFormat::kPositions;
+    else if (delta_format == "from_previous") sc.settings.codec.delta_format = DeltaFormat::kFromPrevious;
+    else if (delta_format == "from_keyframe") sc.settings.codec.delta_format = DeltaFormat::kFromKeyframe;
+    else if (!delta_format.empty()) return r.Fail(f + ".delta_format", "\"from_keyframe\", \"positions\" or \"from_previous\"");
     sc.settings.live = sc.source_type == "live";
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "record", f, sc.settings.record_path));
     if (!sc.settings.record_path.empty() && !sc.settings.live) return r.Fail(f + ".record", "a live stream (only live streams are recorded)");

@@ -128,6 +128,23 @@ protocol::StreamInfo Stream::Info() const {
   info.has_stretch = settings_.stretch;
   info.publisher_present = publisher_present();
   for (const auto& lod : lods_) info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
+  // The grid every level's encoder quantises on (the box as Draco rounds it; one per stream).
+  const FrameCodecOptions& codec = lods_.front().encoder->options();
+  info.grid_origin_m = {codec.box.origin_m.x, codec.box.origin_m.y, codec.box.origin_m.z};
+  info.grid_range_m = codec.box.range_m;
+  info.position_bits = static_cast<std::uint8_t>(codec.position_bits);
+  info.compression_bits = static_cast<std::uint8_t>(codec.compression_bits);
+  switch (codec.delta_format) {
+    case DeltaFormat::kPositions:
+      info.delta_format = protocol::DeltaFormat::kPositions;
+      break;
+    case DeltaFormat::kFromPrevious:
+      info.delta_format = protocol::DeltaFormat::kFromPrevious;
+      break;
+    case DeltaFormat::kFromKeyframe:
+      info.delta_format = protocol::DeltaFormat::kFromKeyframe;
+      break;
+  }
   if (live_) {
     info.state = publisher_present() ? protocol::StreamState::kPlaying : protocol::StreamState::kPublisherGone;
     if (!publisher_present() && live_->received() == 0) info.state = protocol::StreamState::kWaiting;
@@ -246,8 +263,18 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     }
     counters_.pipeline_us_total.fetch_add(ElapsedUs(t0), std::memory_order_relaxed);
     // 3. Encode: a keyframe on the interval (to everyone) or for late joiners; else an update.
-    const bool interval_keyframe = lod.ticks_since_keyframe == 0 ||
-                                   lod.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval);
+    // Who gets a keyframe off the interval depends on the delta format (frame_codec.h):
+    //   kPositions     updates are self-contained: a keyframe is encoded for the joiners only.
+    //   kFromKeyframe  updates are relative to the last keyframe every viewer of the level holds:
+    //                  joiners get that keyframe's message (cached) and then this tick's update.
+    //   kFromPrevious  updates chain: a keyframe restarts every viewer's chain, so all get it.
+    const DeltaFormat format = lod.encoder->options().delta_format;
+    const bool interval_keyframe =
+        lod.ticks_since_keyframe == 0 ||
+        lod.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval) ||
+        (any_keyframe && format == DeltaFormat::kFromPrevious) ||
+        (format == DeltaFormat::kFromKeyframe && !lod.last_keyframe);
+    const bool joiners_share_keyframe = format == DeltaFormat::kFromKeyframe;
     protocol::FrameHeader header;
     header.stream_id = id_;
     header.sequence = sequence;
@@ -257,8 +284,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     header.receipt_us = sample.receipt_us;
     SharedBytes keyframe, update;
     const auto t1 = std::chrono::steady_clock::now();
-    if (interval_keyframe || any_keyframe) {
-      const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+    const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+    if (interval_keyframe || (any_keyframe && !joiners_share_keyframe)) {
       const Status enc = lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, lod.frame.out_normals, compression, lod.payload);
       if (!enc.ok()) {
         spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
@@ -268,14 +295,15 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       header.normals = lod.encoder->options().normals;
       header.encode_done_us = NowMicros();
       keyframe = FrameMessage(header, lod.payload);
+      if (interval_keyframe) lod.last_keyframe = keyframe;
       counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
       counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
     }
     if (!interval_keyframe) {
-      bool anyone_current = false;
-      for (const auto& t : targets) anyone_current = anyone_current || (t.lod == static_cast<int>(l) && !t.needs_keyframe);
-      if (anyone_current) {
-        const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+      bool anyone_updated = false;
+      for (const auto& t : targets)
+        anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) && (!t.needs_keyframe || joiners_share_keyframe));
+      if (anyone_updated) {
         const Status enc = lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
         if (!enc.ok()) {
           spdlog::error("stream {}: update: {}", name(), enc.ToString());
@@ -294,9 +322,18 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
     for (const auto& t : targets) {
       if (t.lod != static_cast<int>(l)) continue;
-      const SharedBytes& msg = (t.needs_keyframe || interval_keyframe) ? keyframe : update;
-      if (!msg) continue;
-      t.connection->SendFrame({id_, msg == keyframe, msg});
+      if (interval_keyframe || (t.needs_keyframe && !joiners_share_keyframe)) {
+        if (!keyframe) continue;
+        t.connection->SendFrame({id_, true, keyframe});
+        counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (t.needs_keyframe) {  // kFromKeyframe: the keyframe the updates refer to, then the update
+        t.connection->SendFrame({id_, true, lod.last_keyframe});
+        counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+      }
+      if (!update) continue;
+      t.connection->SendFrame({id_, false, update});
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }

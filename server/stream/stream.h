@@ -35,16 +35,11 @@ struct StreamSettings {
   bool stretch = true;           // send the stretch map (compression scalar)
   double rate_hz = 60.0;
   int keyframe_interval = 120;   // ticks between keyframes (late joiners get one at once)
-  // Box filled from the rig when range_m == 0. Per-frame updates default to kPositions (float
-  // positions on the keyframe's grid): self-contained, so a viewer decodes them with the keyframe
-  // alone and DRACOLoader gives metres directly. The integer formats (kFromKeyframe: 1.8 B/vertex
-  // at level 2 against 2.9) need the quantisation grid on the wire, which protocol v1 does not
-  // carry yet.
-  FrameCodecOptions codec = [] {
-    FrameCodecOptions o;
-    o.delta_format = DeltaFormat::kPositions;
-    return o;
-  }();
+  // Box filled from the rig when range_m == 0. Per-frame updates are kFromKeyframe by default
+  // (FrameCodecOptions; the integer change since the last keyframe, 1.8 B/vertex at level 2
+  // against 2.9 for kPositions): the stream record carries the grid a client needs for them
+  // (PROTOCOL.md section 5). Config key "delta_format" picks another format per stream.
+  FrameCodecOptions codec;
   // Source: exactly one of live, replay samples.
   bool live = false;
   std::shared_ptr<const std::vector<JointSample>> replay_samples;
@@ -103,6 +98,10 @@ class Stream {
     std::optional<FrameEncoder> encoder;
     std::vector<std::uint8_t> payload;
     std::uint64_t ticks_since_keyframe = 0;
+    // kFromKeyframe: the last interval keyframe's message. A late joiner (or a viewer that asked
+    // for a keyframe) gets it and then this tick's update, so every viewer of the level shares
+    // one keyframe, the reference of the updates (no keyframe encoded on demand).
+    SharedBytes last_keyframe;
   };
   struct Target {  // a subscriber as one tick sees it
     ConnectionPtr connection;

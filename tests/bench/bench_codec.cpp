@@ -303,6 +303,14 @@ void Register() {
     add("delta_from_keyframe_int_s10_nopred_k30", [level](benchmark::State& s) {
       Delta(s, level, DeltaFormat::kFromKeyframe, 10, false, false, 30);
     });
+    // What a stream sends by default: kFromKeyframe with the stretch scalar (4 components), at
+    // the stream's keyframe interval (120 ticks) and at 30.
+    add("delta_from_keyframe_int_s10_compression_k30", [level](benchmark::State& s) {
+      Delta(s, level, DeltaFormat::kFromKeyframe, 10, true, true, 30);
+    });
+    add("delta_from_keyframe_int_s10_compression_k120", [level](benchmark::State& s) {
+      Delta(s, level, DeltaFormat::kFromKeyframe, 10, true, true, 120);
+    });
   }
 }
 

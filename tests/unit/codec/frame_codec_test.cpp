@@ -283,6 +283,46 @@ TEST_P(KeyframeAtLevel, IntegerDeltasReproduceDracoQuantisationExactly) {
   }
 }
 
+// A stream's default (kFromKeyframe, stretch on) reconstructs exactly what kPositions updates on
+// the same grid decode to, positions and stretch, with the client knowing only the grid the
+// stream record carries (box, position_bits, compression_bits).
+TEST_P(KeyframeAtLevel, FromKeyframeDecodesToThePositionsOfFloatUpdates) {
+  const HandFrame* first = CurledHand(GetParam(), 60.0f);
+  if (!first) GTEST_SKIP() << "WebXR hand not installed";
+  FrameCodecOptions floats = OptionsFor(*first);
+  FrameCodecOptions ints = floats;
+  ints.delta_format = DeltaFormat::kFromKeyframe;
+  const std::size_t n = first->plan->output_vertex_count();
+  auto ef = FrameEncoder::Create(floats, first->plan->output_indices(), n);
+  auto ei = FrameEncoder::Create(ints, first->plan->output_indices(), n);
+  ASSERT_TRUE(ef.ok() && ei.ok());
+  FrameCodecOptions record;  // what a client learns from the stream record, nothing more
+  record.box = ei->options().box;
+  record.position_bits = ints.position_bits;
+  record.compression_bits = ints.compression_bits;
+  FrameDecoder df, di(record);
+  std::vector<std::uint8_t> bf, bi;
+  ASSERT_TRUE(ef->EncodeKeyframe(first->frame.out_positions_m, first->frame.out_normals,
+                                 first->frame.out_compression, bf).ok());
+  ASSERT_TRUE(ei->EncodeKeyframe(first->frame.out_positions_m, first->frame.out_normals,
+                                 first->frame.out_compression, bi).ok());
+  ASSERT_TRUE(df.Decode(bf).ok() && di.Decode(bi).ok());
+  for (float deg : {30.0f, 0.0f, 60.0f, 30.0f, 0.0f}) {
+    const HandFrame* h = CurledHand(GetParam(), deg);
+    ASSERT_TRUE(h);
+    ASSERT_TRUE(ef->EncodeDelta(h->frame.out_positions_m, h->frame.out_compression, bf).ok());
+    ASSERT_TRUE(ei->EncodeDelta(h->frame.out_positions_m, h->frame.out_compression, bi).ok());
+    ASSERT_EQ(*df.Decode(bf), PayloadKind::kDelta);
+    ASSERT_EQ(*di.Decode(bi), PayloadKind::kDelta);
+    ASSERT_EQ(di.frame().vertex_count(), df.frame().vertex_count());
+    for (std::size_t i = 0; i < df.frame().vertex_count(); ++i) {
+      ASSERT_EQ(di.frame().positions_m[i], df.frame().positions_m[i]) << deg << "° vertex " << i;
+      ASSERT_EQ(di.frame().compression[i], df.frame().compression[i]) << deg << "° vertex " << i;
+    }
+    EXPECT_EQ(di.frame().indices, df.frame().indices);
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Hand, KeyframeAtLevel, ::testing::Values(0, 1, 2));
 
 // The probe's claim: the keyframe order depends on the connectivity only, so the transmitted
