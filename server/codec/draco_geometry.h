@@ -46,9 +46,12 @@ class GridQuantizer {
       : origin_(origin),
         inverse_delta_(static_cast<float>((1 << bits) - 1) / range),
         delta_(range / static_cast<float>((1 << bits) - 1)) {}
-  // `v` must already be inside [origin, origin + range].
+  // `v` must already be inside [origin, origin + range]. Draco computes
+  // floor((v − origin) · inverse + 0.5); the argument is ≥ 0.5 there, where floor is the
+  // truncating conversion, bit for bit, and the conversion is a single instruction where
+  // std::floor is a libm call on baseline x86-64 (no SSE4.1): ~20 % of a delta frame's encode.
   std::int32_t Quantize(float v) const {
-    return static_cast<std::int32_t>(std::floor((v - origin_) * inverse_delta_ + 0.5f));
+    return static_cast<std::int32_t>((v - origin_) * inverse_delta_ + 0.5f);
   }
   float Dequantize(std::int32_t q) const { return static_cast<float>(q) * delta_ + origin_; }
   // The q of a value Draco dequantised (exact: the value is within float rounding of a step).

@@ -49,19 +49,15 @@ void ConfigureKeyframeEncoder(draco::ExpertEncoder& e, const FrameCodecOptions& 
   }
 }
 
-// Clamps into [lo, hi] per axis (NaN to lo); true when anything moved.
+// Clamps into [lo, hi] per axis (NaN to lo); true when anything moved. Written as selects, not
+// branches, so the per-vertex loops of a delta frame stay branch-free.
 inline bool ClampInto(const glm::vec3& p, const glm::vec3& lo, const glm::vec3& hi, float* out) {
   bool clamped = false;
   for (int a = 0; a < 3; ++a) {
-    float v = p[a];
-    if (!(v >= lo[a])) {
-      v = lo[a];
-      clamped = true;
-    } else if (v > hi[a]) {
-      v = hi[a];
-      clamped = true;
-    }
-    out[a] = v;
+    const float v = p[a];
+    const float c = v >= lo[a] ? (v <= hi[a] ? v : hi[a]) : lo[a];  // NaN fails v >= lo
+    clamped = clamped || !(c == v);
+    out[a] = c;
   }
   return clamped;
 }

@@ -8,7 +8,7 @@
 // the largest rest distance from it plus 1 cm (every pose of the fingers and the wrist fits).
 //
 // Counters: bytes_per_frame, bytes_per_vertex, encode_us and decode_us (medians over the
-// iterations), allocs_per_encode and alloc_kb_per_encode (Draco's heap traffic inside one
+// iterations; encode_cpu_us is the encode's thread CPU time, steadier on a loaded machine), allocs_per_encode and alloc_kb_per_encode (Draco's heap traffic inside one
 // encode: our side allocates nothing once warm). The benchmark's own time is the encode time.
 #include <benchmark/benchmark.h>
 
@@ -18,8 +18,10 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
+#include <malloc.h>
 #include <map>
 #include <memory>
 #include <new>
@@ -110,6 +112,14 @@ const Motion& HandMotion(int level) {
   return m;
 }
 
+// This thread's CPU time in µs: on a shared, loaded machine it moves far less than the wall
+// clock (time spent waiting for a core is not counted).
+double ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
@@ -118,8 +128,9 @@ double Median(std::vector<double> v) {
 
 void Report(benchmark::State& state, std::size_t vertices, double bytes,
             const std::vector<double>& enc, const std::vector<double>& dec, long allocs,
-            long alloc_bytes, long encodes) {
+            long alloc_bytes, long encodes, const std::vector<double>& enc_cpu = {}) {
   const double n = static_cast<double>(vertices);
+  state.counters["encode_cpu_us"] = Median(enc_cpu.empty() ? enc : enc_cpu);
   state.counters["vertices"] = n;
   state.counters["bytes_per_frame"] = bytes;
   state.counters["bytes_per_vertex"] = bytes / n;
@@ -166,7 +177,7 @@ void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int spe
   auto enc = FrameEncoder::Create(o, m.plan->output_indices(), m.plan->output_vertex_count());
   if (!enc.ok()) return state.SkipWithError(enc.status().ToString().c_str());
   std::vector<std::uint8_t> bytes;
-  std::vector<double> enc_us, dec_us;
+  std::vector<double> enc_us, dec_us, enc_cpu;
   double total_bytes = 0;
   long allocs = 0, alloc_bytes = 0, encodes = 0;
   FrameDecoder decoder(o);
@@ -175,11 +186,13 @@ void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int spe
     const auto f = static_cast<std::size_t>(k);
     g_allocs = 0, g_alloc_bytes = 0;
     g_count = true;
+    const double c0 = ThreadCpuUs();
     const auto t0 = Clock::now();
     const Status s = enc->EncodeKeyframe(
         m.positions[f], normals ? std::span(m.normals[f]) : std::span<const glm::vec3>(), {},
         bytes);
     const auto t1 = Clock::now();
+    enc_cpu.push_back(ThreadCpuUs() - c0);
     g_count = false;
     if (!s.ok()) return state.SkipWithError(s.ToString().c_str());
     allocs += g_allocs, alloc_bytes += g_alloc_bytes, ++encodes;
@@ -193,7 +206,7 @@ void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int spe
     k = (k + 1) % kLoopFrames;
   }
   Report(state, m.plan->output_vertex_count(), total_bytes / static_cast<double>(enc_us.size()),
-         enc_us, dec_us, allocs, alloc_bytes, encodes);
+         enc_us, dec_us, allocs, alloc_bytes, encodes, enc_cpu);
 }
 
 // Delta frames between keyframes, one every `interval` frames (keyframes not counted here).
@@ -210,7 +223,7 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
   auto enc = FrameEncoder::Create(o, m.plan->output_indices(), m.plan->output_vertex_count());
   if (!enc.ok()) return state.SkipWithError(enc.status().ToString().c_str());
   std::vector<std::uint8_t> bytes;
-  std::vector<double> enc_us, dec_us;
+  std::vector<double> enc_us, dec_us, enc_cpu;
   double total_bytes = 0;
   long allocs = 0, alloc_bytes = 0, encodes = 0;
   FrameDecoder decoder(o);
@@ -231,9 +244,11 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
     }
     g_allocs = 0, g_alloc_bytes = 0;
     g_count = true;
+    const double c0 = ThreadCpuUs();
     const auto t0 = Clock::now();
     const Status s = enc->EncodeDelta(m.positions[f], comp(f), bytes);
     const auto t1 = Clock::now();
+    enc_cpu.push_back(ThreadCpuUs() - c0);
     g_count = false;
     if (!s.ok()) return state.SkipWithError(s.ToString().c_str());
     allocs += g_allocs, alloc_bytes += g_alloc_bytes, ++encodes;
@@ -248,7 +263,7 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
     since_key = (since_key + 1) % interval;
   }
   Report(state, m.plan->output_vertex_count(), total_bytes / static_cast<double>(enc_us.size()),
-         enc_us, dec_us, allocs, alloc_bytes, encodes);
+         enc_us, dec_us, allocs, alloc_bytes, encodes, enc_cpu);
 }
 
 void Register() {
@@ -318,6 +333,10 @@ void Register() {
 }  // namespace handcast
 
 int main(int argc, char** argv) {
+  if (const char* m = std::getenv("BENCH_MALLOPT"); m && std::string(m) == "1") {
+    mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  }
   handcast::Register();
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
