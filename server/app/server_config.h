@@ -12,7 +12,9 @@
 //                           {"type": "flex-cycle", "seconds": 4} | {"type": "live"},
 //                 "loop": true, "speed": 1.0, "rate_hz": 60, "lods": [0, 1, 2],
 //                 "wrinkles": true, "stretch": true, "keyframe_interval": 120,
-//                 "position_bits": 14, "record": "recordings/live.jsonl" (live streams)}]}
+//                 "position_bits": 14,
+//                 "delta_format": "from_keyframe" | "positions" | "from_previous",
+//                 "record": "recordings/live.jsonl" (live streams)}]}
 //
 // Relative paths are relative to the config file's folder (the embedded default: configs/).
 #pragma once

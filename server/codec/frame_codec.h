@@ -94,11 +94,14 @@ struct FrameCodecOptions {
   // bytes, 6 and 7 encode ~25% faster than 5; 8–10 are 12–31% bigger and no faster.
   int keyframe_speed = 7;
   // Chosen by bench_codec (README table; level 2, keyframe every 30 frames): kFromKeyframe
-  // 1.8 B/vertex against 2.9 for kPositions and 0.9 for kFromPrevious, all three 1.1–1.7 ms.
-  // It is the one under 2.5 B/vertex that needs no chain: every delta decodes with the last
-  // keyframe alone, so a viewer may skip frames, and a late joiner or a viewer that fell behind
-  // gets the cached keyframe bytes (no keyframe encoded on demand). Its size grows with the
-  // distance from the keyframe. kFromPrevious is the smallest where viewers drop nothing.
+  // 1.8 B/vertex (2.3 with the compression scalar) against 2.9 (3.3) for kPositions and 0.9
+  // (1.1) for kFromPrevious; all encode in 1.3–2.0 ms on the shared machine (no format meets
+  // the 1 ms goal). It is the one under 2.5 B/vertex that needs no chain: every delta decodes
+  // with the last keyframe alone, so a viewer may skip frames, and a late joiner or a viewer
+  // that fell behind gets the cached keyframe bytes (Stream::Tick; no keyframe encoded on
+  // demand). Its size grows with the distance from the keyframe. kFromPrevious is the
+  // smallest where viewers drop nothing. The client learns the grid (box, position_bits,
+  // compression_bits) and the format from the stream record (protocol/PROTOCOL.md section 5).
   DeltaFormat delta_format = DeltaFormat::kFromKeyframe;
   int delta_speed = 10;  // Draco speed for the delta point cloud
   // Integer formats: Draco's difference prediction between consecutive points (smaller, a bit

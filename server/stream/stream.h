@@ -36,9 +36,9 @@ struct StreamSettings {
   double rate_hz = 60.0;
   int keyframe_interval = 120;   // ticks between keyframes (late joiners get one at once)
   // Box filled from the rig when range_m == 0. Per-frame updates are kFromKeyframe by default
-  // (FrameCodecOptions; the integer change since the last keyframe, 1.8 B/vertex at level 2
-  // against 2.9 for kPositions): the stream record carries the grid a client needs for them
-  // (PROTOCOL.md section 5). Config key "delta_format" picks another format per stream.
+  // (FrameCodecOptions; the integer change since the last keyframe: at level 2 with the stretch
+  // map 2.3 B/vertex against 3.3 for kPositions): the stream record carries the grid a client
+  // needs for them (PROTOCOL.md section 5). Config key "delta_format" picks another format.
   FrameCodecOptions codec;
   // Source: exactly one of live, replay samples.
   bool live = false;
