@@ -333,6 +333,8 @@ void Register() {
 }  // namespace handcast
 
 int main(int argc, char** argv) {
+  // BENCH_MALLOPT=1: glibc keeps freed memory (mmap and trim thresholds raised), so Draco's
+  // per-encode allocations land on warm pages. It made no measurable difference (README).
   if (const char* m = std::getenv("BENCH_MALLOPT"); m && std::string(m) == "1") {
     mallopt(M_MMAP_THRESHOLD, 64 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
