@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "client_transport.h"
+#include "stream_grid.h"
 #include "codec/frame_decoder.h"
 #include "core/file_io.h"
 #include "mesh/mesh_io.h"
@@ -36,29 +37,6 @@ double Percentile(std::vector<double> v, double p) {
   std::sort(v.begin(), v.end());
   const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
   return v[i];
-}
-
-// The stream's quantisation grid from its record (PROTOCOL.md section 5): what FrameDecoder needs
-// for the integer per-frame updates (kFromKeyframe, the server's default).
-FrameCodecOptions GridOf(const protocol::StreamInfo& s) {
-  FrameCodecOptions o;
-  o.box.origin_m = {s.grid_origin_m[0], s.grid_origin_m[1], s.grid_origin_m[2]};
-  o.box.range_m = s.grid_range_m;
-  o.position_bits = s.position_bits;
-  o.compression_bits = s.compression_bits;
-  o.compression = s.has_stretch;
-  switch (s.delta_format) {
-    case protocol::DeltaFormat::kPositions:
-      o.delta_format = DeltaFormat::kPositions;
-      break;
-    case protocol::DeltaFormat::kFromPrevious:
-      o.delta_format = DeltaFormat::kFromPrevious;
-      break;
-    case protocol::DeltaFormat::kFromKeyframe:
-      o.delta_format = DeltaFormat::kFromKeyframe;
-      break;
-  }
-  return o;
 }
 
 struct Args {
@@ -120,22 +98,26 @@ int Run(const Args& a) {
           auto fv = protocol::DecodeFrameView(bytes_in, &code);
           if (!fv.ok()) return finish(1, "bad FRAME from the server: " + fv.status().message());
           if (fv->header.stream_id != stream_id) return;
-          const std::uint64_t now_offset = Now();
           dropped += fv->header.dropped_since_last;
           if (fv->header.dropped_since_last > 0) decoder.NoteFrameLost();
           auto kind = decoder.Decode(fv->payload);
+          const std::uint64_t decoded_at = Now();
           if (!kind.ok()) {
             // Updates after a lost frame wait for the keyframe we ask for.
             t->Send(Encode(protocol::KeyframeRequest{stream_id}));
             return;
           }
+          // A keyframe the server re-sends from its cache (the first frame of a subscription,
+          // or the answer to a keyframe request: PROTOCOL.md section 7) is followed at once by
+          // the update that replaces it; its age is not what the viewer shows.
+          const bool resent_keyframe = *kind == PayloadKind::kKeyframe && (frames == 0 || fv->header.sequence <= last_seq);
           ++frames;
           bytes += bytes_in.size();
-          last_seq = fv->header.sequence;
+          last_seq = std::max(last_seq, fv->header.sequence);
           vertices = decoder.frame().vertex_count();
           const std::int64_t offset = clock.empty() ? 0 : protocol::BestClockSample(clock).offset_us;
-          const double lat = (static_cast<double>(now_offset) + static_cast<double>(offset) - static_cast<double>(fv->header.capture_us)) / 1000.0;
-          latency_ms.push_back(lat);
+          const double lat = (static_cast<double>(decoded_at) + static_cast<double>(offset) - static_cast<double>(fv->header.capture_us)) / 1000.0;
+          if (!resent_keyframe) latency_ms.push_back(lat);
           if (*kind == PayloadKind::kKeyframe) {
             ++keyframes;
             if (!a.dump.empty()) {
@@ -162,7 +144,7 @@ int Run(const Args& a) {
             names += (names.empty() ? "" : ", ") + s.name;
             if (s.name == a.stream) {
               stream_id = s.stream_id;
-              decoder = FrameDecoder(GridOf(s));
+              decoder = DecoderFor(s);
               if (a.lod >= static_cast<int>(s.vertex_counts.size()))
                 return finish(1, "stream '" + a.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1));
             }

@@ -16,6 +16,7 @@
 #include <boost/asio.hpp>
 
 #include "client_transport.h"
+#include "stream_grid.h"
 #include "codec/frame_decoder.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
@@ -129,6 +130,7 @@ struct Viewer {
   std::uint32_t stream_id = 0;
   std::uint64_t frames_in_window = 0;  // frames since the current window (run or ramp step) began
   std::uint64_t frames = 0;
+  std::uint64_t last_seq = 0;
   std::optional<FrameDecoder> decoder;
 };
 
@@ -190,7 +192,6 @@ class LoadRun {
     v->stream = o_.streams[static_cast<std::size_t>(index) % o_.streams.size()];
     v->decode = index < o_.decoders;
     v->started = Clock::now();
-    if (v->decode) v->decoder.emplace();
     viewers_.push_back(v);
     ClientTransport::AsyncConnect(io_, url_, std::chrono::seconds(5), [this, v](StatusOr<std::shared_ptr<ClientTransport>> t) {
       if (stopping_) {
@@ -271,6 +272,7 @@ class LoadRun {
           return Fatal("stream '" + v.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1) +
                        ", not " + std::to_string(o_.lod));
         v.stream_id = s.stream_id;
+        if (v.decode) v.decoder.emplace(DecoderFor(s));
       }
       if (v.stream_id == 0) return Fatal("no stream '" + v.stream + "' on the server (it has: " + names + ")");
       protocol::Subscribe sub;
@@ -299,13 +301,17 @@ class LoadRun {
     const std::uint64_t now = ClientNowMicros();
     const std::int64_t server_now = static_cast<std::int64_t>(now) + offset_us_;
     const auto lat = static_cast<std::uint64_t>(std::max<std::int64_t>(0, server_now - static_cast<std::int64_t>(f.header.capture_us)));
+    // A keyframe re-sent from the stream's cache (a subscription's first frame, or the answer to
+    // a keyframe request) is replaced at once by the update behind it: not counted as latency.
+    const bool resent_keyframe = f.header.keyframe && (v.frames == 0 || f.header.sequence <= v.last_seq);
+    v.last_seq = std::max(v.last_seq, f.header.sequence);
     ++v.frames;
     ++v.frames_in_window;
     if (o_.stall) v.transport->StopReading();
     second_.frames += 1;
     second_.dropped += f.header.dropped_since_last;
     second_.bytes += message_bytes;
-    second_latency_.Record(lat);
+    if (!resent_keyframe) second_latency_.Record(lat);
     if (v.index == 0) {
       if (first_seq_ == 0) first_seq_at_ = Clock::now(), first_seq_ = f.header.sequence;
       last_seq_ = f.header.sequence;
@@ -316,9 +322,11 @@ class LoadRun {
       results_.frames_dropped += f.header.dropped_since_last;
       results_.bytes += message_bytes;
       if (f.header.keyframe) ++results_.keyframes;
-      results_.latency.Record(lat);
-      if (f.header.send_us >= f.header.receipt_us) results_.server.Record(f.header.send_us - f.header.receipt_us);
-      step_latency_.Record(lat);
+      if (!resent_keyframe) {
+        results_.latency.Record(lat);
+        if (f.header.send_us >= f.header.receipt_us) results_.server.Record(f.header.send_us - f.header.receipt_us);
+        step_latency_.Record(lat);
+      }
       step_dropped_ += f.header.dropped_since_last;
     }
     if (!v.decoder) return;
@@ -330,7 +338,7 @@ class LoadRun {
       return;
     }
     results_.vertices = v.decoder->frame().vertex_count();
-    if (measuring_) {
+    if (measuring_ && !resent_keyframe) {
       ++results_.frames_decoded;
       const std::int64_t decoded = static_cast<std::int64_t>(ClientNowMicros()) + offset_us_;
       results_.latency_decoded.Record(static_cast<std::uint64_t>(std::max<std::int64_t>(0, decoded - static_cast<std::int64_t>(f.header.capture_us))));

@@ -674,13 +674,18 @@ TEST(Server, LateJoinerGetsAKeyframeThenConsistentFrames) {
   early.join();
   ASSERT_TRUE(late->frames.front().header.keyframe);
   EXPECT_GT(late->frames.front().header.sequence, 1u);  // the stream was well under way
+  // With from_keyframe updates (the default) the joiner's keyframe is the stream's latest
+  // interval keyframe, as encoded for everyone, so it may be older than the update that follows
+  // it (PROTOCOL.md section 7); from there on the sequence is consecutive up to the drops.
+  ASSERT_GE(late->frames.size(), 2u);
+  EXPECT_LT(late->frames[0].header.sequence, late->frames[1].header.sequence);
   int updates = 0;
   for (std::size_t i = 0; i < late->frames.size(); ++i) {
     const auto& f = late->frames[i];
     EXPECT_TRUE(f.decoded) << i;
     EXPECT_EQ(f.positions_m.size(), 1394u) << i;  // the builtin finger at level 0
     updates += f.header.keyframe ? 0 : 1;
-    if (i > 0) {
+    if (i > 1) {
       const auto& prev = late->frames[i - 1].header;
       EXPECT_EQ(f.header.sequence, prev.sequence + 1 + f.header.dropped_since_last) << i;
     }

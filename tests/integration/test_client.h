@@ -4,6 +4,7 @@
 // protocol codec, the Draco frame decoder); single-threaded: the test pumps the io_context.
 #pragma once
 
+#include <algorithm>
 #include <chrono>
 #include <functional>
 #include <map>
@@ -17,6 +18,7 @@
 
 #include "client_transport.h"
 #include "codec/frame_decoder.h"
+#include "stream_grid.h"
 #include "protocol/cpp/codec.h"
 
 namespace handcast::test {
@@ -132,7 +134,14 @@ class TestClient {
       ReceivedFrame f;
       f.header = fv->header;
       f.at = std::chrono::steady_clock::now();
-      FrameDecoder& d = decoders_[fv->header.stream_id];
+      auto it = decoders_.find(fv->header.stream_id);
+      if (it == decoders_.end()) {
+        // The decoder takes the stream's grid from its record (the list comes first).
+        const auto info = std::find_if(streams.begin(), streams.end(),
+                                       [&](const protocol::StreamInfo& s) { return s.stream_id == fv->header.stream_id; });
+        it = decoders_.emplace(fv->header.stream_id, info == streams.end() ? FrameDecoder() : DecoderFor(*info)).first;
+      }
+      FrameDecoder& d = it->second;
       auto kind = d.Decode(fv->payload);
       f.decoded = kind.ok();
       if (f.decoded && keep_positions) f.positions_m = d.frame().positions_m;

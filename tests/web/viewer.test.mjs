@@ -212,6 +212,12 @@ try {
   let h = await hc(page);
   check(h.vertexCount === handInfo.vertex_counts[1], 'vertex count at lod 1 matches /api/streams', `${h.vertexCount} vs ${handInfo.vertex_counts[1]}`);
   check(h.framesDecoded > h.keyframesDecoded, 'delta frames decode too', `${h.framesDecoded} frames, ${h.keyframesDecoded} keyframes`);
+  // Updates decode to the same hand as the keyframe (a wrong grid or vertex order would not):
+  // the bounding box of a posed hand stays within a third of its keyframe's.
+  const ratio = h.frameExtentM / h.keyframeExtentM;
+  check(h.keyframeExtentM > 0.1 && h.keyframeExtentM < 0.5 && ratio > 0.67 && ratio < 1.5 && h.decodeErrors === 0,
+    'updates decode to the hand (bounding box vs the keyframe\'s)',
+    `keyframe ${h.keyframeExtentM.toFixed(3)} m, last frame ${h.frameExtentM.toFixed(3)} m, ${h.decodeErrors} decode errors`);
   await waitFor(page, 'a latency figure', () => window.handcast.lastLatencyMs !== null);
   h = await hc(page);
   // Capture → drawn on one host: positive, give or take the clock offset's error (≤ rtt / 2).

@@ -8,19 +8,26 @@
 //  * delta, format kPositions: a Draco point cloud, POSITION (+ the GENERIC scalar), one point
 //    per keyframe vertex in keyframe order.
 //
-// The integer delta formats (kFromKeyframe: GENERIC int32, unique id 4, the change of the
-// quantised values since the keyframe) need the stream's quantisation grid, which the stream
-// record (`stream`, passed to both functions) is to carry: they plug in here, in decodeKeyframe
-// (keep the keyframe's quantised values, keyframeQuantised) and decodeDelta (decode unique id 4
-// as Int32Array with useUniqueIDs, then applyDeltaFromKeyframe into positions and stretch).
-// Nothing outside this file changes.
+//  * delta, format from_keyframe (the server's default, said by the stream record's
+//    delta_format): a Draco point cloud with one GENERIC int32 attribute, unique id 4, of 3
+//    values per point (4 with the stretch scalar): the change of the quantised values since the
+//    keyframe. The keyframe's quantised values are kept (keyframeQuantised, on the record's grid)
+//    and each update applied to them (applyDeltaFromKeyframe): the protocol module does the
+//    arithmetic, bit for bit as the C++ decoder.
 import { LinearSRGBColorSpace } from 'three';
+import { applyDeltaFromKeyframe, keyframeQuantised } from '../../../protocol/js/handcast-protocol.mjs';
 
 // Attributes looked up by Draco attribute type (useUniqueIDs false); a missing one is skipped.
 const KEYFRAME_TASK = {
   attributeIDs: { position: 'POSITION', normal: 'NORMAL', stretch: 'GENERIC' },
   attributeTypes: { position: 'Float32Array', normal: 'Float32Array', stretch: 'Float32Array' },
   useUniqueIDs: false,
+  vertexColorSpace: LinearSRGBColorSpace,
+};
+const FROM_KEYFRAME_DELTA_TASK = {
+  attributeIDs: { delta: 4 },
+  attributeTypes: { delta: 'Int32Array' },
+  useUniqueIDs: true,
   vertexColorSpace: LinearSRGBColorSpace,
 };
 const POSITIONS_DELTA_TASK = {
@@ -48,13 +55,22 @@ export async function decodeKeyframe(loader, payload, stream) {
   try {
     const positions = take(g, 'position');
     if (!positions || !g.index) throw new Error('keyframe: not a Draco mesh with POSITION');
-    return {
+    const stretch = take(g, 'stretch');
+    const kf = {
       vertexCount: positions.length / 3,
       index: g.index.array,
       positions,
       normals: take(g, 'normal'),
-      stretch: take(g, 'stretch'),
+      stretch,
+      q: null,
     };
+    if (stream && stream.delta_format === 'from_keyframe') {
+      kf.q = keyframeQuantised(positions, stream, stretch);
+      // The arrays each update is written into (one pair per keyframe, not per frame).
+      kf.outPositions = new Float32Array(positions.length);
+      kf.outStretch = stretch ? new Float32Array(stretch.length) : null;
+    }
+    return kf;
   } finally {
     g.dispose();
   }
@@ -65,15 +81,28 @@ export async function decodeKeyframe(loader, payload, stream) {
  * Returns {positions, stretch|null}, each with one entry per keyframe vertex.
  */
 export async function decodeDelta(loader, payload, keyframe, stream) {
+  if (keyframe.q) return decodeFromKeyframe(loader, payload, keyframe, stream);
   const g = await loader.decodeGeometry(ownBuffer(payload), POSITIONS_DELTA_TASK);
   try {
     const positions = take(g, 'position');
     if (!positions)
-      throw new Error('delta frame without POSITION: an integer per-frame format this viewer does not decode yet');
+      throw new Error('delta frame without POSITION: not the float per-frame format this stream announced');
     if (positions.length !== keyframe.vertexCount * 3)
       throw new Error(`delta frame: ${positions.length / 3} points, the keyframe has ${keyframe.vertexCount} vertices`);
     const stretch = take(g, 'stretch');
     return { positions, stretch: stretch && stretch.length === keyframe.vertexCount ? stretch : null };
+  } finally {
+    g.dispose();
+  }
+}
+
+async function decodeFromKeyframe(loader, payload, keyframe, stream) {
+  const g = await loader.decodeGeometry(ownBuffer(payload), FROM_KEYFRAME_DELTA_TASK);
+  try {
+    const delta = take(g, 'delta');
+    if (!delta) throw new Error('delta frame without the from_keyframe attribute (GENERIC int32, unique id 4)');
+    applyDeltaFromKeyframe(keyframe.q, delta, stream, keyframe.outPositions, keyframe.outStretch);
+    return { positions: keyframe.outPositions, stretch: keyframe.outStretch };
   } finally {
     g.dispose();
   }

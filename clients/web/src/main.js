@@ -47,6 +47,8 @@ const hc = {
   fps: 0,
   bytesPerFrame: 0,
   vertexCount: 0,
+  keyframeExtentM: 0,       // the diagonal of the last keyframe's bounding box, metres
+  frameExtentM: 0,          // the same for the last frame drawn (keyframe or update)
   lod: Number(params.get('lod') ?? 1),
   stretch: params.get('stretch') !== '0',
   playback: null,           // the last PLAYBACK_STATE of the selected stream
@@ -141,6 +143,18 @@ function onFrame(m) {
   pump();
 }
 
+// The diagonal of the bounding box of x, y, z triples (a check that updates decode to the hand,
+// for the tests: a wrong grid or vertex order gives a very different box).
+function extentOf(p) {
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  for (let i = 0; i < p.length; i += 3)
+    for (let a = 0; a < 3; a++) {
+      if (p[i + a] < lo[a]) lo[a] = p[i + a];
+      if (p[i + a] > hi[a]) hi[a] = p[i + a];
+    }
+  return Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+}
+
 function pump() {
   if (decoding || !sub) return;
   const m = pending.keyframe ?? pending.delta;
@@ -163,6 +177,8 @@ function pump() {
     } else {
       hand.applyDelta(result);
     }
+    hc.frameExtentM = extentOf(result.positions);
+    if (m.keyframe) hc.keyframeExtentM = hc.frameExtentM;
     hc.framesDecoded++;
     toDisplay = m.capture_us;
   }).catch((e) => {

@@ -24,6 +24,7 @@ class FakeViewer : public Connection {
   void SendControl(SharedBytes) override {}
   void SendFrame(OutboundFrame frame) override { frames.push_back(std::move(frame)); }
   void Close(std::string) override {}
+  void Terminate() override {}
   std::vector<OutboundFrame> frames;
 };
 
