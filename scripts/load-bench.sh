@@ -2,7 +2,8 @@
 # The load benchmarks of the README, server and tester on this machine: handcast-server with
 # configs/load-test.json (16 replayed hands, 4 live streams) and handcast-load against it.
 #
-#   scripts/load-bench.sh [OUT_DIR]     (default out/load-bench; BUILD_DIR to use another build)
+#   scripts/load-bench.sh [OUT_DIR]     (default out/load-bench; BUILD_DIR to use another build;
+#                                        SECTIONS="viewers streams ramp memory" to run some)
 #
 # Runs, each REPS times (default 3; the table shows medians):
 #   viewers of one stream at level 1 — 1, 10, 100, 500 — over WebSocket and over TCP;
@@ -39,34 +40,38 @@ tcp=tcp://127.0.0.1:$((port + 1))
 run() {  # name, then handcast-load arguments
   local name=$1
   shift
-  for r in $(seq "$reps"); do
+  for r in $(seq "${RUN_REPS:-$reps}"); do
     "$load_bin" --quiet --server-pid "$server_pid" --json "$out/$name.$r.json" --report "$out/$name.$r.html" "$@" \
       > "$out/$name.$r.txt" 2>&1 || echo "load-bench: $name run $r failed: $(tail -1 "$out/$name.$r.txt")" >&2
     sleep 1
   done
 }
 
-for v in 1 10 100 500; do
+want() { [[ " ${SECTIONS:-viewers streams ramp memory} " == *" $1 "* ]]; }
+
+want viewers && for v in 1 10 100 500; do
   run "ws-$v" --url "$ws" --stream hand-0 --viewers "$v" --lod 1 --seconds 10
   run "tcp-$v" --url "$tcp" --stream hand-0 --viewers "$v" --lod 1 --seconds 10
 done
-for n in 4 8 12 16; do
+want streams && for n in 4 8 12 16; do
   run "streams-$n" --url "$ws" --stream "$(seq -s, -f 'hand-%g' 0 $((n - 1)))" --viewers "$n" --decoders 0 --lod 1 --seconds 10
 done
-REPS=1 run ramp-ws --url "$ws" --stream hand-0 --viewers 2000 --ramp 100 --step-seconds 5 --lod 1 --decoders 1
-REPS=1 run ramp-tcp --url "$tcp" --stream hand-0 --viewers 2000 --ramp 100 --step-seconds 5 --lod 1 --decoders 1
+want ramp && RUN_REPS=1 run ramp-ws --url "$ws" --stream hand-0 --viewers 2000 --ramp 100 --step-seconds 5 --lod 1 --decoders 1
+want ramp && RUN_REPS=1 run ramp-tcp --url "$tcp" --stream hand-0 --viewers 2000 --ramp 100 --step-seconds 5 --lod 1 --decoders 1
 
 # Memory and isolation: 50 viewers that subscribe at level 2 and then never read (their socket
 # buffers fill, the server's bounded queues hold, the stall timeout cuts them off), while 10
 # healthy viewers measure their latency; against the same 10 viewers alone.
-sleep 2
-run healthy-alone --url "$ws" --stream hand-0 --viewers 10 --lod 2 --seconds 20
-"$load_bin" --quiet --stall --server-pid "$server_pid" --json "$out/stalled.json" --url "$ws" --stream hand-0 \
-  --viewers 50 --lod 2 --decoders 0 --warmup 0 --seconds 25 > "$out/stalled.txt" 2>&1 &
-stall_pid=$!
-sleep 2
-REPS=1 run healthy-with-stalled --url "$ws" --stream hand-0 --viewers 10 --lod 2 --seconds 20
-wait $stall_pid || true
+if want memory; then
+  sleep 2
+  run healthy-alone --url "$ws" --stream hand-0 --viewers 10 --lod 2 --seconds 20
+  "$load_bin" --quiet --stall --server-pid "$server_pid" --json "$out/stalled.json" --url "$ws" --stream hand-0 \
+    --viewers 50 --lod 2 --decoders 0 --warmup 0 --seconds 25 > "$out/stalled.txt" 2>&1 &
+  stall_pid=$!
+  sleep 2
+  RUN_REPS=1 run healthy-with-stalled --url "$ws" --stream hand-0 --viewers 10 --lod 2 --seconds 20
+  wait $stall_pid || true
+fi
 
 python3 - "$out" <<'EOF'
 import json, statistics, sys, glob
@@ -95,8 +100,8 @@ for t in ("ws", "tcp"):
         lines.append(f"\nramp {t}: capacity {j['ramp']['capacity']} viewers (p99 < {j['ramp']['threshold_ms']} ms); steps: " +
                      ", ".join(f"{s['viewers']}: p99 {s['latency_ms']['p99']:.1f} ms, {s['fps_median']:.0f} fps"
                                f"{'' if s['held'] else ' (not held)'}" for s in steps))
-st = json.load(open(f"{out}/stalled.json"))["server_rss_mb"]
-lines.append(f"\nserver RSS with 50 stalled level-2 viewers: {st['start']:.1f} MB before, peak {st['peak']:.1f} MB, {st['end']:.1f} MB at the end")
+st = json.load(open(f"{out}/stalled.json"))["server_rss_mb"] if glob.glob(f"{out}/stalled.json") else None
+if st: lines.append(f"\nserver RSS with 50 stalled level-2 viewers: {st['start']:.1f} MB before, peak {st['peak']:.1f} MB, {st['end']:.1f} MB at the end")
 text = "\n".join(lines) + "\n"
 open(f"{out}/summary.md", "w").write(text)
 print(text)

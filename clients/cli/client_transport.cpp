@@ -28,6 +28,11 @@ std::vector<std::uint8_t> EncodeClientMessage(const protocol::Message& message) 
   return out;
 }
 
+std::vector<std::uint8_t> EncodePongFor(const protocol::Ping& ping) {
+  const std::uint64_t now = ClientNowMicros();
+  return EncodeClientMessage(protocol::Pong{ping.send_us, now, ClientNowMicros()});
+}
+
 StatusOr<ClientUrl> ParseClientUrl(const std::string& url) {
   ClientUrl u;
   std::string rest;

@@ -30,6 +30,9 @@ StatusOr<ClientUrl> ParseClientUrl(const std::string& url);
 std::uint64_t ClientNowMicros();
 // One protocol message, encoded.
 std::vector<std::uint8_t> EncodeClientMessage(const protocol::Message& message);
+// The PONG that answers `ping` now (every client answers the server's PINGs: PROTOCOL.md
+// section 6; a TCP client that never sends is otherwise taken for half-open).
+std::vector<std::uint8_t> EncodePongFor(const protocol::Ping& ping);
 
 class ClientTransport {
  public:

@@ -115,7 +115,9 @@ int Run(const Args& a) {
         if (bytes.size() > 2 && bytes[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) return;
         auto m = protocol::DecodeMessage(bytes, &code);
         if (!m.ok()) return;
-        if (auto* e = std::get_if<protocol::Error>(&*m)) {
+        if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
+          t->Send(EncodePongFor(*ping));
+        } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
           std::fprintf(stderr, "handcast-send: server: %s\n", e->text.c_str());
           if (e->closing || e->code == protocol::ErrorCode::kPublisherExists || e->code == protocol::ErrorCode::kUnknownStream ||
               e->code == protocol::ErrorCode::kForbidden) {

@@ -156,6 +156,8 @@ int Run(const Args& a) {
           sub.want_stretch = true;
           sub.want_normals = true;
           t->Send(Encode(sub));
+        } else if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
+          t->Send(EncodePongFor(*ping));
         } else if (auto* pong = std::get_if<protocol::Pong>(&*m)) {
           clock.push_back(protocol::MeasureClock(*pong, Now()));
           if (clock.size() > 16) clock.erase(clock.begin());

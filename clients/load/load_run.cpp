@@ -290,6 +290,8 @@ class LoadRun {
       if (e->closing || v.state != ViewerState::kSubscribed) return ViewerFailed(v, "server error", why);
       ++results_.errors;
       ++errors_by_reason_["server error: " + why];
+    } else if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
+      v.transport->Send(EncodePongFor(*ping));
     } else if (auto* pong = std::get_if<protocol::Pong>(&*m)) {
       clock_.push_back(protocol::MeasureClock(*pong, ClientNowMicros()));
       if (clock_.size() > 32) clock_.erase(clock_.begin());
@@ -312,7 +314,7 @@ class LoadRun {
     second_.dropped += f.header.dropped_since_last;
     second_.bytes += message_bytes;
     if (!resent_keyframe) second_latency_.Record(lat);
-    if (v.index == 0) {
+    if (v.index == 0 && !resent_keyframe) {  // the stream's tick rate, from its sequence numbers
       if (first_seq_ == 0) first_seq_at_ = Clock::now(), first_seq_ = f.header.sequence;
       last_seq_ = f.header.sequence;
       last_seq_at_ = Clock::now();
@@ -372,7 +374,9 @@ class LoadRun {
             protocol::ErrorCode code;
             auto m = protocol::DecodeMessage(bytes, &code);
             if (!m.ok()) return;
-            if (std::holds_alternative<protocol::Welcome>(*m)) {
+            if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
+              p->transport->Send(EncodePongFor(*ping));
+            } else if (std::holds_alternative<protocol::Welcome>(*m)) {
               p->welcomed = true;
               ++results_.publishers_connected;
             } else if (auto* e = std::get_if<protocol::Error>(&*m)) {

@@ -145,6 +145,22 @@ void Hub::Housekeeping() {
     Broadcast(protocol::StreamRemoved{old_id});
     Broadcast(protocol::StreamAdvertise{s->Info()});
   }
+  // PING every client every 5 s (PROTOCOL.md section 6): the PONGs give each client's clock
+  // offset, and a TCP client that only reads still answers, so it is not taken for half-open.
+  if (now >= next_ping_) {
+    next_ping_ = now + std::chrono::seconds(5);
+    std::vector<ConnectionPtr> to;
+    {
+      std::lock_guard lock(clients_mu_);
+      for (auto& [id, client] : clients_) {
+        if (!client.welcomed) continue;
+        if (auto it = connections_.find(id); it != connections_.end())
+          if (auto c = it->second.lock()) to.push_back(std::move(c));
+      }
+    }
+    const SharedBytes ping = Encode(protocol::Ping{NowMicros()});
+    for (auto& c : to) c->SendControl(ping);
+  }
   // PLAYBACK_STATE to every subscriber once a second while a replay plays.
   if (now >= next_playback_report_) {
     next_playback_report_ = now + std::chrono::seconds(1);
@@ -327,6 +343,13 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
     const std::uint64_t now = NowMicros();
     return Send(c, protocol::Pong{ping->send_us, now, NowMicros()});
   }
+  if (auto* pong = std::get_if<protocol::Pong>(&m)) {
+    // The answer to our PING: the offset of the sample with the smallest round trip of the last 8.
+    client.clock.push_back(protocol::MeasureClock(*pong, NowMicros()));
+    if (client.clock.size() > 8) client.clock.erase(client.clock.begin());
+    client.clock_offset_us = protocol::BestClockSample(client.clock).offset_us;
+    return;
+  }
   if (auto* sub = std::get_if<protocol::Subscribe>(&m)) {
     Stream* s = Find(sub->stream_id, sub->stream_name);
     if (!s) {
@@ -481,6 +504,7 @@ void Hub::HandlePublish(const ConnectionPtr& c, Client& client, const protocol::
     }
   }
   const bool holds_slot = s && std::find(client.publishing.begin(), client.publishing.end(), s->id()) != client.publishing.end();
+  const std::int64_t offset_us = client.clock_offset_us;
   lock.unlock();  // `client` is not touched after this
   if (limited) {
     samples_rate_limited_.fetch_add(1, std::memory_order_relaxed);
@@ -501,8 +525,15 @@ void Hub::HandlePublish(const ConnectionPtr& c, Client& client, const protocol::
   samples_received_.fetch_add(1, std::memory_order_relaxed);
   if (decoded->clamped > 0) samples_clamped_.fetch_add(1, std::memory_order_relaxed);
   if (decoded->has_sample) {
-    sample.t_s = static_cast<double>(p.capture_us ? p.capture_us : receipt) * 1e-6;
-    s->live()->Publish(std::move(sample), p.capture_us ? p.capture_us : receipt, receipt);
+    // The publisher's capture time on our clock (its offset from our PINGs; none measured yet:
+    // the same clock), never after our receipt (PROTOCOL.md section 8).
+    std::uint64_t capture = receipt;
+    if (p.capture_us != 0) {
+      const std::int64_t ours = static_cast<std::int64_t>(p.capture_us) - offset_us;
+      capture = ours > 0 ? std::min(static_cast<std::uint64_t>(ours), receipt) : receipt;
+    }
+    sample.t_s = static_cast<double>(capture) * 1e-6;
+    s->live()->Publish(std::move(sample), capture, receipt);
   } else {
     samples_without_hand_.fetch_add(1, std::memory_order_relaxed);
   }

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "net/connection.h"
+#include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/message.h"
 #include "stream/stream.h"
 
@@ -58,6 +59,10 @@ class Hub {
     double tokens = 0.0;  // rate-limit bucket
     std::chrono::steady_clock::time_point last_rate_error{};  // one rate_limited ERROR a second at most
     std::uint64_t rate_dropped = 0;
+    // The client's clock against ours, from the PONGs to our PINGs (PROTOCOL.md section 8): a
+    // publisher's capture_us is converted with it.
+    std::vector<protocol::ClockSample> clock;
+    std::int64_t clock_offset_us = 0;  // client − server; 0 until measured
     std::chrono::steady_clock::time_point refill = std::chrono::steady_clock::now();
   };
   void OnOpen(const ConnectionPtr& c);
@@ -73,7 +78,8 @@ class Hub {
                      std::unique_lock<std::mutex>& lock);
   void HandleRecord(const ConnectionPtr& c, const protocol::RecordControl& r, bool allowed);
   void TickLoop(int thread_index, int thread_count);
-  // Housekeeping on tick thread 0: publishers gone too long, PLAYBACK_STATE once a second.
+  // Housekeeping on tick thread 0: publishers gone too long, PLAYBACK_STATE once a second, a
+  // PING to every client every 5 s (clock offsets; and a TCP peer that answers stays alive).
   void Housekeeping();
   void SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m, const ConnectionPtr& also = nullptr);
   double NowSeconds() const;
@@ -89,6 +95,7 @@ class Hub {
   std::map<Stream*, std::chrono::steady_clock::time_point> publisher_gone_since_;  // under clients_mu_
   std::atomic<std::uint32_t> next_stream_id_{1};
   std::chrono::steady_clock::time_point next_playback_report_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   // Counters for /metrics.
   std::atomic<std::uint64_t> errors_by_code_[16] = {};

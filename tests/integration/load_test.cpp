@@ -103,6 +103,20 @@ TEST(Load, RampFindsWhereTheThresholdIsCrossed) {
   EXPECT_EQ(j["ramp"]["capacity"], 30);
 }
 
+// A TCP viewer that only reads (no decoders, so handcast-load sends no PING of its own) answers
+// the server's PINGs and is not taken for half-open when the 15 s idle timeout passes.
+TEST(Load, TcpViewersThatOnlyReadOutliveTheIdleTimeout) {
+  ServerProcess server("--config " + FingerConfig());
+  ASSERT_TRUE(server.up()) << server.output;
+  const std::string json = TempPath("idle.json");
+  const auto r = Shell(Load("--url " + server.tcp() + " --stream finger --viewers 5 --decoders 0 --warmup 0 --seconds 18 --json " + json));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto j = ReadJson(json);
+  EXPECT_EQ(j["viewers"], 5) << j.dump();
+  EXPECT_EQ(j["errors"], 0) << j["errors_by_reason"].dump();
+  EXPECT_GT(j["fps_per_viewer"]["min"].get<double>(), 30.0);
+}
+
 TEST(Load, BadTargetsEndWithAMessageNotAHang) {
   // No server: a port nothing listens on (the server's own, after it stopped).
   std::string dead_port;
