@@ -98,7 +98,8 @@ for t in ("ws", "tcp"):
     for j in runs(f"ramp-{t}"):
         steps = j["ramp"]["steps"]
         lines.append(f"\nramp {t}: capacity {j['ramp']['capacity']} viewers (p99 < {j['ramp']['threshold_ms']} ms); steps: " +
-                     ", ".join(f"{s['viewers']}: p99 {s['latency_ms']['p99']:.1f} ms, {s['fps_median']:.0f} fps"
+                     ", ".join(f"{s['viewers']}: p99 {s['latency_ms']['p99']:.1f} ms, {s['fps_median']:.0f} fps, "
+                               f"CPU {s['cpu_percent']['server']:.0f}/{s['cpu_percent']['tester']:.0f}/{s['cpu_percent']['machine']:.0f} %"
                                f"{'' if s['held'] else ' (not held)'}" for s in steps))
 st = json.load(open(f"{out}/stalled.json"))["server_rss_mb"] if glob.glob(f"{out}/stalled.json") else None
 if st: lines.append(f"\nserver RSS with 50 stalled level-2 viewers: {st['start']:.1f} MB before, peak {st['peak']:.1f} MB, {st['end']:.1f} MB at the end")

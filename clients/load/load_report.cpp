@@ -82,7 +82,8 @@ nlohmann::json LoadResultsJson(const LoadResults& r) {
     nlohmann::json steps = nlohmann::json::array();
     for (const auto& s : r.steps)
       steps.push_back({{"viewers", s.viewers}, {"connected", s.connected}, {"latency_ms", Latency(s.latency)},
-                       {"fps_min", s.fps_min}, {"fps_median", s.fps_median}, {"dropped", s.dropped}, {"held", s.held}});
+                       {"fps_min", s.fps_min}, {"fps_median", s.fps_median}, {"dropped", s.dropped}, {"held", s.held},
+                       {"cpu_percent", {{"server", s.cpu_server_percent}, {"tester", s.cpu_tester_percent}, {"machine", s.cpu_machine_percent}}}});
     j["ramp"] = {{"step_viewers", r.options.ramp}, {"step_seconds", r.options.step_s},
                  {"threshold_ms", r.options.threshold_ms}, {"fps_ratio", r.options.fps_ratio}, {"steps", steps}, {"capacity", r.capacity}};
   }
@@ -215,11 +216,12 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
          << ".</p>\n";
   }
   if (r.options.ramp > 0) {
-    html << "<table><tr><th>viewers</th><th>connected</th><th>p50 ms</th><th>p99 ms</th><th>median fps</th><th>min fps</th><th>dropped</th><th>held</th></tr>\n";
+    html << "<table><tr><th>viewers</th><th>connected</th><th>p50 ms</th><th>p99 ms</th><th>median fps</th><th>min fps</th><th>dropped</th><th>CPU % server / tester / machine</th><th>held</th></tr>\n";
     for (const auto& s : r.steps)
       html << "<tr><td>" << s.viewers << "</td><td>" << s.connected << "</td><td>" << Fixed(s.latency.p50) << "</td><td>"
            << Fixed(s.latency.p99) << "</td><td>" << Fixed(s.fps_median, 1) << "</td><td>" << Fixed(s.fps_min, 1) << "</td><td>"
-           << s.dropped << "</td><td class=\"" << (s.held ? "ok\">yes" : "bad\">no") << "</td></tr>\n";
+           << s.dropped << "</td><td>" << Fixed(s.cpu_server_percent, 0) << " / " << Fixed(s.cpu_tester_percent, 0) << " / "
+           << Fixed(s.cpu_machine_percent, 0) << "</td><td class=\"" << (s.held ? "ok\">yes" : "bad\">no") << "</td></tr>\n";
     html << "</table>\n";
   }
   html << "</body></html>\n";

@@ -548,6 +548,9 @@ class LoadRun {
     step.fps_min = fps.empty() ? 0 : *std::min_element(fps.begin(), fps.end());
     step.fps_median = Median(fps);
     step.dropped = step_dropped_;
+    step.cpu_tester_percent = 100.0 * (end.self - cpu_begin_.self) / window;
+    if (end.server >= 0 && cpu_begin_.server >= 0) step.cpu_server_percent = 100.0 * (end.server - cpu_begin_.server) / window;
+    if (end.total > cpu_begin_.total) step.cpu_machine_percent = 100.0 * (end.busy - cpu_begin_.busy) / (end.total - cpu_begin_.total);
     const double rate = StreamFps();
     step.held = step.connected == step.viewers && step.latency.count > 0 && step.latency.p99 < o_.threshold_ms &&
                 (rate <= 0 || step.fps_median >= o_.fps_ratio * rate);

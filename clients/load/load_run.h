@@ -58,6 +58,7 @@ struct LoadStep {  // one step of a ramp
   LatencySummary latency;
   double fps_min = 0, fps_median = 0;
   std::uint64_t dropped = 0;
+  double cpu_server_percent = -1, cpu_tester_percent = 0, cpu_machine_percent = 0;  // during the step
   bool held = false;
 };
 

@@ -24,6 +24,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/server_process.h"
 #include "test_client.h"
 
 namespace {
@@ -33,96 +34,10 @@ namespace protocol = handcast::protocol;
 
 const std::string kSource = HANDCAST_SOURCE_DIR;
 
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
-
-Result Shell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string Temp(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
-}
-
-// Starts handcast-server with `args`, waits for its "viewer at" line, and stops it at the end.
-class Server {
- public:
-  explicit Server(const std::string& args) {
-    out_path_ = Temp("server-" + std::to_string(counter_++) + ".out");
-    pid_ = fork();
-    if (pid_ == 0) {
-      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " + args + " > " + out_path_ + " 2>&1";
-      execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
-      _exit(127);
-    }
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    const std::regex re("viewer at http://127\\.0\\.0\\.1:(\\d+)/.*tcp://127\\.0\\.0\\.1:(\\d+)");
-    while (std::chrono::steady_clock::now() < deadline) {
-      std::ifstream in(out_path_);
-      std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-      std::smatch m;
-      if (std::regex_search(text, m, re)) {
-        http_port = m[1];
-        tcp_port = m[2];
-        return;
-      }
-      int status;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        output = text;
-        return;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-  }
-  ~Server() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  bool up() const { return !http_port.empty(); }
-  std::string ws() const { return "ws://127.0.0.1:" + http_port; }
-  std::string tcp() const { return "tcp://127.0.0.1:" + tcp_port; }
-  // SIGTERM; returns the exit status (or -1).
-  int Terminate(std::chrono::seconds within = std::chrono::seconds(10)) {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGTERM);
-    const auto deadline = std::chrono::steady_clock::now() + within;
-    int status = 0;
-    while (std::chrono::steady_clock::now() < deadline) {
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    }
-    return -1;
-  }
-  std::string Output() const {
-    std::ifstream in(out_path_);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  }
-
-  std::string http_port, tcp_port, output;
-
- private:
-  static inline int counter_ = 0;
-  pid_t pid_ = -1;
-  std::string out_path_;
-};
+using Result = handcast::testing::ShellResult;
+using Server = handcast::testing::ServerProcess;
+using handcast::testing::Shell;
+std::string Temp(const std::string& name) { return handcast::testing::TempPath(name); }
 
 std::string View(const std::string& args) { return std::string(HANDCAST_VIEW_BIN) + " " + args; }
 
