@@ -28,19 +28,6 @@ glm::dquat RotationOf(const glm::mat4& m) {
   return glm::normalize(glm::quat_cast(r));
 }
 
-// The float the sample stores, read back in degrees, inside [lo, hi] (so a log written and
-// parsed again is not clamped a second time).
-float Clamp(double rad, float lo_deg, float hi_deg, int* clamped) {
-  const double lo = lo_deg * kDegToRad, hi = hi_deg * kDegToRad;
-  if (rad < lo || rad > hi) {
-    rad = std::clamp(rad, lo, hi);
-    if (clamped) ++*clamped;
-  }
-  float f = static_cast<float>(rad);
-  while (static_cast<double>(f) / kDegToRad > hi_deg) f = std::nextafter(f, -1e9f);
-  while (static_cast<double>(f) / kDegToRad < lo_deg) f = std::nextafter(f, 1e9f);
-  return f;
-}
 
 bool Finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
@@ -97,8 +84,8 @@ glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta, const 
       best = c;
     }
   }
-  return {Clamp(best.flex, limits.min.x, limits.max.x, clamped), Clamp(best.abd, limits.min.y, limits.max.y, clamped),
-          Clamp(best.twist * twist_sign, limits.min.z, limits.max.z, clamped)};
+  return {ClampAngleToLimit(best.flex, limits.min.x, limits.max.x, clamped), ClampAngleToLimit(best.abd, limits.min.y, limits.max.y, clamped),
+          ClampAngleToLimit(best.twist * twist_sign, limits.min.z, limits.max.z, clamped)};
 }
 
 StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig) {

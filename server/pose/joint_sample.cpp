@@ -1,5 +1,6 @@
 #include "pose/joint_sample.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -121,6 +122,19 @@ nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skel
     out["root"] = {{"position", {sample.root_position_m.x, sample.root_position_m.y, sample.root_position_m.z}},
                    {"rotation", {q.x, q.y, q.z, q.w}}};
   return out;
+}
+
+float ClampAngleToLimit(double rad, float lo_deg, float hi_deg, int* clamped) {
+  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  const double lo = lo_deg * kDegToRad, hi = hi_deg * kDegToRad;
+  if (rad < lo || rad > hi) {
+    rad = std::clamp(rad, lo, hi);
+    if (clamped) ++*clamped;
+  }
+  float f = static_cast<float>(rad);
+  while (static_cast<double>(f) / kDegToRad > hi_deg) f = std::nextafter(f, -1e9f);
+  while (static_cast<double>(f) / kDegToRad < lo_deg) f = std::nextafter(f, 1e9f);
+  return f;
 }
 
 }  // namespace handcast

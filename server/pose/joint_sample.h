@@ -53,4 +53,10 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
 // The canonical JSON of a sample (only joints with non-zero angles are written).
 nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skeleton);
 
+// An angle in radians clamped to a rig limit [lo_deg, hi_deg], as the float a sample stores:
+// read back in degrees it is inside the limits too, so a log written and parsed again is not
+// clamped a second time. Counts a clamp in *clamped (when given). Used by every conversion that
+// makes angles (Leap frames, joint poses).
+float ClampAngleToLimit(double rad, float lo_deg, float hi_deg, int* clamped);
+
 }  // namespace handcast

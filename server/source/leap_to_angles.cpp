@@ -96,19 +96,6 @@ void SolveSwing(const Axes& axes, const Limits& lim, const glm::dvec3& u, const 
   }
 }
 
-// Clamps to [lo_deg, hi_deg] so that the float the sample stores, read back in degrees, is inside
-// the limits too (a log written and parsed again is not clamped a second time).
-float ClampToLimit(double rad, float lo_deg, float hi_deg, int* clamped) {
-  const double lo = lo_deg * kDegToRad, hi = hi_deg * kDegToRad;
-  if (rad < lo || rad > hi) {
-    rad = std::clamp(rad, lo, hi);
-    if (clamped) ++*clamped;
-  }
-  float f = static_cast<float>(rad);
-  while (static_cast<double>(f) / kDegToRad > hi_deg) f = std::nextafter(f, -1e9f);
-  while (static_cast<double>(f) / kDegToRad < lo_deg) f = std::nextafter(f, 1e9f);
-  return f;
-}
 
 glm::dquat RotationOf(const glm::mat4& m) {
   glm::dmat3 r{glm::dvec3(m[0]), glm::dvec3(m[1]), glm::dvec3(m[2])};
@@ -374,9 +361,9 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       // Final swing for the (clamped) twist, then clamp all three as the sample stores them.
       SolveSwing(axes, lim, Rot(axes.twist, twist) * cj.bone_local, v, &flex, &abd);
       glm::vec3& angles = s.angles_rad[ju];
-      angles.x = ClampToLimit(flex, ld.min.x, ld.max.x, clamped);
-      angles.y = ClampToLimit(abd, ld.min.y, ld.max.y, clamped);
-      angles.z = ClampToLimit(twist, ld.min.z, ld.max.z, nullptr);  // clamped in the loop above
+      angles.x = ClampAngleToLimit(flex, ld.min.x, ld.max.x, clamped);
+      angles.y = ClampAngleToLimit(abd, ld.min.y, ld.max.y, clamped);
+      angles.z = ClampAngleToLimit(twist, ld.min.z, ld.max.z, nullptr);  // clamped in the loop above
       if (twist_clamped && clamped) ++*clamped;
       parent_posed = rest * Delta(axes, angles.x, angles.y, angles.z);
     }

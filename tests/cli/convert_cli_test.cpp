@@ -15,27 +15,14 @@
 #include "source/leap_to_angles.h"
 #include "source/replay.h"
 #include "source/sample_log.h"
+#include "support/shell.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string output;
-};
-
-Result Shell(const std::string& cmd) {
-  Result r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Result = testing::ShellResult;
+using testing::Shell;
 
 std::string Temp(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() / ("handcast-convert-" + std::to_string(getpid()));

@@ -1,6 +1,6 @@
-// Test support: run a command and capture its output, and a real handcast-server process on
-// ephemeral ports (it prints "viewer at http://127.0.0.1:<port>/ ... tcp://127.0.0.1:<port>"),
-// killed at the end of the test. Header-only; HANDCAST_SERVER_BIN names the binary.
+// Test support: a real handcast-server process on ephemeral ports (it prints "viewer at
+// http://127.0.0.1:<port>/ ... tcp://127.0.0.1:<port>"), killed at the end of the test.
+// Header-only; HANDCAST_SERVER_BIN names the binary.
 #pragma once
 
 #include <signal.h>
@@ -16,36 +16,9 @@
 #include <string>
 #include <thread>
 
+#include "support/shell.h"
+
 namespace handcast::testing {
-
-struct ShellResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-inline ShellResult Shell(const std::string& cmd) {
-  ShellResult r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.output.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-// A file name in this test process's own temporary folder.
-inline std::string TempPath(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
-  std::filesystem::create_directories(dir);
-  return (dir / name).string();
-}
-
-inline std::string ReadText(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 class ServerProcess {
  public:
