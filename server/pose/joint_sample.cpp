@@ -125,7 +125,6 @@ nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skel
 }
 
 float ClampAngleToLimit(double rad, float lo_deg, float hi_deg, int* clamped) {
-  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
   const double lo = lo_deg * kDegToRad, hi = hi_deg * kDegToRad;
   if (rad < lo || rad > hi) {
     rad = std::clamp(rad, lo, hi);
