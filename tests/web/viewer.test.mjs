@@ -15,7 +15,7 @@
 // Screenshots go to the artefacts folder (default build/test-artifacts/web). Exit status 0 pass,
 // 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing).
 import { spawn } from 'node:child_process';
-import { existsSync, mkdirSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { createServer, connect } from 'node:net';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
@@ -52,16 +52,31 @@ function check(ok, what, detail = '') {
   return ok;
 }
 
-async function freePort() {
-  return new Promise((res, rej) => {
+function canListen(port) {
+  return new Promise((res) => {
     const s = createServer();
-    s.once('error', rej);
-    s.listen(0, '127.0.0.1', () => { const { port } = s.address(); s.close(() => res(port)); });
+    s.once('error', () => res(false));
+    s.listen(port, '127.0.0.1', () => s.close(() => res(true)));
   });
 }
 
+// A free port below the kernel's ephemeral range: other tests running at the same time get their
+// ports (servers on --port 0, every client socket) from that range, so none can take this one
+// while the server is stopped for the restart step and comes back on the same port.
+async function freePort() {
+  let low = 32768;
+  try { low = Number(readFileSync('/proc/sys/net/ipv4/ip_local_port_range', 'utf8').trim().split(/\s+/)[0]) || low; } catch { /* not Linux */ }
+  const hi = low - 1, lo = Math.max(1024, hi - 12000);
+  for (let i = 0; i < 100; i++) {
+    const port = lo + Math.floor(Math.random() * (hi - lo));
+    if (await canListen(port)) return port;
+  }
+  throw new Error(`no free port in ${lo}..${hi}`);
+}
+
 const httpPort = await freePort();
-const tcpPort = await freePort();
+let tcpPort = await freePort();
+while (tcpPort === httpPort) tcpPort = await freePort();
 const base = `http://127.0.0.1:${httpPort}`;
 let server = null;
 let serverLog = '';
