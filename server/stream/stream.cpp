@@ -108,6 +108,7 @@ Status Stream::StartRecording(const std::string& requested) {
   SampleLogWriterOptions wo;
   wo.sync = LogSyncPolicy::kPeriodic;
   HANDCAST_ASSIGN_OR_RETURN(recorder_, SampleLogWriter::Create(path, loaded_.rig, settings_.rate_hz, wo));
+  recording_.store(true);
   spdlog::info("stream {}: recording to {}", name(), path);
   return Status::Ok();
 }
@@ -123,6 +124,7 @@ Status Stream::CloseRecording() {
   const Status st = recorder_->Close();
   spdlog::info("stream {}: recording {} closed ({} records)", name(), recorder_->path(), recorder_->records());
   recorder_.reset();
+  recording_.store(false);
   return st;
 }
 
@@ -150,10 +152,7 @@ protocol::StreamInfo Stream::Info() const {
   info.kind = live_ ? protocol::StreamKind::kLive : protocol::StreamKind::kReplay;
   info.has_stretch = settings_.stretch;
   info.publisher_present = publisher_present();
-  {
-    std::lock_guard lock(recorder_mu_);
-    info.recording = recorder_ != nullptr;
-  }
+  info.recording = recording_.load();
   for (const auto& lod : lods_) info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
   // The grid every level's encoder quantises on (the box as Draco rounds it; one per stream).
   const FrameCodecOptions& codec = lods_.front().encoder->options();
@@ -269,6 +268,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       if (!st.ok()) {
         spdlog::error("stream {}: recording stopped: {}", name(), st.ToString());
         recorder_.reset();
+        recording_.store(false);
       }
     }
   }

@@ -140,6 +140,9 @@ class Stream {
   std::atomic<std::uint64_t> publisher_{0};
   mutable std::mutex recorder_mu_;  // the tick appends, control messages start and stop
   std::unique_ptr<SampleLogWriter> recorder_;
+  // recorder_ != nullptr, readable without recorder_mu_ (which the tick holds while it writes
+  // and syncs the log): Info() runs on network threads.
+  std::atomic<bool> recording_{false};
   JointSample record_scratch_;
   StreamCounters counters_;
 };
