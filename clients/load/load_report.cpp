@@ -169,6 +169,11 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
     const std::string cmd = "gnuplot '" + (dir / "plots.gp").string() + "' 2>'" + (dir / "gnuplot.err").string() + "'";
     plotted = std::system(cmd.c_str()) == 0;
   }
+  std::string gnuplot_error;
+  if (have_gnuplot && !plotted) {
+    auto err = ReadFileToString((dir / "gnuplot.err").string());
+    if (err.ok()) gnuplot_error = err->substr(0, err->find('\n', 200));
+  }
 
   const LatencySummary dec = Summarise(r.latency_decoded), srv = Summarise(r.server), setup = Summarise(r.setup);
   std::ostringstream html;
@@ -212,7 +217,7 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
     html << InlineSvg((dir / "hist.svg").string()) << "\n" << InlineSvg((dir / "series.svg").string()) << "\n";
     if (r.options.ramp > 0) html << InlineSvg((dir / "ramp.svg").string()) << "\n";
   } else {
-    html << "<p class=\"bad\">No plots: " << (have_gnuplot ? "gnuplot failed" : "gnuplot is not installed (apt-get install gnuplot-nox)")
+    html << "<p class=\"bad\">No plots: " << (have_gnuplot ? "gnuplot failed: " + Html(gnuplot_error) : "gnuplot is not installed (apt-get install gnuplot-nox)")
          << ".</p>\n";
   }
   if (r.options.ramp > 0) {
@@ -227,7 +232,9 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
   html << "</body></html>\n";
   fs::remove_all(dir, ec);
   HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(path, html.str()));
-  if (!plotted) return Unsupported(have_gnuplot ? "gnuplot failed; the report has tables only" : "gnuplot is not installed; the report has tables only");
+  if (!plotted)
+    return Unsupported(have_gnuplot ? "gnuplot failed (" + gnuplot_error + "); the report has tables only"
+                                    : "gnuplot is not installed (apt-get install gnuplot-nox); the report has tables only");
   return Status::Ok();
 }
 
