@@ -492,7 +492,12 @@ renderer.setAnimationLoop((time, xrFrame) => {
   renderer.render(scene, camera);
   if (toDisplay !== null) {
     // Only once a PONG measured the clock offset (WELCOME's estimate is off by the one-way delay).
-    if (conn.rttUs !== null) hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
+    if (conn.rttUs !== null) {
+      hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
+      // The offset and rtt this figure was computed with (the overlay refreshes them only each second).
+      hc.clockOffsetMs = conn.offsetUs / 1000;
+      hc.rttMs = conn.rttUs / 1000;
+    }
     hc.framesDisplayed++;
     second.frames++;
     toDisplay = null;
