@@ -1,12 +1,18 @@
 // handcast-server: joint-angle streams in, deformed and wrinkled meshes out.
 //
 //   handcast-server [--config FILE] [--port P] [--tcp-port P] [flags]
+//   handcast-server --role compute|edge --nats nats://host:port[,...] [--node-name N] [flags]
+//
+// --role all (the default) runs everything in one process, no NATS. A cluster (issue 6, README
+// "Beyond one machine") runs compute nodes (streams, published on NATS) and edge nodes (viewers,
+// fed from NATS); see server/cluster/.
 //
 // With no config it runs the embedded default: the WebXR right hand replaying the real Leap
 // recording from npm leapjs-plugins (finger-tap) in a loop as stream "hand", and the builtin
 // finger curling as stream "finger", on 127.0.0.1:8080 (TCP 8081). SIGINT/SIGTERM close every
 // client with a close frame and exit 0.
 #include <pthread.h>
+#include <unistd.h>
 #include <signal.h>
 
 #include <cstdio>
@@ -17,6 +23,8 @@
 #include <spdlog/spdlog.h>
 
 #include "app/server_config.h"
+#include "cluster/compute_node.h"
+#include "cluster/edge_hub.h"
 
 #ifndef HANDCAST_DEFAULT_CONFIGS_DIR
 #define HANDCAST_DEFAULT_CONFIGS_DIR "configs"
@@ -43,11 +51,36 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "stream tick threads (0: one per core)")->check(CLI::Range(0, 256));
   app.add_option("--configs-dir", configs_dir, "where the embedded default finds rigs and recordings");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
-  app.add_option("--role", role, "all (this build runs everything in one process)")->check(CLI::IsMember({"all"}));
+  std::string nats, node_name;
+  double node_timeout_s = 2.0;
+  app.add_option("--role", role, "all: one process, no NATS (default); compute: runs the streams and publishes them on NATS; edge: serves viewers from NATS")
+      ->check(CLI::IsMember({"all", "compute", "edge"}));
+  app.add_option("--nats", nats, "NATS servers for --role compute|edge: nats://host:port[,nats://host:port...]");
+  app.add_option("--node-name", node_name, "this node's name in the cluster (A-Z a-z 0-9 _ -; default: role-pid)");
+  app.add_option("--node-timeout", node_timeout_s, "seconds without a compute node's announcement before an edge takes its streams for gone")
+      ->check(CLI::Range(0.2, 60.0));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  }
+  ClusterOptions cluster;
+  if (role != "all") {
+    if (nats.empty()) {
+      std::fprintf(stderr, "handcast-server: --role %s needs --nats nats://host:port[,...]\n", role.c_str());
+      return 2;
+    }
+    auto servers = ParseNatsServers(nats);
+    if (!servers.ok()) {
+      std::fprintf(stderr, "handcast-server: %s\n", servers.status().message().c_str());
+      return 2;
+    }
+    cluster.nats = std::move(servers).value();
+    cluster.node = node_name.empty() ? role + "-" + std::to_string(getpid()) : node_name;
+    cluster.node_timeout = std::chrono::milliseconds(static_cast<int>(node_timeout_s * 1000));
+  } else if (!nats.empty()) {
+    std::fprintf(stderr, "handcast-server: --nats needs --role compute or edge\n");
+    return 2;
   }
   spdlog::set_default_logger(spdlog::stderr_color_mt("handcast"));
   spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
@@ -79,17 +112,61 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
+  const std::string host = config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
+  auto print_urls = [&](const NetServer& server) {
+    std::printf("handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n", host.c_str(),
+                server.http_port(), host.c_str(), server.http_port(), host.c_str(), server.tcp_port());
+    std::fflush(stdout);
+  };
+
+  if (role == "edge") {  // viewers only: no streams, no rigs to prepare
+    EdgeOptions edge_options;
+    edge_options.token = config.hub.token;
+    edge_options.token_for_viewing = config.hub.token_for_viewing;
+    auto edge = EdgeHub::Start(edge_options, cluster);
+    if (!edge.ok()) {
+      std::fprintf(stderr, "handcast-server: %s\n", edge.status().ToString().c_str());
+      return 2;
+    }
+    auto server = NetServer::Start(config.net, (*edge)->Hooks());
+    if (!server.ok()) {
+      std::fprintf(stderr, "handcast-server: %s\n", server.status().ToString().c_str());
+      return 2;
+    }
+    print_urls(**server);
+    int sig = 0;
+    sigwait(&signals, &sig);
+    spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM", (*server)->connection_count());
+    (*server)->Stop();
+    (*edge)->Stop();
+    spdlog::info("stopped");
+    return 0;
+  }
+
   spdlog::info("preparing {} streams", config.streams.size());
   auto streams = CreateStreams(config);
   if (!streams.ok()) {
     std::fprintf(stderr, "handcast-server: %s\n", streams.status().ToString().c_str());
     return 2;
   }
+  // Set before any network thread runs, read by /metrics only.
+  const ComputeNode* compute_for_metrics = nullptr;
+  if (role == "compute") config.hub.extra_metrics = [&compute_for_metrics] { return compute_for_metrics ? compute_for_metrics->MetricsText() : std::string(); };
   Hub hub(config.hub);
   for (auto& s : *streams) {
     spdlog::info("stream {} (id {}): rig {}, {} levels of detail, {} Hz, {}", s->name(), s->id(), s->rig().name,
                  s->settings().lod_levels.size(), s->settings().rate_hz, s->is_live() ? "live" : "replay of " + s->settings().replay_origin);
     hub.AddStream(std::move(s));
+  }
+  std::unique_ptr<ComputeNode> compute;
+  if (role == "compute") {
+    auto started = ComputeNode::Start(hub, cluster);
+    if (!started.ok()) {
+      std::fprintf(stderr, "handcast-server: %s\n", started.status().ToString().c_str());
+      return 2;
+    }
+    compute = std::move(started).value();
+    compute_for_metrics = compute.get();
   }
   auto server = NetServer::Start(config.net, hub.Hooks());
   if (!server.ok()) {
@@ -97,14 +174,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   hub.Start();
-  const std::string host = config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
-  std::printf("handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n", host.c_str(),
-              (*server)->http_port(), host.c_str(), (*server)->http_port(), host.c_str(), (*server)->tcp_port());
-  std::fflush(stdout);
+  print_urls(**server);
 
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM", (*server)->connection_count());
+  if (compute) compute->Stop();  // edges are told the streams are gone (no waiting for a timeout)
   hub.Stop();
   (*server)->Stop();
   spdlog::info("stopped");

@@ -18,18 +18,70 @@ namespace {
 
 using protocol::ErrorCode;
 
-SharedBytes Encode(const protocol::Message& m) {
-  auto bytes = std::make_shared<std::vector<std::uint8_t>>();
-  protocol::EncodeMessage(m, *bytes);
-  return bytes;
-}
+SharedBytes Encode(const protocol::Message& m) { return EncodeShared(m); }
+
+}  // namespace
 
 std::uint64_t RandomSessionId() {
   static thread_local std::mt19937_64 rng(std::random_device{}());
   return rng() | 1;
 }
 
-}  // namespace
+std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token, bool token_for_viewing) {
+  protocol::Error e;
+  e.related_type = static_cast<std::uint8_t>(protocol::MessageType::kHello);
+  e.closing = true;
+  if (hello.protocol_version < protocol::kMinProtocolVersion) {
+    e.code = ErrorCode::kUnsupportedVersion;
+    e.text = "protocol version " + std::to_string(hello.protocol_version) + " is not supported; this server speaks " +
+             std::to_string(protocol::kMinProtocolVersion) + ".." + std::to_string(protocol::kMaxProtocolVersion);
+    return e;
+  }
+  const bool needs_token =
+      !token.empty() && ((hello.roles & (protocol::kRolePublisher | protocol::kRoleController)) || token_for_viewing);
+  if (needs_token && hello.token != token) {
+    e.code = ErrorCode::kNotAuthenticated;
+    e.text = hello.token.empty() ? "this server needs a token" : "wrong token";
+    return e;
+  }
+  return std::nullopt;
+}
+
+SharedBytes EncodeShared(const protocol::Message& m) {
+  auto bytes = std::make_shared<std::vector<std::uint8_t>>();
+  protocol::EncodeMessage(m, *bytes);
+  return bytes;
+}
+
+NetHooks ProtocolFramingHooks() {
+  NetHooks h;
+  h.patch_frame = [](const OutboundItem& item, std::uint64_t send_us, std::span<std::uint8_t> prefix) -> std::size_t {
+    if (prefix.size() < protocol::kFrameHeaderBytes) return 0;
+    // The shared buffer holds the whole FRAME; this viewer's copy of its header gets the
+    // per-viewer fields (dropped_since_last, send_us; PROTOCOL.md, FRAME).
+    protocol::SetFrameViewerFields(prefix.first<protocol::kFrameHeaderBytes>(), item.dropped_before, send_us);
+    return protocol::kFrameHeaderBytes;
+  };
+  h.tcp_message_length = [](std::span<const std::uint8_t> bytes) -> StatusOr<std::size_t> {
+    if (bytes.size() < protocol::kHeaderBytes) {
+      if (!bytes.empty() && bytes[0] != protocol::kMagic) return InvalidArgument("not a handcast message (bad magic byte)");
+      return std::size_t{0};
+    }
+    auto header = protocol::DecodeHeader(bytes.first(protocol::kHeaderBytes), protocol::kMaxControlMessageBytes);
+    if (!header.ok()) return header.status();
+    return bytes.size() >= header->message_bytes() ? header->message_bytes() : std::size_t{0};
+  };
+  h.error_message = [](const Status& s) {
+    protocol::Error e;
+    e.code = s.message().find("too large") != std::string::npos ? ErrorCode::kTooLarge
+             : s.message().find("slow consumer") != std::string::npos ? ErrorCode::kSlowConsumer
+                                                                       : ErrorCode::kMalformed;
+    e.text = s.message();
+    e.closing = true;
+    return EncodeShared(e);
+  };
+  return h;
+}
 
 Hub::Hub(HubOptions options) : options_(std::move(options)) {}
 
@@ -172,35 +224,10 @@ void Hub::Housekeeping() {
 }
 
 NetHooks Hub::Hooks() {
-  NetHooks h;
+  NetHooks h = ProtocolFramingHooks();
   h.on_open = [this](const ConnectionPtr& c) { OnOpen(c); };
   h.on_message = [this](const ConnectionPtr& c, std::span<const std::uint8_t> b) { OnMessage(c, b); };
   h.on_close = [this](const ConnectionPtr& c, std::string_view why) { OnClose(c, why); };
-  h.patch_frame = [](const OutboundItem& item, std::uint64_t send_us, std::span<std::uint8_t> prefix) -> std::size_t {
-    if (prefix.size() < protocol::kFrameHeaderBytes) return 0;
-    // The shared buffer holds the whole FRAME; this viewer's copy of its header gets the
-    // per-viewer fields (dropped_since_last, send_us; PROTOCOL.md, FRAME).
-    protocol::SetFrameViewerFields(prefix.first<protocol::kFrameHeaderBytes>(), item.dropped_before, send_us);
-    return protocol::kFrameHeaderBytes;
-  };
-  h.tcp_message_length = [](std::span<const std::uint8_t> bytes) -> StatusOr<std::size_t> {
-    if (bytes.size() < protocol::kHeaderBytes) {
-      if (!bytes.empty() && bytes[0] != protocol::kMagic) return InvalidArgument("not a handcast message (bad magic byte)");
-      return std::size_t{0};
-    }
-    auto header = protocol::DecodeHeader(bytes.first(protocol::kHeaderBytes), protocol::kMaxControlMessageBytes);
-    if (!header.ok()) return header.status();
-    return bytes.size() >= header->message_bytes() ? header->message_bytes() : std::size_t{0};
-  };
-  h.error_message = [](const Status& s) {
-    protocol::Error e;
-    e.code = s.message().find("too large") != std::string::npos ? ErrorCode::kTooLarge
-             : s.message().find("slow consumer") != std::string::npos ? ErrorCode::kSlowConsumer
-                                                                       : ErrorCode::kMalformed;
-    e.text = s.message();
-    e.closing = true;
-    return Encode(e);
-  };
   h.http = [this](const HttpRequestInfo& r) {
     HttpReply reply;
     const std::string path = r.target.substr(0, r.target.find('?'));
@@ -302,18 +329,9 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
       lock.unlock();
       return SendError(c, ErrorCode::kUnexpectedMessage, "HELLO: already welcomed", type);
     }
-    if (hello->protocol_version < protocol::kMinProtocolVersion) {
+    if (auto e = CheckHello(*hello, options_.token, options_.token_for_viewing)) {
       lock.unlock();
-      return SendError(c, ErrorCode::kUnsupportedVersion,
-                       "protocol version " + std::to_string(hello->protocol_version) + " is not supported; this server speaks " +
-                           std::to_string(protocol::kMinProtocolVersion) + ".." + std::to_string(protocol::kMaxProtocolVersion),
-                       type, 0, true);
-    }
-    const bool needs_token = !options_.token.empty() &&
-                             ((hello->roles & (protocol::kRolePublisher | protocol::kRoleController)) || options_.token_for_viewing);
-    if (needs_token && hello->token != options_.token) {
-      lock.unlock();
-      return SendError(c, ErrorCode::kNotAuthenticated, hello->token.empty() ? "this server needs a token" : "wrong token", type, 0, true);
+      return SendError(c, e->code, std::move(e->text), type, 0, true);
     }
     client.welcomed = true;
     client.roles = hello->roles;
@@ -386,25 +404,7 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
   if (auto* pc = std::get_if<protocol::PlaybackControl>(&m)) {
     const bool allowed = (client.roles & protocol::kRoleController) != 0;
     lock.unlock();
-    Stream* s = Find(pc->stream_id, "");
-    if (!s) return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(pc->stream_id), type);
-    if (!allowed) return SendError(c, ErrorCode::kForbidden, "playback control needs the controller role", type, s->id());
-    if (!s->replay()) return SendError(c, ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is live, not a replay", type, s->id());
-    const double now = NowSeconds();
-    const ReplayState before = s->replay()->State(now);
-    if (pc->action == protocol::PlaybackAction::kSeek && !(pc->value >= 0.0 && pc->value <= before.end_s - before.start_s))
-      return SendError(c, ErrorCode::kInvalidArgument,
-                       "PLAYBACK_CONTROL.value: seek to " + std::to_string(pc->value) + " s, stream '" + s->name() + "' has 0.." +
-                           std::to_string(before.end_s - before.start_s) + " s", type, s->id());
-    if (pc->action == protocol::PlaybackAction::kSeek) {
-      const Status st = s->replay()->Control(3, before.start_s + pc->value, now);
-      if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, st.message(), type, s->id());
-    } else {
-      const Status st = s->replay()->Control(static_cast<int>(pc->action), pc->value, now);
-      if (!st.ok()) return SendError(c, ErrorCode::kInvalidArgument, "PLAYBACK_CONTROL.value: " + st.message(), type, s->id());
-    }
-    if (auto p = s->Playback(now)) SendToSubscribers(s->id(), *p, c);
-    Broadcast(protocol::StreamAdvertise{s->Info()});  // the state (playing, paused, ended) may have changed
+    if (auto e = Control(*pc, allowed, c)) SendError(c, e->code, std::move(e->text), e->related_type, e->stream_id);
     return;
   }
   if (auto* rc = std::get_if<protocol::RecordControl>(&m)) {
@@ -417,6 +417,49 @@ void Hub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes)
   }
   lock.unlock();
   SendError(c, ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client", type);
+}
+
+std::optional<protocol::Error> Hub::Control(const protocol::PlaybackControl& pc, bool allowed, const ConnectionPtr& also,
+                                            protocol::PlaybackState* state) {
+  const auto type = static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl);
+  auto refuse = [&](ErrorCode code, std::string text, std::uint32_t stream_id) {
+    protocol::Error e;
+    e.code = code;
+    e.related_type = type;
+    e.stream_id = stream_id;
+    e.text = std::move(text);
+    return std::optional<protocol::Error>(std::move(e));
+  };
+  Stream* s = Find(pc.stream_id, "");
+  if (!s) return refuse(ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id), 0);
+  if (!allowed) return refuse(ErrorCode::kForbidden, "playback control needs the controller role", s->id());
+  if (!s->replay()) return refuse(ErrorCode::kInvalidArgument, "stream '" + s->name() + "' is live, not a replay", s->id());
+  const double now = NowSeconds();
+  const ReplayState before = s->replay()->State(now);
+  if (pc.action == protocol::PlaybackAction::kSeek && !(pc.value >= 0.0 && pc.value <= before.end_s - before.start_s))
+    return refuse(ErrorCode::kInvalidArgument,
+                  "PLAYBACK_CONTROL.value: seek to " + std::to_string(pc.value) + " s, stream '" + s->name() + "' has 0.." +
+                      std::to_string(before.end_s - before.start_s) + " s",
+                  s->id());
+  if (pc.action == protocol::PlaybackAction::kSeek) {
+    const Status st = s->replay()->Control(3, before.start_s + pc.value, now);
+    if (!st.ok()) return refuse(ErrorCode::kInvalidArgument, st.message(), s->id());
+  } else {
+    const Status st = s->replay()->Control(static_cast<int>(pc.action), pc.value, now);
+    if (!st.ok()) return refuse(ErrorCode::kInvalidArgument, "PLAYBACK_CONTROL.value: " + st.message(), s->id());
+  }
+  if (auto p = s->Playback(now)) {
+    SendToSubscribers(s->id(), *p, also);
+    if (state) *state = *p;
+  }
+  Broadcast(protocol::StreamAdvertise{s->Info()});  // the state (playing, paused, ended) may have changed
+  return std::nullopt;
+}
+
+std::vector<Stream*> Hub::streams() const {
+  std::vector<Stream*> out;
+  for (const auto& s : streams_) out.push_back(s.get());
+  return out;
 }
 
 namespace {
@@ -599,6 +642,7 @@ std::string Hub::MetricsText() const {
   o << "# TYPE handcast_errors_total counter\n";
   for (std::size_t i = 1; i < std::size(errors_by_code_); ++i)
     if (const auto n = errors_by_code_[i].load()) o << "handcast_errors_total{code=\"" << i << "\"} " << n << "\n";
+  if (options_.extra_metrics) o << options_.extra_metrics();
   return o.str();
 }
 

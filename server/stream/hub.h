@@ -6,6 +6,8 @@
 #pragma once
 
 #include <atomic>
+#include <functional>
+#include <optional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -31,7 +33,18 @@ struct HubOptions {
   // A live stream whose publisher left holds its last pose (publisher_gone) this long, then is
   // removed (STREAM_REMOVED) and offered again under a new id, waiting. 0: held until it returns.
   double publisher_timeout_s = 60.0;
+  // More /metrics text (the cluster role's NATS figures), appended to the hub's.
+  std::function<std::string()> extra_metrics;
 };
+
+// The hooks every handcast listener shares (the single server, a compute node, an edge): FRAME
+// per-viewer fields at send time, TCP message framing, ERROR for a connection the network layer
+// closes itself.
+NetHooks ProtocolFramingHooks();
+SharedBytes EncodeShared(const protocol::Message& m);
+// HELLO's version and token checks (PROTOCOL.md section 4); the ERROR to close with when refused.
+std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token, bool token_for_viewing);
+std::uint64_t RandomSessionId();
 
 class Hub {
  public:
@@ -46,6 +59,16 @@ class Hub {
   NetHooks Hooks();
 
   std::size_t stream_count() const;
+  // The streams, fixed after Start() (the hub owns them).
+  std::vector<Stream*> streams() const;
+  protocol::StreamList List() const;
+  // The hub's clock for replays (seconds since it was made).
+  double NowSeconds() const;
+  // PLAYBACK_CONTROL from a client with (`allowed`) or without the controller role, or forwarded
+  // by an edge node. Applies it, sends PLAYBACK_STATE to the stream's subscribers (and `also`)
+  // and re-advertises the stream; the new state in `state` when given. An ERROR when refused.
+  std::optional<protocol::Error> Control(const protocol::PlaybackControl& pc, bool allowed, const ConnectionPtr& also,
+                                         protocol::PlaybackState* state = nullptr);
   std::string StreamsJson() const;
   std::string MetricsText() const;
 
@@ -72,7 +95,6 @@ class Hub {
   void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text, std::uint8_t related = 0,
                  std::uint32_t stream_id = 0, bool closing = false);
   Stream* Find(std::uint32_t id, const std::string& name);
-  protocol::StreamList List() const;
   void Broadcast(const protocol::Message& m);
   void HandlePublish(const ConnectionPtr& c, Client& client, const protocol::PublishSample& p,
                      std::unique_lock<std::mutex>& lock);
@@ -82,7 +104,6 @@ class Hub {
   // PING to every client every 5 s (clock offsets; and a TCP peer that answers stays alive).
   void Housekeeping();
   void SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m, const ConnectionPtr& also = nullptr);
-  double NowSeconds() const;
 
   HubOptions options_;
   std::vector<std::unique_ptr<Stream>> streams_;  // fixed after Start()

@@ -1,0 +1,725 @@
+#include "cluster/edge_hub.h"
+
+#include <algorithm>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "cluster/subjects.h"
+#include "protocol/cpp/codec.h"
+#include "stream/hub.h"
+
+namespace handcast {
+
+using protocol::ErrorCode;
+
+protocol::StreamInfo EdgeHub::RemoteStream::Info() const {
+  protocol::StreamInfo info = nodes.at(owner).info;
+  info.stream_id = id;
+  return info;
+}
+
+StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options, const ClusterOptions& cluster) {
+  if (!cluster::ValidNodeName(cluster.node))
+    return InvalidArgument("--node-name: '" + cluster.node + "' must be 1-64 of A-Z a-z 0-9 _ -");
+  std::unique_ptr<EdgeHub> edge(new EdgeHub(options, cluster));
+  NatsOptions nats;
+  nats.servers = cluster.nats;
+  nats.name = "handcast-edge " + cluster.node;
+  auto bus = NatsBus::Connect(nats);
+  if (!bus.ok()) return bus.status();
+  edge->bus_ = std::move(bus).value();
+  edge->inbox_ = edge->bus_->NewInboxPrefix();
+  EdgeHub* self = edge.get();
+  for (auto [subject, handler] : std::vector<std::pair<std::string, NatsHandler>>{
+           {cluster::kAnnounceSubject, [self](const NatsMessage& m) { self->OnAnnounce(m); }},
+           {cluster::kStateWildcard, [self](const NatsMessage& m) { self->OnState(m); }},
+           {edge->inbox_ + ".>", [self](const NatsMessage& m) { self->OnReply(m); }}}) {
+    auto sub = edge->bus_->Subscribe(subject, std::move(handler));
+    if (!sub.ok()) return sub.status();
+    edge->subscriptions_.push_back(std::move(sub).value());
+  }
+  edge->running_ = true;
+  edge->loop_ = std::thread([self] { self->Loop(); });
+  spdlog::info("edge node {}: serving viewers from NATS ({})", cluster.node, cluster.nats.front());
+  return edge;
+}
+
+EdgeHub::~EdgeHub() { Stop(); }
+
+void EdgeHub::Stop() {
+  if (!running_.exchange(false)) return;
+  if (loop_.joinable()) loop_.join();
+  subscriptions_.clear();
+  Retired retired;
+  {
+    std::lock_guard lock(mu_);
+    for (auto& [name, s] : streams_)
+      for (auto& [lod, feed] : s.feeds) retired.push_back(std::move(feed.subscription));
+    streams_.clear();
+  }
+}
+
+// --- viewers ---------------------------------------------------------------------------------
+
+NetHooks EdgeHub::Hooks() {
+  NetHooks h = ProtocolFramingHooks();
+  h.on_open = [this](const ConnectionPtr& c) { OnOpen(c); };
+  h.on_message = [this](const ConnectionPtr& c, std::span<const std::uint8_t> b) { OnMessage(c, b); };
+  h.on_close = [this](const ConnectionPtr& c, std::string_view) { OnClose(c); };
+  h.http = [this](const HttpRequestInfo& r) {
+    HttpReply reply;
+    const std::string path = r.target.substr(0, r.target.find('?'));
+    if (path == "/healthz")
+      reply = bus_->connected() ? HttpReply{200, "text/plain; charset=utf-8", "ok\n"}
+                                : HttpReply{503, "text/plain; charset=utf-8", "edge: not connected to NATS\n"};
+    else if (path == "/api/streams") reply = {200, "application/json", StreamsJson()};
+    else if (path == "/metrics") reply = {200, "text/plain; version=0.0.4", MetricsText()};
+    return reply;
+  };
+  return h;
+}
+
+void EdgeHub::SendError(const ConnectionPtr& c, ErrorCode code, std::string text, std::uint8_t related, std::uint32_t stream_id,
+                        bool closing) {
+  const auto idx = static_cast<std::size_t>(code);
+  if (idx < std::size(errors_by_code_)) errors_by_code_[idx].fetch_add(1, std::memory_order_relaxed);
+  protocol::Error e;
+  e.code = code;
+  e.related_type = related;
+  e.stream_id = stream_id;
+  e.text = std::move(text);
+  e.closing = closing;
+  c->SendControl(EncodeShared(e));
+  if (closing) c->Close(e.text);
+}
+
+void EdgeHub::OnOpen(const ConnectionPtr& c) {
+  connections_total_.fetch_add(1, std::memory_order_relaxed);
+  std::lock_guard lock(mu_);
+  clients_[c->id()] = Client{};
+  connections_[c->id()] = c;
+}
+
+void EdgeHub::OnClose(const ConnectionPtr& c) {
+  Retired retired;
+  std::lock_guard lock(mu_);
+  auto it = clients_.find(c->id());
+  if (it == clients_.end()) return;
+  for (std::uint32_t id : it->second.subscriptions)
+    if (RemoteStream* s = FindLocked(id, "")) RemoveViewerLocked(*s, c->id(), retired);
+  clients_.erase(it);
+  connections_.erase(c->id());
+  // `retired` is destroyed after the lock (declared first): a subscription's handler may be
+  // waiting for mu_, and destroying it waits for the handler.
+}
+
+EdgeHub::RemoteStream* EdgeHub::FindLocked(std::uint32_t id, const std::string& name) {
+  if (id == 0) {
+    auto it = streams_.find(name);
+    return it == streams_.end() ? nullptr : &it->second;
+  }
+  for (auto& [n, s] : streams_)
+    if (s.id == id) return &s;
+  return nullptr;
+}
+
+void EdgeHub::RemoveViewerLocked(RemoteStream& s, std::uint64_t connection_id, Retired& retired) {
+  for (auto it = s.feeds.begin(); it != s.feeds.end();) {
+    std::erase_if(it->second.viewers, [&](const Viewer& v) { return v.id == connection_id; });
+    if (it->second.viewers.empty()) {
+      retired.push_back(std::move(it->second.subscription));
+      it = s.feeds.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
+void EdgeHub::BroadcastLocked(const SharedBytes& bytes) {
+  for (auto& [id, weak] : connections_)
+    if (auto c = weak.lock(); c && clients_[id].welcomed) c->SendControl(bytes);
+}
+
+void EdgeHub::SendToSubscribersLocked(std::uint32_t stream_id, const SharedBytes& bytes) {
+  for (auto& [id, client] : clients_) {
+    if (std::find(client.subscriptions.begin(), client.subscriptions.end(), stream_id) == client.subscriptions.end()) continue;
+    if (auto it = connections_.find(id); it != connections_.end())
+      if (auto c = it->second.lock()) c->SendControl(bytes);
+  }
+}
+
+void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes) {
+  ErrorCode code = ErrorCode::kNone;
+  auto decoded = protocol::DecodeMessage(bytes, &code);
+  const std::uint8_t type = bytes.size() > 2 ? bytes[2] : 0;
+  if (!decoded.ok()) {
+    SendError(c, code == ErrorCode::kNone ? ErrorCode::kMalformed : code, decoded.status().message(), type, 0,
+              protocol::ErrorClosesConnection(code));
+    return;
+  }
+  protocol::Message& m = *decoded;
+  std::unique_lock lock(mu_);
+  auto it = clients_.find(c->id());
+  if (it == clients_.end()) return;
+  Client& client = it->second;
+  if (auto* hello = std::get_if<protocol::Hello>(&m)) {
+    if (client.welcomed) {
+      lock.unlock();
+      return SendError(c, ErrorCode::kUnexpectedMessage, "HELLO: already welcomed", type);
+    }
+    if (auto e = CheckHello(*hello, options_.token, options_.token_for_viewing)) {
+      lock.unlock();
+      return SendError(c, e->code, std::move(e->text), type, 0, true);
+    }
+    client.welcomed = true;
+    client.roles = hello->roles;
+    protocol::Welcome w;
+    w.protocol_version = std::min(hello->protocol_version, protocol::kMaxProtocolVersion);
+    w.roles = hello->roles;
+    w.session_id = RandomSessionId();
+    // What an edge serves: frames and playback control (publishing goes to a compute node).
+    w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals | protocol::kCapPlaybackControl;
+    w.server_time_us = NowMicros();
+    protocol::StreamList list;
+    for (const auto& [name, s] : streams_) list.streams.push_back(s.Info());
+    lock.unlock();
+    c->SendControl(EncodeShared(w));
+    c->SendControl(EncodeShared(list));
+    return;
+  }
+  if (!client.welcomed) {
+    lock.unlock();
+    return SendError(c, ErrorCode::kNotAuthenticated, "the first message must be HELLO", type, 0, true);
+  }
+  if (auto* ping = std::get_if<protocol::Ping>(&m)) {
+    lock.unlock();
+    const std::uint64_t now = NowMicros();
+    c->SendControl(EncodeShared(protocol::Pong{ping->send_us, now, NowMicros()}));
+    return;
+  }
+  if (std::holds_alternative<protocol::Pong>(m)) return;  // the answer to our PING (keeps TCP viewers alive)
+  if (auto* sub = std::get_if<protocol::Subscribe>(&m)) {
+    lock.unlock();
+    return Subscribe(c, *sub);
+  }
+  if (auto* unsub = std::get_if<protocol::Unsubscribe>(&m)) {
+    Retired retired;
+    std::erase(client.subscriptions, unsub->stream_id);
+    if (RemoteStream* s = FindLocked(unsub->stream_id, "")) RemoveViewerLocked(*s, c->id(), retired);
+    lock.unlock();
+    return;
+  }
+  if (auto* kr = std::get_if<protocol::KeyframeRequest>(&m)) {
+    RemoteStream* s = FindLocked(kr->stream_id, "");
+    if (!s) {
+      lock.unlock();
+      return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(kr->stream_id), type);
+    }
+    std::optional<std::pair<std::string, int>> ask;
+    for (auto& [lod, feed] : s->feeds)
+      for (auto& v : feed.viewers)
+        if (v.id == c->id()) {
+          v.keyframe_sequence = 0;  // the held keyframe again before the next update
+          if (s->Info().delta_format == protocol::DeltaFormat::kFromPrevious) ask.emplace(feed.node, lod);
+        }
+    const std::string name = s->name;
+    lock.unlock();
+    if (ask) RequestKeyframe(ask->first, name, ask->second);
+    return;
+  }
+  if (std::holds_alternative<protocol::StreamList>(m)) {
+    protocol::StreamList list;
+    for (const auto& [name, s] : streams_) list.streams.push_back(s.Info());
+    lock.unlock();
+    c->SendControl(EncodeShared(list));
+    return;
+  }
+  if (auto* pc = std::get_if<protocol::PlaybackControl>(&m)) return ForwardControl(c, client, *pc, lock);
+  lock.unlock();
+  if (std::holds_alternative<protocol::PublishSample>(m) || std::holds_alternative<protocol::RecordControl>(m))
+    return SendError(c, ErrorCode::kUnexpectedMessage,
+                     "this is an edge node (viewers only): publish and record on a compute node of the cluster", type);
+  SendError(c, ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client", type);
+}
+
+void EdgeHub::Subscribe(const ConnectionPtr& c, const protocol::Subscribe& sub) {
+  const auto type = static_cast<std::uint8_t>(protocol::MessageType::kSubscribe);
+  Retired retired;
+  std::unique_lock lock(mu_);
+  auto cit = clients_.find(c->id());
+  if (cit == clients_.end()) return;
+  RemoteStream* s = FindLocked(sub.stream_id, sub.stream_name);
+  if (!s) {
+    lock.unlock();
+    return SendError(c, ErrorCode::kUnknownStream,
+                     "no stream " + (sub.stream_id ? std::to_string(sub.stream_id) : "'" + sub.stream_name + "'"), type);
+  }
+  const protocol::StreamInfo info = s->Info();
+  if (sub.lod >= info.vertex_counts.size()) {
+    const std::uint32_t id = s->id;
+    lock.unlock();
+    return SendError(c, ErrorCode::kInvalidArgument,
+                     "stream '" + info.name + "' has levels of detail 0.." + std::to_string(info.vertex_counts.size() - 1), type, id);
+  }
+  RemoveViewerLocked(*s, c->id(), retired);  // a new level replaces the old one (as on the single server)
+  Feed& feed = s->feeds[sub.lod];
+  Viewer v{c, c->id(), 0};
+  if (feed.keyframe && info.delta_format != protocol::DeltaFormat::kFromPrevious) {
+    c->SendFrame({s->id, true, feed.keyframe});
+    frames_out_.fetch_add(1, std::memory_order_relaxed);
+    v.keyframe_sequence = feed.keyframe_sequence;
+  }
+  feed.viewers.push_back(std::move(v));
+  if (std::find(cit->second.subscriptions.begin(), cit->second.subscriptions.end(), s->id) == cit->second.subscriptions.end())
+    cit->second.subscriptions.push_back(s->id);
+  const bool connect = !feed.subscription || feed.node != s->owner;
+  const bool ask = !connect && info.delta_format == protocol::DeltaFormat::kFromPrevious;
+  const std::string name = s->name, owner = s->owner;
+  std::optional<protocol::PlaybackState> playback = s->playback;
+  lock.unlock();
+  if (playback) c->SendControl(EncodeShared(*playback));
+  if (connect) ConnectFeeds(name);
+  else if (ask) RequestKeyframe(owner, name, sub.lod);
+}
+
+void EdgeHub::ForwardControl(const ConnectionPtr& c, Client& client, const protocol::PlaybackControl& pc, std::unique_lock<std::mutex>& lock) {
+  const auto type = static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl);
+  const bool allowed = (client.roles & protocol::kRoleController) != 0;
+  RemoteStream* s = FindLocked(pc.stream_id, "");
+  if (!s) {
+    lock.unlock();
+    return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id), type);
+  }
+  if (!allowed) {
+    const std::uint32_t id = s->id;
+    lock.unlock();
+    return SendError(c, ErrorCode::kForbidden, "playback control needs the controller role", type, id);
+  }
+  const std::uint64_t n = next_request_++;
+  pending_[n] = {c, s->id, Clock::now() + options_.request_timeout};
+  protocol::PlaybackControl forwarded = pc;
+  forwarded.stream_id = s->nodes.at(s->owner).info.stream_id;
+  const std::string subject = cluster::ControlSubject(s->owner, s->name);
+  const std::uint32_t id = s->id;
+  lock.unlock();
+  std::vector<std::uint8_t> bytes;
+  protocol::EncodeMessage(forwarded, bytes);
+  controls_forwarded_.fetch_add(1, std::memory_order_relaxed);
+  const Status st = bus_->Publish(subject, bytes, {}, inbox_ + ".c." + std::to_string(n));
+  if (!st.ok()) {
+    {
+      std::lock_guard again(mu_);
+      pending_.erase(n);
+    }
+    SendError(c, ErrorCode::kInternal, "forwarding PLAYBACK_CONTROL to the stream's compute node: " + st.message(), type, id);
+  }
+}
+
+// --- NATS ------------------------------------------------------------------------------------
+
+void EdgeHub::AdvertiseLocked(RemoteStream& s) {
+  const SharedBytes bytes = EncodeShared(protocol::StreamAdvertise{s.Info()});
+  if (*bytes == s.advertised) return;
+  s.advertised = *bytes;
+  BroadcastLocked(bytes);
+}
+
+void EdgeHub::DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired, std::vector<std::string>& resubscribe) {
+  s.nodes.erase(node);
+  if (s.owner != node) return;
+  for (auto& [lod, feed] : s.feeds) {
+    retired.push_back(std::move(feed.subscription));
+    feed.node.clear();
+    feed.keyframe.reset();
+    feed.keyframe_sequence = 0;
+    for (auto& v : feed.viewers) v.keyframe_sequence = 0;
+  }
+  s.playback.reset();
+  if (s.nodes.empty()) {
+    s.owner.clear();  // removed by the caller (EraseRemoved)
+    return;
+  }
+  // Taken over: the node that announced the stream most recently.
+  auto next = std::max_element(s.nodes.begin(), s.nodes.end(), [](const auto& a, const auto& b) { return a.second.seen < b.second.seen; });
+  spdlog::warn("edge {}: stream {}: compute node {} gone; taken over by {}", cluster_.node, s.name, node, next->first);
+  s.owner = next->first;
+  takeovers_.fetch_add(1, std::memory_order_relaxed);
+  resubscribe.push_back(s.name);
+  AdvertiseLocked(s);
+}
+
+void EdgeHub::OnAnnounce(const NatsMessage& m) {
+  const std::string node(m.header(cluster::kNodeHeader));
+  const bool closing = m.header(cluster::kClosingHeader) == "1";
+  ErrorCode code = ErrorCode::kNone;
+  auto decoded = protocol::DecodeMessage(m.data(), &code);
+  if (!cluster::ValidNodeName(node) || !decoded.ok() || !std::holds_alternative<protocol::StreamList>(*decoded)) {
+    if (bad_messages_.fetch_add(1) % 100 == 0)
+      spdlog::warn("edge {}: an announcement from '{}' that is not a STREAM_LIST was ignored{}", cluster_.node, node,
+                   decoded.ok() ? "" : ": " + decoded.status().message());
+    return;
+  }
+  const auto& list = std::get<protocol::StreamList>(*decoded);
+  Retired retired;
+  std::vector<std::string> resubscribe;
+  std::lock_guard lock(mu_);
+  const auto now = Clock::now();
+  std::set<std::string> named;
+  if (!closing)
+    for (const auto& info : list.streams) {
+      if (info.name.empty() || info.vertex_counts.empty() || !named.insert(info.name).second) continue;
+      auto [it, created] = streams_.try_emplace(info.name);
+      RemoteStream& s = it->second;
+      if (created) {
+        s.id = next_stream_id_++;
+        s.name = info.name;
+        s.owner = node;
+        spdlog::info("edge {}: stream {} from compute node {} (id {} here)", cluster_.node, s.name, node, s.id);
+      }
+      auto prev = s.nodes.find(node);
+      const bool reassigned = !created && s.owner == node && prev != s.nodes.end() && prev->second.info.stream_id != info.stream_id;
+      s.nodes[node] = {info, now};
+      if (reassigned) {
+        // The compute node removed the stream and offered it anew (its publisher timed out):
+        // the same here, under a new id, subscribers dropped.
+        BroadcastLocked(EncodeShared(protocol::StreamRemoved{s.id}));
+        for (auto& [cid, client] : clients_) std::erase(client.subscriptions, s.id);
+        for (auto& [lod, feed] : s.feeds) retired.push_back(std::move(feed.subscription));
+        s.feeds.clear();
+        s.playback.reset();
+        s.advertised.clear();
+        s.id = next_stream_id_++;
+      }
+      AdvertiseLocked(s);
+    }
+  for (auto& [name, s] : streams_)
+    if (s.nodes.count(node) && !named.count(name)) DropNodeLocked(s, node, retired, resubscribe);
+  for (auto it = streams_.begin(); it != streams_.end();) {
+    if (!it->second.owner.empty()) {
+      ++it;
+      continue;
+    }
+    spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
+    streams_removed_.fetch_add(1, std::memory_order_relaxed);
+    BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
+    for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
+    for (auto& [lod, feed] : it->second.feeds) retired.push_back(std::move(feed.subscription));
+    it = streams_.erase(it);
+  }
+  // Taken-over streams subscribe to their new node from Loop (ConnectFeeds takes mu_ and
+  // subscribes; not from inside a NATS handler).
+  resubscribe_.insert(resubscribe_.end(), resubscribe.begin(), resubscribe.end());
+}
+
+void EdgeHub::ConnectFeeds(const std::string& name) {
+  std::vector<std::pair<int, std::string>> todo;
+  {
+    std::lock_guard lock(mu_);
+    auto it = streams_.find(name);
+    if (it == streams_.end()) return;
+    for (auto& [lod, feed] : it->second.feeds)
+      if (!feed.subscription || feed.node != it->second.owner) todo.emplace_back(lod, it->second.owner);
+  }
+  for (const auto& [lod, node] : todo) {
+    auto sub = bus_->Subscribe(cluster::FrameSubject(node, name, lod),
+                               [this, name, node = node, lod = lod](const NatsMessage& m) { OnFrame(name, node, lod, m.data(), false); });
+    if (!sub.ok()) {
+      spdlog::error("edge {}: {}", cluster_.node, sub.status().ToString());
+      continue;
+    }
+    Retired retired;
+    bool ask = false;
+    {
+      std::lock_guard lock(mu_);
+      auto it = streams_.find(name);
+      Feed* feed = nullptr;
+      if (it != streams_.end() && it->second.owner == node)
+        if (auto f = it->second.feeds.find(lod); f != it->second.feeds.end()) feed = &f->second;
+      if (feed && (!feed->subscription || feed->node != node)) {
+        retired.push_back(std::move(feed->subscription));
+        feed->subscription = std::move(sub).value();
+        feed->node = node;
+        ask = true;
+      } else {
+        retired.push_back(std::move(sub).value());
+      }
+    }
+    if (ask) RequestKeyframe(node, name, lod);
+  }
+  PublishInterest();
+}
+
+void EdgeHub::RequestKeyframe(const std::string& node, const std::string& name, int lod) {
+  const std::string& me = cluster_.node;
+  const std::string reply = inbox_ + ".k." + node + "." + cluster::SubjectToken(name) + "." + std::to_string(lod);
+  (void)bus_->Publish(cluster::KeyframeSubject(node, name, lod),
+                      std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(me.data()), me.size()), {}, reply);
+}
+
+void EdgeHub::PublishInterest() {
+  std::map<std::string, nlohmann::json> by_node;
+  {
+    std::lock_guard lock(mu_);
+    for (const auto& [name, s] : streams_)
+      for (const auto& [lod, feed] : s.feeds)
+        if (!feed.viewers.empty() && !s.owner.empty()) by_node[s.owner].push_back({name, lod});
+  }
+  for (auto& [node, levels] : by_node) {
+    const std::string text = nlohmann::json{{"edge", cluster_.node}, {"levels", levels}}.dump();
+    (void)bus_->Publish(cluster::InterestSubject(node), std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+  }
+}
+
+void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod, std::span<const std::uint8_t> bytes, bool reply) {
+  auto view = protocol::DecodeFrameView(bytes);
+  if (!view.ok() || (reply && !view->header.keyframe) || view->header.lod != lod) {
+    if (bad_messages_.fetch_add(1) % 100 == 0)
+      spdlog::warn("edge {}: a frame of {} level {} that is not one was ignored{}", cluster_.node, name, lod,
+                   view.ok() ? "" : ": " + view.status().message());
+    return;
+  }
+  std::lock_guard lock(mu_);
+  auto it = streams_.find(name);
+  if (it == streams_.end() || it->second.owner != node) return;
+  RemoteStream& s = it->second;
+  auto fit = s.feeds.find(lod);
+  if (fit == s.feeds.end()) return;
+  Feed& feed = fit->second;
+  const bool chained = s.Info().delta_format == protocol::DeltaFormat::kFromPrevious;
+  protocol::FrameHeader header = view->header;
+  if (header.keyframe) {
+    // A reply is the keyframe the node held when asked: older than one the subject brought since,
+    // it is of no use (and for chained updates only a fresh keyframe is).
+    if (reply && (chained || (feed.keyframe && header.sequence <= feed.keyframe_sequence))) return;
+  } else {
+    frames_in_.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (!reply && header.keyframe) frames_in_.fetch_add(1, std::memory_order_relaxed);
+  header.stream_id = s.id;
+  header.dropped_since_last = 0;
+  header.send_us = 0;
+  auto out = std::make_shared<std::vector<std::uint8_t>>();
+  out->reserve(protocol::kFrameHeaderBytes + view->payload.size());
+  protocol::EncodeFrameHeader(header, view->payload.size(), *out);
+  out->insert(out->end(), view->payload.begin(), view->payload.end());
+  const SharedBytes frame = std::move(out);
+  std::erase_if(feed.viewers, [](const Viewer& v) { return v.connection.expired(); });
+  if (header.keyframe) {
+    feed.keyframe = frame;
+    feed.keyframe_sequence = header.sequence;
+    for (auto& v : feed.viewers) {
+      if (v.keyframe_sequence == header.sequence) continue;  // holds it (a keyframe sent again)
+      if (auto c = v.connection.lock()) {
+        c->SendFrame({s.id, true, frame});
+        frames_out_.fetch_add(1, std::memory_order_relaxed);
+        v.keyframe_sequence = header.sequence;
+      }
+    }
+    return;
+  }
+  for (auto& v : feed.viewers) {
+    auto c = v.connection.lock();
+    if (!c) continue;
+    if (v.keyframe_sequence != feed.keyframe_sequence || v.keyframe_sequence == 0) {
+      if (!feed.keyframe || chained) continue;  // waits for the keyframe
+      c->SendFrame({s.id, true, feed.keyframe});
+      frames_out_.fetch_add(1, std::memory_order_relaxed);
+      v.keyframe_sequence = feed.keyframe_sequence;
+    }
+    c->SendFrame({s.id, false, frame});
+    frames_out_.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+void EdgeHub::OnState(const NatsMessage& m) {
+  const auto parts = cluster::ParseStateSubject(m.subject());
+  auto decoded = protocol::DecodeMessage(m.data());
+  if (!parts || !decoded.ok() || !std::holds_alternative<protocol::PlaybackState>(*decoded)) {
+    bad_messages_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  protocol::PlaybackState state = std::get<protocol::PlaybackState>(*decoded);
+  std::lock_guard lock(mu_);
+  auto it = streams_.find(parts->stream);
+  if (it == streams_.end() || it->second.owner != parts->node) return;
+  state.stream_id = it->second.id;
+  it->second.playback = state;
+  SendToSubscribersLocked(state.stream_id, EncodeShared(state));
+}
+
+// <inbox>.k.<node>.<stream>.<lod>: a keyframe; <inbox>.c.<n>: a forwarded PLAYBACK_CONTROL's answer.
+void EdgeHub::OnReply(const NatsMessage& m) {
+  std::string_view rest = m.subject();
+  if (rest.size() <= inbox_.size() + 1) return;
+  rest.remove_prefix(inbox_.size() + 1);
+  if (rest.starts_with("k.")) {
+    if (m.data().empty()) return;  // no keyframe yet: it comes on the frame subject
+    std::vector<std::string_view> parts;
+    rest.remove_prefix(2);
+    for (std::size_t start = 0;;) {
+      const std::size_t dot = rest.find('.', start);
+      parts.push_back(rest.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+      if (dot == std::string_view::npos) break;
+      start = dot + 1;
+    }
+    if (parts.size() != 3) return;
+    const auto name = cluster::NameFromToken(parts[1]);
+    int lod = -1;
+    if (parts[2].size() == 1 && parts[2][0] >= '0' && parts[2][0] <= '9') lod = parts[2][0] - '0';
+    if (!name || lod < 0) return;
+    OnFrame(*name, std::string(parts[0]), lod, m.data(), true);
+    return;
+  }
+  if (!rest.starts_with("c.")) return;
+  std::uint64_t n = 0;
+  for (char ch : rest.substr(2)) {
+    if (ch < '0' || ch > '9') return;
+    n = n * 10 + static_cast<std::uint64_t>(ch - '0');
+  }
+  auto decoded = protocol::DecodeMessage(m.data());
+  ConnectionPtr c;
+  std::uint32_t stream_id = 0;
+  bool subscribed = false;
+  {
+    std::lock_guard lock(mu_);
+    auto it = pending_.find(n);
+    if (it == pending_.end()) return;  // timed out already
+    c = it->second.connection.lock();
+    stream_id = it->second.stream_id;
+    pending_.erase(it);
+    if (c)
+      if (auto cl = clients_.find(c->id()); cl != clients_.end())
+        subscribed = std::find(cl->second.subscriptions.begin(), cl->second.subscriptions.end(), stream_id) != cl->second.subscriptions.end();
+  }
+  if (!c) return;
+  const auto type = static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl);
+  if (!decoded.ok()) return SendError(c, ErrorCode::kInternal, "the compute node's answer: " + decoded.status().message(), type, stream_id);
+  if (auto* e = std::get_if<protocol::Error>(&*decoded)) return SendError(c, e->code, e->text, type, stream_id);
+  if (auto* p = std::get_if<protocol::PlaybackState>(&*decoded)) {
+    p->stream_id = stream_id;
+    if (!subscribed) c->SendControl(EncodeShared(*p));  // subscribers get it from the state subject
+  }
+}
+
+void EdgeHub::Loop() {
+  auto next_interest = Clock::now();
+  auto next_ping = Clock::now() + std::chrono::seconds(5);
+  while (running_) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    const auto now = Clock::now();
+    Retired retired;
+    std::vector<std::string> resubscribe;
+    std::vector<std::pair<ConnectionPtr, std::uint32_t>> timed_out;
+    std::vector<ConnectionPtr> ping;
+    {
+      std::lock_guard lock(mu_);
+      // Compute nodes silent too long (killed, cut off): their streams taken over or removed.
+      for (auto& [name, s] : streams_) {
+        std::vector<std::string> stale;
+        for (const auto& [node, cand] : s.nodes)
+          if (now - cand.seen > cluster_.node_timeout) stale.push_back(node);
+        for (const auto& node : stale) {
+          spdlog::warn("edge {}: compute node {} silent for {} ms", cluster_.node, node, cluster_.node_timeout.count());
+          DropNodeLocked(s, node, retired, resubscribe);
+        }
+      }
+      for (auto it = streams_.begin(); it != streams_.end();) {
+        if (!it->second.owner.empty()) {
+          ++it;
+          continue;
+        }
+        spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
+        streams_removed_.fetch_add(1, std::memory_order_relaxed);
+        BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
+        for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
+        for (auto& [lod, feed] : it->second.feeds) retired.push_back(std::move(feed.subscription));
+        it = streams_.erase(it);
+      }
+      for (auto it = pending_.begin(); it != pending_.end();) {
+        if (now < it->second.deadline) {
+          ++it;
+          continue;
+        }
+        if (auto c = it->second.connection.lock()) timed_out.emplace_back(std::move(c), it->second.stream_id);
+        it = pending_.erase(it);
+      }
+      resubscribe.insert(resubscribe.end(), resubscribe_.begin(), resubscribe_.end());
+      resubscribe_.clear();
+      if (now >= next_ping) {
+        for (auto& [id, client] : clients_)
+          if (client.welcomed)
+            if (auto c = connections_[id].lock()) ping.push_back(std::move(c));
+      }
+    }
+    for (auto& [c, id] : timed_out) {
+      control_timeouts_.fetch_add(1, std::memory_order_relaxed);
+      SendError(c, ErrorCode::kTimeout, "the stream's compute node did not answer PLAYBACK_CONTROL in time",
+                static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl), id);
+    }
+    for (const auto& name : resubscribe) ConnectFeeds(name);
+    if (now >= next_ping) {
+      next_ping = now + std::chrono::seconds(5);
+      const SharedBytes bytes = EncodeShared(protocol::Ping{NowMicros()});
+      for (auto& c : ping) c->SendControl(bytes);
+    }
+    if (now >= next_interest) {
+      next_interest = now + std::chrono::seconds(1);
+      PublishInterest();
+    }
+  }
+}
+
+std::string EdgeHub::StreamsJson() const {
+  nlohmann::json out = nlohmann::json::array();
+  std::lock_guard lock(mu_);
+  for (const auto& [name, s] : streams_) {
+    const auto info = s.Info();
+    std::size_t viewers = 0;
+    for (const auto& [lod, feed] : s.feeds) viewers += feed.viewers.size();
+    out.push_back({{"id", info.stream_id},
+                   {"name", info.name},
+                   {"rig", info.rig},
+                   {"kind", info.kind == protocol::StreamKind::kLive ? "live" : "replay"},
+                   {"publisher_present", info.publisher_present},
+                   {"state", static_cast<int>(info.state)},
+                   {"vertex_counts", info.vertex_counts},
+                   {"subscribers", viewers},
+                   {"compute_node", s.owner}});
+  }
+  return nlohmann::json{{"streams", out}, {"edge", cluster_.node}}.dump(1) + "\n";
+}
+
+std::string EdgeHub::MetricsText() const {
+  std::ostringstream o;
+  {
+    std::lock_guard lock(mu_);
+    o << "# HELP handcast_connections Open connections.\n# TYPE handcast_connections gauge\nhandcast_connections " << clients_.size() << "\n";
+    o << "# TYPE handcast_streams gauge\nhandcast_streams " << streams_.size() << "\n";
+    o << "# TYPE handcast_stream_viewers gauge\n";
+    for (const auto& [name, s] : streams_) {
+      std::size_t viewers = 0;
+      for (const auto& [lod, feed] : s.feeds) viewers += feed.viewers.size();
+      o << "handcast_stream_viewers{stream=\"" << name << "\"} " << viewers << "\n";
+    }
+  }
+  o << "# TYPE handcast_connections_total counter\nhandcast_connections_total " << connections_total_.load() << "\n";
+  o << "# HELP handcast_edge_frames_in_total Frames received from NATS.\n# TYPE handcast_edge_frames_in_total counter\n"
+    << "handcast_edge_frames_in_total " << frames_in_.load() << "\n";
+  o << "# HELP handcast_edge_frames_out_total Frames handed to viewers' queues.\n# TYPE handcast_edge_frames_out_total counter\n"
+    << "handcast_edge_frames_out_total " << frames_out_.load() << "\n";
+  o << "# TYPE handcast_edge_takeovers_total counter\nhandcast_edge_takeovers_total " << takeovers_.load() << "\n";
+  o << "# TYPE handcast_edge_streams_removed_total counter\nhandcast_edge_streams_removed_total " << streams_removed_.load() << "\n";
+  o << "# TYPE handcast_edge_controls_forwarded_total counter\nhandcast_edge_controls_forwarded_total " << controls_forwarded_.load() << "\n";
+  o << "# TYPE handcast_edge_control_timeouts_total counter\nhandcast_edge_control_timeouts_total " << control_timeouts_.load() << "\n";
+  o << "# TYPE handcast_edge_bad_messages_total counter\nhandcast_edge_bad_messages_total " << bad_messages_.load() << "\n";
+  o << "# TYPE handcast_errors_total counter\n";
+  for (std::size_t i = 1; i < std::size(errors_by_code_); ++i)
+    if (const auto n = errors_by_code_[i].load()) o << "handcast_errors_total{code=\"" << i << "\"} " << n << "\n";
+  o << NatsMetricsText(bus_->Stats());
+  return o.str();
+}
+
+}  // namespace handcast

@@ -1,0 +1,103 @@
+#include "cluster/subjects.h"
+
+#include <vector>
+
+namespace handcast::cluster {
+namespace {
+
+bool Plain(unsigned char c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+}
+
+int HexValue(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+std::string Join(std::string_view node, std::string_view stream, std::string_view tail) {
+  std::string s = "handcast.";
+  s += node;
+  s += '.';
+  s += SubjectToken(stream);
+  s += '.';
+  s += tail;
+  return s;
+}
+
+}  // namespace
+
+bool ValidNodeName(std::string_view name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (unsigned char c : name)
+    if (!Plain(c)) return false;
+  return true;
+}
+
+std::string SubjectToken(std::string_view name) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : name) {
+    if (Plain(c)) {
+      out += static_cast<char>(c);
+    } else {
+      out += '%';
+      out += kHex[c >> 4];
+      out += kHex[c & 15];
+    }
+  }
+  if (out.empty()) out.push_back('%');  // the empty name (streams have names; never a missing token)
+  return out;
+}
+
+std::optional<std::string> NameFromToken(std::string_view token) {
+  if (token == "%") return std::string();
+  std::string out;
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const char c = token[i];
+    if (c == '%') {
+      if (i + 2 >= token.size()) return std::nullopt;
+      const int hi = HexValue(token[i + 1]), lo = HexValue(token[i + 2]);
+      if (hi < 0 || lo < 0) return std::nullopt;
+      out += static_cast<char>(hi * 16 + lo);
+      i += 2;
+    } else if (Plain(static_cast<unsigned char>(c))) {
+      out += c;
+    } else {
+      return std::nullopt;
+    }
+  }
+  return out;
+}
+
+std::string FrameSubject(std::string_view node, std::string_view stream, int lod) {
+  return Join(node, stream, std::to_string(lod) + ".frame");
+}
+std::string KeyframeSubject(std::string_view node, std::string_view stream, int lod) {
+  return Join(node, stream, std::to_string(lod) + ".keyframe");
+}
+std::string ControlSubject(std::string_view node, std::string_view stream) { return Join(node, stream, "control"); }
+std::string StateSubject(std::string_view node, std::string_view stream) { return Join(node, stream, "state"); }
+std::string InterestSubject(std::string_view node) {
+  std::string s = "handcast.";
+  s.append(node);
+  s.append(".interest");
+  return s;
+}
+
+std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject) {
+  std::vector<std::string_view> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = subject.find('.', start);
+    parts.push_back(subject.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+    if (dot == std::string_view::npos) break;
+    start = dot + 1;
+  }
+  if (parts.size() != 4 || parts[0] != "handcast" || parts[3] != "state" || !ValidNodeName(parts[1])) return std::nullopt;
+  auto name = NameFromToken(parts[2]);
+  if (!name) return std::nullopt;
+  return StateSubjectParts{std::string(parts[1]), std::move(*name)};
+}
+
+}  // namespace handcast::cluster

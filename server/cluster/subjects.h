@@ -1,0 +1,43 @@
+// The NATS subjects the cluster roles speak on (PROTOCOL.md section 12 documents them):
+//
+//   handcast.announce                              compute → edges: STREAM_LIST of a node (every 0.5 s)
+//   handcast.<node>.interest                       edges → compute: the (stream, lod) pairs an edge feeds
+//   handcast.<node>.<stream>.<lod>.frame           compute → edges: every encoded FRAME, once
+//   handcast.<node>.<stream>.<lod>.keyframe        request → the level's current keyframe (late joiners)
+//   handcast.<node>.<stream>.control               request: PLAYBACK_CONTROL → PLAYBACK_STATE or ERROR
+//   handcast.<node>.<stream>.state                 compute → edges: PLAYBACK_STATE
+//
+// <node> is the compute node's name; <stream> the stream's name as a subject token (bytes other
+// than A-Z a-z 0-9 _ - written %XX, so a name never adds a token or a wildcard).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace handcast::cluster {
+
+inline constexpr char kAnnounceSubject[] = "handcast.announce";
+inline constexpr char kStateWildcard[] = "handcast.*.*.state";
+// NATS headers on the announcements.
+inline constexpr char kNodeHeader[] = "Handcast-Node";
+inline constexpr char kClosingHeader[] = "Handcast-Closing";
+
+// Node names: 1-64 of A-Z a-z 0-9 _ -.
+bool ValidNodeName(std::string_view name);
+std::string SubjectToken(std::string_view name);
+std::optional<std::string> NameFromToken(std::string_view token);
+
+std::string FrameSubject(std::string_view node, std::string_view stream, int lod);
+std::string KeyframeSubject(std::string_view node, std::string_view stream, int lod);
+std::string ControlSubject(std::string_view node, std::string_view stream);
+std::string StateSubject(std::string_view node, std::string_view stream);
+std::string InterestSubject(std::string_view node);
+
+// "handcast.<node>.<stream>.state" → node and stream name; nullopt for anything else.
+struct StateSubjectParts {
+  std::string node, stream;
+};
+std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject);
+
+}  // namespace handcast::cluster
