@@ -1,0 +1,230 @@
+#!/usr/bin/env bash
+# A local handcast cluster on loopback (README, "Cluster"): a 3-node NATS cluster
+# (configs/cluster/nats-{1,2,3}.conf), two compute nodes and three edge nodes.
+#
+#   scripts/cluster.sh            start it, print the viewer and metrics URLs, wait for Ctrl-C
+#   scripts/cluster.sh --check    start it, check every edge lists the streams of both compute
+#                                 nodes and delivers frames of each, print PASS/FAIL, stop
+#                                 (CHECK=1 does the same)
+#
+#   c1   --role compute, the embedded default streams: hand, finger
+#   c2   --role compute, configs/cluster/compute-b.json: hand-b, finger-b
+#   e1-3 --role edge, viewers on http://127.0.0.1:BASE_PORT+0..2/ (TCP on BASE_PORT+3..5)
+# Every handcast node is given all three NATS URLs (each edge its own first), so it fails over
+# to another NATS node when its own goes away.
+#
+# Environment:
+#   BUILD_DIR   the build with server/app/handcast-server (default build/release if it has
+#               one, else build)
+#   LOG_DIR     one log per process (default out/cluster)
+#   BASE_PORT   edges' first HTTP port (default 8090); compute nodes use BASE_PORT+10..13
+#   NATS_PORT   the NATS nodes' first client port (default 4222, as in the configs: routes
+#               NATS_PORT+2000.., monitoring NATS_PORT+4000..; another value overrides the
+#               configs' ports on the nats-server command line)
+#   NODE_TIMEOUT  the edges' --node-timeout in seconds (default: the server's, 2)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+check=${CHECK:-0}
+for a in "$@"; do
+  case $a in
+    --check) check=1 ;;
+    -h | --help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "cluster.sh: unknown argument $a (try --help)" >&2; exit 2 ;;
+  esac
+done
+[[ $check == 0 || $check == 1 ]] || check=1
+
+if [[ -n ${BUILD_DIR:-} ]]; then
+  build=$BUILD_DIR
+elif [[ -x build/release/server/app/handcast-server ]]; then
+  build=build/release
+else
+  build=build
+fi
+server_bin=$build/server/app/handcast-server
+view_bin=$build/clients/cli/handcast-view
+log_dir=${LOG_DIR:-out/cluster}
+base=${BASE_PORT:-8090}
+nats_port=${NATS_PORT:-4222}
+conf=configs/cluster
+
+die() { echo "cluster.sh: $*" >&2; exit 1; }
+nats_bin=$(command -v nats-server || true)
+[[ -n $nats_bin ]] || die "nats-server not found: run scripts/setup.sh (it installs Debian's nats-server)"
+[[ -x $server_bin ]] || die "no handcast-server at $server_bin: run scripts/setup.sh, then build (cmake --preset release && cmake --build --preset release), or set BUILD_DIR to a build that has it"
+[[ $check == 0 || -x $view_bin ]] || die "no handcast-view at $view_bin (needed by --check): build it, or set BUILD_DIR"
+command -v curl >/dev/null || die "curl not found: run scripts/setup.sh"
+command -v python3 >/dev/null || die "python3 not found (used to read /api/streams)"
+for f in "$conf"/nats-{1,2,3}.conf "$conf"/compute-b.json; do [[ -f $f ]] || die "missing $f"; done
+mkdir -p "$log_dir"
+
+port_busy() { (exec 3<>"/dev/tcp/127.0.0.1/$1") 2>/dev/null; }
+nats_client=() nats_route=() nats_http=()
+for i in 0 1 2; do
+  nats_client+=($((nats_port + i))) nats_route+=($((nats_port + 2000 + i))) nats_http+=($((nats_port + 4000 + i)))
+done
+edge_http=($base $((base + 1)) $((base + 2))) edge_tcp=($((base + 3)) $((base + 4)) $((base + 5)))
+compute_http=($((base + 10)) $((base + 12))) compute_tcp=($((base + 11)) $((base + 13)))
+for p in "${nats_client[@]}" "${nats_route[@]}" "${nats_http[@]}" "${edge_http[@]}" "${edge_tcp[@]}" \
+  "${compute_http[@]}" "${compute_tcp[@]}"; do
+  port_busy "$p" && die "port $p on 127.0.0.1 is in use (another cluster.sh? set BASE_PORT / NATS_PORT to move)"
+done
+
+pids=() names=()
+stopping=0
+stop_all() {
+  [[ $stopping == 1 ]] && return
+  stopping=1
+  # The handcast nodes first (edges, then compute nodes, which announce their goodbye on NATS),
+  # NATS last.
+  stop_some() {  # a pattern of names
+    local i alive
+    for ((i = ${#pids[@]} - 1; i >= 0; i--)); do
+      [[ ${names[i]} == $1 ]] && kill -TERM "${pids[i]}" 2>/dev/null
+    done
+    for _ in $(seq 50); do
+      alive=0
+      for i in "${!pids[@]}"; do [[ ${names[i]} == $1 ]] && kill -0 "${pids[i]}" 2>/dev/null && alive=1; done
+      [[ $alive == 0 ]] && return
+      sleep 0.1
+    done
+    for i in "${!pids[@]}"; do
+      if [[ ${names[i]} == $1 ]] && kill -0 "${pids[i]}" 2>/dev/null; then
+        echo "cluster.sh: ${names[i]} (pid ${pids[i]}) did not stop in 5 s, killing it" >&2
+        kill -KILL "${pids[i]}" 2>/dev/null
+      fi
+    done
+  }
+  stop_some '[ce][0-9]*' || true
+  stop_some 'nats-*' || true
+  wait 2>/dev/null || true
+}
+trap stop_all EXIT
+trap 'echo; echo "cluster.sh: stopping"; exit 130' INT
+trap 'echo "cluster.sh: stopping"; exit 143' TERM
+
+start() {  # name, then the command; output to $log_dir/name.log
+  local name=$1
+  shift
+  "$@" >"$log_dir/$name.log" 2>&1 &
+  pids+=($!) names+=("$name")
+}
+
+wait_for() {  # what, seconds, pid, command...: retries the command every 0.1 s
+  local what=$1 secs=$2 pid=$3
+  shift 3
+  local n=$((secs * 10))
+  for _ in $(seq "$n"); do
+    "$@" >/dev/null 2>&1 && return 0
+    kill -0 "$pid" 2>/dev/null || die "$what exited; its log: $log_dir/$what.log: $(tail -3 "$log_dir/$what.log" 2>/dev/null | tr '\n' ' ')"
+    sleep 0.1
+  done
+  die "$what not ready after ${secs} s; its log: $log_dir/$what.log"
+}
+
+# NATS: the configs as they are, or with their ports moved by NATS_PORT.
+urls=()
+for i in 0 1 2; do urls+=("nats://127.0.0.1:${nats_client[i]}"); done
+for i in 0 1 2; do
+  args=(-c "$conf/nats-$((i + 1)).conf")
+  if [[ $nats_port != 4222 ]]; then
+    routes=()
+    for j in 0 1 2; do [[ $j != "$i" ]] && routes+=("nats-route://127.0.0.1:${nats_route[j]}"); done
+    args+=(-a 127.0.0.1 -p "${nats_client[i]}" -m "${nats_http[i]}" --cluster "nats://127.0.0.1:${nats_route[i]}"
+      --routes "$(IFS=,; echo "${routes[*]}")")
+  fi
+  start "nats-$((i + 1))" "$nats_bin" "${args[@]}"
+done
+for i in 0 1 2; do
+  wait_for "nats-$((i + 1))" 10 "${pids[i]}" curl -fsS "http://127.0.0.1:${nats_http[i]}/healthz"
+done
+# The routes: each node sees the other two.
+for i in 0 1 2; do
+  wait_for "nats-$((i + 1))" 10 "${pids[i]}" sh -c \
+    "curl -fsS http://127.0.0.1:${nats_http[i]}/routez | python3 -c 'import json,sys; sys.exit(json.load(sys.stdin)[\"num_routes\"] < 2)'"
+done
+
+all_urls=$(IFS=,; echo "${urls[*]}")
+timeout_args=()
+[[ -n ${NODE_TIMEOUT:-} ]] && timeout_args=(--node-timeout "$NODE_TIMEOUT")
+start c1 "$server_bin" --role compute --nats "$all_urls" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
+start c2 "$server_bin" --role compute --nats "$all_urls" --node-name c2 --config "$conf/compute-b.json" \
+  --port "${compute_http[1]}" --tcp-port "${compute_tcp[1]}"
+for i in 0 1 2; do
+  # Each edge lists its own NATS node first.
+  mine=("${urls[i]}")
+  for j in 0 1 2; do [[ $j != "$i" ]] && mine+=("${urls[j]}"); done
+  start "e$((i + 1))" "$server_bin" --role edge --nats "$(IFS=,; echo "${mine[*]}")" --node-name "e$((i + 1))" \
+    --port "${edge_http[i]}" --tcp-port "${edge_tcp[i]}" "${timeout_args[@]}"
+done
+ready() { grep -q "viewer at" "$log_dir/$1.log" && curl -fsS "http://127.0.0.1:$2/healthz"; }
+wait_for c1 60 "${pids[3]}" ready c1 "${compute_http[0]}"
+wait_for c2 60 "${pids[4]}" ready c2 "${compute_http[1]}"
+for i in 0 1 2; do wait_for "e$((i + 1))" 20 "${pids[5 + i]}" ready "e$((i + 1))" "${edge_http[i]}"; done
+
+# Every edge lists the streams of both compute nodes.
+lists_both() {
+  curl -fsS "http://127.0.0.1:$1/api/streams" | python3 -c '
+import json, sys
+nodes = {s.get("compute_node") for s in json.load(sys.stdin)["streams"]}
+sys.exit(0 if {"c1", "c2"} <= nodes else 1)'
+}
+for i in 0 1 2; do wait_for "e$((i + 1))" 15 "${pids[5 + i]}" lists_both "${edge_http[i]}"; done
+
+streams_of() {
+  curl -fsS "http://127.0.0.1:$1/api/streams" | python3 -c '
+import json, sys
+print(", ".join("%s (%s)" % (s["name"], s["compute_node"]) for s in sorted(json.load(sys.stdin)["streams"], key=lambda s: s["name"])))'
+}
+
+if [[ $check == 1 ]]; then
+  fail=0
+  for i in 0 1 2; do
+    e=e$((i + 1))
+    if lists_both "${edge_http[i]}"; then
+      echo "cluster.sh: $e lists $(streams_of "${edge_http[i]}")"
+    else
+      echo "cluster.sh: FAIL: $e does not list streams of both c1 and c2: $(streams_of "${edge_http[i]}")"
+      fail=1
+    fi
+    # One stream of each compute node, over WebSocket and over TCP.
+    for probe in "hand ws://127.0.0.1:${edge_http[i]}" "hand-b tcp://127.0.0.1:${edge_tcp[i]}"; do
+      read -r stream url <<<"$probe"
+      j=$log_dir/check-$e-$stream.json
+      rm -f "$j"
+      if "$view_bin" --url "$url" --stream "$stream" --lod 1 --seconds 1 --json "$j" >"$log_dir/check-$e-$stream.txt" 2>&1 &&
+        python3 -c 'import json,sys; sys.exit(json.load(open(sys.argv[1]))["frames"] < 10)' "$j"; then
+        echo "cluster.sh: $e $stream via $url: $(tail -1 "$log_dir/check-$e-$stream.txt")"
+      else
+        echo "cluster.sh: FAIL: $e $stream via $url: $(tail -1 "$log_dir/check-$e-$stream.txt")"
+        fail=1
+      fi
+    done
+  done
+  if [[ $fail == 0 ]]; then echo "cluster.sh: PASS"; else echo "cluster.sh: FAIL (logs in $log_dir)"; fi
+  exit $fail
+fi
+
+echo
+echo "handcast cluster up (logs in $log_dir):"
+for i in 0 1 2; do
+  echo "  viewer  e$((i + 1)): http://127.0.0.1:${edge_http[i]}/   (ws://127.0.0.1:${edge_http[i]}/ws, tcp://127.0.0.1:${edge_tcp[i]}; streams: $(streams_of "${edge_http[i]}"))"
+done
+for i in 0 1 2; do echo "  metrics e$((i + 1)): http://127.0.0.1:${edge_http[i]}/metrics"; done
+echo "  metrics c1: http://127.0.0.1:${compute_http[0]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[0]}/)"
+echo "  metrics c2: http://127.0.0.1:${compute_http[1]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[1]}/)"
+for i in 0 1 2; do echo "  NATS nats-$((i + 1)): ${urls[i]}   (monitoring http://127.0.0.1:${nats_http[i]}/varz)"; done
+echo "Ctrl-C stops everything."
+# Waits for Ctrl-C or SIGTERM; a node that dies on its own is reported, the rest keep running.
+reported=()
+while true; do
+  for i in "${!pids[@]}"; do
+    if [[ -z ${reported[i]:-} ]] && ! kill -0 "${pids[i]}" 2>/dev/null; then
+      echo "cluster.sh: ${names[i]} exited; its log: $log_dir/${names[i]}.log" >&2
+      reported[i]=1
+    fi
+  done
+  sleep 1 &
+  wait $! || true
+done
