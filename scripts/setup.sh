@@ -17,6 +17,7 @@ packages=(
   nlohmann-json3-dev libeigen3-dev libtinygltf-dev libembree-dev libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
+  libnats-dev nats-server curl
 )
 if [[ "${1:-}" == "--tests" ]]; then
   packages+=(clang libclang-rt-14-dev blender python3-numpy chromium)

@@ -607,15 +607,27 @@ void EdgeHub::OnReply(const NatsMessage& m) {
 void EdgeHub::Loop() {
   auto next_interest = Clock::now();
   auto next_ping = Clock::now() + std::chrono::seconds(5);
+  auto last = Clock::now();
+  bool was_connected = bus_->connected();
   while (running_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     const auto now = Clock::now();
+    // Silence only counts while this edge could have heard the nodes: not while it is cut off
+    // from NATS, and not across a pause of its own (stopped, starved of CPU) — else a stalled
+    // edge would take every compute node for dead when it wakes up.
+    const bool connected = bus_->connected();
+    const bool deaf = !connected || !was_connected || now - last > std::chrono::milliseconds(500);
+    was_connected = connected;
+    last = now;
     Retired retired;
     std::vector<std::string> resubscribe;
     std::vector<std::pair<ConnectionPtr, std::uint32_t>> timed_out;
     std::vector<ConnectionPtr> ping;
     {
       std::lock_guard lock(mu_);
+      if (deaf)
+        for (auto& [name, s] : streams_)
+          for (auto& [node, cand] : s.nodes) cand.seen = now;
       // Compute nodes silent too long (killed, cut off): their streams taken over or removed.
       for (auto& [name, s] : streams_) {
         std::vector<std::string> stale;

@@ -51,6 +51,9 @@ std::string NatsMetricsText(const NatsStats& n) {
   std::ostringstream o;
   o << "# HELP handcast_nats_connected 1 while this node is connected to a NATS server.\n# TYPE handcast_nats_connected gauge\n"
     << "handcast_nats_connected " << (n.connected ? 1 : 0) << "\n";
+  if (!n.server.empty())
+    o << "# HELP handcast_nats_server The NATS server this node is connected to.\n# TYPE handcast_nats_server gauge\n"
+      << "handcast_nats_server{url=\"" << n.server << "\"} 1\n";
   o << "# TYPE handcast_nats_messages_in_total counter\nhandcast_nats_messages_in_total " << n.messages_in << "\n";
   o << "# TYPE handcast_nats_messages_out_total counter\nhandcast_nats_messages_out_total " << n.messages_out << "\n";
   o << "# TYPE handcast_nats_bytes_in_total counter\nhandcast_nats_bytes_in_total " << n.bytes_in << "\n";

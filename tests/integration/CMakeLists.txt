@@ -1,5 +1,10 @@
 # Integration tests: the real server binary on ephemeral loopback ports, the real clients.
-add_executable(test_integration server_test.cpp load_test.cpp)
+# The cluster tests start Debian's nats-server (scripts/setup.sh installs it); absent, they skip.
+find_program(HANDCAST_NATS_SERVER nats-server)
+if(NOT HANDCAST_NATS_SERVER)
+  set(HANDCAST_NATS_SERVER nats-server)
+endif()
+add_executable(test_integration server_test.cpp load_test.cpp cluster_test.cpp)
 target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings
                       handcast_client_transport handcast_codec)
 target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
@@ -8,6 +13,7 @@ target_compile_definitions(test_integration PRIVATE
   HANDCAST_LOAD_BIN="$<TARGET_FILE:handcast-load>"
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
   HANDCAST_VIEW_BIN="$<TARGET_FILE:handcast-view>"
-  HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>")
+  HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>"
+  HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_integration handcast-server handcast-view handcast-send handcast-load)
 gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)

@@ -22,11 +22,13 @@ namespace handcast::testing {
 
 class ServerProcess {
  public:
-  explicit ServerProcess(const std::string& args) {
+  // `ephemeral_ports`: the server picks free ports (else `args` names them).
+  explicit ServerProcess(const std::string& args, bool ephemeral_ports = true) {
     out_path_ = TempPath("server-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".out");
     pid_ = fork();
     if (pid_ == 0) {
-      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " + args + " > " + out_path_ + " 2>&1";
+      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + (ephemeral_ports ? " --port 0 --tcp-port 0 " : " ") + args + " > " +
+                              out_path_ + " 2>&1";
       execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
       _exit(127);
     }
@@ -61,6 +63,13 @@ class ServerProcess {
   pid_t pid() const { return pid_; }
   std::string ws() const { return "ws://127.0.0.1:" + http_port; }
   std::string tcp() const { return "tcp://127.0.0.1:" + tcp_port; }
+  // SIGKILL (a crash, a lost machine), reaped.
+  void Kill() {
+    if (pid_ <= 0) return;
+    kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
   // SIGTERM; returns the exit status (or -1).
   int Terminate(std::chrono::seconds within = std::chrono::seconds(10)) {
     if (pid_ <= 0) return -1;
