@@ -10,7 +10,7 @@
 #   c1   --role compute, the embedded default streams: hand, finger
 #   c2   --role compute, configs/cluster/compute-b.json: hand-b, finger-b
 #   e1-3 --role edge, viewers on http://127.0.0.1:BASE_PORT+0..2/ (TCP on BASE_PORT+3..5)
-# Every handcast node is given all three NATS URLs (each edge its own first), so it fails over
+# Every handcast node is given all three NATS URLs (the NATS client picks one at random), so it fails over
 # to another NATS node when its own goes away.
 #
 # Environment:
@@ -152,7 +152,7 @@ start c1 "$server_bin" --role compute --nats "$all_urls" --node-name c1 --port "
 start c2 "$server_bin" --role compute --nats "$all_urls" --node-name c2 --config "$conf/compute-b.json" \
   --port "${compute_http[1]}" --tcp-port "${compute_tcp[1]}"
 for i in 0 1 2; do
-  # Each edge lists its own NATS node first.
+  # Each edge lists its own NATS node first (the NATS client shuffles the list all the same).
   mine=("${urls[i]}")
   for j in 0 1 2; do [[ $j != "$i" ]] && mine+=("${urls[j]}"); done
   start "e$((i + 1))" "$server_bin" --role edge --nats "$(IFS=,; echo "${mine[*]}")" --node-name "e$((i + 1))" \
