@@ -1,6 +1,5 @@
 #include "cluster/compute_node.h"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include <sstream>
@@ -141,20 +140,15 @@ void ComputeNode::Announce(bool closing) {
 // {"edge": "e1", "levels": [["hand", 1], ...]}: the levels an edge feeds, every second.
 void ComputeNode::OnInterest(const NatsMessage& m) {
   interest_messages_.fetch_add(1, std::memory_order_relaxed);
-  const auto data = m.data();
-  nlohmann::json j = nlohmann::json::parse(data.begin(), data.end(), nullptr, false);
-  if (j.is_discarded() || !j.is_object() || !j.contains("edge") || !j["edge"].is_string() || !j.contains("levels") ||
-      !j["levels"].is_array() || j["levels"].size() > 4096) {
+  const auto interest = cluster::ParseInterest(m.data());
+  if (!interest) {
     if (bad_messages_.fetch_add(1) % 100 == 0) spdlog::warn("compute node {}: malformed interest message ignored", options_.node);
     return;
   }
-  const std::string edge = j["edge"].get<std::string>().substr(0, 128);
   const auto now = std::chrono::steady_clock::now();
   std::lock_guard lock(mu_);
-  for (const auto& item : j["levels"]) {
-    if (!item.is_array() || item.size() != 2 || !item[0].is_string() || !item[1].is_number_integer()) continue;
-    if (Level* level = FindLevel(item[0].get<std::string>(), item[1].get<int>())) Want(*level, edge, now);
-  }
+  for (const auto& [name, lod] : interest->levels)
+    if (Level* level = FindLevel(name, lod)) Want(*level, interest->edge, now);
 }
 
 void ComputeNode::Want(Level& level, const std::string& edge, std::chrono::steady_clock::time_point now) {

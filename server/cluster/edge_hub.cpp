@@ -460,15 +460,16 @@ void EdgeHub::RequestKeyframe(const std::string& node, const std::string& name, 
 }
 
 void EdgeHub::PublishInterest() {
-  std::map<std::string, nlohmann::json> by_node;
+  std::map<std::string, cluster::Interest> by_node;
   {
     std::lock_guard lock(mu_);
     for (const auto& [name, s] : streams_)
       for (const auto& [lod, feed] : s.feeds)
-        if (!feed.viewers.empty() && !s.owner.empty()) by_node[s.owner].push_back({name, lod});
+        if (!feed.viewers.empty() && !s.owner.empty()) by_node[s.owner].levels.emplace_back(name, lod);
   }
-  for (auto& [node, levels] : by_node) {
-    const std::string text = nlohmann::json{{"edge", cluster_.node}, {"levels", levels}}.dump();
+  for (auto& [node, interest] : by_node) {
+    interest.edge = cluster_.node;
+    const std::string text = cluster::EncodeInterest(interest);
     (void)bus_->Publish(cluster::InterestSubject(node), std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
 }

@@ -2,6 +2,8 @@
 
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 namespace handcast::cluster {
 namespace {
 
@@ -98,6 +100,31 @@ std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject) {
   auto name = NameFromToken(parts[2]);
   if (!name) return std::nullopt;
   return StateSubjectParts{std::string(parts[1]), std::move(*name)};
+}
+
+std::string EncodeInterest(const Interest& interest) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (const auto& [name, lod] : interest.levels) levels.push_back({name, lod});
+  return nlohmann::json{{"edge", interest.edge}, {"levels", levels}}.dump();
+}
+
+std::optional<Interest> ParseInterest(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() > 1 << 20) return std::nullopt;
+  const nlohmann::json j = nlohmann::json::parse(bytes.begin(), bytes.end(), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return std::nullopt;
+  const auto edge = j.find("edge");
+  const auto levels = j.find("levels");
+  if (edge == j.end() || !edge->is_string() || levels == j.end() || !levels->is_array() || levels->size() > kMaxInterestLevels)
+    return std::nullopt;
+  Interest out;
+  out.edge = edge->get<std::string>().substr(0, 128);
+  for (const auto& item : *levels) {
+    if (!item.is_array() || item.size() != 2 || !item[0].is_string() || !item[1].is_number_integer()) continue;
+    const auto lod = item[1].get<std::int64_t>();
+    if (lod < 0 || lod > 255) continue;
+    out.levels.emplace_back(item[0].get<std::string>().substr(0, 128), static_cast<int>(lod));
+  }
+  return out;
 }
 
 }  // namespace handcast::cluster

@@ -11,9 +11,13 @@
 // than A-Z a-z 0-9 _ - written %XX, so a name never adds a token or a wildcard).
 #pragma once
 
+#include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace handcast::cluster {
 
@@ -39,5 +43,16 @@ struct StateSubjectParts {
   std::string node, stream;
 };
 std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject);
+
+// handcast.<node>.interest: {"edge": "e1", "levels": [["hand", 1], ...]} — the levels an edge
+// feeds, every second. At most kMaxInterestLevels; names as on the wire (<= 128 bytes).
+inline constexpr std::size_t kMaxInterestLevels = 4096;
+struct Interest {
+  std::string edge;
+  std::vector<std::pair<std::string, int>> levels;
+};
+std::string EncodeInterest(const Interest& interest);
+// nullopt for anything that is not such a message (entries of the wrong shape are skipped).
+std::optional<Interest> ParseInterest(std::span<const std::uint8_t> bytes);
 
 }  // namespace handcast::cluster
