@@ -38,3 +38,8 @@ if(FLANN_INCLUDE_DIR AND LZ4_LIBRARY)
 endif()
 
 find_package(draco QUIET)
+
+# NATS C client (Debian libnats-dev) for the cluster roles. Its cnats-config.cmake names a
+# static library the package does not ship (find_package(cnats) fails); pkg-config works.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(NATS REQUIRED IMPORTED_TARGET libnats)

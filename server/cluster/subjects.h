@@ -1,4 +1,4 @@
-// The NATS subjects the cluster roles speak on (PROTOCOL.md section 12 documents them):
+// The NATS subjects the cluster roles speak on (PROTOCOL.md section 13 documents them):
 //
 //   handcast.announce                              compute → edges: STREAM_LIST of a node (every 0.5 s)
 //   handcast.<node>.interest                       edges → compute: the (stream, lod) pairs an edge feeds

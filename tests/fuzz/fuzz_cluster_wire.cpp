@@ -25,6 +25,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto again = ParseStateSubject(StateSubject(parts->node, parts->stream));
     if (!again || again->node != parts->node || again->stream != parts->stream) std::abort();
   }
-  (void)ParseNatsServers(text);
+  (void)handcast::ParseNatsServers(text);
   return 0;
 }

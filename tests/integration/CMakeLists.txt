@@ -4,7 +4,7 @@ find_program(HANDCAST_NATS_SERVER nats-server)
 if(NOT HANDCAST_NATS_SERVER)
   set(HANDCAST_NATS_SERVER nats-server)
 endif()
-add_executable(test_integration server_test.cpp load_test.cpp cluster_test.cpp)
+add_executable(test_integration server_test.cpp load_test.cpp)
 target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings
                       handcast_client_transport handcast_codec)
 target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
@@ -17,3 +17,15 @@ target_compile_definitions(test_integration PRIVATE
   HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_integration handcast-server handcast-view handcast-send handcast-load)
 gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
+
+# The cluster's fault tests: several nats-server and handcast-server processes each, and frame
+# counts over seconds, so they run alone (RUN_SERIAL), not beside the other integration tests.
+add_executable(test_cluster_integration cluster_test.cpp)
+target_link_libraries(test_cluster_integration PRIVATE GTest::gtest_main Threads::Threads handcast_warnings
+                      handcast_client_transport handcast_codec)
+target_include_directories(test_cluster_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(test_cluster_integration PRIVATE
+  HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
+  HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
+add_dependencies(test_cluster_integration handcast-server)
+gtest_discover_tests(test_cluster_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120 RUN_SERIAL TRUE)
