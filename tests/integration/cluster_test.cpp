@@ -392,3 +392,40 @@ TEST_F(Cluster, AStalledEdgeDoesNotStallTheOthers) {
 
 }  // namespace
 }  // namespace handcast
+
+namespace handcast {
+namespace {
+
+TEST_F(Cluster, BadClusterFlagsAreRefusedWithTheReason) {
+  for (const auto& [args, says] : std::vector<std::pair<std::string, std::string>>{
+           {"--role edge", "--role edge needs --nats"},
+           {"--role compute --nats http://x:1", "is not a nats:// URL"},
+           {"--role edge --nats nats://h:99999", "bad port"},
+           {"--nats nats://127.0.0.1:4222", "--nats needs --role compute or edge"},
+           {"--role edge --nats nats://127.0.0.1:4222 --node-name a.b", "--node-name"},
+           {"--role middle", "role"}}) {
+    const auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " + args);
+    EXPECT_NE(r.exit_code, 0) << args;
+    EXPECT_NE(r.output.find(says), std::string::npos) << args << "\n" << r.output;
+  }
+}
+
+TEST_F(Cluster, NodesStartBeforeNatsAndConnectWhenItComes) {
+  const int port = FreePort();
+  const std::string url = "nats://127.0.0.1:" + std::to_string(port);
+  ServerProcess edge(Node("edge", "e1", url));
+  ASSERT_TRUE(edge.up()) << edge.output;
+  EXPECT_NE(Http(edge.http_port, "/healthz").find("not connected to NATS"), std::string::npos) << "unhealthy while cut off";
+  ServerProcess compute(Node("compute", "c1", url));
+  ASSERT_TRUE(compute.up()) << compute.output;
+  NatsProcess nats(port);
+  ASSERT_TRUE(nats.up());
+  auto v = Viewer(edge);
+  ASSERT_TRUE(v && WaitForStream(*v, "hand", std::chrono::seconds(20))) << edge.Output();
+  v->Subscribe(v->StreamId("hand"), 0);
+  EXPECT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 5; }, std::chrono::seconds(10)));
+  EXPECT_EQ(Http(edge.http_port, "/healthz"), "ok\n");
+}
+
+}  // namespace
+}  // namespace handcast
