@@ -351,6 +351,22 @@ void EdgeHub::DropNodeLocked(RemoteStream& s, const std::string& node, Retired& 
   AdvertiseLocked(s);
 }
 
+// Streams whose last compute node went (DropNodeLocked left no owner): STREAM_REMOVED to everyone.
+void EdgeHub::EraseRemovedLocked(Retired& retired) {
+  for (auto it = streams_.begin(); it != streams_.end();) {
+    if (!it->second.owner.empty()) {
+      ++it;
+      continue;
+    }
+    spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
+    streams_removed_.fetch_add(1, std::memory_order_relaxed);
+    BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
+    for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
+    for (auto& [lod, feed] : it->second.feeds) retired.push_back(std::move(feed.subscription));
+    it = streams_.erase(it);
+  }
+}
+
 void EdgeHub::OnAnnounce(const NatsMessage& m) {
   const std::string node(m.header(cluster::kNodeHeader));
   const bool closing = m.header(cluster::kClosingHeader) == "1";
@@ -397,18 +413,7 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
     }
   for (auto& [name, s] : streams_)
     if (s.nodes.count(node) && !named.count(name)) DropNodeLocked(s, node, retired, resubscribe);
-  for (auto it = streams_.begin(); it != streams_.end();) {
-    if (!it->second.owner.empty()) {
-      ++it;
-      continue;
-    }
-    spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
-    streams_removed_.fetch_add(1, std::memory_order_relaxed);
-    BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
-    for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
-    for (auto& [lod, feed] : it->second.feeds) retired.push_back(std::move(feed.subscription));
-    it = streams_.erase(it);
-  }
+  EraseRemovedLocked(retired);
   // Taken-over streams subscribe to their new node from Loop (ConnectFeeds takes mu_ and
   // subscribes; not from inside a NATS handler).
   resubscribe_.insert(resubscribe_.end(), resubscribe.begin(), resubscribe.end());
@@ -639,18 +644,7 @@ void EdgeHub::Loop() {
           DropNodeLocked(s, node, retired, resubscribe);
         }
       }
-      for (auto it = streams_.begin(); it != streams_.end();) {
-        if (!it->second.owner.empty()) {
-          ++it;
-          continue;
-        }
-        spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
-        streams_removed_.fetch_add(1, std::memory_order_relaxed);
-        BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
-        for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
-        for (auto& [lod, feed] : it->second.feeds) retired.push_back(std::move(feed.subscription));
-        it = streams_.erase(it);
-      }
+      EraseRemovedLocked(retired);
       for (auto it = pending_.begin(); it != pending_.end();) {
         if (now < it->second.deadline) {
           ++it;

@@ -106,6 +106,7 @@ class EdgeHub {
   void SendToSubscribersLocked(std::uint32_t stream_id, const SharedBytes& bytes);
   void AdvertiseLocked(RemoteStream& s);
   void DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired, std::vector<std::string>& resubscribe);
+  void EraseRemovedLocked(Retired& retired);
   void RemoveViewerLocked(RemoteStream& s, std::uint64_t connection_id, Retired& retired);
   // Outside mu_: subscribes the feeds of stream `name` that have no subscription to their node.
   void ConnectFeeds(const std::string& name);
