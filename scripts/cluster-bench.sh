@@ -469,7 +469,7 @@ if any(caps.values()):
                     f"compute {c.get('compute', float('nan')):.0f}, nats {c.get('nats-0', float('nan')):.0f}, edges " +
                     "/".join(f"{c.get(f'edge-{i}', float('nan')):.0f}" for i in range(3)))
             held = r["p99"] < 20 and r["fmin"] >= 57
-            L.append(f"| {'all-in-one' if topo == 'aio' else '1 compute + 3 edges'} | {r['n']} ({r['got']}) | {r['p99']:.1f} | "
+            L.append(f"| {'all-in-one' if topo == 'aio' else '1 compute + 3 edges'} | {r['n']} ({r['got']:.0f}) | {r['p99']:.1f} ({', '.join('%.1f' % p['p99'] for p in r['per_rep'])}) | "
                      f"{r['fmin']:.1f} / {r['fmed']:.1f} | {r['dropped']:.0f} | {'yes' if held else 'no'} | {side} | {r['tester']:.0f} | "
                      f"{c.get('machine', float('nan')):.0f} |")
     L.append("")
