@@ -77,7 +77,8 @@ StatusOr<std::unique_ptr<ComputeNode>> ComputeNode::Start(Hub& hub, const Cluste
   node->subscriptions_.push_back(std::move(interest).value());
   node->running_ = true;
   node->loop_ = std::thread([self] { self->Loop(); });
-  spdlog::info("compute node {}: {} streams on NATS ({})", options.node, hub.stream_count(), options.nats.front());
+  spdlog::info("compute node {}: {} streams on NATS ({} server{} given)", options.node, hub.stream_count(), options.nats.size(),
+               options.nats.size() == 1 ? "" : "s");
   return node;
 }
 

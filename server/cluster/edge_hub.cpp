@@ -43,7 +43,8 @@ StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options, co
   }
   edge->running_ = true;
   edge->loop_ = std::thread([self] { self->Loop(); });
-  spdlog::info("edge node {}: serving viewers from NATS ({})", cluster.node, cluster.nats.front());
+  spdlog::info("edge node {}: serving viewers from NATS ({} server{} given)", cluster.node, cluster.nats.size(),
+               cluster.nats.size() == 1 ? "" : "s");
   return edge;
 }
 

@@ -143,6 +143,9 @@ StatusOr<std::unique_ptr<NatsBus>> NatsBus::Connect(const NatsOptions& options) 
   if (s == NATS_OK) s = natsOptions_SetReconnectBufSize(o, 32 << 20);
   if (s == NATS_OK) s = natsOptions_SetMaxPendingMsgs(o, options.pending_messages);
   if (s == NATS_OK) s = natsOptions_SetNoEcho(o, false);
+  // Write each publish at once instead of leaving it for the client's flusher thread: a frame
+  // is a whole message every 16 ms, and the edge hop's latency is the point (README).
+  if (s == NATS_OK) s = natsOptions_SetSendAsap(o, true);
   if (s == NATS_OK) s = natsOptions_SetDisconnectedCB(o, &NatsCallbacks::Disconnected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetReconnectedCB(o, &NatsCallbacks::Connected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetErrorHandler(o, &NatsCallbacks::Error, bus.get());
@@ -161,6 +164,7 @@ StatusOr<std::unique_ptr<NatsBus>> NatsBus::Connect(const NatsOptions& options) 
 }
 
 NatsBus::~NatsBus() {
+  closing_.store(true);  // the disconnect that follows is ours, not a fault
   if (connection_) {
     natsConnection_Close(connection_);
     natsConnection_Destroy(connection_);
@@ -175,7 +179,7 @@ void NatsBus::SetConnected(bool up) {
     char url[256] = {};
     natsConnection_GetConnectedUrl(connection_, url, sizeof url);
     spdlog::info("nats: connected to {}", url);
-  } else if (!up) {
+  } else if (!up && !closing_.load()) {
     spdlog::warn("nats: disconnected; reconnecting");
   }
   std::function<void(bool)> cb;

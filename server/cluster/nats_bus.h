@@ -126,7 +126,7 @@ class NatsBus {
 
   __natsOptions* options_ = nullptr;
   __natsConnection* connection_ = nullptr;
-  std::atomic<bool> connected_{false};
+  std::atomic<bool> connected_{false}, closing_{false};
   std::atomic<std::uint64_t> disconnects_{0}, slow_consumer_events_{0}, publish_errors_{0}, dropped_gone_{0};
   mutable std::mutex mu_;
   std::vector<Subscription*> live_;  // for the dropped count
