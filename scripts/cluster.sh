@@ -14,8 +14,8 @@
 # to another NATS node when its own goes away.
 #
 # Environment:
-#   BUILD_DIR   the build with server/app/handcast-server (default build/release if it has
-#               one, else build)
+#   BUILD_DIR   a build with server/app/handcast-server to use as it is (default: the release
+#               build, built or brought up to date first, as scripts/demo.sh does)
 #   LOG_DIR     one log per process (default out/cluster)
 #   BASE_PORT   edges' first HTTP port (default 8090); compute nodes use BASE_PORT+10..13
 #   NATS_PORT   the NATS nodes' first client port (default 4222, as in the configs: routes
@@ -37,10 +37,11 @@ done
 
 if [[ -n ${BUILD_DIR:-} ]]; then
   build=$BUILD_DIR
-elif [[ -x build/release/server/app/handcast-server ]]; then
-  build=build/release
 else
-  build=build
+  # As scripts/demo.sh: the release build, brought up to date (a no-op when it is).
+  cmake --preset release >/dev/null
+  cmake --build --preset release -j "$(nproc)" --target handcast-server handcast-view >/dev/null
+  build=build/release
 fi
 server_bin=$build/server/app/handcast-server
 view_bin=$build/clients/cli/handcast-view

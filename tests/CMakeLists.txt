@@ -82,6 +82,15 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE AND TARGET handcast-server)
   set_tests_properties(web_viewer PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
 endif()
 
+# The documented local cluster (scripts/cluster.sh --check): 3 NATS nodes, 2 compute nodes, 3
+# edges on loopback; every edge must list both compute nodes' streams and deliver frames of each.
+# Ports moved below the ephemeral range, away from the defaults a developer may be using.
+if(HANDCAST_BUILD_TESTS AND TARGET handcast-server AND TARGET handcast-view)
+  add_test(NAME cluster_script_check COMMAND ${HANDCAST_SOURCE_DIR}/scripts/cluster.sh --check)
+  set_tests_properties(cluster_script_check PROPERTIES LABELS integration TIMEOUT 180 RUN_SERIAL TRUE
+    ENVIRONMENT "BUILD_DIR=${CMAKE_BINARY_DIR};BASE_PORT=24090;NATS_PORT=24222;LOG_DIR=${CMAKE_BINARY_DIR}/test-artifacts/cluster")
+endif()
+
 # Test binaries that check "allocates nothing" link the counting operator new.
 foreach(t test_subdiv test_deform)
   if(TARGET ${t})
