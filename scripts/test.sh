@@ -29,9 +29,11 @@ ctest --preset asan -j "$jobs" -L unit | tee build/asan/ctest-summary.txt
 
 step "ThreadSanitizer build (network and integration tests)"
 cmake --preset tsan >/dev/null
-cmake --build --preset tsan -j "$jobs" --target test_net test_integration handcast-server handcast-view handcast-send
+cmake --build --preset tsan -j "$jobs" --target test_net test_integration test_cluster_integration handcast-server handcast-view handcast-send
 step "ThreadSanitizer tests"
-ctest --preset tsan -j "$jobs" -R 'NetServerTest|OutboundQueue|^Server\.' | tee build/tsan/ctest-summary.txt
+# The cluster tests too (compute and edge nodes under TSan), but the stalled-edge one: it counts
+# level-2 frames a second, which a TSan-built compute node cannot make at 60 Hz.
+ctest --preset tsan -j "$jobs" -R 'NetServerTest|OutboundQueue|^Server\.|^Cluster\.' -E 'AStalledEdge' | tee build/tsan/ctest-summary.txt
 
 if command -v clang++ >/dev/null 2>&1; then
   step "fuzzers (${fuzz_seconds}s each)"
