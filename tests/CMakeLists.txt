@@ -80,6 +80,10 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE AND TARGET handcast-server)
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/viewer.test.mjs
             --server $<TARGET_FILE:handcast-server> --artifacts ${CMAKE_BINARY_DIR}/test-artifacts/web)
   set_tests_properties(web_viewer PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
+  # The same page served by an edge node fed over NATS by a compute node (tests/web/edge.test.mjs).
+  add_test(NAME web_viewer_edge
+    COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/edge.test.mjs --server $<TARGET_FILE:handcast-server>)
+  set_tests_properties(web_viewer_edge PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
 endif()
 
 # The documented local cluster (scripts/cluster.sh --check): 3 NATS nodes, 2 compute nodes, 3
