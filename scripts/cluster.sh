@@ -156,8 +156,11 @@ for i in 0 1 2; do
   # Each edge lists its own NATS node first (the NATS client shuffles the list all the same).
   mine=("${urls[i]}")
   for j in 0 1 2; do [[ $j != "$i" ]] && mine+=("${urls[j]}"); done
+  # A page served by one edge may open its WebSocket on another (a viewer given every edge).
+  origins=()
+  for j in 0 1 2; do [[ $j != "$i" ]] && origins+=(--allow-origin "http://127.0.0.1:${edge_http[j]}"); done
   start "e$((i + 1))" "$server_bin" --role edge --nats "$(IFS=,; echo "${mine[*]}")" --node-name "e$((i + 1))" \
-    --port "${edge_http[i]}" --tcp-port "${edge_tcp[i]}" "${timeout_args[@]}"
+    --port "${edge_http[i]}" --tcp-port "${edge_tcp[i]}" "${origins[@]}" "${timeout_args[@]}"
 done
 ready() { grep -q "viewer at" "$log_dir/$1.log" && curl -fsS "http://127.0.0.1:$2/healthz"; }
 wait_for c1 60 "${pids[3]}" ready c1 "${compute_http[0]}"
@@ -212,6 +215,8 @@ echo "handcast cluster up (logs in $log_dir):"
 for i in 0 1 2; do
   echo "  viewer  e$((i + 1)): http://127.0.0.1:${edge_http[i]}/   (ws://127.0.0.1:${edge_http[i]}/ws, tcp://127.0.0.1:${edge_tcp[i]}; streams: $(streams_of "${edge_http[i]}"))"
 done
+ws_all="ws://127.0.0.1:${edge_http[0]}/ws,ws://127.0.0.1:${edge_http[1]}/ws,ws://127.0.0.1:${edge_http[2]}/ws"
+echo "  viewer given all three edges (moves to the next when its edge goes): http://127.0.0.1:${edge_http[0]}/?ws=$ws_all"
 for i in 0 1 2; do echo "  metrics e$((i + 1)): http://127.0.0.1:${edge_http[i]}/metrics"; done
 echo "  metrics c1: http://127.0.0.1:${compute_http[0]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[0]}/)"
 echo "  metrics c2: http://127.0.0.1:${compute_http[1]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[1]}/)"

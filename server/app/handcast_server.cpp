@@ -52,6 +52,10 @@ int main(int argc, char** argv) {
   app.add_option("--configs-dir", configs_dir, "where the embedded default finds rigs and recordings");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   std::string nats, node_name;
+  std::vector<std::string> allow_origins;
+  app.add_option("--allow-origin", allow_origins,
+                 "a browser page origin allowed to open the WebSocket besides this server's own, e.g. http://127.0.0.1:8091 "
+                 "(repeatable; the other edges of a cluster, for viewers given several addresses)");
   double node_timeout_s = 2.0;
   app.add_option("--role", role, "all: one process, no NATS (default); compute: runs the streams and publishes them on NATS; edge: serves viewers from NATS")
       ->check(CLI::IsMember({"all", "compute", "edge"}));
@@ -96,6 +100,7 @@ int main(int argc, char** argv) {
   if (port >= 0) config.net.http_port = static_cast<std::uint16_t>(port);
   if (tcp_port >= 0) config.net.tcp_port = static_cast<std::uint16_t>(tcp_port);
   if (!bind.empty()) config.net.bind_address = bind;
+  config.net.allowed_origins.insert(config.net.allowed_origins.end(), allow_origins.begin(), allow_origins.end());
   if (const char* env = std::getenv("HANDCAST_TOKEN"); env && token.empty()) token = env;
   if (!token.empty()) config.hub.token = token;
   if (!static_root.empty()) config.net.static_root = static_root;

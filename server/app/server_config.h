@@ -5,7 +5,7 @@
 //   {"format": "handcast-server", "version": 1,
 //    "listen": {"address": "127.0.0.1", "port": 8080, "tcp_port": 8081},
 //    "security": {"token": "", "token_env": "HANDCAST_TOKEN", "token_for_viewing": false,
-//                 "allowed_origins": [], "max_connections_per_address": 256},
+//                 "allowed_origins": [] (browser origins allowed besides the server's own), "max_connections_per_address": 256},
 //    "static_root": "../clients/web/dist", "cache_dir": "",
 //    "clamp_to_limits": true (out-of-range sample angles clamped and counted; false: refused),
 //    "recordings_dir": "" (RECORD_CONTROL writes live recordings here; empty: off),

@@ -528,8 +528,9 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     const auto origin = req[http::field::origin];
     if (origin.empty()) return true;  // not a browser: the token decides
     const std::string o(origin);
+    // This server's own pages, and the origins it was told of (e.g. the other edges of a cluster).
     const auto& allowed = impl_->options.allowed_origins;
-    if (!allowed.empty()) return std::find(allowed.begin(), allowed.end(), o) == allowed.end() ? false : true;
+    if (std::find(allowed.begin(), allowed.end(), o) != allowed.end()) return true;
     const std::string port = std::to_string(impl_->options.http_port);
     return o == "http://localhost:" + port || o == "http://127.0.0.1:" + port || o == "http://[::1]:" + port;
   }

@@ -1,7 +1,8 @@
 // The browser viewer against an edge node (issue 6: "a viewer cannot tell an edge from the
 // single server"): a real nats-server, a compute node and an edge node, and Debian's chromium
 // opening the page the edge serves. The page must decode the hand, show the edge's vertex count,
-// measure latency and control the replay through the edge (pause, then play).
+// measure latency and control the replay through the edge (pause, then play); given both edges'
+// addresses (?ws=a,b), it must move to the second edge when the first is killed.
 //
 //   node tests/web/edge.test.mjs --server build/server/app/handcast-server
 //
@@ -64,10 +65,14 @@ async function healthy(url, ms = 30000) {
 let browser;
 try {
   const natsPort = await freePort(), edgePort = await freePort(), edgeTcp = await freePort();
+  const edge2Port = await freePort(), edge2Tcp = await freePort();
   const nats = `nats://127.0.0.1:${natsPort}`;
   start(natsBin, ['-a', '127.0.0.1', '-p', String(natsPort)]);
   start(serverBin, ['--role', 'compute', '--nats', nats, '--node-name', 'web-c1', '--port', '0', '--tcp-port', '0']);
-  start(serverBin, ['--role', 'edge', '--nats', nats, '--node-name', 'web-e1', '--port', String(edgePort), '--tcp-port', String(edgeTcp)]);
+  const edge1 = start(serverBin, ['--role', 'edge', '--nats', nats, '--node-name', 'web-e1', '--port', String(edgePort), '--tcp-port', String(edgeTcp)]);
+  // The page comes from the first edge; the second lets that origin open its WebSocket.
+  start(serverBin, ['--role', 'edge', '--nats', nats, '--node-name', 'web-e2', '--port', String(edge2Port), '--tcp-port', String(edge2Tcp),
+    '--allow-origin', `http://127.0.0.1:${edgePort}`]);
   const base = `http://127.0.0.1:${edgePort}`;
   if (!check(await healthy(`${base}/healthz`), 'the edge is up and connected to NATS')) throw new Error('edge not healthy');
   let hand;
@@ -84,7 +89,9 @@ try {
   const page = await browser.newPage({ viewport: { width: 800, height: 500 } });
   const pageErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
-  await page.goto(`${base}/?stream=hand&lod=1`);
+  const wsList = `ws://127.0.0.1:${edgePort}/ws,ws://127.0.0.1:${edge2Port}/ws`;
+  check(await healthy(`http://127.0.0.1:${edge2Port}/healthz`), 'a second edge is up');
+  await page.goto(`${base}/?stream=hand&lod=1&ws=${encodeURIComponent(wsList)}`);
   const waitFor = async (predicate, ms = 30000) => {
     try { await page.waitForFunction(predicate, null, { timeout: ms, polling: 100 }); return true; } catch { return false; }
   };
@@ -98,6 +105,13 @@ try {
   check(await waitFor(() => window.handcast.playback && !window.handcast.playback.playing, 10000), 'pause goes to the compute node and back');
   await page.evaluate(() => window.handcast.control('play'));
   check(await waitFor(() => window.handcast.playback && window.handcast.playback.playing, 10000), 'and play');
+  // Kill the edge the page is on: it moves to the other address it was given and decodes again.
+  const before = await page.evaluate(() => window.handcast.framesDecoded);
+  const killed = Date.now();
+  edge1.kill('SIGKILL');
+  const resumed = await waitFor(`window.handcast.framesDecoded > ${before} + 5 && window.handcast.serverUrl.endsWith(':${edge2Port}/ws')`, 15000);
+  check(resumed, 'the page moves to the second edge when the first is killed, and decodes again',
+    `${Date.now() - killed} ms from the kill to 5 frames decoded, from ${await page.evaluate(() => window.handcast.serverUrl)}`);
   check(pageErrors.length === 0, 'no uncaught page errors', pageErrors.join('; '));
 } catch (e) {
   check(false, 'edge viewer test', e.message);

@@ -1,6 +1,8 @@
 // The viewer's session with handcast-server over WebSocket (PROTOCOL.md sections 1, 6, 8): HELLO,
 // the clock offset from PING/PONG, and reconnecting by itself after the connection drops (a
-// server restart): the owner resubscribes when the new session's STREAM_LIST arrives.
+// server restart): the owner resubscribes when the new session's STREAM_LIST arrives. Given
+// several addresses (edge nodes of a cluster: `?ws=ws://a/ws,ws://b/ws`), a dropped connection
+// moves on to the next one at once, and backs off only after trying them all.
 //
 // Messages are decoded with the protocol's JavaScript codec; handlers get the codec's message
 // objects. Nothing here knows about frames or geometry.
@@ -21,7 +23,9 @@ export class Connection {
    * 'refused' (not_authenticated: waits for a new token instead of retrying).
    */
   constructor({ url, token = '', clientName = 'handcast-web 0.1', handlers }) {
-    this.url = url;
+    this.urls = (Array.isArray(url) ? url : String(url).split(',')).map((u) => u.trim()).filter(Boolean);
+    this.urlIndex = 0;
+    this.url = this.urls[0];
     this.token = token;
     this.clientName = clientName;
     this.handlers = handlers;
@@ -104,8 +108,17 @@ export class Connection {
   }
 
   scheduleReconnect(why) {
-    const wait = this.retryMs;
-    this.retryMs = Math.min(RECONNECT_MAX_MS, this.retryMs * 2);
+    let wait = this.retryMs;
+    if (this.urls.length > 1) {
+      // The next address; the wait grows only once every address has been tried.
+      this.urlIndex = (this.urlIndex + 1) % this.urls.length;
+      this.url = this.urls[this.urlIndex];
+      if (this.urlIndex !== 0) wait = RECONNECT_MIN_MS / 5;
+      else this.retryMs = Math.min(RECONNECT_MAX_MS, this.retryMs * 2);
+      why = `${why}; next: ${this.url}`;
+    } else {
+      this.retryMs = Math.min(RECONNECT_MAX_MS, this.retryMs * 2);
+    }
     this.setState('closed', `${why}; reconnecting in ${(wait / 1000).toFixed(1)} s`);
     this.retryTimer = setTimeout(() => { this.reconnects++; this.connect(); }, wait);
   }

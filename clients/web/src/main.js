@@ -27,6 +27,7 @@ const MAX_ERRORS_KEPT = 100;
 const hc = {
   connection: 'idle',       // idle, connecting, open, closed, refused
   connectionDetail: '',
+  serverUrl: '',            // the WebSocket address in use (one of ?ws=a,b,... when given several)
   reconnects: 0,
   sessions: 0,              // WELCOMEs received
   roles: 0,                 // granted in WELCOME
@@ -421,6 +422,7 @@ const conn = new Connection({
       hc.connection = state;
       hc.connectionDetail = detail;
       hc.reconnects = conn.reconnects;
+      hc.serverUrl = conn.url;
       if (state !== 'open') { sub = null; hc.subscribed = null; }
       renderStreams();
     },

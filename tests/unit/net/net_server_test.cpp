@@ -144,6 +144,30 @@ TEST_F(NetServerTest, WebSocketNeedsTheVersionedSubprotocolAndAnAllowedOrigin) {
   EXPECT_EQ(rec_.open.size(), 0u);
 }
 
+TEST_F(NetServerTest, ListedOriginsAreAllowedBesideTheServersOwn) {
+  NetOptions o;
+  o.allowed_origins = {"http://127.0.0.1:1234"};
+  StartServer(o);
+  auto handshake = [&](const std::string& origin) {
+    websocket::stream<tcp::socket> ws(ioc_);
+    ws.next_layer().connect({asio::ip::make_address("127.0.0.1"), server_->http_port()});
+    ws.set_option(websocket::stream_base::decorator([origin](websocket::request_type& req) {
+      req.set(http::field::sec_websocket_protocol, "handcast.v1");
+      req.set(http::field::origin, origin);
+    }));
+    try {
+      ws.handshake("127.0.0.1", "/ws");
+      return true;
+    } catch (const beast::system_error&) {
+      return false;
+    }
+  };
+  EXPECT_TRUE(handshake("http://127.0.0.1:1234"));
+  EXPECT_TRUE(handshake("http://127.0.0.1:" + std::to_string(server_->http_port())));
+  EXPECT_FALSE(handshake("http://127.0.0.1:1235"));
+  EXPECT_FALSE(handshake("http://evil.example"));
+}
+
 TEST_F(NetServerTest, HttpRoutesStaticFilesAndNoTraversal) {
   const auto root = std::filesystem::temp_directory_path() / "handcast-static";
   std::filesystem::create_directories(root / "js");
