@@ -19,7 +19,7 @@
 # Environment: BUILD_DIR (default build/release if it has the server, else build); REPS (3);
 # QUICK=1 (1 rep, shorter runs, fewer steps: about 3 minutes instead of about 12); BENCH_PORT
 # (first port, default 23000, below the kernel's ephemeral range; uses BENCH_PORT..+199);
-# STEPS ("150 300 600 900"); SECTIONS ("latency capacity recovery"); SUMMARY_ONLY=1 (write
+# STEPS ("150 300 600 900"); LAT_SECONDS (the latency runs' length, default 10); SECTIONS ("latency capacity recovery"); SUMMARY_ONLY=1 (write
 # the summary again from OUT_DIR's files).
 # Timings on a shared machine are noisy: each figure is a median over REPS where it says so.
 set -euo pipefail
@@ -38,6 +38,7 @@ view_bin=$build/clients/cli/handcast-view
 quick=${QUICK:-0}
 [[ $quick == 1 ]] && reps=${REPS:-1} || reps=${REPS:-3}
 [[ $quick == 1 ]] && secs=4 || secs=10
+secs=${LAT_SECONDS:-$secs}  # the edge-hop latency runs (longer runs: a steadier p99)
 [[ $quick == 1 ]] && steps=${STEPS:-150 450} || steps=${STEPS:-150 300 600 900}
 [[ $quick == 1 ]] && step_secs=5 || step_secs=8
 [[ $quick == 1 ]] && cap_reps=${CAP_REPS:-1} || cap_reps=${CAP_REPS:-2}
