@@ -44,15 +44,19 @@ class ComputeNode::Relay final : public Connection {
   SharedBytes keyframe_;
 };
 
-StatusOr<std::unique_ptr<ComputeNode>> ComputeNode::Start(Hub& hub, const ClusterOptions& options) {
+StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options, const std::string& role) {
   if (!cluster::ValidNodeName(options.node))
     return InvalidArgument("--node-name: '" + options.node + "' must be 1-64 of A-Z a-z 0-9 _ -");
-  std::unique_ptr<ComputeNode> node(new ComputeNode(hub, options));
   NatsOptions nats;
   nats.servers = options.nats;
-  nats.name = "handcast-compute " + options.node;
-  auto bus = NatsBus::Connect(nats);
+  nats.name = "handcast-" + role + " " + options.node;
+  return NatsBus::Connect(nats);
+}
+
+StatusOr<std::unique_ptr<ComputeNode>> ComputeNode::Start(Hub& hub, const ClusterOptions& options) {
+  auto bus = ConnectClusterNode(options, "compute");
   if (!bus.ok()) return bus.status();
+  std::unique_ptr<ComputeNode> node(new ComputeNode(hub, options));
   node->bus_ = std::move(bus).value();
   ComputeNode* self = node.get();
   for (Stream* s : hub.streams())

@@ -37,6 +37,10 @@ struct ClusterOptions {
   std::chrono::milliseconds node_timeout{2000};
 };
 
+// A cluster node's NATS connection ("handcast-<role> <node>" in the NATS server's list), after
+// checking the node name. Both roles start with it.
+StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options, const std::string& role);
+
 class ComputeNode {
  public:
   // `hub` outlives the node; its streams are fixed (Hub::Start may come before or after).

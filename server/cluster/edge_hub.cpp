@@ -22,14 +22,9 @@ protocol::StreamInfo EdgeHub::RemoteStream::Info() const {
 }
 
 StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options, const ClusterOptions& cluster) {
-  if (!cluster::ValidNodeName(cluster.node))
-    return InvalidArgument("--node-name: '" + cluster.node + "' must be 1-64 of A-Z a-z 0-9 _ -");
-  std::unique_ptr<EdgeHub> edge(new EdgeHub(options, cluster));
-  NatsOptions nats;
-  nats.servers = cluster.nats;
-  nats.name = "handcast-edge " + cluster.node;
-  auto bus = NatsBus::Connect(nats);
+  auto bus = ConnectClusterNode(cluster, "edge");
   if (!bus.ok()) return bus.status();
+  std::unique_ptr<EdgeHub> edge(new EdgeHub(options, cluster));
   edge->bus_ = std::move(bus).value();
   edge->inbox_ = edge->bus_->NewInboxPrefix();
   EdgeHub* self = edge.get();
@@ -421,15 +416,15 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
 }
 
 void EdgeHub::ConnectFeeds(const std::string& name) {
-  std::vector<std::pair<int, std::string>> todo;
+  std::vector<std::pair<int, std::string>> unconnected;  // (lod, node): feeds without a subscription to their node
   {
     std::lock_guard lock(mu_);
     auto it = streams_.find(name);
     if (it == streams_.end()) return;
     for (auto& [lod, feed] : it->second.feeds)
-      if (!feed.subscription || feed.node != it->second.owner) todo.emplace_back(lod, it->second.owner);
+      if (!feed.subscription || feed.node != it->second.owner) unconnected.emplace_back(lod, it->second.owner);
   }
-  for (const auto& [lod, node] : todo) {
+  for (const auto& [lod, node] : unconnected) {
     auto sub = bus_->Subscribe(cluster::FrameSubject(node, name, lod),
                                [this, name, node = node, lod = lod](const NatsMessage& m) { OnFrame(name, node, lod, m.data(), false); });
     if (!sub.ok()) {
@@ -488,57 +483,72 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
                    view.ok() ? "" : ": " + view.status().message());
     return;
   }
-  std::lock_guard lock(mu_);
-  auto it = streams_.find(name);
-  if (it == streams_.end() || it->second.owner != node) return;
-  RemoteStream& s = it->second;
-  auto fit = s.feeds.find(lod);
-  if (fit == s.feeds.end()) return;
-  Feed& feed = fit->second;
-  const bool chained = s.Info().delta_format == protocol::DeltaFormat::kFromPrevious;
+  // The edge's copy of the message (NATS frees its own after the handler), made before taking
+  // the lock; only the header is written again under it, with the edge's stream id.
   protocol::FrameHeader header = view->header;
-  if (header.keyframe) {
+  header.dropped_since_last = 0;
+  header.send_us = 0;
+  auto out = std::make_shared<std::vector<std::uint8_t>>(bytes.begin(), bytes.end());
+  // What to hand to which viewer, decided under the lock and sent after it (as Stream::Tick does).
+  struct Send {
+    ConnectionPtr connection;
+    SharedBytes keyframe;  // first, when set
+    bool frame = false;    // then this message
+  };
+  thread_local std::vector<Send> sends;  // one per NATS delivery thread, capacity kept
+  sends.clear();
+  std::uint32_t stream_id = 0;
+  SharedBytes frame;
+  {
+    std::lock_guard lock(mu_);
+    auto it = streams_.find(name);
+    if (it == streams_.end() || it->second.owner != node) return;
+    RemoteStream& s = it->second;
+    auto fit = s.feeds.find(lod);
+    if (fit == s.feeds.end()) return;
+    Feed& feed = fit->second;
+    const bool chained = s.nodes.at(s.owner).info.delta_format == protocol::DeltaFormat::kFromPrevious;
     // A reply is the keyframe the node held when asked: older than one the subject brought since,
     // it is of no use (and for chained updates only a fresh keyframe is).
     if (reply && (chained || (feed.keyframe && header.sequence <= feed.keyframe_sequence))) return;
-  } else {
-    frames_in_.fetch_add(1, std::memory_order_relaxed);
-  }
-  if (!reply && header.keyframe) frames_in_.fetch_add(1, std::memory_order_relaxed);
-  header.stream_id = s.id;
-  header.dropped_since_last = 0;
-  header.send_us = 0;
-  auto out = std::make_shared<std::vector<std::uint8_t>>();
-  out->reserve(protocol::kFrameHeaderBytes + view->payload.size());
-  protocol::EncodeFrameHeader(header, view->payload.size(), *out);
-  out->insert(out->end(), view->payload.begin(), view->payload.end());
-  const SharedBytes frame = std::move(out);
-  std::erase_if(feed.viewers, [](const Viewer& v) { return v.connection.expired(); });
-  if (header.keyframe) {
-    feed.keyframe = frame;
-    feed.keyframe_sequence = header.sequence;
+    if (!reply) frames_in_.fetch_add(1, std::memory_order_relaxed);
+    stream_id = s.id;
+    header.stream_id = stream_id;
+    protocol::EncodeFrameHeader(header, view->payload.size(),
+                                std::span<std::uint8_t, protocol::kFrameHeaderBytes>(out->data(), protocol::kFrameHeaderBytes));
+    frame = std::move(out);
+    std::erase_if(feed.viewers, [](const Viewer& v) { return v.connection.expired(); });
+    if (header.keyframe) {
+      feed.keyframe = frame;
+      feed.keyframe_sequence = header.sequence;
+    }
     for (auto& v : feed.viewers) {
-      if (v.keyframe_sequence == header.sequence) continue;  // holds it (a keyframe sent again)
-      if (auto c = v.connection.lock()) {
-        c->SendFrame({s.id, true, frame});
-        frames_out_.fetch_add(1, std::memory_order_relaxed);
+      auto c = v.connection.lock();
+      if (!c) continue;
+      if (header.keyframe) {
+        if (v.keyframe_sequence == header.sequence) continue;  // holds it (a keyframe sent again)
         v.keyframe_sequence = header.sequence;
+        sends.push_back({std::move(c), nullptr, true});
+        continue;
       }
+      Send send{std::move(c), nullptr, true};
+      if (v.keyframe_sequence != feed.keyframe_sequence || v.keyframe_sequence == 0) {
+        if (!feed.keyframe || chained) continue;  // waits for the keyframe
+        send.keyframe = feed.keyframe;
+        v.keyframe_sequence = feed.keyframe_sequence;
+      }
+      sends.push_back(std::move(send));
     }
-    return;
   }
-  for (auto& v : feed.viewers) {
-    auto c = v.connection.lock();
-    if (!c) continue;
-    if (v.keyframe_sequence != feed.keyframe_sequence || v.keyframe_sequence == 0) {
-      if (!feed.keyframe || chained) continue;  // waits for the keyframe
-      c->SendFrame({s.id, true, feed.keyframe});
+  for (auto& send : sends) {
+    if (send.keyframe) {
+      send.connection->SendFrame({stream_id, true, std::move(send.keyframe)});
       frames_out_.fetch_add(1, std::memory_order_relaxed);
-      v.keyframe_sequence = feed.keyframe_sequence;
     }
-    c->SendFrame({s.id, false, frame});
+    send.connection->SendFrame({stream_id, header.keyframe, frame});
     frames_out_.fetch_add(1, std::memory_order_relaxed);
   }
+  sends.clear();  // release the connections until the next frame
 }
 
 void EdgeHub::OnState(const NatsMessage& m) {
