@@ -4,6 +4,7 @@
 // here and in server/net/ only.
 #pragma once
 
+#include <boost/asio/io_context.hpp>
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -11,8 +12,6 @@
 #include <span>
 #include <string>
 #include <vector>
-
-#include <boost/asio/io_context.hpp>
 
 #include "core/status.h"
 #include "protocol/cpp/message.h"
@@ -41,13 +40,14 @@ class ClientTransport {
 
   // Connects and (WebSocket) completes the upgrade, within `timeout`; a clear error otherwise
   // ("cannot connect to 127.0.0.1:8080: Connection refused").
-  static StatusOr<std::shared_ptr<ClientTransport>> Connect(boost::asio::io_context& io, const ClientUrl& url,
+  static StatusOr<std::shared_ptr<ClientTransport>> Connect(boost::asio::io_context& io,
+                                                            const ClientUrl& url,
                                                             std::chrono::milliseconds timeout);
   // The same without blocking: `done` runs on `io`'s thread with the open transport or the
   // error, within `timeout` (a load tester opens thousands this way on one thread).
   using ConnectFn = std::function<void(StatusOr<std::shared_ptr<ClientTransport>>)>;
-  static void AsyncConnect(boost::asio::io_context& io, const ClientUrl& url, std::chrono::milliseconds timeout,
-                           ConnectFn done);
+  static void AsyncConnect(boost::asio::io_context& io, const ClientUrl& url,
+                           std::chrono::milliseconds timeout, ConnectFn done);
   virtual ~ClientTransport() = default;
   virtual void Start(MessageFn on_message, CloseFn on_close) = 0;
   virtual void Send(std::vector<std::uint8_t> message) = 0;  // queued, in order

@@ -1,7 +1,8 @@
 // handcast-send: publishes joint samples to a live stream, with their original timing.
 //
 //   handcast-send --url URL --stream NAME (--log FILE | --leap FILE.json.lz | --stdin)
-//                 [--format json|angles|joint_poses|leap] [--rate X] [--loop] [--token T] [--rig RIG]
+//                 [--format json|angles|joint_poses|leap] [--rate X] [--loop] [--token T] [--rig
+//                 RIG]
 //
 // --log: a handcast log (JSON Lines: a header, then one canonical sample per line, t in
 // seconds). --leap: a LeapJS Playback recording, converted to joint angles for --rig (default
@@ -11,21 +12,20 @@
 // angles (the compact binary form, joint indices of --rig), joint_poses (the WebXR joint poses of
 // --rig in each sample's pose, as a headset would send them), leap (--leap or --stdin only: the
 // recording's frames as Leap v6 JSON, as the Leap service sends them; the server converts them).
+#include <CLI/CLI.hpp>
+#include <boost/asio.hpp>
 #include <chrono>
-#include <utility>
 #include <cstdio>
 #include <iostream>
-#include <thread>
-
-#include <boost/asio.hpp>
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <thread>
+#include <utility>
 
 #include "client_transport.h"
+#include "pose/joint_poses.h"
 #include "pose/joint_sample.h"
 #include "protocol/cpp/codec.h"
 #include "rig/rig_config.h"
-#include "pose/joint_poses.h"
 #include "source/leap_to_angles.h"
 #include "source/sample_log.h"
 
@@ -53,14 +53,16 @@ int Run(const Args& a) {
     std::fprintf(stderr, "handcast-send: %s\n", st.ToString().c_str());
     return 2;
   };
-  if (a.format == "leap" && !a.log.empty()) return fail(InvalidArgument("--format leap needs --leap or --stdin"));
+  if (a.format == "leap" && !a.log.empty())
+    return fail(InvalidArgument("--format leap needs --leap or --stdin"));
   if (a.format != "json" && a.format != "leap" && a.from_stdin)
     return fail(InvalidArgument("--stdin sends json or leap lines"));
   if (a.format == "leap" && !a.leap.empty()) {
     auto frames = LoadLeapFrameObjects(a.leap);
     if (!frames.ok()) return fail(frames.status());
     for (std::size_t i = 0; i < frames->objects.size(); ++i)
-      samples.emplace_back(frames->recording.frames[i].t_s, protocol::SampleLeap{frames->objects[i].dump()});
+      samples.emplace_back(frames->recording.frames[i].t_s,
+                           protocol::SampleLeap{frames->objects[i].dump()});
   } else if (!a.log.empty() || !a.leap.empty()) {
     auto rig = LoadRig(a.rig);
     if (!rig.ok()) return fail(rig.status());
@@ -76,21 +78,26 @@ int Run(const Args& a) {
     }
     for (const auto& s : js) {
       if (a.format == "json") {
-        samples.emplace_back(s.t_s, protocol::SampleJson{JointSampleToJson(s, rig->rig.skeleton).dump()});
+        samples.emplace_back(s.t_s,
+                             protocol::SampleJson{JointSampleToJson(s, rig->rig.skeleton).dump()});
       } else if (a.format == "angles") {
         protocol::SampleAngles body;
         for (std::size_t j = 0; j < s.angles_rad.size(); ++j)
-          body.joints.push_back({static_cast<std::uint16_t>(j), {s.angles_rad[j].x, s.angles_rad[j].y, s.angles_rad[j].z}});
+          body.joints.push_back({static_cast<std::uint16_t>(j),
+                                 {s.angles_rad[j].x, s.angles_rad[j].y, s.angles_rad[j].z}});
         const glm::quat& q = s.root_rotation;
-        body.root = protocol::RootPose{{s.root_position_m.x, s.root_position_m.y, s.root_position_m.z}, {q.x, q.y, q.z, q.w}};
+        body.root = protocol::RootPose{
+            {s.root_position_m.x, s.root_position_m.y, s.root_position_m.z}, {q.x, q.y, q.z, q.w}};
         samples.emplace_back(s.t_s, std::move(body));
       } else {
         auto poses = WebXrJointPosesOf(rig->rig, s);
         if (!poses.ok()) return fail(poses.status());
         protocol::SampleJointPoses body;
         for (const auto& p : *poses)
-          body.joints.push_back({static_cast<std::uint16_t>(p.index), {p.position_m.x, p.position_m.y, p.position_m.z},
-                                 {p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w}});
+          body.joints.push_back(
+              {static_cast<std::uint16_t>(p.index),
+               {p.position_m.x, p.position_m.y, p.position_m.z},
+               {p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w}});
         samples.emplace_back(s.t_s, std::move(body));
       }
     }
@@ -112,14 +119,17 @@ int Run(const Args& a) {
   t->Start(
       [&](std::span<const std::uint8_t> bytes) {
         protocol::ErrorCode code;
-        if (bytes.size() > 2 && bytes[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) return;
+        if (bytes.size() > 2 &&
+            bytes[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame))
+          return;
         auto m = protocol::DecodeMessage(bytes, &code);
         if (!m.ok()) return;
         if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
           t->Send(EncodePongFor(*ping));
         } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
           std::fprintf(stderr, "handcast-send: server: %s\n", e->text.c_str());
-          if (e->closing || e->code == protocol::ErrorCode::kPublisherExists || e->code == protocol::ErrorCode::kUnknownStream ||
+          if (e->closing || e->code == protocol::ErrorCode::kPublisherExists ||
+              e->code == protocol::ErrorCode::kUnknownStream ||
               e->code == protocol::ErrorCode::kForbidden) {
             failure = e->text;
             io.stop();
@@ -147,12 +157,14 @@ int Run(const Args& a) {
   hello.client_name = "handcast-send";
   t->Send(Encode(hello));
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while ((!welcomed || stream_id == 0) && failure.empty() && std::chrono::steady_clock::now() < deadline) {
+  while ((!welcomed || stream_id == 0) && failure.empty() &&
+         std::chrono::steady_clock::now() < deadline) {
     io.restart();
     io.run_for(std::chrono::milliseconds(20));
   }
   if (!failure.empty() || stream_id == 0) {
-    std::fprintf(stderr, "handcast-send: %s\n", failure.empty() ? "no answer from the server within 10 s" : failure.c_str());
+    std::fprintf(stderr, "handcast-send: %s\n",
+                 failure.empty() ? "no answer from the server within 10 s" : failure.c_str());
     return 1;
   }
   auto publish = [&](const protocol::SampleBody& body) {
@@ -166,8 +178,10 @@ int Run(const Args& a) {
   if (a.from_stdin) {
     for (std::string line; std::getline(std::cin, line) && failure.empty();) {
       if (line.empty()) continue;
-      if (a.format == "leap") publish(protocol::SampleLeap{line});
-      else publish(protocol::SampleJson{line});
+      if (a.format == "leap")
+        publish(protocol::SampleLeap{line});
+      else
+        publish(protocol::SampleJson{line});
       ++sent;
       io.restart();
       io.poll();
@@ -177,7 +191,8 @@ int Run(const Args& a) {
       const auto start = std::chrono::steady_clock::now();
       const double t0 = samples.front().first;
       for (const auto& [ts, body] : samples) {
-        const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>((ts - t0) / a.rate));
+        const auto due = start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                     std::chrono::duration<double>((ts - t0) / a.rate));
         while (std::chrono::steady_clock::now() < due && failure.empty()) {
           io.restart();
           io.run_until(due);
@@ -218,11 +233,13 @@ int main(int argc, char** argv) {
   g->add_option("--leap", a.leap, "a LeapJS Playback recording (.json.lz)");
   g->add_flag("--stdin", a.from_stdin, "canonical samples, one per line, from standard input");
   g->require_option(1);
-  app.add_option("--rate", a.rate, "timing scale (2: twice as fast)")->check(CLI::Range(0.01, 100.0));
+  app.add_option("--rate", a.rate, "timing scale (2: twice as fast)")
+      ->check(CLI::Range(0.01, 100.0));
   app.add_flag("--loop", a.loop, "start again at the end");
   app.add_option("--token", a.token, "publisher token");
   app.add_option("--rig", a.rig, "rig the samples are for (--log, --leap)");
-  app.add_option("--format", a.format, "sample format on the wire: json, angles, joint_poses, leap (--leap/--stdin)")
+  app.add_option("--format", a.format,
+                 "sample format on the wire: json, angles, joint_poses, leap (--leap/--stdin)")
       ->check(CLI::IsMember({"json", "angles", "joint_poses", "leap"}));
   try {
     app.parse(argc, argv);

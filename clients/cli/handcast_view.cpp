@@ -8,23 +8,22 @@
 // --dump writes each keyframe's Draco payload as DIR/keyframe-<seq>.drc (the bytes received)
 // and the first and last frames' meshes as DIR/frame-<seq>.ply. Per-frame updates in the integer
 // formats are applied on the quantisation grid of the stream's record (STREAM_LIST).
+#include <CLI/CLI.hpp>
 #include <algorithm>
-#include <utility>
+#include <boost/asio.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-
-#include <boost/asio.hpp>
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <utility>
 
 #include "client_transport.h"
-#include "stream_grid.h"
 #include "codec/frame_decoder.h"
 #include "core/file_io.h"
 #include "mesh/mesh_io.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
+#include "stream_grid.h"
 
 namespace handcast {
 namespace {
@@ -35,7 +34,8 @@ std::vector<std::uint8_t> Encode(const protocol::Message& m) { return EncodeClie
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
-  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
+  const std::size_t i =
+      std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5));
   return v[i];
 }
 
@@ -85,16 +85,19 @@ int Run(const Args& a) {
   };
   auto write_ply = [&](std::uint64_t seq) {
     const auto& f = decoder.frame();
-    const Status st = WriteMesh(a.dump + "/frame-" + std::to_string(seq) + ".ply", f.positions_m,
-                                f.normals.size() == f.positions_m.size() ? std::span<const glm::vec3>(f.normals) : std::span<const glm::vec3>(),
-                                f.indices, f.compression);
+    const Status st =
+        WriteMesh(a.dump + "/frame-" + std::to_string(seq) + ".ply", f.positions_m,
+                  f.normals.size() == f.positions_m.size() ? std::span<const glm::vec3>(f.normals)
+                                                           : std::span<const glm::vec3>(),
+                  f.indices, f.compression);
     if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());
   };
 
   t->Start(
       [&](std::span<const std::uint8_t> bytes_in) {
         protocol::ErrorCode code;
-        if (bytes_in.size() > 2 && bytes_in[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) {
+        if (bytes_in.size() > 2 &&
+            bytes_in[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) {
           auto fv = protocol::DecodeFrameView(bytes_in, &code);
           if (!fv.ok()) return finish(1, "bad FRAME from the server: " + fv.status().message());
           if (fv->header.stream_id != stream_id) return;
@@ -110,19 +113,26 @@ int Run(const Args& a) {
           // A keyframe the server re-sends from its cache (the first frame of a subscription,
           // or the answer to a keyframe request: PROTOCOL.md section 7) is followed at once by
           // the update that replaces it; its age is not what the viewer shows.
-          const bool resent_keyframe = *kind == PayloadKind::kKeyframe && (frames == 0 || fv->header.sequence <= last_seq);
+          const bool resent_keyframe =
+              *kind == PayloadKind::kKeyframe && (frames == 0 || fv->header.sequence <= last_seq);
           ++frames;
           bytes += bytes_in.size();
           last_seq = std::max(last_seq, fv->header.sequence);
           vertices = decoder.frame().vertex_count();
-          const std::int64_t offset = clock.empty() ? 0 : protocol::BestClockSample(clock).offset_us;
-          const double lat = (static_cast<double>(decoded_at) + static_cast<double>(offset) - static_cast<double>(fv->header.capture_us)) / 1000.0;
+          const std::int64_t offset =
+              clock.empty() ? 0 : protocol::BestClockSample(clock).offset_us;
+          const double lat = (static_cast<double>(decoded_at) + static_cast<double>(offset) -
+                              static_cast<double>(fv->header.capture_us)) /
+                             1000.0;
           if (!resent_keyframe) latency_ms.push_back(lat);
           if (*kind == PayloadKind::kKeyframe) {
             ++keyframes;
             if (!a.dump.empty()) {
-              const std::string p = a.dump + "/keyframe-" + std::to_string(fv->header.sequence) + ".drc";
-              (void)WriteFileAtomically(p, std::string_view(reinterpret_cast<const char*>(fv->payload.data()), fv->payload.size()));
+              const std::string p =
+                  a.dump + "/keyframe-" + std::to_string(fv->header.sequence) + ".drc";
+              (void)WriteFileAtomically(
+                  p, std::string_view(reinterpret_cast<const char*>(fv->payload.data()),
+                                      fv->payload.size()));
             }
           }
           if (!a.dump.empty() && frames == 1) write_ply(fv->header.sequence);
@@ -146,10 +156,12 @@ int Run(const Args& a) {
               stream_id = s.stream_id;
               decoder = DecoderFor(s);
               if (a.lod >= static_cast<int>(s.vertex_counts.size()))
-                return finish(1, "stream '" + a.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1));
+                return finish(1, "stream '" + a.stream + "' has levels of detail 0.." +
+                                     std::to_string(s.vertex_counts.size() - 1));
             }
           }
-          if (stream_id == 0) return finish(1, "no stream '" + a.stream + "' on the server (it has: " + names + ")");
+          if (stream_id == 0)
+            return finish(1, "no stream '" + a.stream + "' on the server (it has: " + names + ")");
           protocol::Subscribe sub;
           sub.stream_id = stream_id;
           sub.lod = static_cast<std::uint8_t>(a.lod);
@@ -177,9 +189,11 @@ int Run(const Args& a) {
     ticker.expires_after(std::chrono::milliseconds(250));
     ticker.async_wait([&](boost::system::error_code ec) {
       if (ec || done) return;
-      const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       if (a.seconds > 0 && elapsed >= a.seconds) return finish(0, "");
-      if (stream_id == 0 && elapsed > 10.0) return finish(1, "no answer from the server within 10 s");
+      if (stream_id == 0 && elapsed > 10.0)
+        return finish(1, "no answer from the server within 10 s");
       t->Send(Encode(protocol::Ping{Now()}));
       tick();
     });
@@ -187,17 +201,29 @@ int Run(const Args& a) {
   tick();
   io.run();
 
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   nlohmann::json summary = {
-      {"frames", frames}, {"keyframes", keyframes}, {"dropped", dropped}, {"vertices", vertices},
+      {"frames", frames},
+      {"keyframes", keyframes},
+      {"dropped", dropped},
+      {"vertices", vertices},
       {"bytes_per_frame", frames ? static_cast<double>(bytes) / static_cast<double>(frames) : 0.0},
-      {"seconds", elapsed}, {"fps", elapsed > 0 ? static_cast<double>(frames) / elapsed : 0.0},
-      {"latency_ms", {{"p50", Percentile(latency_ms, 0.5)}, {"p90", Percentile(latency_ms, 0.9)},
-                      {"p99", Percentile(latency_ms, 0.99)}, {"max", latency_ms.empty() ? 0.0 : *std::max_element(latency_ms.begin(), latency_ms.end())}}}};
+      {"seconds", elapsed},
+      {"fps", elapsed > 0 ? static_cast<double>(frames) / elapsed : 0.0},
+      {"latency_ms",
+       {{"p50", Percentile(latency_ms, 0.5)},
+        {"p90", Percentile(latency_ms, 0.9)},
+        {"p99", Percentile(latency_ms, 0.99)},
+        {"max",
+         latency_ms.empty() ? 0.0 : *std::max_element(latency_ms.begin(), latency_ms.end())}}}};
   if (!failure.empty()) std::fprintf(stderr, "handcast-view: %s\n", failure.c_str());
-  std::printf("handcast-view: %ld frames (%ld keyframes, %ld dropped), %zu vertices, %.0f bytes/frame, %.1f fps, latency p50 %.2f ms p99 %.2f ms\n",
-              frames, keyframes, dropped, vertices, summary["bytes_per_frame"].get<double>(), summary["fps"].get<double>(),
-              summary["latency_ms"]["p50"].get<double>(), summary["latency_ms"]["p99"].get<double>());
+  std::printf(
+      "handcast-view: %ld frames (%ld keyframes, %ld dropped), %zu vertices, %.0f bytes/frame, "
+      "%.1f fps, latency p50 %.2f ms p99 %.2f ms\n",
+      frames, keyframes, dropped, vertices, summary["bytes_per_frame"].get<double>(),
+      summary["fps"].get<double>(), summary["latency_ms"]["p50"].get<double>(),
+      summary["latency_ms"]["p99"].get<double>());
   if (!a.json.empty()) {
     const Status st = WriteFileAtomically(a.json, summary.dump(1) + "\n");
     if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());

@@ -7,7 +7,8 @@
 
 namespace handcast {
 
-StatusOr<std::vector<TimedSampleText>> LoadPublishSamples(const std::string& path, const std::string& rig_spec) {
+StatusOr<std::vector<TimedSampleText>> LoadPublishSamples(const std::string& path,
+                                                          const std::string& rig_spec) {
   HANDCAST_ASSIGN_OR_RETURN(auto rig, LoadRig(rig_spec));
   std::vector<JointSample> samples;
   const bool leap = path.size() > 3 && path.compare(path.size() - 3, 3, ".lz") == 0;
@@ -20,7 +21,8 @@ StatusOr<std::vector<TimedSampleText>> LoadPublishSamples(const std::string& pat
   if (samples.empty()) return InvalidArgument(path + ": no samples to publish");
   std::vector<TimedSampleText> out;
   out.reserve(samples.size());
-  for (const auto& s : samples) out.push_back({s.t_s, JointSampleToJson(s, rig.rig.skeleton).dump()});
+  for (const auto& s : samples)
+    out.push_back({s.t_s, JointSampleToJson(s, rig.rig.skeleton).dump()});
   return out;
 }
 

@@ -19,6 +19,7 @@ struct TimedSampleText {
 // `rig_spec` as LoadRig takes it (configs/rigs/*.json, a .glb, builtin:finger). A path ending in
 // ".lz" is read as a Leap recording, anything else as a handcast log. Fails for an unreadable
 // file or rig, or a file with no samples.
-StatusOr<std::vector<TimedSampleText>> LoadPublishSamples(const std::string& path, const std::string& rig_spec);
+StatusOr<std::vector<TimedSampleText>> LoadPublishSamples(const std::string& path,
+                                                          const std::string& rig_spec);
 
 }  // namespace handcast

@@ -32,6 +32,8 @@ inline FrameCodecOptions CodecOptionsOf(const protocol::StreamInfo& s) {
 }
 
 // A decoder for the frames of stream `s`.
-inline FrameDecoder DecoderFor(const protocol::StreamInfo& s) { return FrameDecoder(CodecOptionsOf(s)); }
+inline FrameDecoder DecoderFor(const protocol::StreamInfo& s) {
+  return FrameDecoder(CodecOptionsOf(s));
+}
 
 }  // namespace handcast

@@ -7,10 +7,9 @@
 // Prints a progress line while it runs and a summary at the end. A target it cannot use (no
 // server, no such stream, refused token, no answer) ends the run with a message and exit 1;
 // bad arguments exit 2.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <sstream>
-
-#include <CLI/CLI.hpp>
 
 #include "core/file_io.h"
 #include "load_report.h"
@@ -32,33 +31,51 @@ int main(int argc, char** argv) {
   handcast::LoadOptions o;
   std::string streams, json_path, report_path;
   bool quiet = false;
-  o.publish_log = std::string(HANDCAST_SOURCE_DIR) + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
+  o.publish_log = std::string(HANDCAST_SOURCE_DIR) +
+                  "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
   o.publish_rig = std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json";
   CLI::App app{"handcast-load: load and latency tester for handcast-server"};
   app.add_option("--url", o.url, "ws://host:port or tcp://host:port")->required();
-  app.add_option("--stream", streams, "stream name(s), comma-separated: viewers are spread over them")->required();
-  app.add_option("--viewers", o.viewers, "viewers to open (with --ramp: the most)")->check(CLI::Range(1, 100000));
-  app.add_option("--publishers", o.publishers, "publishers, one per live stream of the server (first M in its list)")
+  app.add_option("--stream", streams,
+                 "stream name(s), comma-separated: viewers are spread over them")
+      ->required();
+  app.add_option("--viewers", o.viewers, "viewers to open (with --ramp: the most)")
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--publishers", o.publishers,
+                 "publishers, one per live stream of the server (first M in its list)")
       ->check(CLI::Range(0, 1000));
-  app.add_option("--seconds", o.seconds, "measured seconds, after every viewer connected and the warm-up")
+  app.add_option("--seconds", o.seconds,
+                 "measured seconds, after every viewer connected and the warm-up")
       ->check(CLI::PositiveNumber);
-  app.add_option("--warmup", o.warmup_s, "seconds between the last viewer connecting and the measurement")
+  app.add_option("--warmup", o.warmup_s,
+                 "seconds between the last viewer connecting and the measurement")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--ramp", o.ramp, "start with R viewers and add R per step up to --viewers")->check(CLI::Range(0, 100000));
-  app.add_option("--step-seconds", o.step_s, "measured seconds per ramp step")->check(CLI::PositiveNumber);
-  app.add_option("--threshold-ms", o.threshold_ms, "ramp: a step holds while p99 is below this (and see --fps-ratio)")
+  app.add_option("--ramp", o.ramp, "start with R viewers and add R per step up to --viewers")
+      ->check(CLI::Range(0, 100000));
+  app.add_option("--step-seconds", o.step_s, "measured seconds per ramp step")
       ->check(CLI::PositiveNumber);
-  app.add_option("--fps-ratio", o.fps_ratio, "ramp: a step holds while the median viewer gets this share of the stream's frames")
+  app.add_option("--threshold-ms", o.threshold_ms,
+                 "ramp: a step holds while p99 is below this (and see --fps-ratio)")
+      ->check(CLI::PositiveNumber);
+  app.add_option(
+         "--fps-ratio", o.fps_ratio,
+         "ramp: a step holds while the median viewer gets this share of the stream's frames")
       ->check(CLI::Range(0.0, 1.0));
-  app.add_flag("!--no-stop", o.stop_at_crossing, "ramp: go on to --viewers after a step that does not hold");
+  app.add_flag("!--no-stop", o.stop_at_crossing,
+               "ramp: go on to --viewers after a step that does not hold");
   app.add_option("--lod", o.lod, "level of detail to subscribe to")->check(CLI::Range(0, 7));
-  app.add_option("--decoders", o.decoders, "viewers that also decode every payload with Draco")->check(CLI::Range(0, 100000));
-  app.add_flag("--stall", o.stall, "viewers stop reading after their first frame (measure the server with stalled viewers)");
+  app.add_option("--decoders", o.decoders, "viewers that also decode every payload with Draco")
+      ->check(CLI::Range(0, 100000));
+  app.add_flag(
+      "--stall", o.stall,
+      "viewers stop reading after their first frame (measure the server with stalled viewers)");
   app.add_flag("!--no-stretch", o.want_stretch, "do not ask for the stretch attribute");
   app.add_option("--token", o.token, "token, if the server wants one");
-  app.add_option("--publish-log", o.publish_log, "publishers' samples: a handcast log or a LeapJS .json.lz");
+  app.add_option("--publish-log", o.publish_log,
+                 "publishers' samples: a handcast log or a LeapJS .json.lz");
   app.add_option("--publish-rig", o.publish_rig, "rig to convert a Leap recording for");
-  app.add_option("--server-pid", o.server_pid, "report this process's CPU use too (the server, on this host)");
+  app.add_option("--server-pid", o.server_pid,
+                 "report this process's CPU use too (the server, on this host)");
   app.add_option("--json", json_path, "write the summary JSON here");
   app.add_option("--report", report_path, "write an HTML report with plots here (needs gnuplot)");
   app.add_flag("--quiet", quiet, "no progress line");
@@ -81,12 +98,16 @@ int main(int argc, char** argv) {
   }
   const auto j = handcast::LoadResultsJson(*r);
   const auto& l = j["latency_ms"];
-  std::printf("handcast-load: %d viewers (%s), %.1f s: %llu frames, %llu dropped, %llu errors; latency p50 %.2f p99 %.2f "
-              "p99.9 %.2f max %.2f ms; fps/viewer min %.1f median %.1f; %.1f MB/s",
-              r->viewers_connected, r->websocket ? "ws" : "tcp", r->measured_s,
-              static_cast<unsigned long long>(r->frames_received), static_cast<unsigned long long>(r->frames_dropped),
-              static_cast<unsigned long long>(r->errors), l["p50"].get<double>(), l["p99"].get<double>(),
-              l["p999"].get<double>(), l["max"].get<double>(), r->fps_min, r->fps_median, r->bytes_per_second / 1e6);
+  std::printf(
+      "handcast-load: %d viewers (%s), %.1f s: %llu frames, %llu dropped, %llu errors; latency p50 "
+      "%.2f p99 %.2f "
+      "p99.9 %.2f max %.2f ms; fps/viewer min %.1f median %.1f; %.1f MB/s",
+      r->viewers_connected, r->websocket ? "ws" : "tcp", r->measured_s,
+      static_cast<unsigned long long>(r->frames_received),
+      static_cast<unsigned long long>(r->frames_dropped),
+      static_cast<unsigned long long>(r->errors), l["p50"].get<double>(), l["p99"].get<double>(),
+      l["p999"].get<double>(), l["max"].get<double>(), r->fps_min, r->fps_median,
+      r->bytes_per_second / 1e6);
   if (o.ramp > 0) std::printf("; capacity %d viewers (p99 < %.1f ms)", r->capacity, o.threshold_ms);
   std::printf("\n");
   int code = 0;
@@ -100,13 +121,14 @@ int main(int argc, char** argv) {
   if (!report_path.empty()) {
     const auto st = handcast::WriteLoadReport(*r, report_path);
     if (!st.ok()) {
-      std::fprintf(stderr, "handcast-load: report %s: %s\n", report_path.c_str(), st.message().c_str());
+      std::fprintf(stderr, "handcast-load: report %s: %s\n", report_path.c_str(),
+                   st.message().c_str());
       if (st.code() != handcast::StatusCode::kUnsupported) code = 1;
     }
   }
   if (o.server_pid > 0)
-    std::printf("handcast-load: server RSS %.1f MB at start, peak %.1f MB, %.1f MB at the end\n", r->server_rss_mb_start,
-                r->server_rss_mb_peak, r->server_rss_mb_end);
+    std::printf("handcast-load: server RSS %.1f MB at start, peak %.1f MB, %.1f MB at the end\n",
+                r->server_rss_mb_start, r->server_rss_mb_peak, r->server_rss_mb_end);
   if (r->frames_received == 0 && !o.stall) {
     std::fprintf(stderr, "handcast-load: no frames received\n");
     code = 1;

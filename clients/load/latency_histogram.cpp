@@ -8,7 +8,7 @@ namespace handcast {
 
 namespace {
 constexpr std::uint64_t kExact = std::uint64_t{1} << LatencyHistogram::kSubBucketBits;  // 256
-constexpr std::uint64_t kHalf = kExact / 2;                                               // 128
+constexpr std::uint64_t kHalf = kExact / 2;                                             // 128
 }  // namespace
 
 // Values below kExact have a bucket each. Above, a value with highest bit m (m ≥ 8) keeps its
@@ -20,7 +20,8 @@ std::size_t LatencyHistogram::IndexOf(std::uint64_t v) {
   const int m = std::bit_width(v) - 1;
   const int shift = m - (kSubBucketBits - 1);
   const std::uint64_t top = v >> shift;
-  return static_cast<std::size_t>(kExact + static_cast<std::uint64_t>(shift - 1) * kHalf + (top - kHalf));
+  return static_cast<std::size_t>(kExact + static_cast<std::uint64_t>(shift - 1) * kHalf +
+                                  (top - kHalf));
 }
 
 std::uint64_t LatencyHistogram::LowestOf(std::size_t index) {
@@ -65,7 +66,8 @@ std::uint64_t LatencyHistogram::ValueAtPercentile(double percentile) const {
   const double p = std::clamp(percentile, 0.0, 100.0);
   // The rank of the sample asked for, 1-based: at least 1, at most count_.
   const auto rank = std::max<std::uint64_t>(
-      1, std::min<std::uint64_t>(count_, static_cast<std::uint64_t>(std::ceil(p / 100.0 * static_cast<double>(count_)))));
+      1, std::min<std::uint64_t>(count_, static_cast<std::uint64_t>(
+                                             std::ceil(p / 100.0 * static_cast<double>(count_)))));
   std::uint64_t seen = 0;
   for (std::size_t i = 0; i < kBucketCount; ++i) {
     seen += counts_[i];

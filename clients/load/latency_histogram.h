@@ -14,7 +14,7 @@ namespace handcast {
 
 class LatencyHistogram {
  public:
-  static constexpr int kSubBucketBits = 8;                      // 256 exact values
+  static constexpr int kSubBucketBits = 8;                                  // 256 exact values
   static constexpr std::uint64_t kMaxValue = (std::uint64_t{1} << 38) - 1;  // ~76 hours in µs
 
   void Record(std::uint64_t value_us, std::uint64_t count = 1);
@@ -24,7 +24,9 @@ class LatencyHistogram {
   std::uint64_t count() const { return count_; }
   std::uint64_t min() const { return count_ ? min_ : 0; }
   std::uint64_t max() const { return max_; }
-  double mean() const { return count_ ? static_cast<double>(sum_) / static_cast<double>(count_) : 0.0; }
+  double mean() const {
+    return count_ ? static_cast<double>(sum_) / static_cast<double>(count_) : 0.0;
+  }
   // The smallest recorded-equivalent value v such that at least `percentile`% of the samples are
   // ≤ v (the bucket's highest value, never above max()). 0 for an empty histogram.
   std::uint64_t ValueAtPercentile(double percentile) const;
@@ -40,7 +42,8 @@ class LatencyHistogram {
   static std::uint64_t LowestOf(std::size_t index);
   static std::uint64_t HighestOf(std::size_t index);
   static constexpr std::size_t kBucketCount =
-      (std::size_t{1} << kSubBucketBits) + (38 - kSubBucketBits) * (std::size_t{1} << (kSubBucketBits - 1));
+      (std::size_t{1} << kSubBucketBits) +
+      (38 - kSubBucketBits) * (std::size_t{1} << (kSubBucketBits - 1));
 
  private:
   std::array<std::uint64_t, kBucketCount> counts_{};

@@ -3,9 +3,8 @@
 // latency histogram, latency and frame rate over time, and viewers vs p99 for a ramp.
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "core/status.h"
 #include "load_run.h"

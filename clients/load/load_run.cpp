@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <boost/asio.hpp>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -13,14 +14,12 @@
 #include <sstream>
 #include <utility>
 
-#include <boost/asio.hpp>
-
 #include "client_transport.h"
-#include "stream_grid.h"
 #include "codec/frame_decoder.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
 #include "publish_samples.h"
+#include "stream_grid.h"
 
 namespace handcast {
 
@@ -71,7 +70,9 @@ double ProcessCpuSeconds(int pid) {
 double SelfCpuSeconds() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
-  auto s = [](const timeval& t) { return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_usec) / 1e6; };
+  auto s = [](const timeval& t) {
+    return static_cast<double>(t.tv_sec) + static_cast<double>(t.tv_usec) / 1e6;
+  };
   return s(u.ru_utime) + s(u.ru_stime);
 }
 
@@ -144,7 +145,8 @@ struct Publisher {
 
 class LoadRun {
  public:
-  LoadRun(const LoadOptions& options, const ClientUrl& url) : o_(options), url_(url), ticker_(io_), pump_(io_) {
+  LoadRun(const LoadOptions& options, const ClientUrl& url)
+      : o_(options), url_(url), ticker_(io_), pump_(io_) {
     results_.options = options;
     results_.websocket = url.websocket;
   }
@@ -157,7 +159,8 @@ class LoadRun {
       samples_ = std::move(samples).value();
     }
     start_ = Clock::now();
-    if (o_.server_pid > 0) results_.server_rss_mb_start = results_.server_rss_mb_peak = ProcessRssMb(o_.server_pid);
+    if (o_.server_pid > 0)
+      results_.server_rss_mb_start = results_.server_rss_mb_peak = ProcessRssMb(o_.server_pid);
     target_ = o_.ramp > 0 ? std::min(o_.ramp, o_.viewers) : o_.viewers;
     viewers_.reserve(static_cast<std::size_t>(o_.viewers));
     Pump();
@@ -193,25 +196,29 @@ class LoadRun {
     v->decode = index < o_.decoders;
     v->started = Clock::now();
     viewers_.push_back(v);
-    ClientTransport::AsyncConnect(io_, url_, std::chrono::seconds(5), [this, v](StatusOr<std::shared_ptr<ClientTransport>> t) {
-      if (stopping_) {
-        if (t.ok()) (*t)->Close();
-        return;
-      }
-      if (!t.ok()) return ViewerFailed(*v, "connect", t.status().message());
-      v->transport = *t;
-      v->state = ViewerState::kWelcoming;
-      v->transport->Start([this, v](std::span<const std::uint8_t> bytes) { OnMessage(*v, bytes); },
-                          [this, v](const std::string& why) {
-                            if (v->state != ViewerState::kClosed && !stopping_) ViewerFailed(*v, "closed", why);
-                          });
-      protocol::Hello hello;
-      hello.roles = protocol::kRoleViewer;
-      hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
-      hello.token = o_.token;
-      hello.client_name = "handcast-load";
-      v->transport->Send(EncodeClientMessage(hello));
-    });
+    ClientTransport::AsyncConnect(
+        io_, url_, std::chrono::seconds(5),
+        [this, v](StatusOr<std::shared_ptr<ClientTransport>> t) {
+          if (stopping_) {
+            if (t.ok()) (*t)->Close();
+            return;
+          }
+          if (!t.ok()) return ViewerFailed(*v, "connect", t.status().message());
+          v->transport = *t;
+          v->state = ViewerState::kWelcoming;
+          v->transport->Start(
+              [this, v](std::span<const std::uint8_t> bytes) { OnMessage(*v, bytes); },
+              [this, v](const std::string& why) {
+                if (v->state != ViewerState::kClosed && !stopping_) ViewerFailed(*v, "closed", why);
+              });
+          protocol::Hello hello;
+          hello.roles = protocol::kRoleViewer;
+          hello.capabilities =
+              protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+          hello.token = o_.token;
+          hello.client_name = "handcast-load";
+          v->transport->Send(EncodeClientMessage(hello));
+        });
   }
 
   // A viewer could not be used. Before any viewer ever reached its stream, that is the target's
@@ -222,7 +229,8 @@ class LoadRun {
     v.state = ViewerState::kClosed;
     if (v.transport) v.transport->Close();
     if (was_subscribed) --connected_;
-    if (ever_subscribed_ == 0) return Fatal(what == "connect" ? why : "viewer " + std::to_string(v.index) + ": " + why);
+    if (ever_subscribed_ == 0)
+      return Fatal(what == "connect" ? why : "viewer " + std::to_string(v.index) + ": " + why);
     ++results_.errors;
     ++errors_by_reason_[what + ": " + why];
   }
@@ -260,7 +268,8 @@ class LoadRun {
     auto m = protocol::DecodeMessage(bytes, &code);
     if (!m.ok()) return ViewerFailed(v, "bad message", m.status().message());
     if (std::holds_alternative<protocol::Welcome>(*m)) {
-      results_.setup.Record(static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - v.started).count()));
+      results_.setup.Record(static_cast<std::uint64_t>(
+          std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - v.started).count()));
     } else if (auto* list = std::get_if<protocol::StreamList>(&*m)) {
       if (v.stream_id != 0) return;
       OnStreamList(*list);
@@ -269,12 +278,14 @@ class LoadRun {
         names += (names.empty() ? "" : ", ") + s.name;
         if (s.name != v.stream) continue;
         if (o_.lod >= static_cast<int>(s.vertex_counts.size()))
-          return Fatal("stream '" + v.stream + "' has levels of detail 0.." + std::to_string(s.vertex_counts.size() - 1) +
-                       ", not " + std::to_string(o_.lod));
+          return Fatal("stream '" + v.stream + "' has levels of detail 0.." +
+                       std::to_string(s.vertex_counts.size() - 1) + ", not " +
+                       std::to_string(o_.lod));
         v.stream_id = s.stream_id;
         if (v.decode) v.decoder.emplace(DecoderFor(s));
       }
-      if (v.stream_id == 0) return Fatal("no stream '" + v.stream + "' on the server (it has: " + names + ")");
+      if (v.stream_id == 0)
+        return Fatal("no stream '" + v.stream + "' on the server (it has: " + names + ")");
       protocol::Subscribe sub;
       sub.stream_id = v.stream_id;
       sub.lod = static_cast<std::uint8_t>(o_.lod);
@@ -287,7 +298,8 @@ class LoadRun {
       ++ever_subscribed_;
     } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
       const std::string why = std::string(protocol::ErrorCodeName(e->code)) + ": " + e->text;
-      if (e->closing || v.state != ViewerState::kSubscribed) return ViewerFailed(v, "server error", why);
+      if (e->closing || v.state != ViewerState::kSubscribed)
+        return ViewerFailed(v, "server error", why);
       ++results_.errors;
       ++errors_by_reason_["server error: " + why];
     } else if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
@@ -302,10 +314,12 @@ class LoadRun {
   void OnFrame(Viewer& v, const protocol::FrameView& f, std::size_t message_bytes) {
     const std::uint64_t now = ClientNowMicros();
     const std::int64_t server_now = static_cast<std::int64_t>(now) + offset_us_;
-    const auto lat = static_cast<std::uint64_t>(std::max<std::int64_t>(0, server_now - static_cast<std::int64_t>(f.header.capture_us)));
+    const auto lat = static_cast<std::uint64_t>(
+        std::max<std::int64_t>(0, server_now - static_cast<std::int64_t>(f.header.capture_us)));
     // A keyframe re-sent from the stream's cache (a subscription's first frame, or the answer to
     // a keyframe request) is replaced at once by the update behind it: not counted as latency.
-    const bool resent_keyframe = f.header.keyframe && (v.frames == 0 || f.header.sequence <= v.last_seq);
+    const bool resent_keyframe =
+        f.header.keyframe && (v.frames == 0 || f.header.sequence <= v.last_seq);
     v.last_seq = std::max(v.last_seq, f.header.sequence);
     ++v.frames;
     ++v.frames_in_window;
@@ -326,7 +340,8 @@ class LoadRun {
       if (f.header.keyframe) ++results_.keyframes;
       if (!resent_keyframe) {
         results_.latency.Record(lat);
-        if (f.header.send_us >= f.header.receipt_us) results_.server.Record(f.header.send_us - f.header.receipt_us);
+        if (f.header.send_us >= f.header.receipt_us)
+          results_.server.Record(f.header.send_us - f.header.receipt_us);
         step_latency_.Record(lat);
       }
       step_dropped_ += f.header.dropped_since_last;
@@ -343,7 +358,8 @@ class LoadRun {
     if (measuring_ && !resent_keyframe) {
       ++results_.frames_decoded;
       const std::int64_t decoded = static_cast<std::int64_t>(ClientNowMicros()) + offset_us_;
-      results_.latency_decoded.Record(static_cast<std::uint64_t>(std::max<std::int64_t>(0, decoded - static_cast<std::int64_t>(f.header.capture_us))));
+      results_.latency_decoded.Record(static_cast<std::uint64_t>(
+          std::max<std::int64_t>(0, decoded - static_cast<std::int64_t>(f.header.capture_us))));
     }
   }
 
@@ -355,8 +371,8 @@ class LoadRun {
     for (const auto& s : list.streams)
       if (s.kind == protocol::StreamKind::kLive) live.push_back(s.name);
     if (static_cast<int>(live.size()) < o_.publishers)
-      return Fatal("--publishers " + std::to_string(o_.publishers) + ": the server has " + std::to_string(live.size()) +
-                   " live streams");
+      return Fatal("--publishers " + std::to_string(o_.publishers) + ": the server has " +
+                   std::to_string(live.size()) + " live streams");
     for (int i = 0; i < o_.publishers; ++i) OpenPublisher(live[static_cast<std::size_t>(i)]);
   }
 
@@ -364,39 +380,46 @@ class LoadRun {
     auto p = std::make_shared<Publisher>();
     p->stream = stream;
     publishers_.push_back(p);
-    ClientTransport::AsyncConnect(io_, url_, std::chrono::seconds(5), [this, p](StatusOr<std::shared_ptr<ClientTransport>> t) {
-      if (stopping_) return;
-      if (!t.ok()) return Fatal("publisher for '" + p->stream + "': " + t.status().message());
-      p->transport = *t;
-      p->transport->Start(
-          [this, p](std::span<const std::uint8_t> bytes) {
-            if (bytes.size() > 2 && bytes[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) return;
-            protocol::ErrorCode code;
-            auto m = protocol::DecodeMessage(bytes, &code);
-            if (!m.ok()) return;
-            if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
-              p->transport->Send(EncodePongFor(*ping));
-            } else if (std::holds_alternative<protocol::Welcome>(*m)) {
-              p->welcomed = true;
-              ++results_.publishers_connected;
-            } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
-              const std::string why = std::string(protocol::ErrorCodeName(e->code)) + ": " + e->text;
-              if (e->closing || e->code == protocol::ErrorCode::kPublisherExists || e->code == protocol::ErrorCode::kForbidden ||
-                  e->code == protocol::ErrorCode::kNotAuthenticated)
-                return Fatal("publisher for '" + p->stream + "' refused: " + why);
-              ++results_.errors;
-              ++errors_by_reason_["publisher: " + why];
-            }
-          },
-          [this, p](const std::string& why) {
-            if (!stopping_) Fatal("publisher for '" + p->stream + "' lost its connection: " + why);
-          });
-      protocol::Hello hello;
-      hello.roles = protocol::kRolePublisher;
-      hello.token = o_.token;
-      hello.client_name = "handcast-load";
-      p->transport->Send(EncodeClientMessage(hello));
-    });
+    ClientTransport::AsyncConnect(
+        io_, url_, std::chrono::seconds(5),
+        [this, p](StatusOr<std::shared_ptr<ClientTransport>> t) {
+          if (stopping_) return;
+          if (!t.ok()) return Fatal("publisher for '" + p->stream + "': " + t.status().message());
+          p->transport = *t;
+          p->transport->Start(
+              [this, p](std::span<const std::uint8_t> bytes) {
+                if (bytes.size() > 2 &&
+                    bytes[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame))
+                  return;
+                protocol::ErrorCode code;
+                auto m = protocol::DecodeMessage(bytes, &code);
+                if (!m.ok()) return;
+                if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
+                  p->transport->Send(EncodePongFor(*ping));
+                } else if (std::holds_alternative<protocol::Welcome>(*m)) {
+                  p->welcomed = true;
+                  ++results_.publishers_connected;
+                } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
+                  const std::string why =
+                      std::string(protocol::ErrorCodeName(e->code)) + ": " + e->text;
+                  if (e->closing || e->code == protocol::ErrorCode::kPublisherExists ||
+                      e->code == protocol::ErrorCode::kForbidden ||
+                      e->code == protocol::ErrorCode::kNotAuthenticated)
+                    return Fatal("publisher for '" + p->stream + "' refused: " + why);
+                  ++results_.errors;
+                  ++errors_by_reason_["publisher: " + why];
+                }
+              },
+              [this, p](const std::string& why) {
+                if (!stopping_)
+                  Fatal("publisher for '" + p->stream + "' lost its connection: " + why);
+              });
+          protocol::Hello hello;
+          hello.roles = protocol::kRolePublisher;
+          hello.token = o_.token;
+          hello.client_name = "handcast-load";
+          p->transport->Send(EncodeClientMessage(hello));
+        });
   }
 
   // Sends every publisher's samples that are due, with the log's timing, looping.
@@ -420,18 +443,22 @@ class LoadRun {
           p->next = 0;
           p->loop_offset_s += duration;
         }
-        if (p->loop_offset_s == 0 && now_s - due > 1.0) p->loop_offset_s = now_s;  // late start: no burst
+        if (p->loop_offset_s == 0 && now_s - due > 1.0)
+          p->loop_offset_s = now_s;  // late start: no burst
       }
     }
   }
 
   // --- the clock of the run ----------------------------------------------------------------
   void Tick() {
-    ticker_.expires_after(std::chrono::milliseconds(publishers_.empty() ? 1000 / kTicksPerSecond : 4));
+    ticker_.expires_after(
+        std::chrono::milliseconds(publishers_.empty() ? 1000 / kTicksPerSecond : 4));
     ticker_.async_wait([this](boost::system::error_code ec) {
       if (ec || stopping_) return;
       Publish();
-      if (Clock::now() - last_second_ >= std::chrono::milliseconds(1000) - std::chrono::milliseconds(2)) EverySecond();
+      if (Clock::now() - last_second_ >=
+          std::chrono::milliseconds(1000) - std::chrono::milliseconds(2))
+        EverySecond();
       if (!stopping_) Tick();
     });
   }
@@ -444,19 +471,24 @@ class LoadRun {
     // Viewers stuck before their stream, or subscribed without frames.
     for (auto& v : viewers_) {
       const double waited = Seconds(now - v->started);
-      if ((v->state == ViewerState::kConnecting || v->state == ViewerState::kWelcoming) && waited > 10.0)
+      if ((v->state == ViewerState::kConnecting || v->state == ViewerState::kWelcoming) &&
+          waited > 10.0)
         ViewerFailed(*v, "handshake", "no answer from the server within 10 s");
       else if (v->state == ViewerState::kSubscribed && v->frames == 0 && waited > 10.0)
-        ViewerFailed(*v, "no frames", "subscribed to '" + v->stream + "' but no FRAME within 10 s (a live stream without a publisher?)");
+        ViewerFailed(*v, "no frames",
+                     "subscribed to '" + v->stream +
+                         "' but no FRAME within 10 s (a live stream without a publisher?)");
     }
     if (stopping_) return;
     if (o_.server_pid > 0) {
       results_.server_rss_mb_end = ProcessRssMb(o_.server_pid);
-      results_.server_rss_mb_peak = std::max(results_.server_rss_mb_peak, results_.server_rss_mb_end);
+      results_.server_rss_mb_peak =
+          std::max(results_.server_rss_mb_peak, results_.server_rss_mb_end);
     }
     // Ping from the decoding viewers (the clock offset, if the server is on another host).
     for (auto& v : viewers_)
-      if (v->decode && v->state == ViewerState::kSubscribed) v->transport->Send(EncodeClientMessage(protocol::Ping{ClientNowMicros()}));
+      if (v->decode && v->state == ViewerState::kSubscribed)
+        v->transport->Send(EncodeClientMessage(protocol::Ping{ClientNowMicros()}));
     LoadSecond s = second_;
     s.t_s = t;
     s.viewers_connected = connected_;
@@ -473,17 +505,21 @@ class LoadRun {
     const bool tty = isatty(fileno(stderr));
     const int every = tty ? 1 : 5;
     if (!tty && static_cast<int>(s.t_s + 0.5) % every != 0) return;
-    std::fprintf(stderr, "%s[%5.0f s] viewers %d/%d  fps/viewer %5.1f  p99 %6.2f ms  dropped %llu  errors %llu%s",
-                 tty ? "\r" : "", s.t_s, connected_, target_, s.fps_per_viewer, s.latency.p99,
-                 static_cast<unsigned long long>(results_.frames_dropped), static_cast<unsigned long long>(results_.errors),
-                 tty ? "   " : "\n");
+    std::fprintf(
+        stderr,
+        "%s[%5.0f s] viewers %d/%d  fps/viewer %5.1f  p99 %6.2f ms  dropped %llu  errors %llu%s",
+        tty ? "\r" : "", s.t_s, connected_, target_, s.fps_per_viewer, s.latency.p99,
+        static_cast<unsigned long long>(results_.frames_dropped),
+        static_cast<unsigned long long>(results_.errors), tty ? "   " : "\n");
     std::fflush(stderr);
   }
 
   bool AllIn() const {
     int settled = 0;
     for (const auto& v : viewers_)
-      if (v->state == ViewerState::kClosed || (v->state == ViewerState::kSubscribed && v->frames > 0)) ++settled;
+      if (v->state == ViewerState::kClosed ||
+          (v->state == ViewerState::kSubscribed && v->frames > 0))
+        ++settled;
     return static_cast<int>(viewers_.size()) == target_ && settled == target_;
   }
 
@@ -501,7 +537,8 @@ class LoadRun {
         const double window = o_.ramp > 0 ? o_.step_s : o_.seconds;
         if (Seconds(now - phase_at_) < window - 0.01) break;
         EndWindow(now);
-        if (o_.ramp > 0 && target_ < o_.viewers && !(o_.stop_at_crossing && !results_.steps.back().held)) {
+        if (o_.ramp > 0 && target_ < o_.viewers &&
+            !(o_.stop_at_crossing && !results_.steps.back().held)) {
           target_ = std::min(o_.viewers, target_ + o_.ramp);
           Enter(Phase::kConnecting, now);
           Pump();
@@ -539,7 +576,8 @@ class LoadRun {
     cpu_total_ += end.total - cpu_begin_.total;
     std::vector<double> fps;
     for (const auto& v : viewers_)
-      if (v->state == ViewerState::kSubscribed) fps.push_back(static_cast<double>(v->frames_in_window) / window);
+      if (v->state == ViewerState::kSubscribed)
+        fps.push_back(static_cast<double>(v->frames_in_window) / window);
     fps_ = fps;
     LoadStep step;
     step.viewers = target_;
@@ -549,10 +587,14 @@ class LoadRun {
     step.fps_median = Median(fps);
     step.dropped = step_dropped_;
     step.cpu_tester_percent = 100.0 * (end.self - cpu_begin_.self) / window;
-    if (end.server >= 0 && cpu_begin_.server >= 0) step.cpu_server_percent = 100.0 * (end.server - cpu_begin_.server) / window;
-    if (end.total > cpu_begin_.total) step.cpu_machine_percent = 100.0 * (end.busy - cpu_begin_.busy) / (end.total - cpu_begin_.total);
+    if (end.server >= 0 && cpu_begin_.server >= 0)
+      step.cpu_server_percent = 100.0 * (end.server - cpu_begin_.server) / window;
+    if (end.total > cpu_begin_.total)
+      step.cpu_machine_percent =
+          100.0 * (end.busy - cpu_begin_.busy) / (end.total - cpu_begin_.total);
     const double rate = StreamFps();
-    step.held = step.connected == step.viewers && step.latency.count > 0 && step.latency.p99 < o_.threshold_ms &&
+    step.held = step.connected == step.viewers && step.latency.count > 0 &&
+                step.latency.p99 < o_.threshold_ms &&
                 (rate <= 0 || step.fps_median >= o_.fps_ratio * rate);
     results_.steps.push_back(step);
   }
@@ -577,7 +619,8 @@ class LoadRun {
       results_.fps_min = last.fps_min;
       results_.fps_median = last.fps_median;
     }
-    results_.bytes_per_second = results_.measured_s > 0 ? static_cast<double>(results_.bytes) / results_.measured_s : 0;
+    results_.bytes_per_second =
+        results_.measured_s > 0 ? static_cast<double>(results_.bytes) / results_.measured_s : 0;
     const double wall = results_.measured_s;
     if (wall > 0) {
       results_.cpu_tester_percent = 100.0 * cpu_self_s_ / wall;

@@ -19,23 +19,23 @@ struct LoadOptions {
   std::vector<std::string> streams;  // viewers are spread over these, round robin
   int viewers = 1;
   int lod = 1;
-  double seconds = 10.0;             // measured time (after every viewer is connected)
-  double warmup_s = 1.0;             // after the last viewer connected, not measured
-  int ramp = 0;                      // > 0: start with `ramp` viewers, add `ramp` per step
-  double step_s = 5.0;               // length of a ramp step
-  double threshold_ms = 20.0;        // a ramp step holds while p99 < threshold and
-  double fps_ratio = 0.95;           // the median viewer's frame rate ≥ fps_ratio × the stream's
-  bool stop_at_crossing = true;      // ramp: stop after the first step that does not hold
-  int decoders = 2;                  // viewers that also decode every payload with Draco
+  double seconds = 10.0;         // measured time (after every viewer is connected)
+  double warmup_s = 1.0;         // after the last viewer connected, not measured
+  int ramp = 0;                  // > 0: start with `ramp` viewers, add `ramp` per step
+  double step_s = 5.0;           // length of a ramp step
+  double threshold_ms = 20.0;    // a ramp step holds while p99 < threshold and
+  double fps_ratio = 0.95;       // the median viewer's frame rate ≥ fps_ratio × the stream's
+  bool stop_at_crossing = true;  // ramp: stop after the first step that does not hold
+  int decoders = 2;              // viewers that also decode every payload with Draco
   bool want_stretch = true;
   std::string token;
-  int publishers = 0;                // publish to the first `publishers` live streams listed
-  std::string publish_log;           // handcast log or LeapJS .json.lz (see handcast-send)
-  std::string publish_rig;           // rig to convert a Leap recording for
-  int server_pid = 0;                // > 0: report that process's CPU too
-  bool stall = false;                // viewers stop reading after their first frame (stalled viewers)
-  int connects_per_tick = 64;        // connections opened per 10 ms while ramping up
-  bool progress = true;              // the progress line on stderr
+  int publishers = 0;          // publish to the first `publishers` live streams listed
+  std::string publish_log;     // handcast log or LeapJS .json.lz (see handcast-send)
+  std::string publish_rig;     // rig to convert a Leap recording for
+  int server_pid = 0;          // > 0: report that process's CPU too
+  bool stall = false;          // viewers stop reading after their first frame (stalled viewers)
+  int connects_per_tick = 64;  // connections opened per 10 ms while ramping up
+  bool progress = true;        // the progress line on stderr
 };
 
 struct LatencySummary {
@@ -58,7 +58,8 @@ struct LoadStep {  // one step of a ramp
   LatencySummary latency;
   double fps_min = 0, fps_median = 0;
   std::uint64_t dropped = 0;
-  double cpu_server_percent = -1, cpu_tester_percent = 0, cpu_machine_percent = 0;  // during the step
+  double cpu_server_percent = -1, cpu_tester_percent = 0,
+         cpu_machine_percent = 0;  // during the step
   bool held = false;
 };
 
@@ -77,7 +78,8 @@ struct LoadResults {
   LatencyHistogram setup;            // connect → WELCOME, µs, every viewer
   double fps_min = 0, fps_median = 0, fps_max = 0;
   double bytes_per_second = 0;
-  double cpu_tester_percent = 0, cpu_server_percent = -1, cpu_machine_percent = 0;  // of one core; machine: of all
+  double cpu_tester_percent = 0, cpu_server_percent = -1,
+         cpu_machine_percent = 0;  // of one core; machine: of all
   double server_rss_mb_start = 0, server_rss_mb_peak = 0, server_rss_mb_end = 0;  // with server_pid
   int publishers_connected = 0;
   std::uint64_t samples_sent = 0;

@@ -272,7 +272,8 @@ StreamInfo ReadStreamInfo(Reader& r) {
   s.position_bits = r.U8("position_bits");
   if (!r.failed() && (s.position_bits < kMinPositionBits || s.position_bits > kMaxPositionBits))
     r.Fail("position_bits", std::to_string(s.position_bits) + ", expected " +
-                                std::to_string(kMinPositionBits) + ".." + std::to_string(kMaxPositionBits));
+                                std::to_string(kMinPositionBits) + ".." +
+                                std::to_string(kMaxPositionBits));
   s.compression_bits = r.U8("compression_bits");
   if (!r.failed() &&
       (s.compression_bits < kMinCompressionBits || s.compression_bits > kMaxCompressionBits))

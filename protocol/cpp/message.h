@@ -186,9 +186,9 @@ struct StreamInfo {             // the stream record of STREAM_LIST and STREAM_A
   // The stream's quantisation grid (PROTOCOL.md section 5, "the grid"), the same at every level
   // of detail: a position is q = round((p - origin) / step) per axis, step = range / (2^bits - 1).
   std::array<float, 3> grid_origin_m{0.0f, 0.0f, 0.0f};  // finite
-  float grid_range_m = 1.0f;                              // finite, > 0
-  std::uint8_t position_bits = 14;                        // kMinPositionBits..kMaxPositionBits
-  std::uint8_t compression_bits = 8;                      // kMinCompressionBits..kMaxCompressionBits
+  float grid_range_m = 1.0f;                             // finite, > 0
+  std::uint8_t position_bits = 14;                       // kMinPositionBits..kMaxPositionBits
+  std::uint8_t compression_bits = 8;                     // kMinCompressionBits..kMaxCompressionBits
   DeltaFormat delta_format = DeltaFormat::kPositions;
   bool operator==(const StreamInfo&) const = default;
 };

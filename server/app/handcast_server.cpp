@@ -12,15 +12,14 @@
 // finger curling as stream "finger", on 127.0.0.1:8080 (TCP 8081). SIGINT/SIGTERM close every
 // client with a close frame and exit 0.
 #include <pthread.h>
-#include <unistd.h>
 #include <signal.h>
-
-#include <cstdio>
-#include <filesystem>
-
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <filesystem>
 
 #include "app/server_config.h"
 #include "cluster/compute_node.h"
@@ -32,36 +31,54 @@
 
 int main(int argc, char** argv) {
   using namespace handcast;
-  CLI::App app{"handcast-server: streams deformed, wrinkled hand meshes to viewers (WebSocket, TCP)"};
-  std::string config_path, bind, token, static_root, cache_dir, recordings_dir, log_level = "info", role = "all";
+  CLI::App app{
+      "handcast-server: streams deformed, wrinkled hand meshes to viewers (WebSocket, TCP)"};
+  std::string config_path, bind, token, static_root, cache_dir, recordings_dir, log_level = "info",
+                                                                                role = "all";
   double publisher_timeout_s = -1.0;
   std::string configs_dir = HANDCAST_DEFAULT_CONFIGS_DIR;
   int port = -1, tcp_port = -1, threads = 0;
-  app.add_option("--config", config_path, "server config JSON (configs/*.json); default: the embedded demo");
-  app.add_option("--port", port, "HTTP/WebSocket port (0: any free port)")->check(CLI::Range(0, 65535));
-  app.add_option("--tcp-port", tcp_port, "raw TCP port (0: any free port)")->check(CLI::Range(0, 65535));
+  app.add_option("--config", config_path,
+                 "server config JSON (configs/*.json); default: the embedded demo");
+  app.add_option("--port", port, "HTTP/WebSocket port (0: any free port)")
+      ->check(CLI::Range(0, 65535));
+  app.add_option("--tcp-port", tcp_port, "raw TCP port (0: any free port)")
+      ->check(CLI::Range(0, 65535));
   app.add_option("--bind", bind, "address to listen on (default 127.0.0.1)");
-  app.add_option("--token", token, "token publishers and controllers must present (or $HANDCAST_TOKEN)");
+  app.add_option("--token", token,
+                 "token publishers and controllers must present (or $HANDCAST_TOKEN)");
   app.add_option("--static-root", static_root, "folder served at / (the web viewer)");
   app.add_option("--cache-dir", cache_dir, "heat-weight cache folder");
-  app.add_option("--recordings-dir", recordings_dir, "folder RECORD_CONTROL writes live recordings to (default: off)");
+  app.add_option("--recordings-dir", recordings_dir,
+                 "folder RECORD_CONTROL writes live recordings to (default: off)");
   app.add_option("--publisher-timeout", publisher_timeout_s,
-                 "seconds a live stream holds its last pose after its publisher left, then it is removed and offered anew (0: forever; default 60)")
+                 "seconds a live stream holds its last pose after its publisher left, then it is "
+                 "removed and offered anew (0: forever; default 60)")
       ->check(CLI::Range(0.0, 86400.0));
-  app.add_option("--threads", threads, "stream tick threads (0: one per core)")->check(CLI::Range(0, 256));
-  app.add_option("--configs-dir", configs_dir, "where the embedded default finds rigs and recordings");
-  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_option("--threads", threads, "stream tick threads (0: one per core)")
+      ->check(CLI::Range(0, 256));
+  app.add_option("--configs-dir", configs_dir,
+                 "where the embedded default finds rigs and recordings");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   std::string nats, node_name;
   std::vector<std::string> allow_origins;
   app.add_option("--allow-origin", allow_origins,
-                 "a browser page origin allowed to open the WebSocket besides this server's own, e.g. http://127.0.0.1:8091 "
+                 "a browser page origin allowed to open the WebSocket besides this server's own, "
+                 "e.g. http://127.0.0.1:8091 "
                  "(repeatable; the other edges of a cluster, for viewers given several addresses)");
   double node_timeout_s = 2.0;
-  app.add_option("--role", role, "all: one process, no NATS (default); compute: runs the streams and publishes them on NATS; edge: serves viewers from NATS")
+  app.add_option("--role", role,
+                 "all: one process, no NATS (default); compute: runs the streams and publishes "
+                 "them on NATS; edge: serves viewers from NATS")
       ->check(CLI::IsMember({"all", "compute", "edge"}));
-  app.add_option("--nats", nats, "NATS servers for --role compute|edge: nats://host:port[,nats://host:port...]");
-  app.add_option("--node-name", node_name, "this node's name in the cluster (A-Z a-z 0-9 _ -; default: role-pid)");
-  app.add_option("--node-timeout", node_timeout_s, "seconds without a compute node's announcement before an edge takes its streams for gone")
+  app.add_option("--nats", nats,
+                 "NATS servers for --role compute|edge: nats://host:port[,nats://host:port...]");
+  app.add_option("--node-name", node_name,
+                 "this node's name in the cluster (A-Z a-z 0-9 _ -; default: role-pid)");
+  app.add_option(
+         "--node-timeout", node_timeout_s,
+         "seconds without a compute node's announcement before an edge takes its streams for gone")
       ->check(CLI::Range(0.2, 60.0));
   try {
     app.parse(argc, argv);
@@ -71,7 +88,8 @@ int main(int argc, char** argv) {
   ClusterOptions cluster;
   if (role != "all") {
     if (nats.empty()) {
-      std::fprintf(stderr, "handcast-server: --role %s needs --nats nats://host:port[,...]\n", role.c_str());
+      std::fprintf(stderr, "handcast-server: --role %s needs --nats nats://host:port[,...]\n",
+                   role.c_str());
       return 2;
     }
     auto servers = ParseNatsServers(nats);
@@ -90,8 +108,9 @@ int main(int argc, char** argv) {
   spdlog::set_pattern("%H:%M:%S.%e %^%l%$ %v");
   spdlog::set_level(spdlog::level::from_str(log_level));
 
-  StatusOr<ServerConfig> loaded = config_path.empty() ? StatusOr<ServerConfig>(DefaultServerConfig(configs_dir))
-                                                      : LoadServerConfig(config_path);
+  StatusOr<ServerConfig> loaded = config_path.empty()
+                                      ? StatusOr<ServerConfig>(DefaultServerConfig(configs_dir))
+                                      : LoadServerConfig(config_path);
   if (!loaded.ok()) {
     std::fprintf(stderr, "handcast-server: %s\n", loaded.status().ToString().c_str());
     return 2;
@@ -100,7 +119,8 @@ int main(int argc, char** argv) {
   if (port >= 0) config.net.http_port = static_cast<std::uint16_t>(port);
   if (tcp_port >= 0) config.net.tcp_port = static_cast<std::uint16_t>(tcp_port);
   if (!bind.empty()) config.net.bind_address = bind;
-  config.net.allowed_origins.insert(config.net.allowed_origins.end(), allow_origins.begin(), allow_origins.end());
+  config.net.allowed_origins.insert(config.net.allowed_origins.end(), allow_origins.begin(),
+                                    allow_origins.end());
   if (const char* env = std::getenv("HANDCAST_TOKEN"); env && token.empty()) token = env;
   if (!token.empty()) config.hub.token = token;
   if (!static_root.empty()) config.net.static_root = static_root;
@@ -117,10 +137,13 @@ int main(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
-  const std::string host = config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
+  const std::string host =
+      config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
   auto print_urls = [&](const NetServer& server) {
-    std::printf("handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n", host.c_str(),
-                server.http_port(), host.c_str(), server.http_port(), host.c_str(), server.tcp_port());
+    std::printf(
+        "handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n",
+        host.c_str(), server.http_port(), host.c_str(), server.http_port(), host.c_str(),
+        server.tcp_port());
     std::fflush(stdout);
   };
 
@@ -141,7 +164,8 @@ int main(int argc, char** argv) {
     print_urls(**server);
     int sig = 0;
     sigwait(&signals, &sig);
-    spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM", (*server)->connection_count());
+    spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM",
+                 (*server)->connection_count());
     (*server)->Stop();
     (*edge)->Stop();
     spdlog::info("stopped");
@@ -156,11 +180,15 @@ int main(int argc, char** argv) {
   }
   // Set before any network thread runs, read by /metrics only.
   const ComputeNode* compute_for_metrics = nullptr;
-  if (role == "compute") config.hub.extra_metrics = [&compute_for_metrics] { return compute_for_metrics ? compute_for_metrics->MetricsText() : std::string(); };
+  if (role == "compute")
+    config.hub.extra_metrics = [&compute_for_metrics] {
+      return compute_for_metrics ? compute_for_metrics->MetricsText() : std::string();
+    };
   Hub hub(config.hub);
   for (auto& s : *streams) {
-    spdlog::info("stream {} (id {}): rig {}, {} levels of detail, {} Hz, {}", s->name(), s->id(), s->rig().name,
-                 s->settings().lod_levels.size(), s->settings().rate_hz, s->is_live() ? "live" : "replay of " + s->settings().replay_origin);
+    spdlog::info("stream {} (id {}): rig {}, {} levels of detail, {} Hz, {}", s->name(), s->id(),
+                 s->rig().name, s->settings().lod_levels.size(), s->settings().rate_hz,
+                 s->is_live() ? "live" : "replay of " + s->settings().replay_origin);
     hub.AddStream(std::move(s));
   }
   std::unique_ptr<ComputeNode> compute;
@@ -183,7 +211,8 @@ int main(int argc, char** argv) {
 
   int sig = 0;
   sigwait(&signals, &sig);
-  spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM", (*server)->connection_count());
+  spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM",
+               (*server)->connection_count());
   if (compute) compute->Stop();  // edges are told the streams are gone (no waiting for a timeout)
   hub.Stop();
   (*server)->Stop();

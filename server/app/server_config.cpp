@@ -1,12 +1,12 @@
 #include "app/server_config.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <numbers>
-
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
+#include <numbers>
 
 #include "core/file_io.h"
 #include "core/json.h"
@@ -18,7 +18,9 @@ namespace handcast {
 namespace {
 
 std::string Resolve(const std::string& base_dir, const std::string& p) {
-  if (p.empty() || p.rfind("builtin:", 0) == 0 || std::filesystem::path(p).is_absolute() || base_dir.empty()) return p;
+  if (p.empty() || p.rfind("builtin:", 0) == 0 || std::filesystem::path(p).is_absolute() ||
+      base_dir.empty())
+    return p;
   return (std::filesystem::path(base_dir) / p).lexically_normal().string();
 }
 
@@ -39,16 +41,19 @@ class Reader {
     } else if constexpr (std::is_integral_v<T>) {
       if (!v.is_number_integer()) return Fail(field + "." + key, "an integer");
     } else {
-      if (!v.is_number() || !std::isfinite(v.get<double>())) return Fail(field + "." + key, "a finite number");
+      if (!v.is_number() || !std::isfinite(v.get<double>()))
+        return Fail(field + "." + key, "a finite number");
     }
     out = v.get<T>();
     return Status::Ok();
   }
-  Status Only(const nlohmann::json& obj, const std::string& field, std::initializer_list<const char*> keys) const {
+  Status Only(const nlohmann::json& obj, const std::string& field,
+              std::initializer_list<const char*> keys) const {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
       bool known = false;
       for (const char* k : keys) known = known || it.key() == k;
-      if (!known && it.key() != "comment") return InvalidArgument(file_ + ": " + field + ": unknown field '" + it.key() + "'");
+      if (!known && it.key() != "comment")
+        return InvalidArgument(file_ + ": " + field + ": unknown field '" + it.key() + "'");
     }
     return Status::Ok();
   }
@@ -67,7 +72,9 @@ std::vector<JointSample> FlexCycle(const Rig& rig, double seconds) {
     const double phase = 0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * i / steps);  // 0 → 1 → 0
     auto set = [&](const char* joint, double deg) {
       const int j = rig.skeleton.Find(joint);
-      if (j >= 0) s.angles_rad[static_cast<std::size_t>(j)].x = static_cast<float>(deg * phase * std::numbers::pi / 180.0);
+      if (j >= 0)
+        s.angles_rad[static_cast<std::size_t>(j)].x =
+            static_cast<float>(deg * phase * std::numbers::pi / 180.0);
     };
     set("index-finger-phalanx-proximal", 45.0);
     set("index-finger-phalanx-intermediate", 90.0);
@@ -87,7 +94,8 @@ ServerConfig DefaultServerConfig(const std::string& configs_dir) {
   hand.settings.name = "hand";
   hand.settings.rig = Resolve(configs_dir, "rigs/webxr-right.json");
   hand.source_type = "leap";
-  hand.source_path = Resolve(configs_dir, "../node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz");
+  hand.source_path = Resolve(
+      configs_dir, "../node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz");
   hand.settings.lod_levels = {0, 1, 2};
   StreamConfig finger;
   finger.settings.name = "finger";
@@ -107,9 +115,13 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   HANDCAST_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(text, path));
   const Reader r(path);
   if (!doc.is_object()) return r.Fail("(top level)", "a JSON object");
-  if (!doc.contains("format") || doc["format"] != "handcast-server") return r.Fail("format", "\"handcast-server\"");
+  if (!doc.contains("format") || doc["format"] != "handcast-server")
+    return r.Fail("format", "\"handcast-server\"");
   if (!doc.contains("version") || doc["version"] != 1) return r.Fail("version", "1");
-  HANDCAST_RETURN_IF_ERROR(r.Only(doc, "(top level)", {"format", "version", "listen", "security", "static_root", "cache_dir", "streams", "tick_threads", "clamp_to_limits", "recordings_dir", "publisher_timeout_s"}));
+  HANDCAST_RETURN_IF_ERROR(
+      r.Only(doc, "(top level)",
+             {"format", "version", "listen", "security", "static_root", "cache_dir", "streams",
+              "tick_threads", "clamp_to_limits", "recordings_dir", "publisher_timeout_s"}));
   const std::string base = std::filesystem::path(path).parent_path().string();
   ServerConfig c;
   c.path = path;
@@ -129,7 +141,9 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   if (doc.contains("security")) {
     const auto& s = doc["security"];
     if (!s.is_object()) return r.Fail("security", "an object");
-    HANDCAST_RETURN_IF_ERROR(r.Only(s, "security", {"token", "token_env", "token_for_viewing", "allowed_origins", "max_connections_per_address"}));
+    HANDCAST_RETURN_IF_ERROR(r.Only(s, "security",
+                                    {"token", "token_env", "token_for_viewing", "allowed_origins",
+                                     "max_connections_per_address"}));
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "token", "security", c.hub.token));
     std::string env;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "token_env", "security", env));
@@ -137,7 +151,8 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
       if (const char* v = std::getenv(env.c_str())) c.hub.token = v;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "token_for_viewing", "security", c.hub.token_for_viewing));
     if (s.contains("allowed_origins")) {
-      if (!s["allowed_origins"].is_array()) return r.Fail("security.allowed_origins", "an array of strings");
+      if (!s["allowed_origins"].is_array())
+        return r.Fail("security.allowed_origins", "an array of strings");
       for (const auto& o : s["allowed_origins"]) {
         if (!o.is_string()) return r.Fail("security.allowed_origins", "an array of strings");
         c.net.allowed_origins.push_back(o.get<std::string>());
@@ -156,7 +171,8 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "clamp_to_limits", "(top level)", c.hub.clamp_to_limits));
   HANDCAST_RETURN_IF_ERROR(r.Get(doc, "recordings_dir", "(top level)", c.hub.recordings_dir));
   if (!c.hub.recordings_dir.empty()) c.hub.recordings_dir = Resolve(base, c.hub.recordings_dir);
-  HANDCAST_RETURN_IF_ERROR(r.Get(doc, "publisher_timeout_s", "(top level)", c.hub.publisher_timeout_s));
+  HANDCAST_RETURN_IF_ERROR(
+      r.Get(doc, "publisher_timeout_s", "(top level)", c.hub.publisher_timeout_s));
   if (!(c.hub.publisher_timeout_s >= 0.0 && c.hub.publisher_timeout_s <= 86400.0))
     return r.Fail("publisher_timeout_s", "0 (hold forever) .. 86400 seconds");
   if (!doc.contains("streams") || !doc["streams"].is_array() || doc["streams"].empty())
@@ -165,56 +181,75 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     const auto& s = doc["streams"][i];
     const std::string f = "streams[" + std::to_string(i) + "]";
     if (!s.is_object()) return r.Fail(f, "an object");
-    HANDCAST_RETURN_IF_ERROR(r.Only(s, f, {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch", "keyframe_interval", "position_bits", "delta_format", "record"}));
+    HANDCAST_RETURN_IF_ERROR(
+        r.Only(s, f,
+               {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch",
+                "keyframe_interval", "position_bits", "delta_format", "record"}));
     StreamConfig sc;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "name", f, sc.settings.name));
-    if (sc.settings.name.empty() || sc.settings.name.size() > 128) return r.Fail(f + ".name", "a name of 1..128 bytes");
+    if (sc.settings.name.empty() || sc.settings.name.size() > 128)
+      return r.Fail(f + ".name", "a name of 1..128 bytes");
     for (const auto& other : c.streams)
-      if (other.settings.name == sc.settings.name) return r.Fail(f + ".name", "a name no other stream has ('" + sc.settings.name + "' repeats)");
+      if (other.settings.name == sc.settings.name)
+        return r.Fail(f + ".name",
+                      "a name no other stream has ('" + sc.settings.name + "' repeats)");
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "rig", f, sc.settings.rig));
     if (sc.settings.rig.empty()) return r.Fail(f + ".rig", "a rig JSON, a .glb or builtin:finger");
     sc.settings.rig = Resolve(base, sc.settings.rig);
-    if (!s.contains("source") || !s["source"].is_object()) return r.Fail(f + ".source", "an object with a \"type\"");
+    if (!s.contains("source") || !s["source"].is_object())
+      return r.Fail(f + ".source", "an object with a \"type\"");
     const auto& src = s["source"];
     HANDCAST_RETURN_IF_ERROR(r.Only(src, f + ".source", {"type", "path", "seconds"}));
     HANDCAST_RETURN_IF_ERROR(r.Get(src, "type", f + ".source", sc.source_type));
-    if (sc.source_type != "leap" && sc.source_type != "log" && sc.source_type != "flex-cycle" && sc.source_type != "live")
+    if (sc.source_type != "leap" && sc.source_type != "log" && sc.source_type != "flex-cycle" &&
+        sc.source_type != "live")
       return r.Fail(f + ".source.type", "\"leap\", \"log\", \"flex-cycle\" or \"live\"");
     HANDCAST_RETURN_IF_ERROR(r.Get(src, "path", f + ".source", sc.source_path));
     if ((sc.source_type == "leap" || sc.source_type == "log") && sc.source_path.empty())
       return r.Fail(f + ".source.path", "the recording's path");
     sc.source_path = Resolve(base, sc.source_path);
     HANDCAST_RETURN_IF_ERROR(r.Get(src, "seconds", f + ".source", sc.flex_cycle_s));
-    if (!(sc.flex_cycle_s > 0.1 && sc.flex_cycle_s < 3600)) return r.Fail(f + ".source.seconds", "0.1..3600");
+    if (!(sc.flex_cycle_s > 0.1 && sc.flex_cycle_s < 3600))
+      return r.Fail(f + ".source.seconds", "0.1..3600");
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "loop", f, sc.settings.replay_loop));
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "speed", f, sc.settings.replay_speed));
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "rate_hz", f, sc.settings.rate_hz));
-    if (!(sc.settings.rate_hz >= 1 && sc.settings.rate_hz <= 1000)) return r.Fail(f + ".rate_hz", "1..1000");
+    if (!(sc.settings.rate_hz >= 1 && sc.settings.rate_hz <= 1000))
+      return r.Fail(f + ".rate_hz", "1..1000");
     if (s.contains("lods")) {
-      if (!s["lods"].is_array() || s["lods"].empty() || s["lods"].size() > 8) return r.Fail(f + ".lods", "an array of 1..8 subdivision levels");
+      if (!s["lods"].is_array() || s["lods"].empty() || s["lods"].size() > 8)
+        return r.Fail(f + ".lods", "an array of 1..8 subdivision levels");
       sc.settings.lod_levels.clear();
       for (const auto& l : s["lods"]) {
-        if (!l.is_number_integer() || l.get<int>() < 0 || l.get<int>() > 3) return r.Fail(f + ".lods", "subdivision levels 0..3");
+        if (!l.is_number_integer() || l.get<int>() < 0 || l.get<int>() > 3)
+          return r.Fail(f + ".lods", "subdivision levels 0..3");
         sc.settings.lod_levels.push_back(l.get<int>());
       }
     }
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "wrinkles", f, sc.settings.wrinkles));
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "stretch", f, sc.settings.stretch));
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "keyframe_interval", f, sc.settings.keyframe_interval));
-    if (sc.settings.keyframe_interval < 1) return r.Fail(f + ".keyframe_interval", "a positive number of ticks");
+    if (sc.settings.keyframe_interval < 1)
+      return r.Fail(f + ".keyframe_interval", "a positive number of ticks");
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "position_bits", f, sc.settings.codec.position_bits));
-    if (sc.settings.codec.position_bits < 8 || sc.settings.codec.position_bits > 20) return r.Fail(f + ".position_bits", "8..20");
+    if (sc.settings.codec.position_bits < 8 || sc.settings.codec.position_bits > 20)
+      return r.Fail(f + ".position_bits", "8..20");
     // Per-frame updates between keyframes (server/codec/frame_codec.h): from_keyframe (default),
     // positions or from_previous.
     std::string delta_format;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "delta_format", f, delta_format));
-    if (delta_format == "positions") sc.settings.codec.delta_format = DeltaFormat::kPositions;
-    else if (delta_format == "from_previous") sc.settings.codec.delta_format = DeltaFormat::kFromPrevious;
-    else if (delta_format == "from_keyframe") sc.settings.codec.delta_format = DeltaFormat::kFromKeyframe;
-    else if (!delta_format.empty()) return r.Fail(f + ".delta_format", "\"from_keyframe\", \"positions\" or \"from_previous\"");
+    if (delta_format == "positions")
+      sc.settings.codec.delta_format = DeltaFormat::kPositions;
+    else if (delta_format == "from_previous")
+      sc.settings.codec.delta_format = DeltaFormat::kFromPrevious;
+    else if (delta_format == "from_keyframe")
+      sc.settings.codec.delta_format = DeltaFormat::kFromKeyframe;
+    else if (!delta_format.empty())
+      return r.Fail(f + ".delta_format", "\"from_keyframe\", \"positions\" or \"from_previous\"");
     sc.settings.live = sc.source_type == "live";
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "record", f, sc.settings.record_path));
-    if (!sc.settings.record_path.empty() && !sc.settings.live) return r.Fail(f + ".record", "a live stream (only live streams are recorded)");
+    if (!sc.settings.record_path.empty() && !sc.settings.live)
+      return r.Fail(f + ".record", "a live stream (only live streams are recorded)");
     sc.settings.record_path = Resolve(base, sc.settings.record_path);
     c.streams.push_back(std::move(sc));
   }
@@ -240,14 +275,16 @@ StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig&
         auto log = ReadSampleLog(sc.source_path, rig->rig);
         if (!log.ok()) return log.status().WithContext(where);
         if (log->truncated)
-          spdlog::warn("{}: {} ends in a partial record at line {}; replaying the {} whole ones", where, sc.source_path,
-                       log->truncated_line, log->samples.size());
+          spdlog::warn("{}: {} ends in a partial record at line {}; replaying the {} whole ones",
+                       where, sc.source_path, log->truncated_line, log->samples.size());
         samples = std::move(log->samples);
       } else {
         samples = FlexCycle(rig->rig, sc.flex_cycle_s);
       }
-      if (samples.empty()) return InvalidArgument(where + ": " + sc.source_path + " holds no samples");
-      settings.replay_samples = std::make_shared<const std::vector<JointSample>>(std::move(samples));
+      if (samples.empty())
+        return InvalidArgument(where + ": " + sc.source_path + " holds no samples");
+      settings.replay_samples =
+          std::make_shared<const std::vector<JointSample>>(std::move(samples));
       settings.replay_origin = sc.source_type == "flex-cycle" ? "flex-cycle" : sc.source_path;
     }
     auto stream = Stream::Create(next_id++, settings, config.cache_dir);

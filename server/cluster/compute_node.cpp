@@ -13,8 +13,13 @@ namespace handcast {
 // subject. The stream treats it as a viewer (keyframe first, then the updates); it never closes.
 class ComputeNode::Relay final : public Connection {
  public:
-  Relay(std::uint64_t id, NatsBus& bus, std::string subject, std::atomic<std::uint64_t>& frames, std::atomic<std::uint64_t>& bytes)
-      : Connection(id, "nats:" + subject, Transport::kTcp), bus_(bus), subject_(std::move(subject)), frames_(frames), bytes_(bytes) {}
+  Relay(std::uint64_t id, NatsBus& bus, std::string subject, std::atomic<std::uint64_t>& frames,
+        std::atomic<std::uint64_t>& bytes)
+      : Connection(id, "nats:" + subject, Transport::kTcp),
+        bus_(bus),
+        subject_(std::move(subject)),
+        frames_(frames),
+        bytes_(bytes) {}
 
   void SendControl(SharedBytes) override {}
   void SendFrame(OutboundFrame frame) override {  // on the stream's tick thread
@@ -44,7 +49,8 @@ class ComputeNode::Relay final : public Connection {
   SharedBytes keyframe_;
 };
 
-StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options, const std::string& role) {
+StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options,
+                                                      const std::string& role) {
   if (!cluster::ValidNodeName(options.node))
     return InvalidArgument("--node-name: '" + options.node + "' must be 1-64 of A-Z a-z 0-9 _ -");
   NatsOptions nats;
@@ -66,23 +72,26 @@ StatusOr<std::unique_ptr<ComputeNode>> ComputeNode::Start(Hub& hub, const Cluste
       level->lod = l;
       Level* raw = level.get();
       node->levels_.push_back(std::move(level));
-      auto sub = node->bus_->Subscribe(cluster::KeyframeSubject(options.node, s->name(), l),
-                                       [self, raw](const NatsMessage& m) { self->OnKeyframeRequest(*raw, m); });
+      auto sub = node->bus_->Subscribe(
+          cluster::KeyframeSubject(options.node, s->name(), l),
+          [self, raw](const NatsMessage& m) { self->OnKeyframeRequest(*raw, m); });
       if (!sub.ok()) return sub.status();
       node->subscriptions_.push_back(std::move(sub).value());
     }
   for (Stream* s : hub.streams()) {
-    auto sub = node->bus_->Subscribe(cluster::ControlSubject(options.node, s->name()), [self, s](const NatsMessage& m) { self->OnControl(s, m); });
+    auto sub = node->bus_->Subscribe(cluster::ControlSubject(options.node, s->name()),
+                                     [self, s](const NatsMessage& m) { self->OnControl(s, m); });
     if (!sub.ok()) return sub.status();
     node->subscriptions_.push_back(std::move(sub).value());
   }
-  auto interest = node->bus_->Subscribe(cluster::InterestSubject(options.node), [self](const NatsMessage& m) { self->OnInterest(m); });
+  auto interest = node->bus_->Subscribe(cluster::InterestSubject(options.node),
+                                        [self](const NatsMessage& m) { self->OnInterest(m); });
   if (!interest.ok()) return interest.status();
   node->subscriptions_.push_back(std::move(interest).value());
   node->running_ = true;
   node->loop_ = std::thread([self] { self->Loop(); });
-  spdlog::info("compute node {}: {} streams on NATS ({} server{} given)", options.node, hub.stream_count(), options.nats.size(),
-               options.nats.size() == 1 ? "" : "s");
+  spdlog::info("compute node {}: {} streams on NATS ({} server{} given)", options.node,
+               hub.stream_count(), options.nats.size(), options.nats.size() == 1 ? "" : "s");
   return node;
 }
 
@@ -147,7 +156,8 @@ void ComputeNode::OnInterest(const NatsMessage& m) {
   interest_messages_.fetch_add(1, std::memory_order_relaxed);
   const auto interest = cluster::ParseInterest(m.data());
   if (!interest) {
-    if (bad_messages_.fetch_add(1) % 100 == 0) spdlog::warn("compute node {}: malformed interest message ignored", options_.node);
+    if (bad_messages_.fetch_add(1) % 100 == 0)
+      spdlog::warn("compute node {}: malformed interest message ignored", options_.node);
     return;
   }
   const auto now = std::chrono::steady_clock::now();
@@ -156,26 +166,32 @@ void ComputeNode::OnInterest(const NatsMessage& m) {
     if (Level* level = FindLevel(name, lod)) Want(*level, interest->edge, now);
 }
 
-void ComputeNode::Want(Level& level, const std::string& edge, std::chrono::steady_clock::time_point now) {
+void ComputeNode::Want(Level& level, const std::string& edge,
+                       std::chrono::steady_clock::time_point now) {
   level.wanted_by[edge] = now;
   if (level.relay) return;
   static std::atomic<std::uint64_t> next_relay_id{1};
-  level.relay = std::make_shared<Relay>((std::uint64_t{1} << 62) | next_relay_id.fetch_add(1), *bus_,
-                                        cluster::FrameSubject(options_.node, level.stream->name(), level.lod), frames_published_,
-                                        bytes_published_);
-  (void)level.stream->Subscribe(level.relay, level.lod);  // the lod exists: levels_ come from the stream
-  spdlog::info("compute node {}: stream {} level {} on NATS (edge {})", options_.node, level.stream->name(), level.lod, edge);
+  level.relay =
+      std::make_shared<Relay>((std::uint64_t{1} << 62) | next_relay_id.fetch_add(1), *bus_,
+                              cluster::FrameSubject(options_.node, level.stream->name(), level.lod),
+                              frames_published_, bytes_published_);
+  (void)level.stream->Subscribe(level.relay,
+                                level.lod);  // the lod exists: levels_ come from the stream
+  spdlog::info("compute node {}: stream {} level {} on NATS (edge {})", options_.node,
+               level.stream->name(), level.lod, edge);
 }
 
 void ComputeNode::ExpireInterest() {
   const auto now = std::chrono::steady_clock::now();
   std::lock_guard lock(mu_);
   for (auto& l : levels_) {
-    std::erase_if(l->wanted_by, [&](const auto& e) { return now - e.second > options_.interest_timeout; });
+    std::erase_if(l->wanted_by,
+                  [&](const auto& e) { return now - e.second > options_.interest_timeout; });
     if (l->wanted_by.empty() && l->relay) {
       l->stream->Unsubscribe(l->relay->id());
       l->relay.reset();
-      spdlog::info("compute node {}: stream {} level {} off NATS (no edge asked)", options_.node, l->stream->name(), l->lod);
+      spdlog::info("compute node {}: stream {} level {} off NATS (no edge asked)", options_.node,
+                   l->stream->name(), l->lod);
     }
   }
 }
@@ -188,7 +204,9 @@ void ComputeNode::OnKeyframeRequest(Level& level, const NatsMessage& m) {
   if (m.reply().empty()) return;
   SharedBytes keyframe;
   {
-    std::string edge(m.data().begin(), m.data().begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(m.data().size(), 128)));
+    std::string edge(m.data().begin(),
+                     m.data().begin() +
+                         static_cast<std::ptrdiff_t>(std::min<std::size_t>(m.data().size(), 128)));
     if (edge.empty()) edge = "?";
     std::lock_guard lock(mu_);
     Want(level, edge, std::chrono::steady_clock::now());
@@ -202,7 +220,8 @@ void ComputeNode::OnKeyframeRequest(Level& level, const NatsMessage& m) {
   }
   const std::string reply(m.reply());
   static const std::vector<std::uint8_t> kEmpty;
-  (void)bus_->Publish(reply, keyframe ? std::span<const std::uint8_t>(*keyframe) : std::span<const std::uint8_t>(kEmpty));
+  (void)bus_->Publish(reply, keyframe ? std::span<const std::uint8_t>(*keyframe)
+                                      : std::span<const std::uint8_t>(kEmpty));
 }
 
 void ComputeNode::OnControl(Stream* stream, const NatsMessage& m) {
@@ -212,8 +231,11 @@ void ComputeNode::OnControl(Stream* stream, const NatsMessage& m) {
   std::vector<std::uint8_t> reply;
   if (!decoded.ok() || !std::holds_alternative<protocol::PlaybackControl>(*decoded)) {
     protocol::Error e;
-    e.code = decoded.ok() ? protocol::ErrorCode::kUnexpectedMessage : (code == protocol::ErrorCode::kNone ? protocol::ErrorCode::kMalformed : code);
-    e.text = decoded.ok() ? "the control subject takes PLAYBACK_CONTROL only" : decoded.status().message();
+    e.code = decoded.ok()
+                 ? protocol::ErrorCode::kUnexpectedMessage
+                 : (code == protocol::ErrorCode::kNone ? protocol::ErrorCode::kMalformed : code);
+    e.text = decoded.ok() ? "the control subject takes PLAYBACK_CONTROL only"
+                          : decoded.status().message();
     protocol::EncodeMessage(e, reply);
   } else {
     protocol::PlaybackControl pc = std::get<protocol::PlaybackControl>(*decoded);
@@ -233,16 +255,27 @@ void ComputeNode::OnControl(Stream* stream, const NatsMessage& m) {
 std::string ComputeNode::MetricsText() const {
   std::ostringstream o;
   o << NatsMetricsText(bus_->Stats());
-  o << "# TYPE handcast_cluster_frames_published_total counter\nhandcast_cluster_frames_published_total " << frames_published_.load() << "\n";
-  o << "# TYPE handcast_cluster_bytes_published_total counter\nhandcast_cluster_bytes_published_total " << bytes_published_.load() << "\n";
-  o << "# TYPE handcast_cluster_keyframe_requests_total counter\nhandcast_cluster_keyframe_requests_total " << keyframe_requests_.load() << "\n";
-  o << "# TYPE handcast_cluster_control_requests_total counter\nhandcast_cluster_control_requests_total " << control_requests_.load() << "\n";
-  o << "# TYPE handcast_cluster_bad_messages_total counter\nhandcast_cluster_bad_messages_total " << bad_messages_.load() << "\n";
+  o << "# TYPE handcast_cluster_frames_published_total "
+       "counter\nhandcast_cluster_frames_published_total "
+    << frames_published_.load() << "\n";
+  o << "# TYPE handcast_cluster_bytes_published_total "
+       "counter\nhandcast_cluster_bytes_published_total "
+    << bytes_published_.load() << "\n";
+  o << "# TYPE handcast_cluster_keyframe_requests_total "
+       "counter\nhandcast_cluster_keyframe_requests_total "
+    << keyframe_requests_.load() << "\n";
+  o << "# TYPE handcast_cluster_control_requests_total "
+       "counter\nhandcast_cluster_control_requests_total "
+    << control_requests_.load() << "\n";
+  o << "# TYPE handcast_cluster_bad_messages_total counter\nhandcast_cluster_bad_messages_total "
+    << bad_messages_.load() << "\n";
   std::lock_guard lock(mu_);
-  o << "# HELP handcast_cluster_levels_active (stream, level) pairs published on NATS for some edge.\n"
+  o << "# HELP handcast_cluster_levels_active (stream, level) pairs published on NATS for some "
+       "edge.\n"
     << "# TYPE handcast_cluster_levels_active gauge\n";
   for (const auto& l : levels_)
-    o << "handcast_cluster_levels_active{stream=\"" << l->stream->name() << "\",lod=\"" << l->lod << "\"} " << (l->relay ? 1 : 0) << "\n";
+    o << "handcast_cluster_levels_active{stream=\"" << l->stream->name() << "\",lod=\"" << l->lod
+      << "\"} " << (l->relay ? 1 : 0) << "\n";
   return o.str();
 }
 

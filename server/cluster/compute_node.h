@@ -39,7 +39,8 @@ struct ClusterOptions {
 
 // A cluster node's NATS connection ("handcast-<role> <node>" in the NATS server's list), after
 // checking the node name. Both roles start with it.
-StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options, const std::string& role);
+StatusOr<std::unique_ptr<NatsBus>> ConnectClusterNode(const ClusterOptions& options,
+                                                      const std::string& role);
 
 class ComputeNode {
  public:
@@ -77,8 +78,8 @@ class ComputeNode {
   std::vector<std::unique_ptr<Level>> levels_;  // fixed after Start; relay and wanted_by under mu_
   std::thread loop_;
   std::atomic<bool> running_{false};
-  std::atomic<std::uint64_t> frames_published_{0}, bytes_published_{0}, keyframe_requests_{0}, control_requests_{0},
-      interest_messages_{0}, bad_messages_{0};
+  std::atomic<std::uint64_t> frames_published_{0}, bytes_published_{0}, keyframe_requests_{0},
+      control_requests_{0}, interest_messages_{0}, bad_messages_{0};
 };
 
 }  // namespace handcast

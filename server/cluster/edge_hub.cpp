@@ -1,11 +1,11 @@
 #include "cluster/edge_hub.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-
-#include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 
 #include "cluster/subjects.h"
 #include "protocol/cpp/codec.h"
@@ -21,7 +21,8 @@ protocol::StreamInfo EdgeHub::RemoteStream::Info() const {
   return info;
 }
 
-StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options, const ClusterOptions& cluster) {
+StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options,
+                                                  const ClusterOptions& cluster) {
   auto bus = ConnectClusterNode(cluster, "edge");
   if (!bus.ok()) return bus.status();
   std::unique_ptr<EdgeHub> edge(new EdgeHub(options, cluster));
@@ -38,8 +39,8 @@ StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options, co
   }
   edge->running_ = true;
   edge->loop_ = std::thread([self] { self->Loop(); });
-  spdlog::info("edge node {}: serving viewers from NATS ({} server{} given)", cluster.node, cluster.nats.size(),
-               cluster.nats.size() == 1 ? "" : "s");
+  spdlog::info("edge node {}: serving viewers from NATS ({} server{} given)", cluster.node,
+               cluster.nats.size(), cluster.nats.size() == 1 ? "" : "s");
   return edge;
 }
 
@@ -63,25 +64,31 @@ void EdgeHub::Stop() {
 NetHooks EdgeHub::Hooks() {
   NetHooks h = ProtocolFramingHooks();
   h.on_open = [this](const ConnectionPtr& c) { OnOpen(c); };
-  h.on_message = [this](const ConnectionPtr& c, std::span<const std::uint8_t> b) { OnMessage(c, b); };
+  h.on_message = [this](const ConnectionPtr& c, std::span<const std::uint8_t> b) {
+    OnMessage(c, b);
+  };
   h.on_close = [this](const ConnectionPtr& c, std::string_view) { OnClose(c); };
   h.http = [this](const HttpRequestInfo& r) {
     HttpReply reply;
     const std::string path = r.target.substr(0, r.target.find('?'));
     if (path == "/healthz")
-      reply = bus_->connected() ? HttpReply{200, "text/plain; charset=utf-8", "ok\n"}
-                                : HttpReply{503, "text/plain; charset=utf-8", "edge: not connected to NATS\n"};
-    else if (path == "/api/streams") reply = {200, "application/json", StreamsJson()};
-    else if (path == "/metrics") reply = {200, "text/plain; version=0.0.4", MetricsText()};
+      reply = bus_->connected()
+                  ? HttpReply{200, "text/plain; charset=utf-8", "ok\n"}
+                  : HttpReply{503, "text/plain; charset=utf-8", "edge: not connected to NATS\n"};
+    else if (path == "/api/streams")
+      reply = {200, "application/json", StreamsJson()};
+    else if (path == "/metrics")
+      reply = {200, "text/plain; version=0.0.4", MetricsText()};
     return reply;
   };
   return h;
 }
 
-void EdgeHub::SendError(const ConnectionPtr& c, ErrorCode code, std::string text, std::uint8_t related, std::uint32_t stream_id,
-                        bool closing) {
+void EdgeHub::SendError(const ConnectionPtr& c, ErrorCode code, std::string text,
+                        std::uint8_t related, std::uint32_t stream_id, bool closing) {
   const auto idx = static_cast<std::size_t>(code);
-  if (idx < std::size(errors_by_code_)) errors_by_code_[idx].fetch_add(1, std::memory_order_relaxed);
+  if (idx < std::size(errors_by_code_))
+    errors_by_code_[idx].fetch_add(1, std::memory_order_relaxed);
   protocol::Error e;
   e.code = code;
   e.related_type = related;
@@ -141,7 +148,9 @@ void EdgeHub::BroadcastLocked(const SharedBytes& bytes) {
 
 void EdgeHub::SendToSubscribersLocked(std::uint32_t stream_id, const SharedBytes& bytes) {
   for (auto& [id, client] : clients_) {
-    if (std::find(client.subscriptions.begin(), client.subscriptions.end(), stream_id) == client.subscriptions.end()) continue;
+    if (std::find(client.subscriptions.begin(), client.subscriptions.end(), stream_id) ==
+        client.subscriptions.end())
+      continue;
     if (auto it = connections_.find(id); it != connections_.end())
       if (auto c = it->second.lock()) c->SendControl(bytes);
   }
@@ -152,8 +161,8 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
   auto decoded = protocol::DecodeMessage(bytes, &code);
   const std::uint8_t type = bytes.size() > 2 ? bytes[2] : 0;
   if (!decoded.ok()) {
-    SendError(c, code == ErrorCode::kNone ? ErrorCode::kMalformed : code, decoded.status().message(), type, 0,
-              protocol::ErrorClosesConnection(code));
+    SendError(c, code == ErrorCode::kNone ? ErrorCode::kMalformed : code,
+              decoded.status().message(), type, 0, protocol::ErrorClosesConnection(code));
     return;
   }
   protocol::Message& m = *decoded;
@@ -177,7 +186,8 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     w.roles = hello->roles;
     w.session_id = RandomSessionId();
     // What an edge serves: frames and playback control (publishing goes to a compute node).
-    w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals | protocol::kCapPlaybackControl;
+    w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals |
+                     protocol::kCapPlaybackControl;
     w.server_time_us = NowMicros();
     protocol::StreamList list;
     for (const auto& [name, s] : streams_) list.streams.push_back(s.Info());
@@ -188,7 +198,8 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
   }
   if (!client.welcomed) {
     lock.unlock();
-    return SendError(c, ErrorCode::kNotAuthenticated, "the first message must be HELLO", type, 0, true);
+    return SendError(c, ErrorCode::kNotAuthenticated, "the first message must be HELLO", type, 0,
+                     true);
   }
   if (auto* ping = std::get_if<protocol::Ping>(&m)) {
     lock.unlock();
@@ -196,7 +207,8 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     c->SendControl(EncodeShared(protocol::Pong{ping->send_us, now, NowMicros()}));
     return;
   }
-  if (std::holds_alternative<protocol::Pong>(m)) return;  // the answer to our PING (keeps TCP viewers alive)
+  if (std::holds_alternative<protocol::Pong>(m))
+    return;  // the answer to our PING (keeps TCP viewers alive)
   if (auto* sub = std::get_if<protocol::Subscribe>(&m)) {
     lock.unlock();
     return Subscribe(c, *sub);
@@ -204,7 +216,8 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
   if (auto* unsub = std::get_if<protocol::Unsubscribe>(&m)) {
     Retired retired;
     std::erase(client.subscriptions, unsub->stream_id);
-    if (RemoteStream* s = FindLocked(unsub->stream_id, "")) RemoveViewerLocked(*s, c->id(), retired);
+    if (RemoteStream* s = FindLocked(unsub->stream_id, ""))
+      RemoveViewerLocked(*s, c->id(), retired);
     lock.unlock();
     return;
   }
@@ -212,14 +225,16 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     RemoteStream* s = FindLocked(kr->stream_id, "");
     if (!s) {
       lock.unlock();
-      return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(kr->stream_id), type);
+      return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(kr->stream_id),
+                       type);
     }
     std::optional<std::pair<std::string, int>> ask;
     for (auto& [lod, feed] : s->feeds)
       for (auto& v : feed.viewers)
         if (v.id == c->id()) {
           v.keyframe_sequence = 0;  // the held keyframe again before the next update
-          if (s->Info().delta_format == protocol::DeltaFormat::kFromPrevious) ask.emplace(feed.node, lod);
+          if (s->Info().delta_format == protocol::DeltaFormat::kFromPrevious)
+            ask.emplace(feed.node, lod);
         }
     const std::string name = s->name;
     lock.unlock();
@@ -233,12 +248,17 @@ void EdgeHub::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     c->SendControl(EncodeShared(list));
     return;
   }
-  if (auto* pc = std::get_if<protocol::PlaybackControl>(&m)) return ForwardControl(c, client, *pc, lock);
+  if (auto* pc = std::get_if<protocol::PlaybackControl>(&m))
+    return ForwardControl(c, client, *pc, lock);
   lock.unlock();
-  if (std::holds_alternative<protocol::PublishSample>(m) || std::holds_alternative<protocol::RecordControl>(m))
-    return SendError(c, ErrorCode::kUnexpectedMessage,
-                     "this is an edge node (viewers only): publish and record on a compute node of the cluster", type);
-  SendError(c, ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client", type);
+  if (std::holds_alternative<protocol::PublishSample>(m) ||
+      std::holds_alternative<protocol::RecordControl>(m))
+    return SendError(
+        c, ErrorCode::kUnexpectedMessage,
+        "this is an edge node (viewers only): publish and record on a compute node of the cluster",
+        type);
+  SendError(c, ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client",
+            type);
 }
 
 void EdgeHub::Subscribe(const ConnectionPtr& c, const protocol::Subscribe& sub) {
@@ -251,16 +271,21 @@ void EdgeHub::Subscribe(const ConnectionPtr& c, const protocol::Subscribe& sub) 
   if (!s) {
     lock.unlock();
     return SendError(c, ErrorCode::kUnknownStream,
-                     "no stream " + (sub.stream_id ? std::to_string(sub.stream_id) : "'" + sub.stream_name + "'"), type);
+                     "no stream " + (sub.stream_id ? std::to_string(sub.stream_id)
+                                                   : "'" + sub.stream_name + "'"),
+                     type);
   }
   const protocol::StreamInfo info = s->Info();
   if (sub.lod >= info.vertex_counts.size()) {
     const std::uint32_t id = s->id;
     lock.unlock();
     return SendError(c, ErrorCode::kInvalidArgument,
-                     "stream '" + info.name + "' has levels of detail 0.." + std::to_string(info.vertex_counts.size() - 1), type, id);
+                     "stream '" + info.name + "' has levels of detail 0.." +
+                         std::to_string(info.vertex_counts.size() - 1),
+                     type, id);
   }
-  RemoveViewerLocked(*s, c->id(), retired);  // a new level replaces the old one (as on the single server)
+  RemoveViewerLocked(*s, c->id(),
+                     retired);  // a new level replaces the old one (as on the single server)
   Feed& feed = s->feeds[sub.lod];
   Viewer v{c, c->id(), 0};
   if (feed.keyframe && info.delta_format != protocol::DeltaFormat::kFromPrevious) {
@@ -269,7 +294,8 @@ void EdgeHub::Subscribe(const ConnectionPtr& c, const protocol::Subscribe& sub) 
     v.keyframe_sequence = feed.keyframe_sequence;
   }
   feed.viewers.push_back(std::move(v));
-  if (std::find(cit->second.subscriptions.begin(), cit->second.subscriptions.end(), s->id) == cit->second.subscriptions.end())
+  if (std::find(cit->second.subscriptions.begin(), cit->second.subscriptions.end(), s->id) ==
+      cit->second.subscriptions.end())
     cit->second.subscriptions.push_back(s->id);
   const bool connect = !feed.subscription || feed.node != s->owner;
   const bool ask = !connect && info.delta_format == protocol::DeltaFormat::kFromPrevious;
@@ -277,22 +303,28 @@ void EdgeHub::Subscribe(const ConnectionPtr& c, const protocol::Subscribe& sub) 
   std::optional<protocol::PlaybackState> playback = s->playback;
   lock.unlock();
   if (playback) c->SendControl(EncodeShared(*playback));
-  if (connect) ConnectFeeds(name);
-  else if (ask) RequestKeyframe(owner, name, sub.lod);
+  if (connect)
+    ConnectFeeds(name);
+  else if (ask)
+    RequestKeyframe(owner, name, sub.lod);
 }
 
-void EdgeHub::ForwardControl(const ConnectionPtr& c, Client& client, const protocol::PlaybackControl& pc, std::unique_lock<std::mutex>& lock) {
+void EdgeHub::ForwardControl(const ConnectionPtr& c, Client& client,
+                             const protocol::PlaybackControl& pc,
+                             std::unique_lock<std::mutex>& lock) {
   const auto type = static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl);
   const bool allowed = (client.roles & protocol::kRoleController) != 0;
   RemoteStream* s = FindLocked(pc.stream_id, "");
   if (!s) {
     lock.unlock();
-    return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id), type);
+    return SendError(c, ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id),
+                     type);
   }
   if (!allowed) {
     const std::uint32_t id = s->id;
     lock.unlock();
-    return SendError(c, ErrorCode::kForbidden, "playback control needs the controller role", type, id);
+    return SendError(c, ErrorCode::kForbidden, "playback control needs the controller role", type,
+                     id);
   }
   const std::uint64_t n = next_request_++;
   pending_[n] = {c, s->id, Clock::now() + options_.request_timeout};
@@ -310,7 +342,9 @@ void EdgeHub::ForwardControl(const ConnectionPtr& c, Client& client, const proto
       std::lock_guard again(mu_);
       pending_.erase(n);
     }
-    SendError(c, ErrorCode::kInternal, "forwarding PLAYBACK_CONTROL to the stream's compute node: " + st.message(), type, id);
+    SendError(c, ErrorCode::kInternal,
+              "forwarding PLAYBACK_CONTROL to the stream's compute node: " + st.message(), type,
+              id);
   }
 }
 
@@ -323,7 +357,8 @@ void EdgeHub::AdvertiseLocked(RemoteStream& s) {
   BroadcastLocked(bytes);
 }
 
-void EdgeHub::DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired, std::vector<std::string>& resubscribe) {
+void EdgeHub::DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired,
+                             std::vector<std::string>& resubscribe) {
   s.nodes.erase(node);
   if (s.owner != node) return;
   for (auto& [lod, feed] : s.feeds) {
@@ -339,8 +374,11 @@ void EdgeHub::DropNodeLocked(RemoteStream& s, const std::string& node, Retired& 
     return;
   }
   // Taken over: the node that announced the stream most recently.
-  auto next = std::max_element(s.nodes.begin(), s.nodes.end(), [](const auto& a, const auto& b) { return a.second.seen < b.second.seen; });
-  spdlog::warn("edge {}: stream {}: compute node {} gone; taken over by {}", cluster_.node, s.name, node, next->first);
+  auto next = std::max_element(s.nodes.begin(), s.nodes.end(), [](const auto& a, const auto& b) {
+    return a.second.seen < b.second.seen;
+  });
+  spdlog::warn("edge {}: stream {}: compute node {} gone; taken over by {}", cluster_.node, s.name,
+               node, next->first);
   s.owner = next->first;
   takeovers_.fetch_add(1, std::memory_order_relaxed);
   resubscribe.push_back(s.name);
@@ -354,7 +392,8 @@ void EdgeHub::EraseRemovedLocked(Retired& retired) {
       ++it;
       continue;
     }
-    spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first, it->second.id);
+    spdlog::warn("edge {}: stream {} (id {}) gone with its compute node", cluster_.node, it->first,
+                 it->second.id);
     streams_removed_.fetch_add(1, std::memory_order_relaxed);
     BroadcastLocked(EncodeShared(protocol::StreamRemoved{it->second.id}));
     for (auto& [cid, client] : clients_) std::erase(client.subscriptions, it->second.id);
@@ -368,10 +407,11 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
   const bool closing = m.header(cluster::kClosingHeader) == "1";
   ErrorCode code = ErrorCode::kNone;
   auto decoded = protocol::DecodeMessage(m.data(), &code);
-  if (!cluster::ValidNodeName(node) || !decoded.ok() || !std::holds_alternative<protocol::StreamList>(*decoded)) {
+  if (!cluster::ValidNodeName(node) || !decoded.ok() ||
+      !std::holds_alternative<protocol::StreamList>(*decoded)) {
     if (bad_messages_.fetch_add(1) % 100 == 0)
-      spdlog::warn("edge {}: an announcement from '{}' that is not a STREAM_LIST was ignored{}", cluster_.node, node,
-                   decoded.ok() ? "" : ": " + decoded.status().message());
+      spdlog::warn("edge {}: an announcement from '{}' that is not a STREAM_LIST was ignored{}",
+                   cluster_.node, node, decoded.ok() ? "" : ": " + decoded.status().message());
     return;
   }
   const auto& list = std::get<protocol::StreamList>(*decoded);
@@ -382,17 +422,20 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
   std::set<std::string> named;
   if (!closing)
     for (const auto& info : list.streams) {
-      if (info.name.empty() || info.vertex_counts.empty() || !named.insert(info.name).second) continue;
+      if (info.name.empty() || info.vertex_counts.empty() || !named.insert(info.name).second)
+        continue;
       auto [it, created] = streams_.try_emplace(info.name);
       RemoteStream& s = it->second;
       if (created) {
         s.id = next_stream_id_++;
         s.name = info.name;
         s.owner = node;
-        spdlog::info("edge {}: stream {} from compute node {} (id {} here)", cluster_.node, s.name, node, s.id);
+        spdlog::info("edge {}: stream {} from compute node {} (id {} here)", cluster_.node, s.name,
+                     node, s.id);
       }
       auto prev = s.nodes.find(node);
-      const bool reassigned = !created && s.owner == node && prev != s.nodes.end() && prev->second.info.stream_id != info.stream_id;
+      const bool reassigned = !created && s.owner == node && prev != s.nodes.end() &&
+                              prev->second.info.stream_id != info.stream_id;
       s.nodes[node] = {info, now};
       if (reassigned) {
         // The compute node removed the stream and offered it anew (its publisher timed out):
@@ -416,17 +459,21 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
 }
 
 void EdgeHub::ConnectFeeds(const std::string& name) {
-  std::vector<std::pair<int, std::string>> unconnected;  // (lod, node): feeds without a subscription to their node
+  std::vector<std::pair<int, std::string>>
+      unconnected;  // (lod, node): feeds without a subscription to their node
   {
     std::lock_guard lock(mu_);
     auto it = streams_.find(name);
     if (it == streams_.end()) return;
     for (auto& [lod, feed] : it->second.feeds)
-      if (!feed.subscription || feed.node != it->second.owner) unconnected.emplace_back(lod, it->second.owner);
+      if (!feed.subscription || feed.node != it->second.owner)
+        unconnected.emplace_back(lod, it->second.owner);
   }
   for (const auto& [lod, node] : unconnected) {
     auto sub = bus_->Subscribe(cluster::FrameSubject(node, name, lod),
-                               [this, name, node = node, lod = lod](const NatsMessage& m) { OnFrame(name, node, lod, m.data(), false); });
+                               [this, name, node = node, lod = lod](const NatsMessage& m) {
+                                 OnFrame(name, node, lod, m.data(), false);
+                               });
     if (!sub.ok()) {
       spdlog::error("edge {}: {}", cluster_.node, sub.status().ToString());
       continue;
@@ -455,9 +502,12 @@ void EdgeHub::ConnectFeeds(const std::string& name) {
 
 void EdgeHub::RequestKeyframe(const std::string& node, const std::string& name, int lod) {
   const std::string& me = cluster_.node;
-  const std::string reply = inbox_ + ".k." + node + "." + cluster::SubjectToken(name) + "." + std::to_string(lod);
-  (void)bus_->Publish(cluster::KeyframeSubject(node, name, lod),
-                      std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(me.data()), me.size()), {}, reply);
+  const std::string reply =
+      inbox_ + ".k." + node + "." + cluster::SubjectToken(name) + "." + std::to_string(lod);
+  (void)bus_->Publish(
+      cluster::KeyframeSubject(node, name, lod),
+      std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(me.data()), me.size()),
+      {}, reply);
 }
 
 void EdgeHub::PublishInterest() {
@@ -466,21 +516,25 @@ void EdgeHub::PublishInterest() {
     std::lock_guard lock(mu_);
     for (const auto& [name, s] : streams_)
       for (const auto& [lod, feed] : s.feeds)
-        if (!feed.viewers.empty() && !s.owner.empty()) by_node[s.owner].levels.emplace_back(name, lod);
+        if (!feed.viewers.empty() && !s.owner.empty())
+          by_node[s.owner].levels.emplace_back(name, lod);
   }
   for (auto& [node, interest] : by_node) {
     interest.edge = cluster_.node;
     const std::string text = cluster::EncodeInterest(interest);
-    (void)bus_->Publish(cluster::InterestSubject(node), std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
+    (void)bus_->Publish(cluster::InterestSubject(node),
+                        std::span<const std::uint8_t>(
+                            reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
   }
 }
 
-void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod, std::span<const std::uint8_t> bytes, bool reply) {
+void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
+                      std::span<const std::uint8_t> bytes, bool reply) {
   auto view = protocol::DecodeFrameView(bytes);
   if (!view.ok() || (reply && !view->header.keyframe) || view->header.lod != lod) {
     if (bad_messages_.fetch_add(1) % 100 == 0)
-      spdlog::warn("edge {}: a frame of {} level {} that is not one was ignored{}", cluster_.node, name, lod,
-                   view.ok() ? "" : ": " + view.status().message());
+      spdlog::warn("edge {}: a frame of {} level {} that is not one was ignored{}", cluster_.node,
+                   name, lod, view.ok() ? "" : ": " + view.status().message());
     return;
   }
   // The edge's copy of the message (NATS frees its own after the handler), made before taking
@@ -507,7 +561,8 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
     auto fit = s.feeds.find(lod);
     if (fit == s.feeds.end()) return;
     Feed& feed = fit->second;
-    const bool chained = s.nodes.at(s.owner).info.delta_format == protocol::DeltaFormat::kFromPrevious;
+    const bool chained =
+        s.nodes.at(s.owner).info.delta_format == protocol::DeltaFormat::kFromPrevious;
     // A reply is the keyframe the node held when asked: older than one the subject brought since,
     // it is of no use (and for chained updates only a fresh keyframe is).
     if (reply && (chained || (feed.keyframe && header.sequence <= feed.keyframe_sequence))) return;
@@ -515,7 +570,8 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
     stream_id = s.id;
     header.stream_id = stream_id;
     protocol::EncodeFrameHeader(header, view->payload.size(),
-                                std::span<std::uint8_t, protocol::kFrameHeaderBytes>(out->data(), protocol::kFrameHeaderBytes));
+                                std::span<std::uint8_t, protocol::kFrameHeaderBytes>(
+                                    out->data(), protocol::kFrameHeaderBytes));
     frame = std::move(out);
     std::erase_if(feed.viewers, [](const Viewer& v) { return v.connection.expired(); });
     if (header.keyframe) {
@@ -567,7 +623,8 @@ void EdgeHub::OnState(const NatsMessage& m) {
   SendToSubscribersLocked(state.stream_id, EncodeShared(state));
 }
 
-// <inbox>.k.<node>.<stream>.<lod>: a keyframe; <inbox>.c.<n>: a forwarded PLAYBACK_CONTROL's answer.
+// <inbox>.k.<node>.<stream>.<lod>: a keyframe; <inbox>.c.<n>: a forwarded PLAYBACK_CONTROL's
+// answer.
 void EdgeHub::OnReply(const NatsMessage& m) {
   std::string_view rest = m.subject();
   if (rest.size() <= inbox_.size() + 1) return;
@@ -578,7 +635,8 @@ void EdgeHub::OnReply(const NatsMessage& m) {
     rest.remove_prefix(2);
     for (std::size_t start = 0;;) {
       const std::size_t dot = rest.find('.', start);
-      parts.push_back(rest.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+      parts.push_back(
+          rest.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
       if (dot == std::string_view::npos) break;
       start = dot + 1;
     }
@@ -609,12 +667,16 @@ void EdgeHub::OnReply(const NatsMessage& m) {
     pending_.erase(it);
     if (c)
       if (auto cl = clients_.find(c->id()); cl != clients_.end())
-        subscribed = std::find(cl->second.subscriptions.begin(), cl->second.subscriptions.end(), stream_id) != cl->second.subscriptions.end();
+        subscribed = std::find(cl->second.subscriptions.begin(), cl->second.subscriptions.end(),
+                               stream_id) != cl->second.subscriptions.end();
   }
   if (!c) return;
   const auto type = static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl);
-  if (!decoded.ok()) return SendError(c, ErrorCode::kInternal, "the compute node's answer: " + decoded.status().message(), type, stream_id);
-  if (auto* e = std::get_if<protocol::Error>(&*decoded)) return SendError(c, e->code, e->text, type, stream_id);
+  if (!decoded.ok())
+    return SendError(c, ErrorCode::kInternal,
+                     "the compute node's answer: " + decoded.status().message(), type, stream_id);
+  if (auto* e = std::get_if<protocol::Error>(&*decoded))
+    return SendError(c, e->code, e->text, type, stream_id);
   if (auto* p = std::get_if<protocol::PlaybackState>(&*decoded)) {
     p->stream_id = stream_id;
     if (!subscribed) c->SendControl(EncodeShared(*p));  // subscribers get it from the state subject
@@ -651,7 +713,8 @@ void EdgeHub::Loop() {
         for (const auto& [node, cand] : s.nodes)
           if (now - cand.seen > cluster_.node_timeout) stale.push_back(node);
         for (const auto& node : stale) {
-          spdlog::warn("edge {}: compute node {} silent for {} ms", cluster_.node, node, cluster_.node_timeout.count());
+          spdlog::warn("edge {}: compute node {} silent for {} ms", cluster_.node, node,
+                       cluster_.node_timeout.count());
           DropNodeLocked(s, node, retired, resubscribe);
         }
       }
@@ -661,7 +724,8 @@ void EdgeHub::Loop() {
           ++it;
           continue;
         }
-        if (auto c = it->second.connection.lock()) timed_out.emplace_back(std::move(c), it->second.stream_id);
+        if (auto c = it->second.connection.lock())
+          timed_out.emplace_back(std::move(c), it->second.stream_id);
         it = pending_.erase(it);
       }
       resubscribe.insert(resubscribe.end(), resubscribe_.begin(), resubscribe_.end());
@@ -674,7 +738,8 @@ void EdgeHub::Loop() {
     }
     for (auto& [c, id] : timed_out) {
       control_timeouts_.fetch_add(1, std::memory_order_relaxed);
-      SendError(c, ErrorCode::kTimeout, "the stream's compute node did not answer PLAYBACK_CONTROL in time",
+      SendError(c, ErrorCode::kTimeout,
+                "the stream's compute node did not answer PLAYBACK_CONTROL in time",
                 static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl), id);
     }
     for (const auto& name : resubscribe) ConnectFeeds(name);
@@ -714,7 +779,9 @@ std::string EdgeHub::MetricsText() const {
   std::ostringstream o;
   {
     std::lock_guard lock(mu_);
-    o << "# HELP handcast_connections Open connections.\n# TYPE handcast_connections gauge\nhandcast_connections " << clients_.size() << "\n";
+    o << "# HELP handcast_connections Open connections.\n# TYPE handcast_connections "
+         "gauge\nhandcast_connections "
+      << clients_.size() << "\n";
     o << "# TYPE handcast_streams gauge\nhandcast_streams " << streams_.size() << "\n";
     o << "# TYPE handcast_stream_viewers gauge\n";
     for (const auto& [name, s] : streams_) {
@@ -723,19 +790,29 @@ std::string EdgeHub::MetricsText() const {
       o << "handcast_stream_viewers{stream=\"" << name << "\"} " << viewers << "\n";
     }
   }
-  o << "# TYPE handcast_connections_total counter\nhandcast_connections_total " << connections_total_.load() << "\n";
-  o << "# HELP handcast_edge_frames_in_total Frames received from NATS.\n# TYPE handcast_edge_frames_in_total counter\n"
+  o << "# TYPE handcast_connections_total counter\nhandcast_connections_total "
+    << connections_total_.load() << "\n";
+  o << "# HELP handcast_edge_frames_in_total Frames received from NATS.\n# TYPE "
+       "handcast_edge_frames_in_total counter\n"
     << "handcast_edge_frames_in_total " << frames_in_.load() << "\n";
-  o << "# HELP handcast_edge_frames_out_total Frames handed to viewers' queues.\n# TYPE handcast_edge_frames_out_total counter\n"
+  o << "# HELP handcast_edge_frames_out_total Frames handed to viewers' queues.\n# TYPE "
+       "handcast_edge_frames_out_total counter\n"
     << "handcast_edge_frames_out_total " << frames_out_.load() << "\n";
-  o << "# TYPE handcast_edge_takeovers_total counter\nhandcast_edge_takeovers_total " << takeovers_.load() << "\n";
-  o << "# TYPE handcast_edge_streams_removed_total counter\nhandcast_edge_streams_removed_total " << streams_removed_.load() << "\n";
-  o << "# TYPE handcast_edge_controls_forwarded_total counter\nhandcast_edge_controls_forwarded_total " << controls_forwarded_.load() << "\n";
-  o << "# TYPE handcast_edge_control_timeouts_total counter\nhandcast_edge_control_timeouts_total " << control_timeouts_.load() << "\n";
-  o << "# TYPE handcast_edge_bad_messages_total counter\nhandcast_edge_bad_messages_total " << bad_messages_.load() << "\n";
+  o << "# TYPE handcast_edge_takeovers_total counter\nhandcast_edge_takeovers_total "
+    << takeovers_.load() << "\n";
+  o << "# TYPE handcast_edge_streams_removed_total counter\nhandcast_edge_streams_removed_total "
+    << streams_removed_.load() << "\n";
+  o << "# TYPE handcast_edge_controls_forwarded_total "
+       "counter\nhandcast_edge_controls_forwarded_total "
+    << controls_forwarded_.load() << "\n";
+  o << "# TYPE handcast_edge_control_timeouts_total counter\nhandcast_edge_control_timeouts_total "
+    << control_timeouts_.load() << "\n";
+  o << "# TYPE handcast_edge_bad_messages_total counter\nhandcast_edge_bad_messages_total "
+    << bad_messages_.load() << "\n";
   o << "# TYPE handcast_errors_total counter\n";
   for (std::size_t i = 1; i < std::size(errors_by_code_); ++i)
-    if (const auto n = errors_by_code_[i].load()) o << "handcast_errors_total{code=\"" << i << "\"} " << n << "\n";
+    if (const auto n = errors_by_code_[i].load())
+      o << "handcast_errors_total{code=\"" << i << "\"} " << n << "\n";
   o << NatsMetricsText(bus_->Stats());
   return o.str();
 }

@@ -40,7 +40,8 @@ struct EdgeOptions {
 
 class EdgeHub {
  public:
-  static StatusOr<std::unique_ptr<EdgeHub>> Start(const EdgeOptions& options, const ClusterOptions& cluster);
+  static StatusOr<std::unique_ptr<EdgeHub>> Start(const EdgeOptions& options,
+                                                  const ClusterOptions& cluster);
   ~EdgeHub();
   void Stop();
   NetHooks Hooks();
@@ -54,7 +55,7 @@ class EdgeHub {
     std::uint64_t id = 0;
     std::uint64_t keyframe_sequence = 0;  // the keyframe this viewer holds (0: none)
   };
-  struct Feed {  // one (stream, level) this edge receives from NATS
+  struct Feed {        // one (stream, level) this edge receives from NATS
     std::string node;  // the compute node its subscription listens to
     std::unique_ptr<NatsBus::Subscription> subscription;
     SharedBytes keyframe;  // rewritten to the edge's stream id
@@ -68,12 +69,12 @@ class EdgeHub {
   struct RemoteStream {
     std::uint32_t id = 0;  // the edge's
     std::string name;
-    std::string owner;     // the compute node whose frames are forwarded
+    std::string owner;  // the compute node whose frames are forwarded
     std::map<std::string, Candidate> nodes;
     std::map<int, Feed> feeds;
     std::optional<protocol::PlaybackState> playback;  // the last one, with the edge's id
     std::vector<std::uint8_t> advertised;             // the STREAM_ADVERTISE last sent
-    protocol::StreamInfo Info() const;                 // the owner's, with the edge's id
+    protocol::StreamInfo Info() const;                // the owner's, with the edge's id
   };
   struct Client {
     bool welcomed = false;
@@ -87,25 +88,29 @@ class EdgeHub {
   };
   using Retired = std::vector<std::unique_ptr<NatsBus::Subscription>>;  // destroyed outside mu_
 
-  EdgeHub(EdgeOptions options, ClusterOptions cluster) : options_(std::move(options)), cluster_(std::move(cluster)) {}
+  EdgeHub(EdgeOptions options, ClusterOptions cluster)
+      : options_(std::move(options)), cluster_(std::move(cluster)) {}
   void OnOpen(const ConnectionPtr& c);
   void OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes);
   void OnClose(const ConnectionPtr& c);
   void Subscribe(const ConnectionPtr& c, const protocol::Subscribe& s);
-  void ForwardControl(const ConnectionPtr& c, Client& client, const protocol::PlaybackControl& pc, std::unique_lock<std::mutex>& lock);
+  void ForwardControl(const ConnectionPtr& c, Client& client, const protocol::PlaybackControl& pc,
+                      std::unique_lock<std::mutex>& lock);
   void OnAnnounce(const NatsMessage& m);
-  void OnFrame(const std::string& name, const std::string& node, int lod, std::span<const std::uint8_t> bytes, bool reply);
+  void OnFrame(const std::string& name, const std::string& node, int lod,
+               std::span<const std::uint8_t> bytes, bool reply);
   void OnState(const NatsMessage& m);
   void OnReply(const NatsMessage& m);
   void Loop();
-  void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text, std::uint8_t related = 0,
-                 std::uint32_t stream_id = 0, bool closing = false);
+  void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text,
+                 std::uint8_t related = 0, std::uint32_t stream_id = 0, bool closing = false);
   // Under mu_.
   RemoteStream* FindLocked(std::uint32_t id, const std::string& name);
   void BroadcastLocked(const SharedBytes& bytes);
   void SendToSubscribersLocked(std::uint32_t stream_id, const SharedBytes& bytes);
   void AdvertiseLocked(RemoteStream& s);
-  void DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired, std::vector<std::string>& resubscribe);
+  void DropNodeLocked(RemoteStream& s, const std::string& node, Retired& retired,
+                      std::vector<std::string>& resubscribe);
   void EraseRemovedLocked(Retired& retired);
   void RemoveViewerLocked(RemoteStream& s, std::uint64_t connection_id, Retired& retired);
   // Outside mu_: subscribes the feeds of stream `name` that have no subscription to their node.
@@ -128,8 +133,8 @@ class EdgeHub {
   std::uint32_t next_stream_id_ = 1;
   std::thread loop_;
   std::atomic<bool> running_{false};
-  std::atomic<std::uint64_t> frames_in_{0}, frames_out_{0}, bad_messages_{0}, takeovers_{0}, streams_removed_{0},
-      controls_forwarded_{0}, control_timeouts_{0}, connections_total_{0};
+  std::atomic<std::uint64_t> frames_in_{0}, frames_out_{0}, bad_messages_{0}, takeovers_{0},
+      streams_removed_{0}, controls_forwarded_{0}, control_timeouts_{0}, connections_total_{0};
   std::atomic<std::uint64_t> errors_by_code_[17] = {};
 };
 

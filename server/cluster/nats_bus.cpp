@@ -1,11 +1,10 @@
 #include "cluster/nats_bus.h"
 
 #include <nats/nats.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <sstream>
-
-#include <spdlog/spdlog.h>
 
 namespace handcast {
 
@@ -28,14 +27,16 @@ StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list) {
     item.erase(item.find_last_not_of(" \t") + 1);
     if (!item.empty()) {
       if (item.find("://") == std::string::npos) item = "nats://" + item;
-      if (item.rfind("nats://", 0) != 0) return InvalidArgument("--nats: '" + item + "' is not a nats:// URL");
+      if (item.rfind("nats://", 0) != 0)
+        return InvalidArgument("--nats: '" + item + "' is not a nats:// URL");
       const std::string hostport = item.substr(7);
       const auto colon = hostport.rfind(':');
       if (hostport.empty() || colon == 0 || hostport.find('/') != std::string::npos)
         return InvalidArgument("--nats: '" + item + "' is not nats://host[:port]");
       if (colon != std::string::npos) {
         const std::string port = hostport.substr(colon + 1);
-        if (port.empty() || port.size() > 5 || !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
+        if (port.empty() || port.size() > 5 ||
+            !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
             std::stoi(port) == 0 || std::stoi(port) > 65535)
           return InvalidArgument("--nats: '" + item + "' has a bad port");
       }
@@ -43,28 +44,42 @@ StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list) {
     }
     start = end + 1;
   }
-  if (out.empty()) return InvalidArgument("--nats: no server given (nats://host:port[,nats://host:port...])");
+  if (out.empty())
+    return InvalidArgument("--nats: no server given (nats://host:port[,nats://host:port...])");
   return out;
 }
 
 std::string NatsMetricsText(const NatsStats& n) {
   std::ostringstream o;
-  o << "# HELP handcast_nats_connected 1 while this node is connected to a NATS server.\n# TYPE handcast_nats_connected gauge\n"
+  o << "# HELP handcast_nats_connected 1 while this node is connected to a NATS server.\n# TYPE "
+       "handcast_nats_connected gauge\n"
     << "handcast_nats_connected " << (n.connected ? 1 : 0) << "\n";
   if (!n.server.empty())
-    o << "# HELP handcast_nats_server The NATS server this node is connected to.\n# TYPE handcast_nats_server gauge\n"
+    o << "# HELP handcast_nats_server The NATS server this node is connected to.\n# TYPE "
+         "handcast_nats_server gauge\n"
       << "handcast_nats_server{url=\"" << n.server << "\"} 1\n";
-  o << "# TYPE handcast_nats_messages_in_total counter\nhandcast_nats_messages_in_total " << n.messages_in << "\n";
-  o << "# TYPE handcast_nats_messages_out_total counter\nhandcast_nats_messages_out_total " << n.messages_out << "\n";
-  o << "# TYPE handcast_nats_bytes_in_total counter\nhandcast_nats_bytes_in_total " << n.bytes_in << "\n";
-  o << "# TYPE handcast_nats_bytes_out_total counter\nhandcast_nats_bytes_out_total " << n.bytes_out << "\n";
-  o << "# TYPE handcast_nats_reconnects_total counter\nhandcast_nats_reconnects_total " << n.reconnects << "\n";
-  o << "# TYPE handcast_nats_disconnects_total counter\nhandcast_nats_disconnects_total " << n.disconnects << "\n";
-  o << "# HELP handcast_nats_slow_consumer_total Slow-consumer reports from the NATS client (a subscription fell behind).\n"
-    << "# TYPE handcast_nats_slow_consumer_total counter\nhandcast_nats_slow_consumer_total " << n.slow_consumer_events << "\n";
-  o << "# HELP handcast_nats_dropped_total Messages the NATS client dropped for subscriptions that fell behind.\n"
-    << "# TYPE handcast_nats_dropped_total counter\nhandcast_nats_dropped_total " << n.dropped << "\n";
-  o << "# TYPE handcast_nats_publish_errors_total counter\nhandcast_nats_publish_errors_total " << n.publish_errors << "\n";
+  o << "# TYPE handcast_nats_messages_in_total counter\nhandcast_nats_messages_in_total "
+    << n.messages_in << "\n";
+  o << "# TYPE handcast_nats_messages_out_total counter\nhandcast_nats_messages_out_total "
+    << n.messages_out << "\n";
+  o << "# TYPE handcast_nats_bytes_in_total counter\nhandcast_nats_bytes_in_total " << n.bytes_in
+    << "\n";
+  o << "# TYPE handcast_nats_bytes_out_total counter\nhandcast_nats_bytes_out_total " << n.bytes_out
+    << "\n";
+  o << "# TYPE handcast_nats_reconnects_total counter\nhandcast_nats_reconnects_total "
+    << n.reconnects << "\n";
+  o << "# TYPE handcast_nats_disconnects_total counter\nhandcast_nats_disconnects_total "
+    << n.disconnects << "\n";
+  o << "# HELP handcast_nats_slow_consumer_total Slow-consumer reports from the NATS client (a "
+       "subscription fell behind).\n"
+    << "# TYPE handcast_nats_slow_consumer_total counter\nhandcast_nats_slow_consumer_total "
+    << n.slow_consumer_events << "\n";
+  o << "# HELP handcast_nats_dropped_total Messages the NATS client dropped for subscriptions that "
+       "fell behind.\n"
+    << "# TYPE handcast_nats_dropped_total counter\nhandcast_nats_dropped_total " << n.dropped
+    << "\n";
+  o << "# TYPE handcast_nats_publish_errors_total counter\nhandcast_nats_publish_errors_total "
+    << n.publish_errors << "\n";
   return o.str();
 }
 
@@ -74,7 +89,8 @@ std::string_view NatsMessage::reply() const {
   return r ? r : "";
 }
 std::span<const std::uint8_t> NatsMessage::data() const {
-  return {reinterpret_cast<const std::uint8_t*>(natsMsg_GetData(m_)), static_cast<std::size_t>(natsMsg_GetDataLength(m_))};
+  return {reinterpret_cast<const std::uint8_t*>(natsMsg_GetData(m_)),
+          static_cast<std::size_t>(natsMsg_GetDataLength(m_))};
 }
 std::string_view NatsMessage::header(const char* key) const {
   const char* value = nullptr;
@@ -94,7 +110,9 @@ struct NatsCallbacks {
     bus->disconnects_.fetch_add(1, std::memory_order_relaxed);
     bus->SetConnected(false);
   }
-  static void Connected(natsConnection*, void* self) { static_cast<NatsBus*>(self)->SetConnected(true); }
+  static void Connected(natsConnection*, void* self) {
+    static_cast<NatsBus*>(self)->SetConnected(true);
+  }
   static void Error(natsConnection*, natsSubscription*, natsStatus err, void* self) {
     auto* bus = static_cast<NatsBus*>(self);
     if (err == NATS_SLOW_CONSUMER) {
@@ -105,7 +123,9 @@ struct NatsCallbacks {
       spdlog::warn("nats: {}", natsStatus_GetText(err));
     }
   }
-  static void Complete(void* keep) { delete static_cast<std::shared_ptr<NatsBus::Subscription::Closure>*>(keep); }
+  static void Complete(void* keep) {
+    delete static_cast<std::shared_ptr<NatsBus::Subscription::Closure>*>(keep);
+  }
   static void Message(natsConnection*, natsSubscription*, natsMsg* msg, void* closure) {
     auto* c = static_cast<NatsBus::Subscription::Closure*>(closure);
     {
@@ -150,13 +170,15 @@ StatusOr<std::unique_ptr<NatsBus>> NatsBus::Connect(const NatsOptions& options) 
   if (s == NATS_OK) s = natsOptions_SetReconnectedCB(o, &NatsCallbacks::Connected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetErrorHandler(o, &NatsCallbacks::Error, bus.get());
   // No server answering yet: keep trying in the background (the connected callback says when).
-  if (s == NATS_OK) s = natsOptions_SetRetryOnFailedConnect(o, true, &NatsCallbacks::Connected, bus.get());
+  if (s == NATS_OK)
+    s = natsOptions_SetRetryOnFailedConnect(o, true, &NatsCallbacks::Connected, bus.get());
   if (s != NATS_OK) return NatsError("NATS options", s);
   s = natsConnection_Connect(&bus->connection_, o);
   if (s == NATS_OK) {
     bus->SetConnected(true);
   } else if (s == NATS_NOT_YET_CONNECTED) {
-    spdlog::warn("nats: no server of {} answers yet; retrying in the background", options.servers.size());
+    spdlog::warn("nats: no server of {} answers yet; retrying in the background",
+                 options.servers.size());
   } else {
     return NatsError("NATS connect", s);
   }
@@ -217,32 +239,36 @@ std::uint64_t NatsBus::Subscription::dropped() const {
   return n > 0 ? static_cast<std::uint64_t>(n) : 0;
 }
 
-StatusOr<std::unique_ptr<NatsBus::Subscription>> NatsBus::Subscribe(const std::string& subject, NatsHandler handler) {
+StatusOr<std::unique_ptr<NatsBus::Subscription>> NatsBus::Subscribe(const std::string& subject,
+                                                                    NatsHandler handler) {
   auto closure = std::make_shared<Subscription::Closure>();
   closure->handler = std::move(handler);
   natsSubscription* sub = nullptr;
-  natsStatus s = natsConnection_Subscribe(&sub, connection_, subject.c_str(), &NatsCallbacks::Message, closure.get());
+  natsStatus s = natsConnection_Subscribe(&sub, connection_, subject.c_str(),
+                                          &NatsCallbacks::Message, closure.get());
   if (s != NATS_OK) return NatsError(("NATS subscribe " + subject).c_str(), s);
   natsSubscription_SetPendingLimits(sub, pending_messages_, pending_bytes_);
   auto* keep = new std::shared_ptr<Subscription::Closure>(closure);
-  if (natsSubscription_SetOnCompleteCB(sub, &NatsCallbacks::Complete, keep) != NATS_OK) delete keep;  // then closure_ holds it
+  if (natsSubscription_SetOnCompleteCB(sub, &NatsCallbacks::Complete, keep) != NATS_OK)
+    delete keep;  // then closure_ holds it
   std::unique_ptr<Subscription> out(new Subscription(this, sub, std::move(closure)));
   std::lock_guard lock(mu_);
   live_.push_back(out.get());
   return out;
 }
 
-Status NatsBus::Publish(const std::string& subject, std::span<const std::uint8_t> data, const NatsHeaders& headers,
-                        const std::string& reply) {
+Status NatsBus::Publish(const std::string& subject, std::span<const std::uint8_t> data,
+                        const NatsHeaders& headers, const std::string& reply) {
   natsStatus s = NATS_OK;
   if (headers.empty()) {
-    s = reply.empty() ? natsConnection_Publish(connection_, subject.c_str(), data.data(), static_cast<int>(data.size()))
-                      : natsConnection_PublishRequest(connection_, subject.c_str(), reply.c_str(), data.data(),
-                                                      static_cast<int>(data.size()));
+    s = reply.empty() ? natsConnection_Publish(connection_, subject.c_str(), data.data(),
+                                               static_cast<int>(data.size()))
+                      : natsConnection_PublishRequest(connection_, subject.c_str(), reply.c_str(),
+                                                      data.data(), static_cast<int>(data.size()));
   } else {
     natsMsg* m = nullptr;
-    s = natsMsg_Create(&m, subject.c_str(), reply.empty() ? nullptr : reply.c_str(), reinterpret_cast<const char*>(data.data()),
-                       static_cast<int>(data.size()));
+    s = natsMsg_Create(&m, subject.c_str(), reply.empty() ? nullptr : reply.c_str(),
+                       reinterpret_cast<const char*>(data.data()), static_cast<int>(data.size()));
     for (const auto& [k, v] : headers)
       if (s == NATS_OK) s = natsMsgHeader_Set(m, k.c_str(), v.c_str());
     if (s == NATS_OK) s = natsConnection_PublishMsg(connection_, m);
@@ -274,7 +300,8 @@ NatsStats NatsBus::Stats() const {
   natsStatistics* st = nullptr;
   if (natsStatistics_Create(&st) == NATS_OK) {
     if (natsConnection_GetStats(connection_, st) == NATS_OK)
-      natsStatistics_GetCounts(st, &out.messages_in, &out.bytes_in, &out.messages_out, &out.bytes_out, &out.reconnects);
+      natsStatistics_GetCounts(st, &out.messages_in, &out.bytes_in, &out.messages_out,
+                               &out.bytes_out, &out.reconnects);
     natsStatistics_Destroy(st);
   }
   if (out.connected) {

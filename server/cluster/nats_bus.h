@@ -105,10 +105,11 @@ class NatsBus {
     std::shared_ptr<Closure> closure_;
   };
 
-  StatusOr<std::unique_ptr<Subscription>> Subscribe(const std::string& subject, NatsHandler handler);
+  StatusOr<std::unique_ptr<Subscription>> Subscribe(const std::string& subject,
+                                                    NatsHandler handler);
   // Buffered while disconnected (up to the client's reconnect buffer); errors are counted.
-  Status Publish(const std::string& subject, std::span<const std::uint8_t> data, const NatsHeaders& headers = {},
-                 const std::string& reply = "");
+  Status Publish(const std::string& subject, std::span<const std::uint8_t> data,
+                 const NatsHeaders& headers = {}, const std::string& reply = "");
   // Waits until the server acknowledged what was published (or `timeout`).
   Status Flush(std::chrono::milliseconds timeout);
   // A fresh subject prefix for replies to this connection ("_INBOX.<unique>").
@@ -127,7 +128,8 @@ class NatsBus {
   __natsOptions* options_ = nullptr;
   __natsConnection* connection_ = nullptr;
   std::atomic<bool> connected_{false}, closing_{false};
-  std::atomic<std::uint64_t> disconnects_{0}, slow_consumer_events_{0}, publish_errors_{0}, dropped_gone_{0};
+  std::atomic<std::uint64_t> disconnects_{0}, slow_consumer_events_{0}, publish_errors_{0},
+      dropped_gone_{0};
   mutable std::mutex mu_;
   std::vector<Subscription*> live_;  // for the dropped count
   std::function<void(bool)> on_change_;

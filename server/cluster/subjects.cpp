@@ -1,14 +1,14 @@
 #include "cluster/subjects.h"
 
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <vector>
 
 namespace handcast::cluster {
 namespace {
 
 bool Plain(unsigned char c) {
-  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-';
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' ||
+         c == '-';
 }
 
 int HexValue(char c) {
@@ -48,7 +48,8 @@ std::string SubjectToken(std::string_view name) {
       out += kHex[c & 15];
     }
   }
-  if (out.empty()) out.push_back('%');  // the empty name (streams have names; never a missing token)
+  if (out.empty())
+    out.push_back('%');  // the empty name (streams have names; never a missing token)
   return out;
 }
 
@@ -78,8 +79,12 @@ std::string FrameSubject(std::string_view node, std::string_view stream, int lod
 std::string KeyframeSubject(std::string_view node, std::string_view stream, int lod) {
   return Join(node, stream, std::to_string(lod) + ".keyframe");
 }
-std::string ControlSubject(std::string_view node, std::string_view stream) { return Join(node, stream, "control"); }
-std::string StateSubject(std::string_view node, std::string_view stream) { return Join(node, stream, "state"); }
+std::string ControlSubject(std::string_view node, std::string_view stream) {
+  return Join(node, stream, "control");
+}
+std::string StateSubject(std::string_view node, std::string_view stream) {
+  return Join(node, stream, "state");
+}
 std::string InterestSubject(std::string_view node) {
   std::string s = "handcast.";
   s.append(node);
@@ -92,11 +97,14 @@ std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject) {
   std::size_t start = 0;
   while (true) {
     const std::size_t dot = subject.find('.', start);
-    parts.push_back(subject.substr(start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+    parts.push_back(subject.substr(
+        start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
     if (dot == std::string_view::npos) break;
     start = dot + 1;
   }
-  if (parts.size() != 4 || parts[0] != "handcast" || parts[3] != "state" || !ValidNodeName(parts[1])) return std::nullopt;
+  if (parts.size() != 4 || parts[0] != "handcast" || parts[3] != "state" ||
+      !ValidNodeName(parts[1]))
+    return std::nullopt;
   auto name = NameFromToken(parts[2]);
   if (!name) return std::nullopt;
   return StateSubjectParts{std::string(parts[1]), std::move(*name)};
@@ -114,12 +122,15 @@ std::optional<Interest> ParseInterest(std::span<const std::uint8_t> bytes) {
   if (j.is_discarded() || !j.is_object()) return std::nullopt;
   const auto edge = j.find("edge");
   const auto levels = j.find("levels");
-  if (edge == j.end() || !edge->is_string() || levels == j.end() || !levels->is_array() || levels->size() > kMaxInterestLevels)
+  if (edge == j.end() || !edge->is_string() || levels == j.end() || !levels->is_array() ||
+      levels->size() > kMaxInterestLevels)
     return std::nullopt;
   Interest out;
   out.edge = edge->get<std::string>().substr(0, 128);
   for (const auto& item : *levels) {
-    if (!item.is_array() || item.size() != 2 || !item[0].is_string() || !item[1].is_number_integer()) continue;
+    if (!item.is_array() || item.size() != 2 || !item[0].is_string() ||
+        !item[1].is_number_integer())
+      continue;
     const auto lod = item[1].get<std::int64_t>();
     if (lod < 0 || lod > 255) continue;
     out.levels.emplace_back(item[0].get<std::string>().substr(0, 128), static_cast<int>(lod));

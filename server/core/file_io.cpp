@@ -14,7 +14,8 @@ StatusOr<std::string> ReadFileToString(const std::string& path, std::uint64_t ma
   if (!std::filesystem::exists(path, ec)) return NotFound(path + ": no such file");
   if (std::filesystem::is_directory(path, ec)) return InvalidArgument(path + ": is a directory");
   // Devices, FIFOs and sockets could block or never end: only regular files are read.
-  if (!std::filesystem::is_regular_file(path, ec)) return InvalidArgument(path + ": not a regular file");
+  if (!std::filesystem::is_regular_file(path, ec))
+    return InvalidArgument(path + ": not a regular file");
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return IoError(path + ": " + ec.message());
   if (size > max_bytes) {

@@ -3,10 +3,9 @@
 // the caller's business (ReadFileToString caps sizes).
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 #include "core/status.h"
 

@@ -20,13 +20,16 @@ StatusOr<std::unique_ptr<DeformPlan>> DeformPlan::Create(const Rig& rig, const S
                                                          const WrinkleCurveSet* curves,
                                                          const DeformOptions& options) {
   const std::size_t n = rig.mesh.vertex_count();
-  HANDCAST_RETURN_IF_ERROR(ValidateSkinWeights(weights, n, rig.skeleton.joint_count()).WithContext(rig.name));
+  HANDCAST_RETURN_IF_ERROR(
+      ValidateSkinWeights(weights, n, rig.skeleton.joint_count()).WithContext(rig.name));
   if (options.subdiv_level < 0 || options.subdiv_level > LoopSubdivider::kMaxLevel)
-    return InvalidArgument("subdivision level " + std::to_string(options.subdiv_level) + " is outside 0.." +
-                           std::to_string(LoopSubdivider::kMaxLevel));
+    return InvalidArgument("subdivision level " + std::to_string(options.subdiv_level) +
+                           " is outside 0.." + std::to_string(LoopSubdivider::kMaxLevel));
   if (options.skinning == SkinningMethod::kDualQuaternion && rig.skeleton.has_scale)
-    return Unsupported(rig.name + ": the bind pose has scaled joints; dual quaternion skinning cannot represent "
-                       "scale (use linear blend skinning)");
+    return Unsupported(
+        rig.name +
+        ": the bind pose has scaled joints; dual quaternion skinning cannot represent "
+        "scale (use linear blend skinning)");
   if (options.wrinkles && !curves)
     return InvalidArgument(rig.name + ": wrinkles are on but the rig has no wrinkle curves");
 
@@ -59,7 +62,8 @@ StatusOr<std::unique_ptr<DeformPlan>> DeformPlan::Create(const Rig& rig, const S
         plan->skin_weights_[4 * i + k] = weights.weights[4 * weld.vertex_from_welded[i] + k];
       }
     auto sub = LoopSubdivider::Create(weld.mesh, level);
-    if (!sub.ok()) return sub.status().WithContext(rig.name + ": subdivision level " + std::to_string(level));
+    if (!sub.ok())
+      return sub.status().WithContext(rig.name + ": subdivision level " + std::to_string(level));
     plan->subdivider_.emplace(std::move(sub).value());
     plan->surface_vertex_count_ = plan->subdivider_->fine_vertex_count();
     plan->surface_indices_ = plan->subdivider_->fine_indices();
@@ -70,9 +74,12 @@ StatusOr<std::unique_ptr<DeformPlan>> DeformPlan::Create(const Rig& rig, const S
   if (options.wrinkles || options.stretch_map) {
     // The rest surface the stretch field and the wrinkle binding are measured on.
     std::vector<glm::vec3> rest(plan->surface_vertex_count_);
-    if (level == 0) rest = weld.mesh.positions_m;
-    else plan->subdivider_->Refine(weld.mesh.positions_m, rest);
-    HANDCAST_ASSIGN_OR_RETURN(StretchField field, StretchField::Create(rest, plan->surface_indices_));
+    if (level == 0)
+      rest = weld.mesh.positions_m;
+    else
+      plan->subdivider_->Refine(weld.mesh.positions_m, rest);
+    HANDCAST_ASSIGN_OR_RETURN(StretchField field,
+                              StretchField::Create(rest, plan->surface_indices_));
     plan->stretch_.emplace(std::move(field));
     if (options.wrinkles) {
       WrinkleCurveSet tuned = *curves;
@@ -208,9 +215,11 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
       std::copy(f.skinned_normals.begin(), f.skinned_normals.end(), f.out_normals.begin());
     }
     if (o.stretch_map)
-      for (std::size_t v = 0; v < f.out_compression.size(); ++v) f.out_compression[v] = f.surface_compression[welded[v]];
+      for (std::size_t v = 0; v < f.out_compression.size(); ++v)
+        f.out_compression[v] = f.surface_compression[welded[v]];
   } else if (o.stretch_map) {
-    std::copy(f.surface_compression.begin(), f.surface_compression.end(), f.out_compression.begin());
+    std::copy(f.surface_compression.begin(), f.surface_compression.end(),
+              f.out_compression.begin());
   }
   return Status::Ok();
 }

@@ -33,11 +33,11 @@ struct DeformFrame;
 
 struct DeformOptions {
   SkinningMethod skinning = SkinningMethod::kDualQuaternion;
-  int subdiv_level = 0;          // 0..LoopSubdivider::kMaxLevel
-  bool wrinkles = true;          // needs curves
-  bool stretch_map = false;      // per output vertex compression max(0, 1 − λ1)
-  WrinkleParams wrinkle;         // Wires exponent m, skin slack
-  float r_min_override_m = -1;   // ≥ 0: replaces every curve's R_min (tuning, as the seed does)
+  int subdiv_level = 0;         // 0..LoopSubdivider::kMaxLevel
+  bool wrinkles = true;         // needs curves
+  bool stretch_map = false;     // per output vertex compression max(0, 1 − λ1)
+  WrinkleParams wrinkle;        // Wires exponent m, skin slack
+  float r_min_override_m = -1;  // ≥ 0: replaces every curve's R_min (tuning, as the seed does)
 };
 
 class DeformPlan {
@@ -71,7 +71,7 @@ class DeformPlan {
   std::optional<LoopSubdivider> subdivider_;  // level ≥ 1
   std::optional<StretchField> stretch_;       // when wrinkles or the stretch map are on
   std::optional<WrinkleBinding> binding_;
-  std::size_t surface_vertex_count_ = 0;      // welded coarse (level 0) or fine
+  std::size_t surface_vertex_count_ = 0;  // welded coarse (level 0) or fine
   std::span<const std::uint32_t> surface_indices_;
   std::size_t output_vertex_count_ = 0;
   std::vector<std::uint32_t> output_indices_;
@@ -80,7 +80,9 @@ class DeformPlan {
 // Wall-clock time of each stage of the last RunDeform, in microseconds.
 struct DeformTimings {
   double pose_us = 0, skin_us = 0, subdiv_us = 0, stretch_us = 0, wrinkle_us = 0, normals_us = 0;
-  double total_us() const { return pose_us + skin_us + subdiv_us + stretch_us + wrinkle_us + normals_us; }
+  double total_us() const {
+    return pose_us + skin_us + subdiv_us + stretch_us + wrinkle_us + normals_us;
+  }
 };
 
 // Every per-frame buffer, sized once for a plan (the frame allocates nothing after For()).

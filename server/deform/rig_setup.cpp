@@ -10,9 +10,10 @@ namespace {
 StatusOr<double> Number(const nlohmann::json& section, const char* key, const std::string& where,
                         double lo, double hi) {
   const auto& v = section[key];
-  if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < lo || v.get<double>() > hi)
-    return InvalidArgument(where + "." + key + ": expected a number in [" + std::to_string(lo) + ", " +
-                           std::to_string(hi) + "]");
+  if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < lo ||
+      v.get<double>() > hi)
+    return InvalidArgument(where + "." + key + ": expected a number in [" + std::to_string(lo) +
+                           ", " + std::to_string(hi) + "]");
   return v.get<double>();
 }
 
@@ -26,13 +27,16 @@ StatusOr<RigStageConfig> ReadRigStageConfig(const RigConfig& config) {
     const auto& h = doc["heat"];
     const std::string where = file + ": heat";
     if (!h.is_object()) return InvalidArgument(where + ": expected an object");
-    if (h.contains("c")) { HANDCAST_ASSIGN_OR_RETURN(out.heat.heat_c, Number(h, "c", where, 1e-6, 1e6)); }
+    if (h.contains("c")) {
+      HANDCAST_ASSIGN_OR_RETURN(out.heat.heat_c, Number(h, "c", where, 1e-6, 1e6));
+    }
     if (h.contains("min_weight")) {
       HANDCAST_ASSIGN_OR_RETURN(double mw, Number(h, "min_weight", where, 0.0, 0.49));
       out.heat.min_weight = static_cast<float>(mw);
     }
     if (h.contains("visibility")) {
-      if (!h["visibility"].is_boolean()) return InvalidArgument(where + ".visibility: expected true or false");
+      if (!h["visibility"].is_boolean())
+        return InvalidArgument(where + ".visibility: expected true or false");
       out.heat.visibility = h["visibility"].get<bool>();
     }
   }
@@ -51,8 +55,10 @@ StatusOr<RigStageConfig> ReadRigStageConfig(const RigConfig& config) {
     const std::string where = file + ": wrinkles";
     if (!w.is_object()) return InvalidArgument(where + ": expected an object");
     if (w.contains("curves")) {
-      if (!w["curves"].is_string()) return InvalidArgument(where + ".curves: expected a path to a curve file");
-      HANDCAST_ASSIGN_OR_RETURN(WrinkleCurveSet curves, LoadWrinkleCurves(config.Resolve(w["curves"].get<std::string>())));
+      if (!w["curves"].is_string())
+        return InvalidArgument(where + ".curves: expected a path to a curve file");
+      HANDCAST_ASSIGN_OR_RETURN(WrinkleCurveSet curves,
+                                LoadWrinkleCurves(config.Resolve(w["curves"].get<std::string>())));
       out.curves = std::move(curves);
     }
     if (w.contains("wires_m")) {
@@ -71,16 +77,19 @@ StatusOr<RigStageConfig> ReadRigStageConfig(const RigConfig& config) {
   return out;
 }
 
-StatusOr<SkinWeights> ResolveSkinWeights(const Rig& rig, WeightSource source, const BoneHeatOptions& heat,
-                                         const std::string& cache_dir, const ProgressFn& progress,
-                                         bool* from_cache) {
+StatusOr<SkinWeights> ResolveSkinWeights(const Rig& rig, WeightSource source,
+                                         const BoneHeatOptions& heat, const std::string& cache_dir,
+                                         const ProgressFn& progress, bool* from_cache) {
   if (from_cache) *from_cache = false;
   if (source == WeightSource::kArtist) {
     if (!rig.artist_weights)
-      return InvalidArgument(rig.source + ": artist weights requested, but the rig has no artist weights (use heat weights)");
+      return InvalidArgument(
+          rig.source +
+          ": artist weights requested, but the rig has no artist weights (use heat weights)");
     return *rig.artist_weights;
   }
-  return LoadOrComputeBoneHeatWeights(rig.mesh, rig.skeleton, heat, cache_dir, progress, from_cache);
+  return LoadOrComputeBoneHeatWeights(rig.mesh, rig.skeleton, heat, cache_dir, progress,
+                                      from_cache);
 }
 
 }  // namespace handcast

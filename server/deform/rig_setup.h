@@ -31,6 +31,7 @@ StatusOr<RigStageConfig> ReadRigStageConfig(const RigConfig& config);
 // Artist weights as they are, or heat weights from `cache_dir` (empty: no cache) or computed.
 StatusOr<SkinWeights> ResolveSkinWeights(const Rig& rig, WeightSource source,
                                          const BoneHeatOptions& heat, const std::string& cache_dir,
-                                         const ProgressFn& progress = {}, bool* from_cache = nullptr);
+                                         const ProgressFn& progress = {},
+                                         bool* from_cache = nullptr);
 
 }  // namespace handcast

@@ -35,9 +35,9 @@ std::string EncodeObj(std::span<const glm::vec3> p, std::span<const glm::vec3> n
   for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
     char buf[96];
     const unsigned a = idx[t] + 1, b = idx[t + 1] + 1, c = idx[t + 2] + 1;
-    const int len = n.empty() ? std::snprintf(buf, sizeof buf, "f %u %u %u\n", a, b, c)
-                              : std::snprintf(buf, sizeof buf, "f %u//%u %u//%u %u//%u\n", a, a,
-                                              b, b, c, c);
+    const int len =
+        n.empty() ? std::snprintf(buf, sizeof buf, "f %u %u %u\n", a, b, c)
+                  : std::snprintf(buf, sizeof buf, "f %u//%u %u//%u %u//%u\n", a, a, b, b, c, c);
     out.append(buf, static_cast<std::size_t>(len));
   }
   return out;
@@ -80,7 +80,8 @@ Status WriteMesh(const std::string& path, std::span<const glm::vec3> positions,
     return InvalidArgument(path + ": normal count differs from vertex count");
   if (!vertex_scalar.empty() && vertex_scalar.size() != positions.size())
     return InvalidArgument(path + ": scalar count differs from vertex count");
-  if (EndsWith(path, ".obj")) return WriteFileAtomically(path, EncodeObj(positions, normals, indices));
+  if (EndsWith(path, ".obj"))
+    return WriteFileAtomically(path, EncodeObj(positions, normals, indices));
   if (EndsWith(path, ".ply"))
     return WriteFileAtomically(path, EncodePly(positions, normals, indices, vertex_scalar));
   return InvalidArgument(path + ": output must end in .obj or .ply");

@@ -1,7 +1,6 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-
 #include <glm/geometric.hpp>
 
 #include "mesh/triangle_mesh.h"

@@ -5,10 +5,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <span>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 namespace handcast {
 
@@ -16,8 +15,8 @@ static_assert(sizeof(glm::vec3) == 3 * sizeof(float), "vec3 must be tightly pack
 
 struct TriangleMesh {
   std::vector<glm::vec3> positions_m;
-  std::vector<glm::vec3> normals;       // same length as positions_m, or empty
-  std::vector<std::uint32_t> indices;   // 3 per triangle, counter-clockwise seen from outside
+  std::vector<glm::vec3> normals;      // same length as positions_m, or empty
+  std::vector<std::uint32_t> indices;  // 3 per triangle, counter-clockwise seen from outside
 
   std::size_t vertex_count() const { return positions_m.size(); }
   std::size_t triangle_count() const { return indices.size() / 3; }

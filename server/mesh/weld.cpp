@@ -1,9 +1,8 @@
 #include "mesh/weld.h"
 
 #include <cmath>
-#include <unordered_map>
-
 #include <glm/geometric.hpp>
+#include <unordered_map>
 
 namespace handcast {
 namespace {

@@ -24,7 +24,8 @@ namespace handcast {
 enum class Transport { kWebSocket, kTcp };
 
 struct ConnectionStats {
-  std::atomic<std::uint64_t> bytes_sent{0}, bytes_received{0}, messages_sent{0}, messages_received{0};
+  std::atomic<std::uint64_t> bytes_sent{0}, bytes_received{0}, messages_sent{0},
+      messages_received{0};
   std::atomic<std::uint64_t> frames_dropped{0};
 };
 
@@ -78,7 +79,8 @@ struct NetHooks {
   // Per-viewer fields of a frame, written at send time: `prefix` holds a copy of the first
   // prefix.size() bytes of the shared frame message; patch them (dropped count, send time) and
   // return how many bytes of the shared buffer the prefix replaces (0: send it unchanged).
-  std::function<std::size_t(const OutboundItem&, std::uint64_t send_time_us, std::span<std::uint8_t> prefix)>
+  std::function<std::size_t(const OutboundItem&, std::uint64_t send_time_us,
+                            std::span<std::uint8_t> prefix)>
       patch_frame;
   // TCP framing: the length of the first whole message in `bytes`, 0 while incomplete, an error
   // for bytes that can never be a message (bad magic, oversize length).

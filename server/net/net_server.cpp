@@ -1,18 +1,18 @@
 #include "net/net_server.h"
 
+#include <spdlog/spdlog.h>
+
 #include <array>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
 #include <deque>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <optional>
 #include <unordered_map>
-
-#include <boost/asio.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
-#include <boost/beast/websocket.hpp>
-#include <spdlog/spdlog.h>
 
 namespace handcast {
 
@@ -23,8 +23,9 @@ namespace asio = boost::asio;
 using tcp = asio::ip::tcp;
 
 std::uint64_t NowMicros() {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::system_clock::now().time_since_epoch())
+                                        .count());
 }
 
 namespace {
@@ -35,8 +36,9 @@ constexpr std::size_t kMaxPrefix = 64;
 // The one place that decides which errors are normal (peer closed, cancelled on shutdown) and
 // which are worth a log line (after the Beast examples' fail()).
 bool IsNormalClose(const beast::error_code& ec) {
-  return ec == asio::error::operation_aborted || ec == websocket::error::closed || ec == asio::error::eof ||
-         ec == asio::error::connection_reset || ec == asio::error::broken_pipe || ec == beast::error::timeout ||
+  return ec == asio::error::operation_aborted || ec == websocket::error::closed ||
+         ec == asio::error::eof || ec == asio::error::connection_reset ||
+         ec == asio::error::broken_pipe || ec == beast::error::timeout ||
          ec == http::error::end_of_stream;
 }
 
@@ -62,7 +64,8 @@ constexpr const char* kPlaceholderPage =
     "<!doctype html><meta charset=utf-8><title>handcast</title>"
     "<h1>handcast</h1><p>The server is running. The web viewer is not installed on this server "
     "(it is built into clients/web/dist by the project's build); the WebSocket endpoint is "
-    "<code>/ws</code> with subprotocol <code>handcast.v1</code>, and <a href=/api/streams>/api/streams</a>, "
+    "<code>/ws</code> with subprotocol <code>handcast.v1</code>, and <a "
+    "href=/api/streams>/api/streams</a>, "
     "<a href=/metrics>/metrics</a>, <a href=/healthz>/healthz</a> answer here.</p>";
 
 }  // namespace
@@ -202,8 +205,8 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
   }
 
  protected:
-  QueuedSession(ImplPtr impl, asio::strand<asio::io_context::executor_type> strand, std::uint64_t id,
-                std::unique_ptr<AdmissionTicket> ticket, Transport t)
+  QueuedSession(ImplPtr impl, asio::strand<asio::io_context::executor_type> strand,
+                std::uint64_t id, std::unique_ptr<AdmissionTicket> ticket, Transport t)
       : Connection(id, ticket->address, t),
         impl_(impl),
         strand_(std::move(strand)),
@@ -234,7 +237,8 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
       closing_ = true;
       close_reason_ = reason;
       // One last control message (the ERROR) may still go out before the close.
-      queue_ = OutboundQueue(impl_->options.max_control_queue, impl_->options.max_frames_per_stream);
+      queue_ =
+          OutboundQueue(impl_->options.max_control_queue, impl_->options.max_frames_per_stream);
       if (auto bytes = impl_->hooks.error_message(Unsupported(reason))) queue_.PushControl(bytes);
       if (!writing_) MaybeWrite();
       return;
@@ -249,7 +253,9 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     watchdog_.cancel();
     if (opened_) {
       impl_->Unregister(id());
-      if (impl_->hooks.on_close) impl_->hooks.on_close(this->shared_from_this(), close_reason_.empty() ? why : close_reason_);
+      if (impl_->hooks.on_close)
+        impl_->hooks.on_close(this->shared_from_this(),
+                              close_reason_.empty() ? why : close_reason_);
     }
   }
 
@@ -265,7 +271,8 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     if (current_.is_frame && impl_->hooks.patch_frame) {
       const std::size_t n = std::min(kMaxPrefix, current_.bytes->size());
       std::copy_n(current_.bytes->begin(), n, prefix_.begin());
-      replaced = impl_->hooks.patch_frame(current_, NowMicros(), std::span<std::uint8_t>(prefix_.data(), n));
+      replaced = impl_->hooks.patch_frame(current_, NowMicros(),
+                                          std::span<std::uint8_t>(prefix_.data(), n));
     }
     const std::array<asio::const_buffer, 2> buffers = {
         asio::buffer(prefix_.data(), replaced),
@@ -299,8 +306,10 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
         self->derived().Shutdown();
         return;
       }
-      if (self->transport() == Transport::kTcp && now - self->last_read_ > self->impl_->options.idle_timeout) {
-        self->close_reason_ = "idle: nothing received for " + std::to_string(self->impl_->options.idle_timeout.count()) + " ms";
+      if (self->transport() == Transport::kTcp &&
+          now - self->last_read_ > self->impl_->options.idle_timeout) {
+        self->close_reason_ = "idle: nothing received for " +
+                              std::to_string(self->impl_->options.idle_timeout.count()) + " ms";
         self->derived().Shutdown();
         return;
       }
@@ -315,24 +324,30 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
   OutboundItem current_;
   std::array<std::uint8_t, kMaxPrefix> prefix_{};
   asio::steady_timer watchdog_;
-  std::chrono::steady_clock::time_point write_started_, last_read_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point write_started_,
+      last_read_ = std::chrono::steady_clock::now();
   bool writing_ = false, closing_ = false, closed_ = false, opened_ = false;
   std::string close_reason_;
 };
 
 class WsSession : public QueuedSession<WsSession> {
  public:
-  WsSession(ImplPtr impl, tcp::socket socket, std::uint64_t id, std::unique_ptr<AdmissionTicket> ticket)
-      : QueuedSession(impl, asio::make_strand(impl->ioc), id, std::move(ticket), Transport::kWebSocket),
+  WsSession(ImplPtr impl, tcp::socket socket, std::uint64_t id,
+            std::unique_ptr<AdmissionTicket> ticket)
+      : QueuedSession(impl, asio::make_strand(impl->ioc), id, std::move(ticket),
+                      Transport::kWebSocket),
         ws_(std::move(socket)) {}
 
   void Run(http::request<http::string_body> req) {
     // The socket came from the HTTP session on the io_context; move it onto our strand.
-    asio::dispatch(strand_, [self = shared_from_this(), r = std::move(req)]() mutable { self->Accept(std::move(r)); });
+    asio::dispatch(strand_, [self = shared_from_this(), r = std::move(req)]() mutable {
+      self->Accept(std::move(r));
+    });
   }
 
   void StartWrite(const std::array<asio::const_buffer, 2>& buffers) {
-    ws_.async_write(buffers, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    ws_.async_write(buffers, asio::bind_executor(strand_, [self = shared_from_this()](
+                                                              beast::error_code ec, std::size_t n) {
                       self->Wrote(ec, n);
                     }));
   }
@@ -350,9 +365,11 @@ class WsSession : public QueuedSession<WsSession> {
       Finished("closed");
       return;
     }
-    websocket::close_reason cr(closing_ ? websocket::close_code::normal : websocket::close_code::policy_error);
+    websocket::close_reason cr(closing_ ? websocket::close_code::normal
+                                        : websocket::close_code::policy_error);
     cr.reason = close_reason_.substr(0, 120);
-    ws_.async_close(cr, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code) {
+    ws_.async_close(cr,
+                    asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code) {
                       self->Finished("closed");
                     }));
     // A peer that never answers the close handshake: the idle timeout ends it.
@@ -373,37 +390,42 @@ class WsSession : public QueuedSession<WsSession> {
       res.set(http::field::server, "handcast");
       res.set(http::field::sec_websocket_protocol, kSubprotocol);
     }));
-    ws_.async_accept(req, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec) {
-                       if (ec) {
-                         Fail(ec, "accept", self->id());
-                         self->Finished("handshake failed");
-                         return;
-                       }
-                       self->Opened();
-                       self->Read();
-                     }));
+    ws_.async_accept(
+        req, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec) {
+          if (ec) {
+            Fail(ec, "accept", self->id());
+            self->Finished("handshake failed");
+            return;
+          }
+          self->Opened();
+          self->Read();
+        }));
   }
 
   void Read() {
-    ws_.async_read(buffer_, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-                     if (ec) {
-                       if (ec == websocket::error::message_too_big) {
-                         self->Abort("message too large (limit " + std::to_string(self->impl_->options.max_inbound_message_bytes) + " bytes)");
-                         return;
-                       }
-                       Fail(ec, "read", self->id());
-                       self->Finished(ec == websocket::error::closed ? "peer closed" : ec.message());
-                       return;
-                     }
-                     if (!self->ws_.got_binary()) {
-                       self->Abort("text WebSocket messages are not part of handcast.v1 (send binary)");
-                       return;
-                     }
-                     const auto data = self->buffer_.cdata();
-                     self->Received({static_cast<const std::uint8_t*>(data.data()), data.size()});
-                     self->buffer_.consume(self->buffer_.size());
-                     if (!self->closed_) self->Read();
-                   }));
+    ws_.async_read(
+        buffer_, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
+                                                                          std::size_t) {
+          if (ec) {
+            if (ec == websocket::error::message_too_big) {
+              self->Abort("message too large (limit " +
+                          std::to_string(self->impl_->options.max_inbound_message_bytes) +
+                          " bytes)");
+              return;
+            }
+            Fail(ec, "read", self->id());
+            self->Finished(ec == websocket::error::closed ? "peer closed" : ec.message());
+            return;
+          }
+          if (!self->ws_.got_binary()) {
+            self->Abort("text WebSocket messages are not part of handcast.v1 (send binary)");
+            return;
+          }
+          const auto data = self->buffer_.cdata();
+          self->Received({static_cast<const std::uint8_t*>(data.data()), data.size()});
+          self->buffer_.consume(self->buffer_.size());
+          if (!self->closed_) self->Read();
+        }));
   }
 
   websocket::stream<tcp::socket> ws_;
@@ -413,7 +435,8 @@ class WsSession : public QueuedSession<WsSession> {
 
 class TcpSession : public QueuedSession<TcpSession> {
  public:
-  TcpSession(ImplPtr impl, tcp::socket socket, std::uint64_t id, std::unique_ptr<AdmissionTicket> ticket)
+  TcpSession(ImplPtr impl, tcp::socket socket, std::uint64_t id,
+             std::unique_ptr<AdmissionTicket> ticket)
       : QueuedSession(impl, asio::make_strand(impl->ioc), id, std::move(ticket), Transport::kTcp),
         socket_(std::move(socket)) {}
 
@@ -425,7 +448,9 @@ class TcpSession : public QueuedSession<TcpSession> {
   }
 
   void StartWrite(const std::array<asio::const_buffer, 2>& buffers) {
-    asio::async_write(socket_, buffers, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+    asio::async_write(socket_, buffers,
+                      asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
+                                                                               std::size_t n) {
                         self->Wrote(ec, n);
                       }));
   }
@@ -445,27 +470,31 @@ class TcpSession : public QueuedSession<TcpSession> {
   void Read() {
     const std::size_t limit = impl_->options.max_inbound_message_bytes + 64;
     if (buffer_.size() >= limit) {
-      Abort("message too large (limit " + std::to_string(impl_->options.max_inbound_message_bytes) + " bytes)");
+      Abort("message too large (limit " + std::to_string(impl_->options.max_inbound_message_bytes) +
+            " bytes)");
       return;
     }
-    socket_.async_read_some(buffer_.prepare(std::min<std::size_t>(16384, limit - buffer_.size())),
-                            asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec, std::size_t n) {
-                              if (ec) {
-                                Fail(ec, "read", self->id());
-                                self->close_reason_ = self->close_reason_.empty() ? "peer closed" : self->close_reason_;
-                                self->Shutdown();
-                                return;
-                              }
-                              self->buffer_.commit(n);
-                              self->Drain();
-                            }));
+    socket_.async_read_some(
+        buffer_.prepare(std::min<std::size_t>(16384, limit - buffer_.size())),
+        asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
+                                                                 std::size_t n) {
+          if (ec) {
+            Fail(ec, "read", self->id());
+            self->close_reason_ = self->close_reason_.empty() ? "peer closed" : self->close_reason_;
+            self->Shutdown();
+            return;
+          }
+          self->buffer_.commit(n);
+          self->Drain();
+        }));
   }
 
   // Hands every whole message in the buffer to the protocol layer.
   void Drain() {
     while (!closed_ && !closing_) {
       const auto data = buffer_.cdata();
-      std::span<const std::uint8_t> bytes(static_cast<const std::uint8_t*>(data.data()), data.size());
+      std::span<const std::uint8_t> bytes(static_cast<const std::uint8_t*>(data.data()),
+                                          data.size());
       if (bytes.empty()) break;
       auto length = impl_->hooks.tcp_message_length(bytes);
       if (!length.ok()) {
@@ -474,7 +503,8 @@ class TcpSession : public QueuedSession<TcpSession> {
       }
       if (*length == 0) break;
       if (*length > impl_->options.max_inbound_message_bytes) {
-        Abort("message too large (limit " + std::to_string(impl_->options.max_inbound_message_bytes) + " bytes)");
+        Abort("message too large (limit " +
+              std::to_string(impl_->options.max_inbound_message_bytes) + " bytes)");
         return;
       }
       Received(bytes.first(*length));
@@ -491,7 +521,11 @@ class TcpSession : public QueuedSession<TcpSession> {
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
   HttpSession(ImplPtr impl, tcp::socket socket, std::unique_ptr<AdmissionTicket> ticket)
-      : impl_(impl), stream_(std::move(socket)), ticket_(std::move(ticket)), remote_(ticket_->address), id_(impl->next_id++) {}
+      : impl_(impl),
+        stream_(std::move(socket)),
+        ticket_(std::move(ticket)),
+        remote_(ticket_->address),
+        id_(impl->next_id++) {}
   ~HttpSession() { impl_->UnregisterHttp(id_); }
 
   void Run() {
@@ -513,15 +547,16 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     parser_->header_limit(8 * 1024);
     parser_->body_limit(16 * 1024);
     stream_.expires_after(impl_->options.http_timeout);  // slowloris: the whole request in time
-    http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) {
-        Fail(ec, "http read", 0);
-        beast::error_code ignored;
-        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
-        return;
-      }
-      self->Handle(self->parser_->release());
-    });
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       if (ec) {
+                         Fail(ec, "http read", 0);
+                         beast::error_code ignored;
+                         self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                         return;
+                       }
+                       self->Handle(self->parser_->release());
+                     });
   }
 
   bool OriginAllowed(const http::request<http::string_body>& req) const {
@@ -532,19 +567,23 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     const auto& allowed = impl_->options.allowed_origins;
     if (std::find(allowed.begin(), allowed.end(), o) != allowed.end()) return true;
     const std::string port = std::to_string(impl_->options.http_port);
-    return o == "http://localhost:" + port || o == "http://127.0.0.1:" + port || o == "http://[::1]:" + port;
+    return o == "http://localhost:" + port || o == "http://127.0.0.1:" + port ||
+           o == "http://[::1]:" + port;
   }
 
   void Handle(http::request<http::string_body> req) {
     if (websocket::is_upgrade(req)) {
-      if (!OriginAllowed(req)) return Reply(req, http::status::forbidden, "text/plain", "origin not allowed\n");
+      if (!OriginAllowed(req))
+        return Reply(req, http::status::forbidden, "text/plain", "origin not allowed\n");
       const std::string protocols(req[http::field::sec_websocket_protocol]);
       if (protocols.find(kSubprotocol) == std::string::npos)
-        return Reply(req, http::status::bad_request, "text/plain",
-                     "unsupported protocol version: request the WebSocket subprotocol handcast.v1\n");
+        return Reply(
+            req, http::status::bad_request, "text/plain",
+            "unsupported protocol version: request the WebSocket subprotocol handcast.v1\n");
       stream_.expires_never();
       // The upgraded connection takes over this socket's admission slot.
-      auto ws = std::make_shared<WsSession>(impl_, stream_.release_socket(), impl_->next_id++, std::move(ticket_));
+      auto ws = std::make_shared<WsSession>(impl_, stream_.release_socket(), impl_->next_id++,
+                                            std::move(ticket_));
       ws->Run(std::move(req));
       return;
     }
@@ -553,10 +592,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     const std::string target(req.target());
     if (impl_->hooks.http) {
       HttpReply r = impl_->hooks.http({std::string(req.method_string()), target, remote_});
-      if (r.status != 404) return Reply(req, static_cast<http::status>(r.status), r.content_type, std::move(r.body));
+      if (r.status != 404)
+        return Reply(req, static_cast<http::status>(r.status), r.content_type, std::move(r.body));
     }
     if (impl_->options.static_root.empty()) {
-      if (target == "/" || target == "/index.html") return Reply(req, http::status::ok, "text/html; charset=utf-8", kPlaceholderPage);
+      if (target == "/" || target == "/index.html")
+        return Reply(req, http::status::ok, "text/html; charset=utf-8", kPlaceholderPage);
       return Reply(req, http::status::not_found, "text/plain", "not found\n");
     }
     const std::string path = ResolveStaticPath(impl_->options.static_root, target);
@@ -566,7 +607,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     Reply(req, http::status::ok, MimeType(path), std::move(body));
   }
 
-  void Reply(const http::request<http::string_body>& req, http::status status, const std::string& type, std::string body) {
+  void Reply(const http::request<http::string_body>& req, http::status status,
+             const std::string& type, std::string body) {
     auto res = std::make_shared<http::response<http::string_body>>(status, req.version());
     res->set(http::field::server, "handcast");
     res->set(http::field::content_type, type);
@@ -574,14 +616,15 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     res->keep_alive(req.keep_alive());
     if (req.method() != http::verb::head) res->body() = std::move(body);
     res->prepare_payload();
-    http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
-      if (ec || !res->keep_alive()) {
-        beast::error_code ignored;
-        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
-        return;
-      }
-      self->Read();
-    });
+    http::async_write(stream_, *res,
+                      [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
+                        if (ec || !res->keep_alive()) {
+                          beast::error_code ignored;
+                          self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                          return;
+                        }
+                        self->Read();
+                      });
   }
 
   ImplPtr impl_;
@@ -595,25 +638,28 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 template <class Accept>
 void AcceptLoop(NetServer::Impl* impl, tcp::acceptor& acceptor, Accept on_socket) {
-  acceptor.async_accept(asio::make_strand(impl->ioc), [impl, &acceptor, on_socket](beast::error_code ec, tcp::socket socket) {
-    if (ec) {
-      if (ec != asio::error::operation_aborted) spdlog::warn("accept: {}", ec.message());
-      if (impl->stopping || ec == asio::error::operation_aborted) return;
-    } else {
-      beast::error_code ignored;
-      socket.set_option(tcp::no_delay(true), ignored);
-      const auto endpoint = socket.remote_endpoint(ignored);
-      on_socket(std::move(socket), endpoint.address().to_string());
-    }
-    AcceptLoop(impl, acceptor, on_socket);
-  });
+  acceptor.async_accept(asio::make_strand(impl->ioc),
+                        [impl, &acceptor, on_socket](beast::error_code ec, tcp::socket socket) {
+                          if (ec) {
+                            if (ec != asio::error::operation_aborted)
+                              spdlog::warn("accept: {}", ec.message());
+                            if (impl->stopping || ec == asio::error::operation_aborted) return;
+                          } else {
+                            beast::error_code ignored;
+                            socket.set_option(tcp::no_delay(true), ignored);
+                            const auto endpoint = socket.remote_endpoint(ignored);
+                            on_socket(std::move(socket), endpoint.address().to_string());
+                          }
+                          AcceptLoop(impl, acceptor, on_socket);
+                        });
 }
 
-StatusOr<std::uint16_t> Listen(asio::io_context& ioc, std::optional<tcp::acceptor>& acceptor, const std::string& address,
-                               std::uint16_t port, const char* what) {
+StatusOr<std::uint16_t> Listen(asio::io_context& ioc, std::optional<tcp::acceptor>& acceptor,
+                               const std::string& address, std::uint16_t port, const char* what) {
   beast::error_code ec;
   const auto addr = asio::ip::make_address(address, ec);
-  if (ec) return InvalidArgument(std::string(what) + ": bind address '" + address + "': " + ec.message());
+  if (ec)
+    return InvalidArgument(std::string(what) + ": bind address '" + address + "': " + ec.message());
   acceptor.emplace(ioc);
   const tcp::endpoint endpoint(addr, port);
   acceptor->open(endpoint.protocol(), ec);
@@ -621,7 +667,8 @@ StatusOr<std::uint16_t> Listen(asio::io_context& ioc, std::optional<tcp::accepto
   if (!ec) acceptor->bind(endpoint, ec);
   if (!ec) acceptor->listen(asio::socket_base::max_listen_connections, ec);
   if (ec)
-    return IoError(std::string(what) + ": cannot listen on " + address + ":" + std::to_string(port) + ": " + ec.message());
+    return IoError(std::string(what) + ": cannot listen on " + address + ":" +
+                   std::to_string(port) + ": " + ec.message());
   return acceptor->local_endpoint().port();
 }
 
@@ -632,13 +679,18 @@ NetServer::NetServer(std::shared_ptr<Impl> impl) : impl_(std::move(impl)) {}
 NetServer::~NetServer() { Stop(); }
 
 StatusOr<std::unique_ptr<NetServer>> NetServer::Start(const NetOptions& options, NetHooks hooks) {
-  if (!hooks.tcp_message_length && options.enable_tcp) return InvalidArgument("net: TCP needs a tcp_message_length hook");
+  if (!hooks.tcp_message_length && options.enable_tcp)
+    return InvalidArgument("net: TCP needs a tcp_message_length hook");
   auto impl = std::make_shared<Impl>();
   impl->options = options;
   impl->hooks = std::move(hooks);
-  HANDCAST_ASSIGN_OR_RETURN(impl->options.http_port, Listen(impl->ioc, impl->http_acceptor, options.bind_address, options.http_port, "http"));
+  HANDCAST_ASSIGN_OR_RETURN(
+      impl->options.http_port,
+      Listen(impl->ioc, impl->http_acceptor, options.bind_address, options.http_port, "http"));
   if (options.enable_tcp) {
-    HANDCAST_ASSIGN_OR_RETURN(impl->options.tcp_port, Listen(impl->ioc, impl->tcp_acceptor, options.bind_address, options.tcp_port, "tcp"));
+    HANDCAST_ASSIGN_OR_RETURN(
+        impl->options.tcp_port,
+        Listen(impl->ioc, impl->tcp_acceptor, options.bind_address, options.tcp_port, "tcp"));
   }
   Impl* raw = impl.get();
   std::weak_ptr<Impl> weak = impl;
@@ -655,7 +707,8 @@ StatusOr<std::unique_ptr<NetServer>> NetServer::Start(const NetOptions& options,
       ImplPtr self = weak.lock();
       if (!self || !self->Admit(remote)) return;
       auto ticket = std::make_unique<AdmissionTicket>(self, std::move(remote));
-      std::make_shared<TcpSession>(self, std::move(socket), self->next_id++, std::move(ticket))->Run();
+      std::make_shared<TcpSession>(self, std::move(socket), self->next_id++, std::move(ticket))
+          ->Run();
     });
   }
   const int threads = std::max(1, options.io_threads);
@@ -698,7 +751,8 @@ void NetServer::Stop() {
   // session (which would keep this server's state alive after Stop).
   auto wait_for = [](auto done, std::chrono::milliseconds limit) {
     const auto deadline = std::chrono::steady_clock::now() + limit;
-    while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    while (!done() && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     return done();
   };
   wait_for([this] { return connection_count() == 0; }, std::chrono::seconds(2));

@@ -25,8 +25,9 @@ struct NetOptions {
   std::uint16_t http_port = 8080;  // 0: any free port (see NetServer::http_port())
   std::uint16_t tcp_port = 8081;   // 0: any free port
   bool enable_tcp = true;
-  std::string static_root;         // files served at / ("" : a placeholder page)
-  std::vector<std::string> allowed_origins;  // besides this server's own (http://localhost:P, 127.0.0.1:P)
+  std::string static_root;  // files served at / ("" : a placeholder page)
+  std::vector<std::string>
+      allowed_origins;  // besides this server's own (http://localhost:P, 127.0.0.1:P)
   std::size_t max_connections_per_address = 1024;
   std::size_t max_connections = 8192;
   std::size_t max_inbound_message_bytes = 256 * 1024;

@@ -90,7 +90,8 @@ bool OutboundQueue::TakeKeyframeNeeded(std::uint32_t stream_id) {
 }
 
 void OutboundQueue::DropStream(std::uint32_t stream_id) {
-  auto it = std::find_if(slots_.begin(), slots_.end(), [&](const StreamSlot& s) { return s.stream_id == stream_id; });
+  auto it = std::find_if(slots_.begin(), slots_.end(),
+                         [&](const StreamSlot& s) { return s.stream_id == stream_id; });
   if (it == slots_.end()) return;
   for (const auto& f : it->frames) pending_bytes_ -= f.bytes->size();
   pending_frames_ -= it->frames.size();

@@ -10,7 +10,8 @@ glm::quat JointDelta(const JointAxes& axes, const glm::vec3& a) {
 }
 
 Status PoseJob::Validate() const {
-  if (!skeleton || !axes || !sample) return InvalidArgument("pose job: missing skeleton, axes or sample");
+  if (!skeleton || !axes || !sample)
+    return InvalidArgument("pose job: missing skeleton, axes or sample");
   const std::size_t n = static_cast<std::size_t>(skeleton->joint_count());
   if (skeleton->eval_order.size() != n) return InvalidArgument("pose job: skeleton not finalised");
   if (sample->angles_rad.size() != n)
@@ -28,7 +29,8 @@ void PoseJob::Run() const {
   // exact identity factor, so the bind pose reproduces the rest mesh bit for bit.
   const Skeleton& sk = *skeleton;
   const glm::quat identity(1.0f, 0.0f, 0.0f, 0.0f);
-  const bool root_moves = sample->root_rotation != identity || sample->root_position_m != glm::vec3(0.0f);
+  const bool root_moves =
+      sample->root_rotation != identity || sample->root_position_m != glm::vec3(0.0f);
   const glm::mat4 root_motion = RigidTransform(sample->root_rotation, sample->root_position_m);
   std::span<glm::mat4> skin = skin_transforms.empty() ? posed_world : skin_transforms;
   for (int j : sk.eval_order) {
@@ -47,9 +49,11 @@ void PoseJob::Run() const {
     }
   }
   if (!skin_transforms.empty())
-    for (std::size_t j = 0; j < sk.names.size(); ++j) posed_world[j] = skin_transforms[j] * sk.bind_world[j];
+    for (std::size_t j = 0; j < sk.names.size(); ++j)
+      posed_world[j] = skin_transforms[j] * sk.bind_world[j];
   else
-    for (std::size_t j = 0; j < sk.names.size(); ++j) posed_world[j] = posed_world[j] * sk.bind_world[j];
+    for (std::size_t j = 0; j < sk.names.size(); ++j)
+      posed_world[j] = posed_world[j] * sk.bind_world[j];
 }
 
 }  // namespace handcast

@@ -8,9 +8,8 @@
 // All transforms rigid. Allocates nothing: outputs are spans of joint_count.
 #pragma once
 
-#include <span>
-
 #include <glm/mat4x4.hpp>
+#include <span>
 
 #include "core/status.h"
 #include "pose/joint_sample.h"

@@ -3,11 +3,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <numbers>
-#include <string>
-
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
+#include <numbers>
+#include <string>
 
 #include "pose/forward_kinematics.h"
 #include "rig/webxr_joints.h"
@@ -28,12 +27,14 @@ glm::dquat RotationOf(const glm::mat4& m) {
   return glm::normalize(glm::quat_cast(r));
 }
 
-
-bool Finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool Finite(const glm::vec3& v) {
+  return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+}
 
 }  // namespace
 
-glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta, const JointLimitsDeg& limits, int* clamped) {
+glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta,
+                          const JointLimitsDeg& limits, int* clamped) {
   // The frame whose x, y, z are the abduction, flex and twist axes (twist negated when that
   // frame would be left-handed): there delta = Rx(abd) Ry(flex) Rz(twist * sign).
   const glm::dvec3 a = glm::normalize(glm::dvec3(axes.abduction));
@@ -70,33 +71,42 @@ glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta, const 
   struct Candidate {
     double abd, flex, twist;
   };
-  const Candidate cands[2] = {{alpha, beta, gamma}, {Wrap(alpha + kPi), Wrap(kPi - beta), Wrap(gamma + kPi)}};
-  const double lo[3] = {limits.min.x * kDegToRad, limits.min.y * kDegToRad, limits.min.z * kDegToRad};
-  const double hi[3] = {limits.max.x * kDegToRad, limits.max.y * kDegToRad, limits.max.z * kDegToRad};
+  const Candidate cands[2] = {{alpha, beta, gamma},
+                              {Wrap(alpha + kPi), Wrap(kPi - beta), Wrap(gamma + kPi)}};
+  const double lo[3] = {limits.min.x * kDegToRad, limits.min.y * kDegToRad,
+                        limits.min.z * kDegToRad};
+  const double hi[3] = {limits.max.x * kDegToRad, limits.max.y * kDegToRad,
+                        limits.max.z * kDegToRad};
   Candidate best = cands[0];
   double best_cost = 1e300;
   for (const Candidate& c : cands) {
     const double tw = c.twist * twist_sign;
-    const double cost = (Excess(c.flex, lo[0], hi[0]) + Excess(c.abd, lo[1], hi[1]) + Excess(tw, lo[2], hi[2])) * 1e3 +
-                        std::fabs(c.abd) + std::fabs(tw);
+    const double cost =
+        (Excess(c.flex, lo[0], hi[0]) + Excess(c.abd, lo[1], hi[1]) + Excess(tw, lo[2], hi[2])) *
+            1e3 +
+        std::fabs(c.abd) + std::fabs(tw);
     if (cost < best_cost) {
       best_cost = cost;
       best = c;
     }
   }
-  return {ClampAngleToLimit(best.flex, limits.min.x, limits.max.x, clamped), ClampAngleToLimit(best.abd, limits.min.y, limits.max.y, clamped),
+  return {ClampAngleToLimit(best.flex, limits.min.x, limits.max.x, clamped),
+          ClampAngleToLimit(best.abd, limits.min.y, limits.max.y, clamped),
           ClampAngleToLimit(best.twist * twist_sign, limits.min.z, limits.max.z, clamped)};
 }
 
 StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig) {
   const Skeleton& sk = rig.skeleton;
   const int n = sk.joint_count();
-  if (sk.eval_order.size() != static_cast<std::size_t>(n) || sk.bind_local_rotation.size() != static_cast<std::size_t>(n))
+  if (sk.eval_order.size() != static_cast<std::size_t>(n) ||
+      sk.bind_local_rotation.size() != static_cast<std::size_t>(n))
     return InvalidArgument("rig '" + rig.name + "': skeleton not finalised");
   const glm::vec3 a = glm::normalize(rig.axes.abduction), f = glm::normalize(rig.axes.flex),
                   t = glm::normalize(rig.axes.twist);
-  if (std::fabs(glm::dot(a, f)) > 1e-3f || std::fabs(glm::dot(a, t)) > 1e-3f || std::fabs(glm::dot(f, t)) > 1e-3f)
-    return Unsupported("rig '" + rig.name + "': joint poses need perpendicular flex, abduction and twist axes");
+  if (std::fabs(glm::dot(a, f)) > 1e-3f || std::fabs(glm::dot(a, t)) > 1e-3f ||
+      std::fabs(glm::dot(f, t)) > 1e-3f)
+    return Unsupported("rig '" + rig.name +
+                       "': joint poses need perpendicular flex, abduction and twist axes");
   JointPoseConverter c;
   c.rig_ = &rig;
   const auto names = WebXrJointNames();
@@ -108,14 +118,19 @@ StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig) {
     if (j >= 0) c.webxr_of_rig_joint_[static_cast<std::size_t>(j)] = static_cast<int>(i);
   }
   const int wrist = c.rig_joint_of_webxr_.empty() ? -1 : c.rig_joint_of_webxr_[0];
-  if (wrist < 0) return InvalidArgument("rig '" + rig.name + "' has no WebXR 'wrist' joint (joint poses need a WebXR hand rig)");
-  for (int j = 0; j < n; ++j) c.bind_local_rotation_.push_back(glm::normalize(glm::dquat(sk.bind_local_rotation[static_cast<std::size_t>(j)])));
+  if (wrist < 0)
+    return InvalidArgument("rig '" + rig.name +
+                           "' has no WebXR 'wrist' joint (joint poses need a WebXR hand rig)");
+  for (int j = 0; j < n; ++j)
+    c.bind_local_rotation_.push_back(
+        glm::normalize(glm::dquat(sk.bind_local_rotation[static_cast<std::size_t>(j)])));
   c.bind_wrist_rotation_ = RotationOf(sk.bind_world[static_cast<std::size_t>(wrist)]);
   c.bind_wrist_position_m_ = glm::dvec3(sk.bind_world[static_cast<std::size_t>(wrist)][3]);
   return c;
 }
 
-Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, JointSample* out, int* clamped) const {
+Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, JointSample* out,
+                                   int* clamped) const {
   const Rig& rig = *rig_;
   const Skeleton& sk = rig.skeleton;
   const auto n = static_cast<std::size_t>(sk.joint_count());
@@ -126,28 +141,34 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
     const JointPoseInput& p = joints[i];
     const std::string field = "joints[" + std::to_string(i) + "]";
     if (p.index < 0 || p.index >= kWebXrJointCount)
-      return InvalidArgument(field + ".index: " + std::to_string(p.index) + ", WebXR hands have 25 joints (0..24)");
+      return InvalidArgument(field + ".index: " + std::to_string(p.index) +
+                             ", WebXR hands have 25 joints (0..24)");
     if (slot[static_cast<std::size_t>(p.index)] >= 0)
       return InvalidArgument(field + ".index: " + std::to_string(p.index) + " (" +
-                             std::string(WebXrJointNames()[static_cast<std::size_t>(p.index)]) + ") appears twice (first as joints[" +
+                             std::string(WebXrJointNames()[static_cast<std::size_t>(p.index)]) +
+                             ") appears twice (first as joints[" +
                              std::to_string(slot[static_cast<std::size_t>(p.index)]) + "])");
     slot[static_cast<std::size_t>(p.index)] = static_cast<int>(i);
-    if (!Finite(p.position_m)) return InvalidArgument(field + ".position_m: expected finite numbers");
+    if (!Finite(p.position_m))
+      return InvalidArgument(field + ".position_m: expected finite numbers");
     const glm::quat& q = p.orientation;
     if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z) || !std::isfinite(q.w))
       return InvalidArgument(field + ".orientation: expected finite numbers");
     const float norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
     if (std::fabs(norm - 1.0f) > kUnitQuaternionTolerance)
-      return InvalidArgument(field + ".orientation: not a unit quaternion (norm " + std::to_string(norm) + ")");
+      return InvalidArgument(field + ".orientation: not a unit quaternion (norm " +
+                             std::to_string(norm) + ")");
   }
-  if (slot[0] < 0) return InvalidArgument("joints: the wrist (index 0) is required: it places the hand");
+  if (slot[0] < 0)
+    return InvalidArgument("joints: the wrist (index 0) is required: it places the hand");
 
   JointSample& s = *out;
   s.angles_rad.assign(n, glm::vec3(0.0f));
   const JointPoseInput& wrist = joints[static_cast<std::size_t>(slot[0])];
   const glm::dquat wrist_q = glm::normalize(glm::dquat(wrist.orientation));
   const glm::dquat root_rotation = glm::normalize(wrist_q * glm::conjugate(bind_wrist_rotation_));
-  const glm::dvec3 root_position = glm::dvec3(wrist.position_m) - root_rotation * bind_wrist_position_m_;
+  const glm::dvec3 root_position =
+      glm::dvec3(wrist.position_m) - root_rotation * bind_wrist_position_m_;
   s.root_rotation = glm::normalize(glm::quat(root_rotation));
   s.root_position_m = glm::vec3(root_position);
 
@@ -156,14 +177,16 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
   for (int j : sk.eval_order) {
     const auto ju = static_cast<std::size_t>(j);
     const int p = sk.parents[ju];
-    const glm::dquat rest = p >= 0 ? posed[static_cast<std::size_t>(p)] * bind_local_rotation_[ju] : root_rotation * bind_local_rotation_[ju];
+    const glm::dquat rest = p >= 0 ? posed[static_cast<std::size_t>(p)] * bind_local_rotation_[ju]
+                                   : root_rotation * bind_local_rotation_[ju];
     const int w = webxr_of_rig_joint_[ju];
     const int given = w >= 0 ? slot[static_cast<std::size_t>(w)] : -1;
     if (j == wrist_joint || given < 0) {
       posed[ju] = rest;
       continue;
     }
-    const glm::dquat q = glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given)].orientation));
+    const glm::dquat q =
+        glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given)].orientation));
     const glm::dquat delta = glm::conjugate(rest) * q;
     const JointLimitsDeg limits = ju < rig.limits.size() ? rig.limits[ju] : JointLimitsDeg{};
     s.angles_rad[ju] = AnglesFromDelta(rig.axes, delta, limits, clamped);

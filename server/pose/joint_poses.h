@@ -31,11 +31,10 @@
 #pragma once
 
 #include <cstdint>
-#include <span>
-#include <vector>
-
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
+#include <span>
+#include <vector>
 
 #include "core/status.h"
 #include "pose/joint_sample.h"
@@ -55,8 +54,8 @@ struct JointPoseInput {
 // (flex, abd, twist) in radians with JointDelta(axes, angles) == delta, chosen as above and
 // clamped to `limits` (the number of clamped angles is added to *clamped). Needs perpendicular
 // axes.
-glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta, const JointLimitsDeg& limits,
-                          int* clamped = nullptr);
+glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta,
+                          const JointLimitsDeg& limits, int* clamped = nullptr);
 
 class JointPoseConverter {
  public:
@@ -64,7 +63,8 @@ class JointPoseConverter {
   static StatusOr<JointPoseConverter> Create(const Rig& rig);
 
   // One sample from the poses; `out` reuses its storage. t_s is left as it is.
-  Status Convert(std::span<const JointPoseInput> joints, JointSample* out, int* clamped = nullptr) const;
+  Status Convert(std::span<const JointPoseInput> joints, JointSample* out,
+                 int* clamped = nullptr) const;
 
  private:
   JointPoseConverter() = default;

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
-
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "core/json.h"
 
@@ -37,8 +36,8 @@ StatusOr<JointSample> ParseJointSample(std::string_view text, const Rig& rig,
 }
 
 StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig& rig,
-                                       const SampleParseOptions& options,
-                                       SampleParseReport* report) {
+                                           const SampleParseOptions& options,
+                                           SampleParseReport* report) {
   if (!doc.is_object()) return InvalidArgument("sample: expected a JSON object");
   const Skeleton& sk = rig.skeleton;
   JointSample s = JointSample::Bind(sk.joint_count());
@@ -50,7 +49,8 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
   }
   if (doc.contains("angles")) {
     const auto& angles = doc["angles"];
-    if (!angles.is_object()) return InvalidArgument("angles: expected an object of joint name -> [flex, abd, twist]");
+    if (!angles.is_object())
+      return InvalidArgument("angles: expected an object of joint name -> [flex, abd, twist]");
     std::string unknown;
     for (auto it = angles.begin(); it != angles.end(); ++it) {
       const int j = sk.Find(it.key());
@@ -62,46 +62,57 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
       const auto& a = it.value();
       if (!a.is_array() || a.empty() || a.size() > 3)
         return InvalidArgument(field + ": expected [flex_deg, abd_deg, twist_deg]");
-      const JointLimitsDeg& lim = rig.limits.empty() ? JointLimitsDeg{} : rig.limits[static_cast<std::size_t>(j)];
+      const JointLimitsDeg& lim =
+          rig.limits.empty() ? JointLimitsDeg{} : rig.limits[static_cast<std::size_t>(j)];
       for (std::size_t k = 0; k < a.size(); ++k) {
-        HANDCAST_ASSIGN_OR_RETURN(double deg, FiniteNumber(a[k], field + "[" + std::to_string(k) + "]"));
+        HANDCAST_ASSIGN_OR_RETURN(double deg,
+                                  FiniteNumber(a[k], field + "[" + std::to_string(k) + "]"));
         const double lo = lim.min[static_cast<int>(k)], hi = lim.max[static_cast<int>(k)];
         if (deg < lo || deg > hi) {
           if (!options.clamp_to_limits)
             return InvalidArgument(field + "[" + std::to_string(k) + "]: " + std::to_string(deg) +
-                                   " deg is outside the rig's limits [" + std::to_string(lo) + ", " +
-                                   std::to_string(hi) + "]");
+                                   " deg is outside the rig's limits [" + std::to_string(lo) +
+                                   ", " + std::to_string(hi) + "]");
           deg = std::clamp(deg, lo, hi);
           if (report) ++report->clamped;
         }
-        s.angles_rad[static_cast<std::size_t>(j)][static_cast<int>(k)] = static_cast<float>(deg * kDegToRad);
+        s.angles_rad[static_cast<std::size_t>(j)][static_cast<int>(k)] =
+            static_cast<float>(deg * kDegToRad);
       }
     }
-    if (!unknown.empty()) return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
+    if (!unknown.empty())
+      return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
   }
   if (doc.contains("root")) {
     const auto& root = doc["root"];
-    if (!root.is_object()) return InvalidArgument("root: expected {\"position\": [x,y,z], \"rotation\": [x,y,z,w]}");
+    if (!root.is_object())
+      return InvalidArgument("root: expected {\"position\": [x,y,z], \"rotation\": [x,y,z,w]}");
     for (auto it = root.begin(); it != root.end(); ++it)
       if (it.key() != "position" && it.key() != "rotation")
         return InvalidArgument("root: unknown field '" + it.key() + "'");
     if (root.contains("position")) {
       const auto& p = root["position"];
-      if (!p.is_array() || p.size() != 3) return InvalidArgument("root.position: expected [x, y, z] in metres");
+      if (!p.is_array() || p.size() != 3)
+        return InvalidArgument("root.position: expected [x, y, z] in metres");
       for (int k = 0; k < 3; ++k) {
-        HANDCAST_ASSIGN_OR_RETURN(double v, FiniteNumber(p[static_cast<std::size_t>(k)], "root.position[" + std::to_string(k) + "]"));
+        HANDCAST_ASSIGN_OR_RETURN(double v,
+                                  FiniteNumber(p[static_cast<std::size_t>(k)],
+                                               "root.position[" + std::to_string(k) + "]"));
         s.root_position_m[k] = static_cast<float>(v);
       }
     }
     if (root.contains("rotation")) {
       const auto& r = root["rotation"];
-      if (!r.is_array() || r.size() != 4) return InvalidArgument("root.rotation: expected a quaternion [x, y, z, w]");
+      if (!r.is_array() || r.size() != 4)
+        return InvalidArgument("root.rotation: expected a quaternion [x, y, z, w]");
       double q[4];
       for (int k = 0; k < 4; ++k) {
-        HANDCAST_ASSIGN_OR_RETURN(q[k], FiniteNumber(r[static_cast<std::size_t>(k)], "root.rotation[" + std::to_string(k) + "]"));
+        HANDCAST_ASSIGN_OR_RETURN(q[k], FiniteNumber(r[static_cast<std::size_t>(k)],
+                                                     "root.rotation[" + std::to_string(k) + "]"));
       }
       const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-      if (!(norm > 1e-6) || !std::isfinite(norm)) return InvalidArgument("root.rotation: expected a non-zero quaternion");
+      if (!(norm > 1e-6) || !std::isfinite(norm))
+        return InvalidArgument("root.rotation: expected a non-zero quaternion");
       s.root_rotation = glm::quat(static_cast<float>(q[3] / norm), static_cast<float>(q[0] / norm),
                                   static_cast<float>(q[1] / norm), static_cast<float>(q[2] / norm));
     }
@@ -111,15 +122,18 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
 
 nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skeleton) {
   nlohmann::json angles = nlohmann::json::object();
-  for (int j = 0; j < skeleton.joint_count() && j < static_cast<int>(sample.angles_rad.size()); ++j) {
+  for (int j = 0; j < skeleton.joint_count() && j < static_cast<int>(sample.angles_rad.size());
+       ++j) {
     const glm::vec3 a = sample.angles_rad[static_cast<std::size_t>(j)];
     if (a == glm::vec3(0.0f)) continue;
-    angles[skeleton.names[static_cast<std::size_t>(j)]] = {a.x / kDegToRad, a.y / kDegToRad, a.z / kDegToRad};
+    angles[skeleton.names[static_cast<std::size_t>(j)]] = {a.x / kDegToRad, a.y / kDegToRad,
+                                                           a.z / kDegToRad};
   }
   nlohmann::json out = {{"t", sample.t_s}, {"angles", angles}};
   const glm::quat& q = sample.root_rotation;
   if (sample.root_position_m != glm::vec3(0.0f) || q != glm::quat(1, 0, 0, 0))
-    out["root"] = {{"position", {sample.root_position_m.x, sample.root_position_m.y, sample.root_position_m.z}},
+    out["root"] = {{"position",
+                    {sample.root_position_m.x, sample.root_position_m.y, sample.root_position_m.z}},
                    {"rotation", {q.x, q.y, q.z, q.w}}};
   return out;
 }

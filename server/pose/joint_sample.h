@@ -10,13 +10,12 @@
 // that name them. Safe for untrusted input.
 #pragma once
 
-#include <string>
-#include <string_view>
-#include <vector>
-
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 #include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include "core/status.h"
 #include "rig/rig.h"
@@ -47,8 +46,8 @@ StatusOr<JointSample> ParseJointSample(std::string_view json_text, const Rig& ri
                                        const SampleParseOptions& options = {},
                                        SampleParseReport* report = nullptr);
 StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig& rig,
-                                       const SampleParseOptions& options = {},
-                                       SampleParseReport* report = nullptr);
+                                           const SampleParseOptions& options = {},
+                                           SampleParseReport* report = nullptr);
 
 // The canonical JSON of a sample (only joints with non-zero angles are written).
 nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skeleton);

@@ -13,9 +13,14 @@ constexpr float kCapRadius = 0.0075f;  // the rounded tip: a quarter ellipse thi
 
 // Half-width of the finger (x) at height z, before the tip cap; tapers 10.5 -> 7.5 mm.
 float HalfWidth(float z) {
-  struct Knot { float z, r; };
-  constexpr Knot kKnots[] = {{kStubZ, 0.0105f}, {kMcpZ, 0.0105f}, {kPipZ, 0.0090f},
-                             {kDipZ, 0.0080f}, {kTipZ + kCapRadius, 0.0075f}};
+  struct Knot {
+    float z, r;
+  };
+  constexpr Knot kKnots[] = {{kStubZ, 0.0105f},
+                             {kMcpZ, 0.0105f},
+                             {kPipZ, 0.0090f},
+                             {kDipZ, 0.0080f},
+                             {kTipZ + kCapRadius, 0.0075f}};
   if (z >= kKnots[0].z) return kKnots[0].r;
   for (std::size_t i = 1; i < std::size(kKnots); ++i) {
     if (z >= kKnots[i].z) {
@@ -40,11 +45,15 @@ Rig MakeBuiltinFinger(const BuiltinFingerOptions& o) {
   std::vector<float> ring_z;
   const float cap_start = kTipZ + kCapRadius;
   const int body = static_cast<int>(std::ceil((kStubZ - cap_start) / spacing));
-  for (int i = 0; i <= body; ++i) ring_z.push_back(kStubZ - (kStubZ - cap_start) * static_cast<float>(i) / static_cast<float>(body));
-  const int cap_rings = std::max(3, static_cast<int>(std::ceil(kCapRadius * std::numbers::pi_v<float> / 2 / spacing)));
+  for (int i = 0; i <= body; ++i)
+    ring_z.push_back(kStubZ -
+                     (kStubZ - cap_start) * static_cast<float>(i) / static_cast<float>(body));
+  const int cap_rings = std::max(
+      3, static_cast<int>(std::ceil(kCapRadius * std::numbers::pi_v<float> / 2 / spacing)));
   std::vector<float> ring_scale(ring_z.size(), 1.0f);
   for (int i = 1; i < cap_rings; ++i) {
-    const float a = static_cast<float>(i) / static_cast<float>(cap_rings) * std::numbers::pi_v<float> / 2;
+    const float a =
+        static_cast<float>(i) / static_cast<float>(cap_rings) * std::numbers::pi_v<float> / 2;
     ring_z.push_back(cap_start - kCapRadius * std::sin(a));
     ring_scale.push_back(std::cos(a));
   }
@@ -57,7 +66,8 @@ Rig MakeBuiltinFinger(const BuiltinFingerOptions& o) {
     const float rx = HalfWidth(std::max(z, cap_start)) * ring_scale[r];
     const float ry = 0.85f * rx;  // a finger is a little flatter than round
     for (int s = 0; s < seg; ++s) {
-      const float phi = 2.0f * std::numbers::pi_v<float> * static_cast<float>(s) / static_cast<float>(seg);
+      const float phi =
+          2.0f * std::numbers::pi_v<float> * static_cast<float>(s) / static_cast<float>(seg);
       // The palm side (-y) is a little fuller than the back, as on a real finger.
       const float y = std::sin(phi) * ry * (std::sin(phi) < 0.0f ? 1.08f : 1.0f);
       m.positions_m.emplace_back(rx * std::cos(phi), y, z);
@@ -67,7 +77,8 @@ Rig MakeBuiltinFinger(const BuiltinFingerOptions& o) {
   m.positions_m.emplace_back(0.0f, 0.0f, kTipZ);
 
   auto ring_vertex = [&](std::size_t r, int s) {
-    return static_cast<std::uint32_t>(1 + r * static_cast<std::size_t>(seg) + static_cast<std::size_t>((s + seg) % seg));
+    return static_cast<std::uint32_t>(1 + r * static_cast<std::size_t>(seg) +
+                                      static_cast<std::size_t>((s + seg) % seg));
   };
   // Outward orientation: looking from outside, CCW. The finger runs toward -z; with phi
   // increasing from +x toward +y, (ring r, s) -> (r, s+1) -> (r+1, s) is counter-clockwise seen
@@ -87,12 +98,16 @@ Rig MakeBuiltinFinger(const BuiltinFingerOptions& o) {
   ComputeVertexNormals(m.positions_m, m.indices, m.normals);
 
   Skeleton& sk = rig.skeleton;
-  sk.names = {"wrist", "index-finger-metacarpal", "index-finger-phalanx-proximal",
-              "index-finger-phalanx-intermediate", "index-finger-phalanx-distal",
+  sk.names = {"wrist",
+              "index-finger-metacarpal",
+              "index-finger-phalanx-proximal",
+              "index-finger-phalanx-intermediate",
+              "index-finger-phalanx-distal",
               "index-finger-tip"};
   sk.parents = {-1, 0, 1, 2, 3, 4};
   const float z[] = {0.075f, 0.070f, kMcpZ, kPipZ, kDipZ, kTipZ};
-  for (float zj : z) sk.bind_world.push_back(RigidTransform(glm::quat(1, 0, 0, 0), {0.0f, 0.0f, zj}));
+  for (float zj : z)
+    sk.bind_world.push_back(RigidTransform(glm::quat(1, 0, 0, 0), {0.0f, 0.0f, zj}));
   const Status st = sk.Finalize();
   assert(st.ok());
   (void)st;

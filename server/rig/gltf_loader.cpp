@@ -1,12 +1,12 @@
 #include "rig/gltf_loader.h"
 
+#include <spdlog/spdlog.h>
+#include <tiny_gltf.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-
 #include <glm/gtc/type_ptr.hpp>
-#include <spdlog/spdlog.h>
-#include <tiny_gltf.h>
 
 #include "core/file_io.h"
 #include "rig/webxr_joints.h"
@@ -42,12 +42,14 @@ bool ResolveInside(const ConfinedFs& fs, const std::string& path, std::filesyste
 bool ConfinedFileExists(const std::string& path, void* user) {
   std::filesystem::path p;
   std::error_code ec;
-  return ResolveInside(*static_cast<ConfinedFs*>(user), path, p) && std::filesystem::is_regular_file(p, ec);
+  return ResolveInside(*static_cast<ConfinedFs*>(user), path, p) &&
+         std::filesystem::is_regular_file(p, ec);
 }
 
 std::string ConfinedExpand(const std::string& path, void*) { return path; }
 
-bool ConfinedRead(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+bool ConfinedRead(std::vector<unsigned char>* out, std::string* err, const std::string& path,
+                  void* user) {
   std::filesystem::path p;
   if (!ResolveInside(*static_cast<ConfinedFs*>(user), path, p)) {
     if (err) *err += "external file '" + path + "' is outside the asset's folder\n";
@@ -75,50 +77,78 @@ bool RefuseWrite(std::string* err, const std::string&, const std::vector<unsigne
 int ComponentSize(int component_type) {
   switch (component_type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_INT:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    default:
+      return 0;
   }
 }
 
 int ComponentCount(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
-    case TINYGLTF_TYPE_VEC4: return 4;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
+    case TINYGLTF_TYPE_VEC4:
+      return 4;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
 double ReadComponent(const unsigned char* p, int component_type, bool normalized) {
   switch (component_type) {
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; std::memcpy(&f, p, 4); return f; }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return normalized ? p[0] / 255.0 : p[0];
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+      float f;
+      std::memcpy(&f, p, 4);
+      return f;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return normalized ? p[0] / 255.0 : p[0];
     case TINYGLTF_COMPONENT_TYPE_BYTE: {
       const auto v = static_cast<std::int8_t>(p[0]);
       return normalized ? std::max(v / 127.0, -1.0) : v;
     }
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-      std::uint16_t v; std::memcpy(&v, p, 2); return normalized ? v / 65535.0 : v;
+      std::uint16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? v / 65535.0 : v;
     }
     case TINYGLTF_COMPONENT_TYPE_SHORT: {
-      std::int16_t v; std::memcpy(&v, p, 2); return normalized ? std::max(v / 32767.0, -1.0) : v;
+      std::int16_t v;
+      std::memcpy(&v, p, 2);
+      return normalized ? std::max(v / 32767.0, -1.0) : v;
     }
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { std::uint32_t v; std::memcpy(&v, p, 4); return v; }
-    case TINYGLTF_COMPONENT_TYPE_INT: { std::int32_t v; std::memcpy(&v, p, 4); return v; }
-    default: return 0.0;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      std::uint32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    case TINYGLTF_COMPONENT_TYPE_INT: {
+      std::int32_t v;
+      std::memcpy(&v, p, 4);
+      return v;
+    }
+    default:
+      return 0.0;
   }
 }
 
 // Reads accessor `index` as doubles, `components` per element, with every byte range checked.
-Status ReadAccessor(const tinygltf::Model& model, int index, int components, const std::string& what,
-                    std::vector<double>& out) {
+Status ReadAccessor(const tinygltf::Model& model, int index, int components,
+                    const std::string& what, std::vector<double>& out) {
   if (index < 0 || index >= static_cast<int>(model.accessors.size()))
     return InvalidArgument(what + ": accessor " + std::to_string(index) + " does not exist");
   const tinygltf::Accessor& a = model.accessors[static_cast<std::size_t>(index)];
@@ -133,11 +163,13 @@ Status ReadAccessor(const tinygltf::Model& model, int index, int components, con
   out.assign(count * static_cast<std::size_t>(components), 0.0);
   if (a.bufferView < 0) return Status::Ok();  // all zeros, per the glTF spec
   if (a.bufferView >= static_cast<int>(model.bufferViews.size()))
-    return InvalidArgument(what + ": bufferView " + std::to_string(a.bufferView) + " does not exist");
+    return InvalidArgument(what + ": bufferView " + std::to_string(a.bufferView) +
+                           " does not exist");
   const tinygltf::BufferView& view = model.bufferViews[static_cast<std::size_t>(a.bufferView)];
   if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size()))
     return InvalidArgument(what + ": buffer " + std::to_string(view.buffer) + " does not exist");
-  const std::vector<unsigned char>& data = model.buffers[static_cast<std::size_t>(view.buffer)].data;
+  const std::vector<unsigned char>& data =
+      model.buffers[static_cast<std::size_t>(view.buffer)].data;
   const std::size_t elem = static_cast<std::size_t>(csize) * static_cast<std::size_t>(components);
   const std::size_t stride = view.byteStride ? view.byteStride : elem;
   if (stride < elem) return InvalidArgument(what + ": byteStride smaller than the element");
@@ -171,7 +203,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(SkipImage, nullptr);
   ConfinedFs confined{base_dir.empty() ? std::filesystem::path() : std::filesystem::path(base_dir)};
-  loader.SetFsCallbacks(tinygltf::FsCallbacks{ConfinedFileExists, ConfinedExpand, ConfinedRead, RefuseWrite, &confined});
+  loader.SetFsCallbacks(tinygltf::FsCallbacks{ConfinedFileExists, ConfinedExpand, ConfinedRead,
+                                              RefuseWrite, &confined});
   tinygltf::Model model;
   std::string err, warn;
   const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -180,26 +213,34 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
     return InvalidArgument(label + ": file too large");
   if (binary) {
-    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data, static_cast<unsigned int>(bytes.size()), base_dir);
+    ok = loader.LoadBinaryFromMemory(&model, &err, &warn, data,
+                                     static_cast<unsigned int>(bytes.size()), base_dir);
   } else {
     ok = loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(),
                                     static_cast<unsigned int>(bytes.size()), base_dir);
   }
   if (!ok) {
     while (!err.empty() && (err.back() == '\n' || err.back() == '\r')) err.pop_back();
-    return ParseError(label + ": not a readable glTF 2.0 file: " + (err.empty() ? "unknown error" : err));
+    return ParseError(label +
+                      ": not a readable glTF 2.0 file: " + (err.empty() ? "unknown error" : err));
   }
 
   // The first node that has both a mesh and a skin.
   int mesh_node = -1;
   for (std::size_t i = 0; i < model.nodes.size(); ++i) {
     const auto& n = model.nodes[i];
-    if (n.mesh >= 0 && n.skin >= 0) { mesh_node = static_cast<int>(i); break; }
+    if (n.mesh >= 0 && n.skin >= 0) {
+      mesh_node = static_cast<int>(i);
+      break;
+    }
   }
-  if (mesh_node < 0) return Unsupported(label + ": no skinned mesh (no node has both a mesh and a skin)");
+  if (mesh_node < 0)
+    return Unsupported(label + ": no skinned mesh (no node has both a mesh and a skin)");
   const tinygltf::Node& node = model.nodes[static_cast<std::size_t>(mesh_node)];
-  if (node.mesh >= static_cast<int>(model.meshes.size()) || node.skin >= static_cast<int>(model.skins.size()))
-    return InvalidArgument(label + ": node " + std::to_string(mesh_node) + " names a missing mesh or skin");
+  if (node.mesh >= static_cast<int>(model.meshes.size()) ||
+      node.skin >= static_cast<int>(model.skins.size()))
+    return InvalidArgument(label + ": node " + std::to_string(mesh_node) +
+                           " names a missing mesh or skin");
   const tinygltf::Skin& skin = model.skins[static_cast<std::size_t>(node.skin)];
   const tinygltf::Mesh& gmesh = model.meshes[static_cast<std::size_t>(node.mesh)];
   const std::size_t joint_count = skin.joints.size();
@@ -215,12 +256,14 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   std::vector<int> node_parent(model.nodes.size(), -1);
   for (std::size_t i = 0; i < model.nodes.size(); ++i)
     for (int c : model.nodes[i].children)
-      if (c >= 0 && c < static_cast<int>(model.nodes.size())) node_parent[static_cast<std::size_t>(c)] = static_cast<int>(i);
+      if (c >= 0 && c < static_cast<int>(model.nodes.size()))
+        node_parent[static_cast<std::size_t>(c)] = static_cast<int>(i);
   std::vector<int> joint_of_node(model.nodes.size(), -1);
   for (std::size_t j = 0; j < joint_count; ++j) {
     const int nidx = skin.joints[j];
     if (nidx < 0 || nidx >= static_cast<int>(model.nodes.size()))
-      return InvalidArgument(label + ": skin joint " + std::to_string(j) + " names missing node " + std::to_string(nidx));
+      return InvalidArgument(label + ": skin joint " + std::to_string(j) + " names missing node " +
+                             std::to_string(nidx));
     joint_of_node[static_cast<std::size_t>(nidx)] = static_cast<int>(j);
     std::string name = model.nodes[static_cast<std::size_t>(nidx)].name;
     if (name.empty()) name = "joint" + std::to_string(j);
@@ -230,13 +273,18 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   sk.inverse_bind.assign(joint_count, glm::mat4(1.0f));
   if (skin.inverseBindMatrices >= 0) {
     std::vector<double> ibm;
-    HANDCAST_RETURN_IF_ERROR(ReadAccessor(model, skin.inverseBindMatrices, 16, label + ": inverseBindMatrices", ibm));
+    HANDCAST_RETURN_IF_ERROR(
+        ReadAccessor(model, skin.inverseBindMatrices, 16, label + ": inverseBindMatrices", ibm));
     if (ibm.size() != joint_count * 16)
-      return InvalidArgument(label + ": inverseBindMatrices has " + std::to_string(ibm.size() / 16) +
-                             " matrices for " + std::to_string(joint_count) + " joints");
-    if (!AllFinite(ibm)) return InvalidArgument(label + ": inverseBindMatrices has non-finite values");
+      return InvalidArgument(label + ": inverseBindMatrices has " +
+                             std::to_string(ibm.size() / 16) + " matrices for " +
+                             std::to_string(joint_count) + " joints");
+    if (!AllFinite(ibm))
+      return InvalidArgument(label + ": inverseBindMatrices has non-finite values");
     for (std::size_t j = 0; j < joint_count; ++j)
-      for (int k = 0; k < 16; ++k) glm::value_ptr(sk.inverse_bind[j])[k] = static_cast<float>(ibm[j * 16 + static_cast<std::size_t>(k)]);
+      for (int k = 0; k < 16; ++k)
+        glm::value_ptr(sk.inverse_bind[j])[k] =
+            static_cast<float>(ibm[j * 16 + static_cast<std::size_t>(k)]);
   }
   sk.bind_world.resize(joint_count);
   for (std::size_t j = 0; j < joint_count; ++j) sk.bind_world[j] = glm::inverse(sk.inverse_bind[j]);
@@ -244,7 +292,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   bool flat = true;
   for (std::size_t j = 0; j < joint_count; ++j) {
     int p = node_parent[static_cast<std::size_t>(skin.joints[j])];
-    for (int guard = 0; p >= 0 && joint_of_node[static_cast<std::size_t>(p)] < 0 && guard < 10000; ++guard)
+    for (int guard = 0; p >= 0 && joint_of_node[static_cast<std::size_t>(p)] < 0 && guard < 10000;
+         ++guard)
       p = node_parent[static_cast<std::size_t>(p)];
     sk.parents.push_back(p >= 0 ? joint_of_node[static_cast<std::size_t>(p)] : -1);
     if (p >= 0) flat = false;
@@ -256,7 +305,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   if (use_webxr) {
     for (std::size_t j = 0; j < joint_count; ++j) {
       if (!IsWebXrJointName(sk.names[j]))
-        return InvalidArgument(label + ": joint '" + sk.names[j] + "' is not a WebXR hand joint name");
+        return InvalidArgument(label + ": joint '" + sk.names[j] +
+                               "' is not a WebXR hand joint name");
       const std::string_view parent = WebXrParentName(sk.names[j]);
       int pj = -1;
       if (!parent.empty()) {
@@ -278,7 +328,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
     const tinygltf::Primitive& prim = gmesh.primitives[pi];
     const std::string where = label + ": mesh '" + gmesh.name + "' primitive " + std::to_string(pi);
     if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1)
-      return Unsupported(where + ": mode " + std::to_string(prim.mode) + ", only triangles are supported");
+      return Unsupported(where + ": mode " + std::to_string(prim.mode) +
+                         ", only triangles are supported");
     auto attr = [&](const char* key) {
       auto it = prim.attributes.find(key);
       return it == prim.attributes.end() ? -1 : it->second;
@@ -294,7 +345,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
       rig.mesh.positions_m.emplace_back(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
     if (attr("NORMAL") >= 0) {
       HANDCAST_RETURN_IF_ERROR(ReadAccessor(model, attr("NORMAL"), 3, where + ": NORMAL", nrm));
-      if (nrm.size() != pos.size()) return InvalidArgument(where + ": NORMAL count differs from POSITION");
+      if (nrm.size() != pos.size())
+        return InvalidArgument(where + ": NORMAL count differs from POSITION");
     }
     for (std::size_t i = 0; i < count; ++i) {
       glm::vec3 n(0.0f);
@@ -327,24 +379,30 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
         return InvalidArgument(where + ": " + jk + "/" + wk + " count differs from POSITION");
       for (std::size_t i = 0; i < count; ++i)
         for (int k = 0; k < 4; ++k) {
-          const double j = js[4 * i + static_cast<std::size_t>(k)], w = ws[4 * i + static_cast<std::size_t>(k)];
+          const double j = js[4 * i + static_cast<std::size_t>(k)],
+                       w = ws[4 * i + static_cast<std::size_t>(k)];
           if (!std::isfinite(w) || w < 0.0)
-            return InvalidArgument(where + ": " + wk + " vertex " + std::to_string(i) + " has a negative or non-finite weight");
+            return InvalidArgument(where + ": " + wk + " vertex " + std::to_string(i) +
+                                   " has a negative or non-finite weight");
           if (w == 0.0) continue;
           if (j < 0 || j >= static_cast<double>(joint_count))
-            return InvalidArgument(where + ": " + jk + " vertex " + std::to_string(i) + " names joint " +
-                                   std::to_string(static_cast<long long>(j)) + ", the skin has " + std::to_string(joint_count));
+            return InvalidArgument(where + ": " + jk + " vertex " + std::to_string(i) +
+                                   " names joint " + std::to_string(static_cast<long long>(j)) +
+                                   ", the skin has " + std::to_string(joint_count));
           influences[base + i].emplace_back(static_cast<int>(j), static_cast<float>(w));
         }
     }
   }
-  if (rig.mesh.indices.empty()) return InvalidArgument(label + ": the skinned mesh has no triangles");
+  if (rig.mesh.indices.empty())
+    return InvalidArgument(label + ": the skinned mesh has no triangles");
 
   // Missing or zero normals: compute them from the surface.
   bool need_normals = false;
   for (const auto& n : rig.mesh.normals) need_normals = need_normals || !(glm::dot(n, n) > 0.5f);
-  if (need_normals) ComputeVertexNormals(rig.mesh.positions_m, rig.mesh.indices, rig.mesh.normals);
-  else for (auto& n : rig.mesh.normals) n = glm::normalize(n);
+  if (need_normals)
+    ComputeVertexNormals(rig.mesh.positions_m, rig.mesh.indices, rig.mesh.normals);
+  else
+    for (auto& n : rig.mesh.normals) n = glm::normalize(n);
 
   if (has_weights) {
     SkinWeights w;
@@ -358,16 +416,20 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
         for (auto& p : c) nonzero += p.second > 0.0f;
         if (nonzero > static_cast<std::size_t>(kMaxInfluences)) {
           if (!options.prune_influences)
-            return Unsupported(label + ": vertex " + std::to_string(v) + " has " + std::to_string(nonzero) +
+            return Unsupported(label + ": vertex " + std::to_string(v) + " has " +
+                               std::to_string(nonzero) +
                                " influences, at most 4 are supported (enable pruning)");
           ++pruned;
         }
       }
       if (!PackInfluences(c, 0.0f, &w.joints[v * kMaxInfluences], &w.weights[v * kMaxInfluences]))
-        return InvalidArgument(label + ": vertex " + std::to_string(v) + " has no non-zero skin weight");
+        return InvalidArgument(label + ": vertex " + std::to_string(v) +
+                               " has no non-zero skin weight");
     }
     if (pruned > 0)
-      spdlog::warn("{}: {} vertices had more than 4 influences; kept the 4 largest and renormalised", label, pruned);
+      spdlog::warn(
+          "{}: {} vertices had more than 4 influences; kept the 4 largest and renormalised", label,
+          pruned);
     rig.artist_weights = std::move(w);
     rig.default_weights = WeightSource::kArtist;
   } else {

@@ -15,7 +15,8 @@ Status ValidateSkinWeights(const SkinWeights& w, std::size_t vertex_count, int j
     for (int k = 0; k < kMaxInfluences; ++k) {
       const std::size_t i = v * kMaxInfluences + static_cast<std::size_t>(k);
       if (!std::isfinite(w.weights[i]) || w.weights[i] < 0.0f)
-        return InvalidArgument("vertex " + std::to_string(v) + ": weight is negative or not finite");
+        return InvalidArgument("vertex " + std::to_string(v) +
+                               ": weight is negative or not finite");
       if (w.weights[i] > 0.0f && w.joints[i] >= joint_count)
         return InvalidArgument("vertex " + std::to_string(v) + ": joint index " +
                                std::to_string(w.joints[i]) + " out of range (skeleton has " +
@@ -35,8 +36,10 @@ bool PackInfluences(std::vector<std::pair<int, float>>& c, float min_weight,
   std::sort(c.begin(), c.end());
   std::size_t m = 0;
   for (std::size_t i = 0; i < c.size(); ++i) {
-    if (m > 0 && c[m - 1].first == c[i].first) c[m - 1].second += c[i].second;
-    else c[m++] = c[i];
+    if (m > 0 && c[m - 1].first == c[i].first)
+      c[m - 1].second += c[i].second;
+    else
+      c[m++] = c[i];
   }
   c.resize(m);
   std::stable_sort(c.begin(), c.end(), [](auto& a, auto& b) { return a.second > b.second; });

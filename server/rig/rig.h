@@ -7,11 +7,10 @@
 
 #include <array>
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "mesh/triangle_mesh.h"
 #include "rig/skeleton.h"
@@ -51,7 +50,7 @@ struct Rig {
   TriangleMesh mesh;   // rest pose == bind pose, in the asset's vertex order
   Skeleton skeleton;
   JointAxes axes;
-  std::vector<JointLimitsDeg> limits;        // one per joint
+  std::vector<JointLimitsDeg> limits;         // one per joint
   std::optional<SkinWeights> artist_weights;  // from the asset, if it has them
   WeightSource default_weights = WeightSource::kArtist;
 };

@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <filesystem>
-
 #include <glm/geometric.hpp>
 
 #include "core/file_io.h"
@@ -14,7 +13,8 @@ namespace handcast {
 namespace {
 
 bool EndsWith(const std::string& s, std::string_view suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 StatusOr<glm::vec3> ReadUnitVector(const nlohmann::json& j, const std::string& field) {
@@ -22,11 +22,13 @@ StatusOr<glm::vec3> ReadUnitVector(const nlohmann::json& j, const std::string& f
     return InvalidArgument(field + ": expected an array of 3 numbers");
   glm::vec3 v;
   for (int i = 0; i < 3; ++i) {
-    if (!j[static_cast<std::size_t>(i)].is_number()) return InvalidArgument(field + ": expected numbers");
+    if (!j[static_cast<std::size_t>(i)].is_number())
+      return InvalidArgument(field + ": expected numbers");
     v[i] = j[static_cast<std::size_t>(i)].get<float>();
   }
   const float len = glm::length(v);
-  if (!std::isfinite(len) || len < 1e-6f) return InvalidArgument(field + ": expected a non-zero finite vector");
+  if (!std::isfinite(len) || len < 1e-6f)
+    return InvalidArgument(field + ": expected a non-zero finite vector");
   return v / len;
 }
 
@@ -57,7 +59,8 @@ Status ApplyLimits(const nlohmann::json& limits, const std::string& where, Rig& 
       static constexpr const char* kAxes[] = {"flex", "abduction", "twist"};
       for (int a = 0; a < 3; ++a) {
         if (!it.value().contains(kAxes[a])) continue;
-        HANDCAST_ASSIGN_OR_RETURN(glm::vec2 r, ReadRange(it.value()[kAxes[a]], field + "." + kAxes[a]));
+        HANDCAST_ASSIGN_OR_RETURN(glm::vec2 r,
+                                  ReadRange(it.value()[kAxes[a]], field + "." + kAxes[a]));
         rig.limits[static_cast<std::size_t>(j)].min[a] = r.x;
         rig.limits[static_cast<std::size_t>(j)].max[a] = r.y;
       }
@@ -90,7 +93,8 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
   if (!doc.is_object()) return InvalidArgument(path + ": expected a JSON object");
   if (!doc.contains("format") || doc["format"] != "handcast-rig")
     return InvalidArgument(path + ": format: expected \"handcast-rig\"");
-  if (!doc.contains("version") || !doc["version"].is_number_integer() || doc["version"].get<int>() != 1)
+  if (!doc.contains("version") || !doc["version"].is_number_integer() ||
+      doc["version"].get<int>() != 1)
     return Unsupported(path + ": version: expected 1");
   if (!doc.contains("asset") || !doc["asset"].is_string())
     return InvalidArgument(path + ": asset: expected a string (a .glb path or builtin:finger)");
@@ -101,10 +105,14 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
   JointNaming naming = JointNaming::kAuto;
   if (doc.contains("joint_naming")) {
     const auto& n = doc["joint_naming"];
-    if (n == "auto") naming = JointNaming::kAuto;
-    else if (n == "webxr") naming = JointNaming::kWebXr;
-    else if (n == "nodes") naming = JointNaming::kNodes;
-    else return InvalidArgument(path + ": joint_naming: expected \"auto\", \"webxr\" or \"nodes\"");
+    if (n == "auto")
+      naming = JointNaming::kAuto;
+    else if (n == "webxr")
+      naming = JointNaming::kWebXr;
+    else if (n == "nodes")
+      naming = JointNaming::kNodes;
+    else
+      return InvalidArgument(path + ": joint_naming: expected \"auto\", \"webxr\" or \"nodes\"");
   }
   HANDCAST_ASSIGN_OR_RETURN(out.rig, LoadAsset(out.config.asset, naming));
   if (doc.contains("name")) {
@@ -115,7 +123,8 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
     const auto& w = doc["weights"];
     if (w == "artist") {
       if (!out.rig.artist_weights)
-        return InvalidArgument(path + ": weights: \"artist\", but " + out.config.asset + " has no skin weights");
+        return InvalidArgument(path + ": weights: \"artist\", but " + out.config.asset +
+                               " has no skin weights");
       out.rig.default_weights = WeightSource::kArtist;
     } else if (w == "heat") {
       out.rig.default_weights = WeightSource::kHeat;
@@ -126,11 +135,20 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
   if (doc.contains("axes")) {
     const auto& a = doc["axes"];
     if (!a.is_object()) return InvalidArgument(path + ": axes: expected an object");
-    if (a.contains("flex")) { HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.flex, ReadUnitVector(a["flex"], path + ": axes.flex")); }
-    if (a.contains("abduction")) { HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.abduction, ReadUnitVector(a["abduction"], path + ": axes.abduction")); }
-    if (a.contains("twist")) { HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.twist, ReadUnitVector(a["twist"], path + ": axes.twist")); }
+    if (a.contains("flex")) {
+      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.flex, ReadUnitVector(a["flex"], path + ": axes.flex"));
+    }
+    if (a.contains("abduction")) {
+      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.abduction,
+                                ReadUnitVector(a["abduction"], path + ": axes.abduction"));
+    }
+    if (a.contains("twist")) {
+      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.twist,
+                                ReadUnitVector(a["twist"], path + ": axes.twist"));
+    }
   }
-  if (doc.contains("limits_deg")) HANDCAST_RETURN_IF_ERROR(ApplyLimits(doc["limits_deg"], path, out.rig));
+  if (doc.contains("limits_deg"))
+    HANDCAST_RETURN_IF_ERROR(ApplyLimits(doc["limits_deg"], path, out.rig));
   out.config.sections = std::move(doc);
   return out;
 }

@@ -5,15 +5,15 @@
 //   {"format": "handcast-rig", "version": 1, "name": "webxr-right",
 //    "asset": "<path relative to this file>" | "builtin:finger",
 //    "joint_naming": "auto" | "webxr" | "nodes",            (optional, default auto)
-//    "weights": "artist" | "heat",                           (optional; artist if the asset has them)
-//    "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional)
-//    "limits_deg": {"<joint name or *-suffix>": {"flex": [min,max], "abduction": [...], "twist": [...]}},
+//    "weights": "artist" | "heat",                           (optional; artist if the asset has
+//    them) "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional)
+//    "limits_deg": {"<joint name or *-suffix>": {"flex": [min,max], "abduction": [...], "twist":
+//    [...]}},
 //    ...sections for later stages ("heat", "wrinkles", ...), kept as JSON for them to read}
 #pragma once
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "core/status.h"
 #include "rig/rig.h"

@@ -1,7 +1,6 @@
 #include "rig/skeleton.h"
 
 #include <cmath>
-
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_inverse.hpp>
 
@@ -61,7 +60,8 @@ Status Skeleton::Finalize() {
     const glm::mat4& w = bind_world[j];
     for (int c = 0; c < 3; ++c) {
       const float len = glm::length(glm::vec3(w[c]));
-      if (!std::isfinite(len)) return InvalidArgument("joint '" + names[j] + "': non-finite bind matrix");
+      if (!std::isfinite(len))
+        return InvalidArgument("joint '" + names[j] + "': non-finite bind matrix");
       if (std::fabs(len - 1.0f) > 1e-3f) has_scale = true;
     }
     const int p = parents[j];

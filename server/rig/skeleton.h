@@ -3,13 +3,12 @@
 // world_from_joint at bind time, and `inverse_bind[j]` its inverse (glTF's inverseBindMatrices).
 #pragma once
 
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <glm/mat4x4.hpp>
-#include <glm/gtc/quaternion.hpp>
-#include <glm/vec3.hpp>
 
 #include "core/status.h"
 

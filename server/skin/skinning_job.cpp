@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <cstdlib>
-
 #include <glm/gtc/quaternion.hpp>
 
 #if defined(__x86_64__)
@@ -18,7 +17,8 @@ constexpr int kInfluences = 4;
 // quaternion (c = q0.w, q0.x, q0.y, q0.z, qε.w, qε.x, qε.y, qε.z). Then the J×J sign table
 // S[a * J + b] = ±1, the sign that brings joint b's rotation into joint a's hemisphere: each
 // vertex pivots on its slot 0, its largest weight, so a tiny weight never picks the hemisphere.
-void PrepareDualQuaternions(std::span<const glm::mat4> m, std::span<const DualQuat> dq, float* out) {
+void PrepareDualQuaternions(std::span<const glm::mat4> m, std::span<const DualQuat> dq,
+                            float* out) {
   const std::size_t J = dq.empty() ? m.size() : dq.size();
   for (std::size_t j = 0; j < J; ++j) {
     glm::quat r, d;
@@ -26,10 +26,9 @@ void PrepareDualQuaternions(std::span<const glm::mat4> m, std::span<const DualQu
       r = glm::normalize(glm::quat_cast(glm::mat3(m[j])));
       const glm::vec3 t(m[j][3]);
       // qε = ½ (0, t) q0
-      d = glm::quat(-0.5f * (t.x * r.x + t.y * r.y + t.z * r.z),
-                    0.5f * (t.x * r.w + t.y * r.z - t.z * r.y),
-                    0.5f * (-t.x * r.z + t.y * r.w + t.z * r.x),
-                    0.5f * (t.x * r.y - t.y * r.x + t.z * r.w));
+      d = glm::quat(
+          -0.5f * (t.x * r.x + t.y * r.y + t.z * r.z), 0.5f * (t.x * r.w + t.y * r.z - t.z * r.y),
+          0.5f * (-t.x * r.z + t.y * r.w + t.z * r.x), 0.5f * (t.x * r.y - t.y * r.x + t.z * r.w));
     } else {
       r = dq[j].real;
       d = dq[j].dual;
@@ -40,8 +39,8 @@ void PrepareDualQuaternions(std::span<const glm::mat4> m, std::span<const DualQu
   float* sign = out + 8 * J;
   for (std::size_t a = 0; a < J; ++a)
     for (std::size_t b = 0; b < J; ++b) {
-      const float dot = out[a] * out[b] + out[J + a] * out[J + b] + out[2 * J + a] * out[2 * J + b] +
-                        out[3 * J + a] * out[3 * J + b];
+      const float dot = out[a] * out[b] + out[J + a] * out[J + b] +
+                        out[2 * J + a] * out[2 * J + b] + out[3 * J + a] * out[3 * J + b];
       sign[a * J + b] = dot < 0.0f ? -1.0f : 1.0f;
     }
 }
@@ -76,7 +75,8 @@ void SkinDqsScalar(const SkinArgs& a, std::size_t begin, std::size_t end) {
     const float* wv = a.weights + v * kInfluences;
     // Blend (Kavan et al. 2008, eq. 4), each influence flipped into slot 0's hemisphere.
     const std::size_t row = std::size_t{jv[0]} * J;
-    const float w[4] = {wv[0], wv[1] * S[row + jv[1]], wv[2] * S[row + jv[2]], wv[3] * S[row + jv[3]]};
+    const float w[4] = {wv[0], wv[1] * S[row + jv[1]], wv[2] * S[row + jv[2]],
+                        wv[3] * S[row + jv[3]]};
     float b[8];
     for (std::size_t c = 0; c < 8; ++c) {
       const float* t = T + c * J;
@@ -114,7 +114,8 @@ void SkinLbsScalar(const SkinArgs& a, std::size_t begin, std::size_t end) {
   for (std::size_t v = begin; v < end; ++v) {
     float m[12] = {};
     for (int k = 0; k < kInfluences; ++k) {
-      const float* t = a.table + std::size_t{a.joints[v * kInfluences + static_cast<std::size_t>(k)]} * 12;
+      const float* t =
+          a.table + std::size_t{a.joints[v * kInfluences + static_cast<std::size_t>(k)]} * 12;
       const float w = a.weights[v * kInfluences + static_cast<std::size_t>(k)];
       for (int i = 0; i < 12; ++i) m[i] += w * t[i];
     }
@@ -126,9 +127,12 @@ void SkinLbsScalar(const SkinArgs& a, std::size_t begin, std::size_t end) {
       // The blended matrix is not rigid: normals take its inverse transpose, which is
       // proportional to the cofactor matrix; renormalise.
       const float nx = a.in_n[3 * v], ny = a.in_n[3 * v + 1], nz = a.in_n[3 * v + 2];
-      const float c00 = m[5] * m[10] - m[6] * m[9], c01 = m[6] * m[8] - m[4] * m[10], c02 = m[4] * m[9] - m[5] * m[8];
-      const float c10 = m[2] * m[9] - m[1] * m[10], c11 = m[0] * m[10] - m[2] * m[8], c12 = m[1] * m[8] - m[0] * m[9];
-      const float c20 = m[1] * m[6] - m[2] * m[5], c21 = m[2] * m[4] - m[0] * m[6], c22 = m[0] * m[5] - m[1] * m[4];
+      const float c00 = m[5] * m[10] - m[6] * m[9], c01 = m[6] * m[8] - m[4] * m[10],
+                  c02 = m[4] * m[9] - m[5] * m[8];
+      const float c10 = m[2] * m[9] - m[1] * m[10], c11 = m[0] * m[10] - m[2] * m[8],
+                  c12 = m[1] * m[8] - m[0] * m[9];
+      const float c20 = m[1] * m[6] - m[2] * m[5], c21 = m[2] * m[4] - m[0] * m[6],
+                  c22 = m[0] * m[5] - m[1] * m[4];
       const float ox = c00 * nx + c01 * ny + c02 * nz;
       const float oy = c10 * nx + c11 * ny + c12 * nz;
       const float oz = c20 * nx + c21 * ny + c22 * nz;
@@ -175,9 +179,12 @@ HANDCAST_AVX2 void SkinDqsAvx2(const SkinArgs& a, std::size_t count) {
     const float* wb = a.weights + 4 * v;
     const __m256i row = _mm256_mullo_epi32(j0, vJ);
     const __m256 w0 = _mm256_i32gather_ps(wb, lane4, 4);
-    const __m256 w1 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 1, lane4, 4), _mm256_i32gather_ps(S, _mm256_add_epi32(row, j1), 4));
-    const __m256 w2 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 2, lane4, 4), _mm256_i32gather_ps(S, _mm256_add_epi32(row, j2), 4));
-    const __m256 w3 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 3, lane4, 4), _mm256_i32gather_ps(S, _mm256_add_epi32(row, j3), 4));
+    const __m256 w1 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 1, lane4, 4),
+                                    _mm256_i32gather_ps(S, _mm256_add_epi32(row, j1), 4));
+    const __m256 w2 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 2, lane4, 4),
+                                    _mm256_i32gather_ps(S, _mm256_add_epi32(row, j2), 4));
+    const __m256 w3 = _mm256_mul_ps(_mm256_i32gather_ps(wb + 3, lane4, 4),
+                                    _mm256_i32gather_ps(S, _mm256_add_epi32(row, j3), 4));
     __m256 b[8];
     for (int c = 0; c < 8; ++c) {
       const float* t = T + c * J;
@@ -196,9 +203,12 @@ HANDCAST_AVX2 void SkinDqsAvx2(const SkinArgs& a, std::size_t count) {
     const __m256 ae = _mm256_mul_ps(b[4], inv), xe = _mm256_mul_ps(b[5], inv);
     const __m256 ye = _mm256_mul_ps(b[6], inv), ze = _mm256_mul_ps(b[7], inv);
     // a0 dε − aε d0 + d0 × dε
-    const __m256 trx = _mm256_fmsub_ps(a0, xe, _mm256_fmsub_ps(ae, x0, _mm256_fmsub_ps(y0, ze, _mm256_mul_ps(z0, ye))));
-    const __m256 try_ = _mm256_fmsub_ps(a0, ye, _mm256_fmsub_ps(ae, y0, _mm256_fmsub_ps(z0, xe, _mm256_mul_ps(x0, ze))));
-    const __m256 trz = _mm256_fmsub_ps(a0, ze, _mm256_fmsub_ps(ae, z0, _mm256_fmsub_ps(x0, ye, _mm256_mul_ps(y0, xe))));
+    const __m256 trx = _mm256_fmsub_ps(
+        a0, xe, _mm256_fmsub_ps(ae, x0, _mm256_fmsub_ps(y0, ze, _mm256_mul_ps(z0, ye))));
+    const __m256 try_ = _mm256_fmsub_ps(
+        a0, ye, _mm256_fmsub_ps(ae, y0, _mm256_fmsub_ps(z0, xe, _mm256_mul_ps(x0, ze))));
+    const __m256 trz = _mm256_fmsub_ps(
+        a0, ze, _mm256_fmsub_ps(ae, z0, _mm256_fmsub_ps(x0, ye, _mm256_mul_ps(y0, xe))));
     for (int pass = 0; pass < 2; ++pass) {
       const float* src = pass == 0 ? a.in_p : a.in_n;
       float* dst = pass == 0 ? a.out_p : a.out_n;
@@ -251,13 +261,16 @@ Status SkinningJob::Validate() const {
   const std::size_t jc = joint_count();
   if (jc == 0) return InvalidArgument("skinning job: no joints");
   if (jc > 65536) return InvalidArgument("skinning job: more than 65536 joints");
-  if (!joint_dual_quats.empty() && (!skin_transforms.empty() || method != SkinningMethod::kDualQuaternion))
+  if (!joint_dual_quats.empty() &&
+      (!skin_transforms.empty() || method != SkinningMethod::kDualQuaternion))
     return InvalidArgument("skinning job: joint_dual_quats is for DQS, instead of skin_transforms");
   if (joint_scratch.size() < ScratchFloats(jc))
-    return InvalidArgument("skinning job: joint_scratch holds fewer than ScratchFloats(joint count) floats");
+    return InvalidArgument(
+        "skinning job: joint_scratch holds fewer than ScratchFloats(joint count) floats");
   if (joints.size() != 4 * n || weights.size() != 4 * n)
     return InvalidArgument("skinning job: joints/weights must hold 4 entries per vertex");
-  if (out_positions.size() != n) return InvalidArgument("skinning job: out_positions size differs from in_positions");
+  if (out_positions.size() != n)
+    return InvalidArgument("skinning job: out_positions size differs from in_positions");
   if (in_normals.size() != out_normals.size() || (!in_normals.empty() && in_normals.size() != n))
     return InvalidArgument("skinning job: normals in and out must both be empty or vertex count");
   return Status::Ok();
@@ -271,13 +284,16 @@ Status SkinningJob::ValidateWeights() const {
     for (std::size_t k = 0; k < kInfluences; ++k) {
       const std::size_t i = 4 * v + k;
       const std::string where = "skinning job: vertex " + std::to_string(v);
-      if (joints[i] >= jc) return InvalidArgument(where + " names joint " + std::to_string(joints[i]));
+      if (joints[i] >= jc)
+        return InvalidArgument(where + " names joint " + std::to_string(joints[i]));
       if (!(weights[i] >= 0.0f)) return InvalidArgument(where + " has a negative or NaN weight");
-      if (k > 0 && weights[i] > weights[4 * v]) return InvalidArgument(where + ": slot 0 must hold the largest weight");
+      if (k > 0 && weights[i] > weights[4 * v])
+        return InvalidArgument(where + ": slot 0 must hold the largest weight");
       sum += weights[i];
     }
     if (std::fabs(sum - 1.0f) > 1e-3f)
-      return InvalidArgument("skinning job: vertex " + std::to_string(v) + " weights sum to " + std::to_string(sum));
+      return InvalidArgument("skinning job: vertex " + std::to_string(v) + " weights sum to " +
+                             std::to_string(sum));
   }
   return Status::Ok();
 }

@@ -13,10 +13,9 @@
 #pragma once
 
 #include <cstdint>
-#include <span>
-
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
+#include <span>
 
 #include "core/status.h"
 #include "skin/dual_quaternion.h"
@@ -37,13 +36,13 @@ struct SkinningJob {
   // DQS only, instead of skin_transforms: the joints' unit dual quaternions as they are (a test
   // can hand in q or -q for the same motion).
   std::span<const DualQuat> joint_dual_quats;
-  std::span<float> joint_scratch;              // >= ScratchFloats(joint count)
-  std::span<const std::uint16_t> joints;       // 4 per vertex, each < joint count
-  std::span<const float> weights;              // 4 per vertex, sum 1, slot 0 the largest
-  std::span<const glm::vec3> in_positions;     // metres, rest pose
-  std::span<const glm::vec3> in_normals;       // unit; may be empty (then out_normals too)
-  std::span<glm::vec3> out_positions;          // vertex count
-  std::span<glm::vec3> out_normals;            // vertex count, or empty
+  std::span<float> joint_scratch;           // >= ScratchFloats(joint count)
+  std::span<const std::uint16_t> joints;    // 4 per vertex, each < joint count
+  std::span<const float> weights;           // 4 per vertex, sum 1, slot 0 the largest
+  std::span<const glm::vec3> in_positions;  // metres, rest pose
+  std::span<const glm::vec3> in_normals;    // unit; may be empty (then out_normals too)
+  std::span<glm::vec3> out_positions;       // vertex count
+  std::span<glm::vec3> out_normals;         // vertex count, or empty
 
   std::size_t joint_count() const {
     return joint_dual_quats.empty() ? skin_transforms.size() : joint_dual_quats.size();

@@ -376,7 +376,8 @@ StatusOr<LeapRecording> ParseLeapRecording(std::string_view bytes, const std::st
   return ParseRecording(bytes, what, limits, nullptr);
 }
 
-StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path, const LeapLoadLimits& limits) {
+StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path,
+                                                const LeapLoadLimits& limits) {
   HANDCAST_ASSIGN_OR_RETURN(std::string bytes, ReadFileToString(path, limits.max_file_bytes));
   LeapFrameObjects out;
   HANDCAST_ASSIGN_OR_RETURN(out.recording, ParseRecording(bytes, path, limits, &out.objects));

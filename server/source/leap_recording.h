@@ -112,7 +112,8 @@ struct LeapFrameObjects {
   LeapRecording recording;
   std::vector<nlohmann::json> objects;
 };
-StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path, const LeapLoadLimits& limits = {});
+StatusOr<LeapFrameObjects> LoadLeapFrameObjects(const std::string& path,
+                                                const LeapLoadLimits& limits = {});
 
 // One unpacked v6 frame object (a format 0.1/1 entry, or a frame the Leap service sends).
 // t_s is left 0. `what` prefixes field names in messages ("frames[3]").

@@ -96,7 +96,6 @@ void SolveSwing(const Axes& axes, const Limits& lim, const glm::dvec3& u, const 
   }
 }
 
-
 glm::dquat RotationOf(const glm::mat4& m) {
   glm::dmat3 r{glm::dvec3(m[0]), glm::dvec3(m[1]), glm::dvec3(m[2])};
   for (int c = 0; c < 3; ++c) r[c] = glm::normalize(r[c]);
@@ -363,7 +362,8 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       glm::vec3& angles = s.angles_rad[ju];
       angles.x = ClampAngleToLimit(flex, ld.min.x, ld.max.x, clamped);
       angles.y = ClampAngleToLimit(abd, ld.min.y, ld.max.y, clamped);
-      angles.z = ClampAngleToLimit(twist, ld.min.z, ld.max.z, nullptr);  // clamped in the loop above
+      angles.z =
+          ClampAngleToLimit(twist, ld.min.z, ld.max.z, nullptr);  // clamped in the loop above
       if (twist_clamped && clamped) ++*clamped;
       parent_posed = rest * Delta(axes, angles.x, angles.y, angles.z);
     }

@@ -7,10 +7,10 @@
 
 #include <atomic>
 #include <functional>
-#include <optional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -23,11 +23,11 @@
 namespace handcast {
 
 struct HubOptions {
-  std::string token;              // empty: no token needed
+  std::string token;  // empty: no token needed
   bool token_for_viewing = false;
-  int tick_threads = 0;           // 0: one per core
+  int tick_threads = 0;                    // 0: one per core
   double max_samples_per_second = 1000.0;  // per publisher connection (rate limit)
-  bool clamp_to_limits = true;    // angles outside a rig's limits: clamped (counted) or refused
+  bool clamp_to_limits = true;  // angles outside a rig's limits: clamped (counted) or refused
   // RECORD_CONTROL writes here only (empty: recording on request is off).
   std::string recordings_dir;
   // A live stream whose publisher left holds its last pose (publisher_gone) this long, then is
@@ -43,7 +43,8 @@ struct HubOptions {
 NetHooks ProtocolFramingHooks();
 SharedBytes EncodeShared(const protocol::Message& m);
 // HELLO's version and token checks (PROTOCOL.md section 4); the ERROR to close with when refused.
-std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token, bool token_for_viewing);
+std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token,
+                                          bool token_for_viewing);
 std::uint64_t RandomSessionId();
 
 class Hub {
@@ -67,7 +68,8 @@ class Hub {
   // PLAYBACK_CONTROL from a client with (`allowed`) or without the controller role, or forwarded
   // by an edge node. Applies it, sends PLAYBACK_STATE to the stream's subscribers (and `also`)
   // and re-advertises the stream; the new state in `state` when given. An ERROR when refused.
-  std::optional<protocol::Error> Control(const protocol::PlaybackControl& pc, bool allowed, const ConnectionPtr& also,
+  std::optional<protocol::Error> Control(const protocol::PlaybackControl& pc, bool allowed,
+                                         const ConnectionPtr& also,
                                          protocol::PlaybackState* state = nullptr);
   std::string StreamsJson() const;
   std::string MetricsText() const;
@@ -80,7 +82,8 @@ class Hub {
     std::vector<std::uint32_t> subscriptions;
     std::vector<std::uint32_t> publishing;
     double tokens = 0.0;  // rate-limit bucket
-    std::chrono::steady_clock::time_point last_rate_error{};  // one rate_limited ERROR a second at most
+    std::chrono::steady_clock::time_point
+        last_rate_error{};  // one rate_limited ERROR a second at most
     std::uint64_t rate_dropped = 0;
     // The client's clock against ours, from the PONGs to our PINGs (PROTOCOL.md section 8): a
     // publisher's capture_us is converted with it.
@@ -92,8 +95,8 @@ class Hub {
   void OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes);
   void OnClose(const ConnectionPtr& c, std::string_view reason);
   void Send(const ConnectionPtr& c, const protocol::Message& m);
-  void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text, std::uint8_t related = 0,
-                 std::uint32_t stream_id = 0, bool closing = false);
+  void SendError(const ConnectionPtr& c, protocol::ErrorCode code, std::string text,
+                 std::uint8_t related = 0, std::uint32_t stream_id = 0, bool closing = false);
   Stream* Find(std::uint32_t id, const std::string& name);
   void Broadcast(const protocol::Message& m);
   void HandlePublish(const ConnectionPtr& c, Client& client, const protocol::PublishSample& p,
@@ -103,24 +106,27 @@ class Hub {
   // Housekeeping on tick thread 0: publishers gone too long, PLAYBACK_STATE once a second, a
   // PING to every client every 5 s (clock offsets; and a TCP peer that answers stays alive).
   void Housekeeping();
-  void SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m, const ConnectionPtr& also = nullptr);
+  void SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m,
+                         const ConnectionPtr& also = nullptr);
 
   HubOptions options_;
-  std::vector<std::unique_ptr<Stream>> streams_;  // fixed after Start()
+  std::vector<std::unique_ptr<Stream>> streams_;                      // fixed after Start()
   std::map<const Stream*, std::unique_ptr<SampleDecoder>> decoders_;  // fixed after Start()
   mutable std::mutex clients_mu_;
   std::map<std::uint64_t, Client> clients_;
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::vector<std::thread> tick_threads_;
   std::atomic<bool> running_{false};
-  std::map<Stream*, std::chrono::steady_clock::time_point> publisher_gone_since_;  // under clients_mu_
+  std::map<Stream*, std::chrono::steady_clock::time_point>
+      publisher_gone_since_;  // under clients_mu_
   std::atomic<std::uint32_t> next_stream_id_{1};
   std::chrono::steady_clock::time_point next_playback_report_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   // Counters for /metrics.
   std::atomic<std::uint64_t> errors_by_code_[16] = {};
-  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0}, samples_clamped_{0}, samples_without_hand_{0}, samples_rate_limited_{0};
+  std::atomic<std::uint64_t> connections_total_{0}, samples_received_{0}, samples_clamped_{0},
+      samples_without_hand_{0}, samples_rate_limited_{0};
   std::atomic<std::uint64_t> streams_expired_{0};
 };
 

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <glm/geometric.hpp>
 
 #include "core/json.h"
@@ -13,17 +12,21 @@ namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 
-bool Finite(const std::array<float, 3>& v) { return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]); }
+bool Finite(const std::array<float, 3>& v) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
 
 // Clamps (counted) or refuses an angle outside the joint's limits.
-Status Limit(float& rad, float lo_deg, float hi_deg, const SampleParseOptions& options, int* clamped,
-             const std::string& field) {
+Status Limit(float& rad, float lo_deg, float hi_deg, const SampleParseOptions& options,
+             int* clamped, const std::string& field) {
   const double deg = rad / kDegToRad;
   if (deg >= lo_deg && deg <= hi_deg) return Status::Ok();
   if (!options.clamp_to_limits)
-    return InvalidArgument(field + ": " + std::to_string(deg) + " degrees is outside the rig's limits [" +
-                           std::to_string(lo_deg) + ", " + std::to_string(hi_deg) + "]");
-  rad = static_cast<float>(std::clamp(deg, static_cast<double>(lo_deg), static_cast<double>(hi_deg)) * kDegToRad);
+    return InvalidArgument(field + ": " + std::to_string(deg) +
+                           " degrees is outside the rig's limits [" + std::to_string(lo_deg) +
+                           ", " + std::to_string(hi_deg) + "]");
+  rad = static_cast<float>(
+      std::clamp(deg, static_cast<double>(lo_deg), static_cast<double>(hi_deg)) * kDegToRad);
   ++*clamped;
   return Status::Ok();
 }
@@ -96,12 +99,21 @@ Status ReplaySource::Control(int action, double value, double now_s) {
   std::lock_guard lock(mu_);
   changed_ = true;
   switch (action) {
-    case 1: cursor_.Play(now_s); return Status::Ok();
-    case 2: cursor_.Pause(now_s); return Status::Ok();
-    case 3: return cursor_.Seek(now_s, value);
-    case 4: return cursor_.SetSpeed(now_s, value);
-    case 5: cursor_.SetLoop(now_s, value != 0.0); return Status::Ok();
-    default: return InvalidArgument("playback: unknown action " + std::to_string(action));
+    case 1:
+      cursor_.Play(now_s);
+      return Status::Ok();
+    case 2:
+      cursor_.Pause(now_s);
+      return Status::Ok();
+    case 3:
+      return cursor_.Seek(now_s, value);
+    case 4:
+      return cursor_.SetSpeed(now_s, value);
+    case 5:
+      cursor_.SetLoop(now_s, value != 0.0);
+      return Status::Ok();
+    default:
+      return InvalidArgument("playback: unknown action " + std::to_string(action));
   }
 }
 
@@ -110,21 +122,27 @@ ReplayState ReplaySource::State(double now_s) const {
   return cursor_.State(now_s);
 }
 
-SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options) : rig_(&rig), options_(options) {
+SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options)
+    : rig_(&rig), options_(options) {
   auto leap = LeapToAngles::Create(rig);
-  if (leap.ok()) leap_.emplace(std::move(leap).value());
-  else no_leap_ = leap.status().message();
+  if (leap.ok())
+    leap_.emplace(std::move(leap).value());
+  else
+    no_leap_ = leap.status().message();
   auto poses = JointPoseConverter::Create(rig);
-  if (poses.ok()) poses_.emplace(std::move(poses).value());
-  else no_poses_ = poses.status().message();
+  if (poses.ok())
+    poses_.emplace(std::move(poses).value());
+  else
+    no_poses_ = poses.status().message();
 }
 
 std::uint32_t SampleDecoder::capabilities() const {
-  return protocol::kCapSamplesJson | protocol::kCapSamplesAngles | (poses_ ? protocol::kCapSamplesJointPoses : 0u) |
-         (leap_ ? protocol::kCapSamplesLeap : 0u);
+  return protocol::kCapSamplesJson | protocol::kCapSamplesAngles |
+         (poses_ ? protocol::kCapSamplesJointPoses : 0u) | (leap_ ? protocol::kCapSamplesLeap : 0u);
 }
 
-StatusOr<DecodeResult> SampleDecoder::Decode(const protocol::SampleBody& body, JointSample* out) const {
+StatusOr<DecodeResult> SampleDecoder::Decode(const protocol::SampleBody& body,
+                                             JointSample* out) const {
   const Rig& rig = *rig_;
   DecodeResult result;
   const std::size_t n = static_cast<std::size_t>(rig.skeleton.joint_count());
@@ -139,40 +157,53 @@ StatusOr<DecodeResult> SampleDecoder::Decode(const protocol::SampleBody& body, J
       const protocol::JointAngles& ja = a->joints[i];
       const std::string field = "joints[" + std::to_string(i) + "]";
       if (ja.index >= n)
-        return InvalidArgument(field + ".index: " + std::to_string(ja.index) + ", the rig has " + std::to_string(n) + " joints");
+        return InvalidArgument(field + ".index: " + std::to_string(ja.index) + ", the rig has " +
+                               std::to_string(n) + " joints");
       if (seen[ja.index] >= 0)
-        return InvalidArgument(field + ".index: " + std::to_string(ja.index) + " (" + rig.skeleton.names[ja.index] +
-                               ") appears twice");
+        return InvalidArgument(field + ".index: " + std::to_string(ja.index) + " (" +
+                               rig.skeleton.names[ja.index] + ") appears twice");
       seen[ja.index] = static_cast<int>(i);
-      if (!Finite(ja.angles_rad)) return InvalidArgument(field + ".angles_rad: expected finite numbers");
-      const JointLimitsDeg lim = ja.index < rig.limits.size() ? rig.limits[ja.index] : JointLimitsDeg{};
+      if (!Finite(ja.angles_rad))
+        return InvalidArgument(field + ".angles_rad: expected finite numbers");
+      const JointLimitsDeg lim =
+          ja.index < rig.limits.size() ? rig.limits[ja.index] : JointLimitsDeg{};
       for (int k = 0; k < 3; ++k) {
         float v = ja.angles_rad[static_cast<std::size_t>(k)];
         HANDCAST_RETURN_IF_ERROR(Limit(v, lim.min[k], lim.max[k], options_, &result.clamped,
-                                       field + ".angles_rad[" + std::to_string(k) + "] (" + rig.skeleton.names[ja.index] + ")"));
+                                       field + ".angles_rad[" + std::to_string(k) + "] (" +
+                                           rig.skeleton.names[ja.index] + ")"));
         out->angles_rad[ja.index][k] = v;
       }
     }
     if (a->root) {
-      if (!Finite(a->root->position_m)) return InvalidArgument("root.position_m: expected finite numbers");
+      if (!Finite(a->root->position_m))
+        return InvalidArgument("root.position_m: expected finite numbers");
       const auto& q = a->root->rotation;
       const glm::quat r(q[3], q[0], q[1], q[2]);
       const float norm = glm::length(r);
       // As in the json format: any non-zero quaternion, normalised.
-      if (!std::isfinite(norm) || norm < 1e-6f) return InvalidArgument("root.rotation: expected a non-zero quaternion");
-      out->root_position_m = {a->root->position_m[0], a->root->position_m[1], a->root->position_m[2]};
+      if (!std::isfinite(norm) || norm < 1e-6f)
+        return InvalidArgument("root.rotation: expected a non-zero quaternion");
+      out->root_position_m = {a->root->position_m[0], a->root->position_m[1],
+                              a->root->position_m[2]};
       out->root_rotation = r / norm;
     }
   } else if (const auto* p = std::get_if<protocol::SampleJointPoses>(&body)) {
-    if (!poses_) return InvalidArgument("joint_poses: stream rig '" + rig.name + "' cannot take them: " + no_poses_);
+    if (!poses_)
+      return InvalidArgument("joint_poses: stream rig '" + rig.name +
+                             "' cannot take them: " + no_poses_);
     std::vector<JointPoseInput> joints;
     joints.reserve(p->joints.size());
     for (const auto& jp : p->joints)
-      joints.push_back({jp.index, {jp.position_m[0], jp.position_m[1], jp.position_m[2]},
-                        glm::quat(jp.orientation[3], jp.orientation[0], jp.orientation[1], jp.orientation[2])});
+      joints.push_back(
+          {jp.index,
+           {jp.position_m[0], jp.position_m[1], jp.position_m[2]},
+           glm::quat(jp.orientation[3], jp.orientation[0], jp.orientation[1], jp.orientation[2])});
     HANDCAST_RETURN_IF_ERROR(poses_->Convert(joints, out, &result.clamped));
   } else if (const auto* l = std::get_if<protocol::SampleLeap>(&body)) {
-    if (!leap_) return InvalidArgument("leap: stream rig '" + rig.name + "' cannot take Leap frames: " + no_leap_);
+    if (!leap_)
+      return InvalidArgument("leap: stream rig '" + rig.name +
+                             "' cannot take Leap frames: " + no_leap_);
     HANDCAST_ASSIGN_OR_RETURN(nlohmann::json doc, ParseJson(l->text, "leap"));
     HANDCAST_ASSIGN_OR_RETURN(LeapFrame frame, ParseLeapFrameJson(doc, "leap"));
     const LeapHand* hand = frame.FindHand(leap_->hand_type());

@@ -1,11 +1,11 @@
 #include "stream/stream.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-
 #include <glm/geometric.hpp>
-#include <spdlog/spdlog.h>
 
 #include "protocol/cpp/codec.h"
 
@@ -13,8 +13,9 @@ namespace handcast {
 namespace {
 
 std::uint64_t ElapsedUs(std::chrono::steady_clock::time_point since) {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - since).count());
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                        std::chrono::steady_clock::now() - since)
+                                        .count());
 }
 
 // The quantisation cube of a rig: every vertex within the rig's reach from its root (the
@@ -24,7 +25,10 @@ std::uint64_t ElapsedUs(std::chrono::steady_clock::time_point since) {
 StatusOr<QuantizationBox> ReachBox(const Rig& rig) {
   int root = 0;
   for (int j = 0; j < rig.skeleton.joint_count(); ++j)
-    if (rig.skeleton.parents[static_cast<std::size_t>(j)] < 0) { root = j; break; }
+    if (rig.skeleton.parents[static_cast<std::size_t>(j)] < 0) {
+      root = j;
+      break;
+    }
   const glm::vec3 centre(rig.skeleton.bind_world[static_cast<std::size_t>(root)][3]);
   float reach = 0.0f;
   for (const auto& p : rig.mesh.positions_m) reach = std::max(reach, glm::distance(p, centre));
@@ -37,7 +41,8 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
                                                  const std::string& cache_dir) {
   const std::string where = "stream '" + settings.name + "'";
   if (settings.lod_levels.empty() || settings.lod_levels.size() > protocol::kMaxLods)
-    return InvalidArgument(where + ": lods: expected 1.." + std::to_string(protocol::kMaxLods) + " levels");
+    return InvalidArgument(where + ": lods: expected 1.." + std::to_string(protocol::kMaxLods) +
+                           " levels");
   if (!(settings.rate_hz >= 1.0 && settings.rate_hz <= 1000.0))
     return InvalidArgument(where + ": rate_hz: expected 1..1000");
   std::unique_ptr<Stream> s(new Stream());
@@ -49,7 +54,8 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
   auto stages = ReadRigStageConfig(s->loaded_.config);
   if (!stages.ok()) return stages.status().WithContext(where);
   s->stages_ = std::move(stages).value();
-  auto weights = ResolveSkinWeights(s->loaded_.rig, s->loaded_.rig.default_weights, s->stages_.heat, cache_dir);
+  auto weights = ResolveSkinWeights(s->loaded_.rig, s->loaded_.rig.default_weights, s->stages_.heat,
+                                    cache_dir);
   if (!weights.ok()) return weights.status().WithContext(where);
   s->weights_ = std::move(weights).value();
 
@@ -69,24 +75,31 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
     o.stretch_map = settings.stretch;
     o.wrinkle = s->stages_.wrinkle;
     o.r_min_override_m = s->stages_.r_min_override_m;
-    auto plan = DeformPlan::Create(s->loaded_.rig, s->weights_, wrinkles ? &*s->stages_.curves : nullptr, o);
-    if (!plan.ok()) return plan.status().WithContext(where + ": lod level " + std::to_string(level));
+    auto plan = DeformPlan::Create(s->loaded_.rig, s->weights_,
+                                   wrinkles ? &*s->stages_.curves : nullptr, o);
+    if (!plan.ok())
+      return plan.status().WithContext(where + ": lod level " + std::to_string(level));
     lod.plan = std::move(plan).value();
     lod.frame = DeformFrame::For(*lod.plan);
-    auto enc = FrameEncoder::Create(codec, lod.plan->output_indices(), lod.plan->output_vertex_count());
-    if (!enc.ok()) return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
+    auto enc =
+        FrameEncoder::Create(codec, lod.plan->output_indices(), lod.plan->output_vertex_count());
+    if (!enc.ok())
+      return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
     lod.encoder.emplace(std::move(enc).value());
     s->lods_.push_back(std::move(lod));
   }
   const int joints = s->loaded_.rig.skeleton.joint_count();
   if (settings.live) {
     s->live_ = std::make_unique<LiveSource>(joints);
-    if (!settings.record_path.empty()) HANDCAST_RETURN_IF_ERROR(s->StartRecording(settings.record_path).WithContext(where + ": record"));
+    if (!settings.record_path.empty())
+      HANDCAST_RETURN_IF_ERROR(
+          s->StartRecording(settings.record_path).WithContext(where + ": record"));
   } else {
     if (!settings.replay_samples || settings.replay_samples->empty())
       return InvalidArgument(where + ": a replay stream needs samples");
     if (settings.replay_samples->front().angles_rad.size() != static_cast<std::size_t>(joints))
-      return InvalidArgument(where + ": the recording's joint count does not match rig " + s->loaded_.rig.name);
+      return InvalidArgument(where + ": the recording's joint count does not match rig " +
+                             s->loaded_.rig.name);
     auto cursor = ReplayCursor::Create(settings.replay_samples);
     if (!cursor.ok()) return cursor.status().WithContext(where);
     s->replay_ = std::make_unique<ReplaySource>(std::move(cursor).value(), settings.replay_origin);
@@ -98,16 +111,21 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
 }
 
 Status Stream::StartRecording(const std::string& requested) {
-  if (!live_) return InvalidArgument("stream '" + name() + "' is a replay; only live streams are recorded");
+  if (!live_)
+    return InvalidArgument("stream '" + name() + "' is a replay; only live streams are recorded");
   std::lock_guard lock(recorder_mu_);
-  if (recorder_) return InvalidArgument("stream '" + name() + "' is already recording to " + recorder_->path());
+  if (recorder_)
+    return InvalidArgument("stream '" + name() + "' is already recording to " + recorder_->path());
   std::string path = requested;
   std::error_code ec;
-  if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir, ec);
-  for (int i = 1; std::filesystem::exists(path) && i < 1000; ++i) path = requested + "." + std::to_string(i);
+  if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty())
+    std::filesystem::create_directories(dir, ec);
+  for (int i = 1; std::filesystem::exists(path) && i < 1000; ++i)
+    path = requested + "." + std::to_string(i);
   SampleLogWriterOptions wo;
   wo.sync = LogSyncPolicy::kPeriodic;
-  HANDCAST_ASSIGN_OR_RETURN(recorder_, SampleLogWriter::Create(path, loaded_.rig, settings_.rate_hz, wo));
+  HANDCAST_ASSIGN_OR_RETURN(recorder_,
+                            SampleLogWriter::Create(path, loaded_.rig, settings_.rate_hz, wo));
   recording_.store(true);
   spdlog::info("stream {}: recording to {}", name(), path);
   return Status::Ok();
@@ -122,7 +140,8 @@ Status Stream::CloseRecording() {
   std::lock_guard lock(recorder_mu_);
   if (!recorder_) return Status::Ok();
   const Status st = recorder_->Close();
-  spdlog::info("stream {}: recording {} closed ({} records)", name(), recorder_->path(), recorder_->records());
+  spdlog::info("stream {}: recording {} closed ({} records)", name(), recorder_->path(),
+               recorder_->records());
   recorder_.reset();
   recording_.store(false);
   return st;
@@ -153,7 +172,8 @@ protocol::StreamInfo Stream::Info() const {
   info.has_stretch = settings_.stretch;
   info.publisher_present = publisher_present();
   info.recording = recording_.load();
-  for (const auto& lod : lods_) info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
+  for (const auto& lod : lods_)
+    info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
   // The grid every level's encoder quantises on (the box as Draco rounds it; one per stream).
   const FrameCodecOptions& codec = lods_.front().encoder->options();
   info.grid_origin_m = {codec.box.origin_m.x, codec.box.origin_m.y, codec.box.origin_m.z};
@@ -172,11 +192,15 @@ protocol::StreamInfo Stream::Info() const {
       break;
   }
   if (live_) {
-    info.state = publisher_present() ? protocol::StreamState::kPlaying : protocol::StreamState::kPublisherGone;
-    if (!publisher_present() && live_->received() == 0) info.state = protocol::StreamState::kWaiting;
+    info.state = publisher_present() ? protocol::StreamState::kPlaying
+                                     : protocol::StreamState::kPublisherGone;
+    if (!publisher_present() && live_->received() == 0)
+      info.state = protocol::StreamState::kWaiting;
   } else {
     const ReplayState r = replay_->State(0.0);
-    info.state = r.ended ? protocol::StreamState::kEnded : (r.playing ? protocol::StreamState::kPlaying : protocol::StreamState::kPaused);
+    info.state =
+        r.ended ? protocol::StreamState::kEnded
+                : (r.playing ? protocol::StreamState::kPlaying : protocol::StreamState::kPaused);
   }
   return info;
 }
@@ -196,7 +220,8 @@ std::optional<protocol::PlaybackState> Stream::Playback(double now_s) const {
 
 Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
   if (lod < 0 || lod >= static_cast<int>(lods_.size()))
-    return InvalidArgument("stream '" + name() + "' has levels of detail 0.." + std::to_string(lods_.size() - 1));
+    return InvalidArgument("stream '" + name() + "' has levels of detail 0.." +
+                           std::to_string(lods_.size() - 1));
   std::lock_guard lock(subscribers_mu_);
   for (auto& s : subscribers_)
     if (s.connection_id == connection->id()) {
@@ -210,7 +235,8 @@ Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
 
 void Stream::Unsubscribe(std::uint64_t connection_id) {
   std::lock_guard lock(subscribers_mu_);
-  std::erase_if(subscribers_, [&](const Subscriber& s) { return s.connection_id == connection_id; });
+  std::erase_if(subscribers_,
+                [&](const Subscriber& s) { return s.connection_id == connection_id; });
 }
 
 void Stream::RequestKeyframe(std::uint64_t connection_id) {
@@ -234,7 +260,8 @@ void Stream::ReleasePublisherSlot(std::uint64_t connection_id) {
   publisher_.compare_exchange_strong(expected, 0);
 }
 
-SharedBytes Stream::FrameMessage(const protocol::FrameHeader& header, std::span<const std::uint8_t> payload) const {
+SharedBytes Stream::FrameMessage(const protocol::FrameHeader& header,
+                                 std::span<const std::uint8_t> payload) const {
   auto bytes = std::make_shared<std::vector<std::uint8_t>>();
   bytes->reserve(protocol::kFrameHeaderBytes + payload.size());
   protocol::EncodeFrameHeader(header, payload.size(), *bytes);
@@ -315,9 +342,12 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     header.receipt_us = sample.receipt_us;
     SharedBytes keyframe, update;
     const auto t1 = std::chrono::steady_clock::now();
-    const std::span<const float> compression = settings_.stretch ? std::span<const float>(lod.frame.out_compression) : std::span<const float>();
+    const std::span<const float> compression =
+        settings_.stretch ? std::span<const float>(lod.frame.out_compression)
+                          : std::span<const float>();
     if (interval_keyframe || (any_keyframe && !joiners_share_keyframe)) {
-      const Status enc = lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, lod.frame.out_normals, compression, lod.payload);
+      const Status enc = lod.encoder->EncodeKeyframe(
+          lod.frame.out_positions_m, lod.frame.out_normals, compression, lod.payload);
       if (!enc.ok()) {
         spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
         continue;
@@ -333,9 +363,11 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     if (!interval_keyframe) {
       bool anyone_updated = false;
       for (const auto& t : targets)
-        anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) && (!t.needs_keyframe || joiners_share_keyframe));
+        anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) &&
+                                            (!t.needs_keyframe || joiners_share_keyframe));
       if (anyone_updated) {
-        const Status enc = lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
+        const Status enc =
+            lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
         if (!enc.ok()) {
           spdlog::error("stream {}: update: {}", name(), enc.ToString());
           continue;

@@ -20,8 +20,8 @@
 #include "codec/frame_encoder.h"
 #include "deform/deform_plan.h"
 #include "deform/rig_setup.h"
-#include "protocol/cpp/message.h"
 #include "net/connection.h"
+#include "protocol/cpp/message.h"
 #include "source/sample_log.h"
 #include "stream/sample_source.h"
 
@@ -29,12 +29,12 @@ namespace handcast {
 
 struct StreamSettings {
   std::string name;
-  std::string rig;               // rig spec: configs/rigs/*.json, a .glb, builtin:finger
+  std::string rig;                          // rig spec: configs/rigs/*.json, a .glb, builtin:finger
   std::vector<int> lod_levels = {0, 1, 2};  // subdivision level of each level of detail
   bool wrinkles = true;
-  bool stretch = true;           // send the stretch map (compression scalar)
+  bool stretch = true;  // send the stretch map (compression scalar)
   double rate_hz = 60.0;
-  int keyframe_interval = 120;   // ticks between keyframes (late joiners get one at once)
+  int keyframe_interval = 120;  // ticks between keyframes (late joiners get one at once)
   // Box filled from the rig when range_m == 0. Per-frame updates are kFromKeyframe by default
   // (FrameCodecOptions; the integer change since the last keyframe: at level 2 with the stretch
   // map 2.3 B/vertex against 3.3 for kPositions): the stream record carries the grid a client
@@ -43,7 +43,7 @@ struct StreamSettings {
   // Source: exactly one of live, replay samples.
   bool live = false;
   std::shared_ptr<const std::vector<JointSample>> replay_samples;
-  std::string replay_origin;     // file it came from, for the stream list
+  std::string replay_origin;  // file it came from, for the stream list
   bool replay_loop = true;
   double replay_speed = 1.0;
   // Live streams: record every sample the stream renders to this handcast log (append-only,
@@ -123,7 +123,8 @@ class Stream {
     bool needs_keyframe = true;
   };
   Stream() = default;
-  SharedBytes FrameMessage(const protocol::FrameHeader& header, std::span<const std::uint8_t> payload) const;
+  SharedBytes FrameMessage(const protocol::FrameHeader& header,
+                           std::span<const std::uint8_t> payload) const;
 
   std::atomic<std::uint32_t> id_{0};
   StreamSettings settings_;

@@ -1,12 +1,5 @@
 #include "subdiv/loop_subdivider.h"
 
-#include <algorithm>
-#include <cassert>
-#include <cstring>
-#include <limits>
-#include <string>
-#include <utility>
-
 #include <opensubdiv/far/stencilTable.h>
 #include <opensubdiv/far/stencilTableFactory.h>
 #include <opensubdiv/far/topologyDescriptor.h>
@@ -14,6 +7,13 @@
 #include <opensubdiv/far/topologyRefinerFactory.h>
 #include <opensubdiv/sdc/options.h>
 #include <opensubdiv/sdc/types.h>
+
+#include <algorithm>
+#include <cassert>
+#include <cstring>
+#include <limits>
+#include <string>
+#include <utility>
 
 namespace handcast {
 

@@ -12,11 +12,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <memory>
 #include <span>
 #include <vector>
-
-#include <glm/vec3.hpp>
 
 #include "core/status.h"
 #include "mesh/triangle_mesh.h"

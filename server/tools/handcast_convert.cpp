@@ -12,10 +12,9 @@
 // recording's times (t from its first frame), so replaying the log gives the same samples as
 // replaying the .lz. Frames without that hand give no sample; the count is printed. Exit status
 // 0 on success, 1 with one line on stderr naming what was wrong (the file and the field).
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "rig/rig_config.h"
 #include "source/leap_to_angles.h"
@@ -62,11 +61,13 @@ int Convert(const Args& a) {
   }
   const Status closed = (*writer)->Close();
   if (!closed.ok()) return fail(closed);
-  std::printf("handcast-convert: %s (format %s, %d frames, %d skipped) -> %s: %zu samples of the %s hand for rig %s "
-              "(%d frames without it, %d angles clamped)\n",
-              a.leap.c_str(), recording->format_version.c_str(), report.frames, recording->skipped_frames, a.out.c_str(),
-              samples->size(), LeapHandTypeName(converter->hand_type()), rig->rig.name.c_str(), report.without_hand,
-              report.clamped);
+  std::printf(
+      "handcast-convert: %s (format %s, %d frames, %d skipped) -> %s: %zu samples of the %s hand "
+      "for rig %s "
+      "(%d frames without it, %d angles clamped)\n",
+      a.leap.c_str(), recording->format_version.c_str(), report.frames, recording->skipped_frames,
+      a.out.c_str(), samples->size(), LeapHandTypeName(converter->hand_type()),
+      rig->rig.name.c_str(), report.without_hand, report.clamped);
   return 0;
 }
 
@@ -76,12 +77,17 @@ int Convert(const Args& a) {
 int main(int argc, char** argv) {
   handcast::Args a;
   a.rig = std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json";
-  CLI::App app{"handcast-convert: a LeapJS Playback recording (.json.lz) to a handcast log (JSON Lines of joint angles)"};
-  app.add_option("--leap", a.leap, "LeapJS Playback recording (.json.lz, formats 0.1, 1, 2)")->required();
+  CLI::App app{
+      "handcast-convert: a LeapJS Playback recording (.json.lz) to a handcast log (JSON Lines of "
+      "joint angles)"};
+  app.add_option("--leap", a.leap, "LeapJS Playback recording (.json.lz, formats 0.1, 1, 2)")
+      ->required();
   app.add_option("--out,-o", a.out, "handcast log to write (.jsonl)")->required();
   app.add_option("--rig", a.rig, "rig JSON the angles are for (default: the WebXR right hand)");
-  app.add_option("--hand", a.hand, "Leap hand that drives the rig (default: the rig's side)")->check(CLI::IsMember({"left", "right"}));
-  app.add_flag("--overwrite", a.overwrite, "replace OUT if it exists (otherwise an existing file is refused)");
+  app.add_option("--hand", a.hand, "Leap hand that drives the rig (default: the rig's side)")
+      ->check(CLI::IsMember({"left", "right"}));
+  app.add_flag("--overwrite", a.overwrite,
+               "replace OUT if it exists (otherwise an existing file is refused)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

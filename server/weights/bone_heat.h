@@ -21,9 +21,9 @@
 namespace handcast {
 
 struct BoneHeatOptions {
-  double heat_c = 1.0;        // c in H_ii = c / d²  (Pinocchio's scaling)
-  float min_weight = 0.01f;   // weights below this are dropped before renormalising
-  bool visibility = true;     // ray-cast bone visibility (off: every bone counts as visible)
+  double heat_c = 1.0;       // c in H_ii = c / d²  (Pinocchio's scaling)
+  float min_weight = 0.01f;  // weights below this are dropped before renormalising
+  bool visibility = true;    // ray-cast bone visibility (off: every bone counts as visible)
 };
 
 // Reports progress: stage name and fraction done in [0, 1].

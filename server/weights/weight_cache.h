@@ -25,11 +25,8 @@ StatusOr<SkinWeights> DecodeWeightCache(std::string_view bytes, std::uint64_t ke
                                         std::size_t vertex_count, int joint_count);
 
 // Loads weights from `cache_dir` (empty: no caching) or computes and stores them.
-StatusOr<SkinWeights> LoadOrComputeBoneHeatWeights(const TriangleMesh& mesh,
-                                                   const Skeleton& skeleton,
-                                                   const BoneHeatOptions& options,
-                                                   const std::string& cache_dir,
-                                                   const ProgressFn& progress = {},
-                                                   bool* from_cache = nullptr);
+StatusOr<SkinWeights> LoadOrComputeBoneHeatWeights(
+    const TriangleMesh& mesh, const Skeleton& skeleton, const BoneHeatOptions& options,
+    const std::string& cache_dir, const ProgressFn& progress = {}, bool* from_cache = nullptr);
 
 }  // namespace handcast

@@ -8,9 +8,11 @@
 // the largest rest distance from it plus 1 cm (every pose of the fingers and the wrist fits).
 //
 // Counters: bytes_per_frame, bytes_per_vertex, encode_us and decode_us (medians over the
-// iterations; encode_cpu_us is the encode's thread CPU time, steadier on a loaded machine), allocs_per_encode and alloc_kb_per_encode (Draco's heap traffic inside one
-// encode: our side allocates nothing once warm). The benchmark's own time is the encode time.
+// iterations; encode_cpu_us is the encode's thread CPU time, steadier on a loaded machine),
+// allocs_per_encode and alloc_kb_per_encode (Draco's heap traffic inside one encode: our side
+// allocates nothing once warm). The benchmark's own time is the encode time.
 #include <benchmark/benchmark.h>
+#include <malloc.h>
 
 #include <algorithm>
 #include <atomic>
@@ -21,7 +23,6 @@
 #include <ctime>
 #include <glm/geometric.hpp>
 #include <glm/trigonometric.hpp>
-#include <malloc.h>
 #include <map>
 #include <memory>
 #include <new>

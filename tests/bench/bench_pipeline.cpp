@@ -2,10 +2,10 @@
 // normals, with each stage's share (from DeformTimings, the same clocks the server reports).
 // Goal: ≤ 1.5 ms per frame for the WebXR hand at level 2. One-time preparation separately. A
 // memcpy of the frame's output bytes, in the same run, is the baseline for the ratio.
+#include <benchmark/benchmark.h>
+
 #include <cstring>
 #include <map>
-
-#include <benchmark/benchmark.h>
 
 #include "deform/deform_plan.h"
 #include "deform/rig_setup.h"
@@ -44,7 +44,8 @@ JointSample Curl(const Rig& rig, float deg) {
   JointSample s = JointSample::Bind(rig.skeleton.joint_count());
   for (int j = 0; j < rig.skeleton.joint_count(); ++j) {
     const std::string& n = rig.skeleton.names[static_cast<std::size_t>(j)];
-    if (n.find("phalanx") != std::string::npos) s.angles_rad[static_cast<std::size_t>(j)].x = glm::radians(deg);
+    if (n.find("phalanx") != std::string::npos)
+      s.angles_rad[static_cast<std::size_t>(j)].x = glm::radians(deg);
   }
   return s;
 }
@@ -59,7 +60,8 @@ void Frame(benchmark::State& state, const std::string& rig_name, int level, bool
   o.subdiv_level = level;
   o.wrinkles = wrinkles;
   o.wrinkle = l.stages.wrinkle;
-  auto plan = DeformPlan::Create(l.rig.rig, l.weights, l.stages.curves ? &*l.stages.curves : nullptr, o);
+  auto plan =
+      DeformPlan::Create(l.rig.rig, l.weights, l.stages.curves ? &*l.stages.curves : nullptr, o);
   if (!plan.ok()) {
     state.SkipWithError(plan.status().ToString().c_str());
     return;
@@ -118,13 +120,20 @@ void Memcpy(benchmark::State& state, std::size_t vertices) {
 }
 
 BENCHMARK_CAPTURE(Memcpy, hand_level2_output, 18514)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, hand_level0_wrinkles, "webxr-right.json", 0, true)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, hand_level1_wrinkles, "webxr-right.json", 1, true)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, hand_level2_wrinkles, "webxr-right.json", 2, true)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, hand_level2_plain, "webxr-right.json", 2, false)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, finger_level1_wrinkles, "finger.json", 1, true)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, finger_level2_wrinkles, "finger.json", 2, true)->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(Frame, finger_level3_wrinkles, "finger.json", 3, true)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, hand_level0_wrinkles, "webxr-right.json", 0, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, hand_level1_wrinkles, "webxr-right.json", 1, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, hand_level2_wrinkles, "webxr-right.json", 2, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, hand_level2_plain, "webxr-right.json", 2, false)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, finger_level1_wrinkles, "finger.json", 1, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, finger_level2_wrinkles, "finger.json", 2, true)
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(Frame, finger_level3_wrinkles, "finger.json", 3, true)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(Prepare, hand_level2, "webxr-right.json", 2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(Prepare, finger_level2, "finger.json", 2)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(Prepare, finger_level3, "finger.json", 3)->Unit(benchmark::kMillisecond);

@@ -1,10 +1,10 @@
 // Skinning throughput (DQS and LBS, 4 influences, positions + normals, one thread) beside a
 // memcpy of the same bytes read and written, measured in the same run: the ratio is the figure
 // that holds on a noisy shared machine. Also forward kinematics for the 25-joint WebXR hand.
+#include <benchmark/benchmark.h>
+
 #include <cstring>
 #include <random>
-
-#include <benchmark/benchmark.h>
 
 #include "pose/forward_kinematics.h"
 #include "rig/builtin_finger.h"
@@ -29,8 +29,9 @@ std::vector<glm::mat4> RandomSkin(int joints, std::mt19937& rng) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   std::vector<glm::mat4> skin;
   for (int j = 0; j < joints; ++j)
-    skin.push_back(RigidTransform(glm::angleAxis(u(rng), glm::normalize(glm::vec3(u(rng), u(rng), u(rng) + 2.0f))),
-                                  0.02f * glm::vec3(u(rng), u(rng), u(rng))));
+    skin.push_back(RigidTransform(
+        glm::angleAxis(u(rng), glm::normalize(glm::vec3(u(rng), u(rng), u(rng) + 2.0f))),
+        0.02f * glm::vec3(u(rng), u(rng), u(rng))));
   return skin;
 }
 
@@ -62,7 +63,8 @@ const Workload& Large() {
       h.rest_p.push_back(0.05f * glm::vec3(u(rng), u(rng), u(rng)));
       h.rest_n.push_back(glm::normalize(glm::vec3(u(rng), u(rng), u(rng) + 2.0f)));
       std::vector<std::pair<int, float>> c;
-      for (int k = 0; k < 4; ++k) c.emplace_back(static_cast<int>(rng() % 25), 0.1f + std::fabs(u(rng)));
+      for (int k = 0; k < 4; ++k)
+        c.emplace_back(static_cast<int>(rng() % 25), 0.1f + std::fabs(u(rng)));
       h.joints.resize(4 * (v + 1));
       h.weights.resize(4 * (v + 1));
       PackInfluences(c, 0.0f, &h.joints[4 * v], &h.weights[4 * v]);
@@ -102,7 +104,8 @@ void RunSkinning(benchmark::State& state, const Workload& src, SkinningMethod me
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * w.rest_p.size()));
-  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * w.rest_p.size() * w.bytes_per_vertex()));
+  state.SetBytesProcessed(
+      static_cast<std::int64_t>(state.iterations() * w.rest_p.size() * w.bytes_per_vertex()));
   state.counters["vertices"] = static_cast<double>(w.rest_p.size());
 }
 
@@ -124,7 +127,8 @@ void RunMemcpy(benchmark::State& state, const Workload& src) {
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations() * n));
-  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations() * n * src.bytes_per_vertex()));
+  state.SetBytesProcessed(
+      static_cast<std::int64_t>(state.iterations() * n * src.bytes_per_vertex()));
   state.counters["vertices"] = static_cast<double>(n);
 }
 

@@ -3,14 +3,14 @@
 // beside a memcpy of the same bytes the stencil loop streams (stencil table + fine output),
 // measured in the same run: the ratio is the figure that holds on a noisy shared machine.
 // Also the one-time Create() cost (refiner + stencil table) per mesh and level.
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
 #include <cstring>
 #include <map>
 #include <random>
 #include <string>
 #include <utility>
-
-#include <benchmark/benchmark.h>
 
 #include "mesh/weld.h"
 #include "rig/builtin_finger.h"

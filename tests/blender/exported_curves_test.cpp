@@ -1,9 +1,9 @@
 // The other half of the Blender round trip: what tests/blender/test_exporter.py exported from a
 // real Blender scene (the WebXR hand imported from its .glb) loads with the C++ loader, in rig
 // coordinates, and binds to the hand's refined surface.
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 
 #include "mesh/weld.h"
 #include "rig/rig_config.h"
@@ -16,7 +16,8 @@ namespace {
 
 TEST(BlenderExport, LoadsWithTheCxxLoaderInRigSpace) {
   const std::string path = HANDCAST_BLENDER_EXPORTED;
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " absent: the blender_exporter test did not run";
+  if (!std::filesystem::exists(path))
+    GTEST_SKIP() << path << " absent: the blender_exporter test did not run";
   auto curves = LoadWrinkleCurves(path);
   ASSERT_TRUE(curves.ok()) << curves.status().ToString();
   ASSERT_EQ(curves->curves.size(), 5u);
@@ -46,7 +47,8 @@ TEST(BlenderExport, LoadsWithTheCxxLoaderInRigSpace) {
   // the coarse mesh; Loop's limit surface lies inside its control mesh, up to ~0.8 mm on this
   // hand's knuckles, so snapping moves the points by less than a millimetre, far below a curve's
   // width (3-4 mm).
-  auto shipped = LoadWrinkleCurves(std::string(HANDCAST_SOURCE_DIR) + "/configs/wrinkles/webxr-right.json");
+  auto shipped =
+      LoadWrinkleCurves(std::string(HANDCAST_SOURCE_DIR) + "/configs/wrinkles/webxr-right.json");
   ASSERT_TRUE(shipped.ok()) << shipped.status().ToString();
   const WeldedMesh weld = WeldByPosition(mesh);
   auto sub = LoopSubdivider::Create(weld.mesh, 2);

@@ -1,6 +1,7 @@
 // handcast-convert, run as a user runs it: a LeapJS recording to a handcast log, and replaying
 // the log gives the same samples as replaying the recording directly (formats 0.1, 1 and 2 where
 // the shared recordings are on this machine; the npm finger-tap, format 2, always).
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -8,8 +9,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "rig/rig_config.h"
 #include "source/leap_to_angles.h"
@@ -25,19 +24,23 @@ using Result = testing::ShellResult;
 using testing::Shell;
 
 std::string Temp(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("handcast-convert-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("handcast-convert-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }
 
 // Converts `recording` and checks the log against the direct conversion, sample by sample and
 // through the replay cursor at many times.
-void CheckSameReplay(const std::string& recording, const std::string& rig_file, const std::string& expect_format) {
+void CheckSameReplay(const std::string& recording, const std::string& rig_file,
+                     const std::string& expect_format) {
   auto rig = LoadRig(test::RigPath(rig_file));
   ASSERT_TRUE(rig.ok()) << rig.status().ToString();
-  const std::string out = Temp(std::filesystem::path(recording).stem().string() + "-" + rig_file + ".jsonl");
+  const std::string out =
+      Temp(std::filesystem::path(recording).stem().string() + "-" + rig_file + ".jsonl");
   std::filesystem::remove(out);
-  auto r = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " + test::RigPath(rig_file) + " -o " + out);
+  auto r = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " +
+                 test::RigPath(rig_file) + " -o " + out);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("format " + expect_format), std::string::npos) << r.output;
   auto log = ReadSampleLog(out, rig->rig);
@@ -53,7 +56,9 @@ void CheckSameReplay(const std::string& recording, const std::string& rig_file, 
     const JointSample &a = log->samples[i], &b = (*direct)[i];
     EXPECT_NEAR(a.t_s, b.t_s, 1e-9);
     for (std::size_t j = 0; j < a.angles_rad.size(); ++j)
-      for (int k = 0; k < 3; ++k) worst = std::max(worst, static_cast<double>(std::fabs(a.angles_rad[j][k] - b.angles_rad[j][k])));
+      for (int k = 0; k < 3; ++k)
+        worst = std::max(worst,
+                         static_cast<double>(std::fabs(a.angles_rad[j][k] - b.angles_rad[j][k])));
     EXPECT_EQ(a.root_position_m, b.root_position_m) << i;
     // The reader normalises the quaternion again: an ulp or so.
     for (int k = 0; k < 4; ++k) EXPECT_NEAR(a.root_rotation[k], b.root_rotation[k], 1e-6) << i;
@@ -70,12 +75,15 @@ void CheckSameReplay(const std::string& recording, const std::string& rig_file, 
     cb->SampleAt(t, &sb);
     for (std::size_t j = 0; j < sa.angles_rad.size(); ++j)
       for (int k = 0; k < 3; ++k) ASSERT_NEAR(sa.angles_rad[j][k], sb.angles_rad[j][k], 1e-6) << t;
-    for (int k = 0; k < 3; ++k) ASSERT_NEAR(sa.root_position_m[k], sb.root_position_m[k], 1e-7) << t;
+    for (int k = 0; k < 3; ++k)
+      ASSERT_NEAR(sa.root_position_m[k], sb.root_position_m[k], 1e-7) << t;
   }
   // An existing log is never clobbered without --overwrite.
-  auto again = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " + test::RigPath(rig_file) + " -o " + out);
+  auto again = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " +
+                     test::RigPath(rig_file) + " -o " + out);
   EXPECT_EQ(again.exit_code, 1);
-  auto forced = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " + test::RigPath(rig_file) + " -o " + out + " --overwrite");
+  auto forced = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + recording + " --rig " +
+                      test::RigPath(rig_file) + " -o " + out + " --overwrite");
   EXPECT_EQ(forced.exit_code, 0) << forced.output;
 }
 
@@ -86,8 +94,10 @@ TEST(ConvertCli, FingerTapLogReplaysLikeTheRecording) {
 
 TEST(ConvertCli, SharedRecordingsOfEveryFormat) {
   // grab: format 0.1 (bare frames), HandSplay: 1, pinch: 2 (packed), three-claps: two hands.
-  const std::vector<std::pair<std::string, std::string>> files = {
-      {"grab.json.lz", ""}, {"HandSplay-110fps.json.lz", ""}, {"pinch-57fps.json.lz", "2"}, {"three-claps.json.lz", ""}};
+  const std::vector<std::pair<std::string, std::string>> files = {{"grab.json.lz", ""},
+                                                                  {"HandSplay-110fps.json.lz", ""},
+                                                                  {"pinch-57fps.json.lz", "2"},
+                                                                  {"three-claps.json.lz", ""}};
   int ran = 0;
   for (const auto& [file, format] : files) {
     const std::string path = test::SharedRecording(file);
@@ -110,7 +120,8 @@ TEST(ConvertCli, BadInputExitsWithOneLine) {
   auto r = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap " + bad + " -o " + Temp("bad.jsonl"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("metadata.formatVersion 7"), std::string::npos) << r.output;
-  auto missing = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap /nonexistent.json.lz -o " + Temp("x.jsonl"));
+  auto missing = Shell(std::string(HANDCAST_CONVERT_BIN) + " --leap /nonexistent.json.lz -o " +
+                       Temp("x.jsonl"));
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.output.find("/nonexistent.json.lz"), std::string::npos) << missing.output;
 }

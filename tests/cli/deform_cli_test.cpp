@@ -1,12 +1,12 @@
 // handcast-deform as a user runs it.
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -56,24 +56,32 @@ Obj ReadObj(const std::string& path) {
     std::istringstream ls(line);
     ls >> tag;
     std::array<double, 3> a{};
-    if (tag == "v") { ls >> a[0] >> a[1] >> a[2]; o.v.push_back(a); }
-    if (tag == "vn") { ls >> a[0] >> a[1] >> a[2]; o.vn.push_back(a); }
+    if (tag == "v") {
+      ls >> a[0] >> a[1] >> a[2];
+      o.v.push_back(a);
+    }
+    if (tag == "vn") {
+      ls >> a[0] >> a[1] >> a[2];
+      o.vn.push_back(a);
+    }
     if (tag == "f") ++o.faces;
   }
   return o;
 }
 
 bool HandInstalled() {
-  return std::filesystem::exists(kSource + "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb");
+  return std::filesystem::exists(
+      kSource + "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb");
 }
 
 TEST(DeformCli, PosesTheWebXrHandKeepingAssetVertexOrder) {
   if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
-  const std::string bind = Temp("hand-bind.obj"), fist = Temp("hand-fist.obj"), joints = Temp("joints.json");
+  const std::string bind = Temp("hand-bind.obj"), fist = Temp("hand-fist.obj"),
+                    joints = Temp("joints.json");
   auto r = RunDeform("--rig " + kSource + "/configs/rigs/webxr-right.json --out " + bind);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunDeform("--rig " + kSource + "/configs/rigs/webxr-right.json --pose " + kSource + "/configs/poses/hand-fist.json --out " +
-          fist + " --joints-out " + joints);
+  r = RunDeform("--rig " + kSource + "/configs/rigs/webxr-right.json --pose " + kSource +
+                "/configs/poses/hand-fist.json --out " + fist + " --joints-out " + joints);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Obj a = ReadObj(bind), b = ReadObj(fist);
   ASSERT_EQ(a.v.size(), 1360u);
@@ -99,7 +107,9 @@ TEST(DeformCli, PosesTheWebXrHandKeepingAssetVertexOrder) {
     for (int row = 0; row < 4; ++row)
       for (int c = 0; c < 4; ++c) {
         double s = 0.0;
-        for (int k = 0; k < 4; ++k) s += joint["skin"][k * 4 + row].get<double>() * joint["bind_world"][c * 4 + k].get<double>();
+        for (int k = 0; k < 4; ++k)
+          s += joint["skin"][k * 4 + row].get<double>() *
+               joint["bind_world"][c * 4 + k].get<double>();
         ASSERT_NEAR(s, joint["posed_world"][c * 4 + row].get<double>(), 1e-5) << joint["name"];
       }
   }
@@ -109,7 +119,8 @@ TEST(DeformCli, PosesTheWebXrHandKeepingAssetVertexOrder) {
 
 TEST(DeformCli, EveryWeightAndSkinningChoiceRunsOnBothRigs) {
   const std::vector<std::string> rigs = {"builtin:finger", kSource + "/configs/rigs/finger.json",
-                                         kSource + "/configs/rigs/webxr-right.json", kSource + "/configs/rigs/webxr-left.json"};
+                                         kSource + "/configs/rigs/webxr-right.json",
+                                         kSource + "/configs/rigs/webxr-left.json"};
   const std::string cache = Temp("cache");
   for (const auto& rig : rigs) {
     if (rig.find("webxr") != std::string::npos && !HandInstalled()) continue;
@@ -118,9 +129,11 @@ TEST(DeformCli, EveryWeightAndSkinningChoiceRunsOnBothRigs) {
       if (finger && weights == "artist") continue;
       for (const std::string skinning : {"dqs", "lbs"}) {
         const std::string out = Temp("out.ply"), wout = Temp("w.json");
-        const std::string pose = kSource + (finger ? "/configs/poses/finger-flex-90.json" : "/configs/poses/hand-point.json");
-        auto r = RunDeform("--rig " + rig + " --pose " + pose + " --out " + out + " --weights " + weights + " --skinning " +
-                     skinning + " --weights-out " + wout + " --cache-dir " + cache);
+        const std::string pose = kSource + (finger ? "/configs/poses/finger-flex-90.json"
+                                                   : "/configs/poses/hand-point.json");
+        auto r = RunDeform("--rig " + rig + " --pose " + pose + " --out " + out + " --weights " +
+                           weights + " --skinning " + skinning + " --weights-out " + wout +
+                           " --cache-dir " + cache);
         ASSERT_EQ(r.exit_code, 0) << rig << " " << weights << " " << skinning << ": " << r.output;
         std::ifstream in(wout);
         const nlohmann::json w = nlohmann::json::parse(in);
@@ -138,8 +151,9 @@ TEST(DeformCli, EveryWeightAndSkinningChoiceRunsOnBothRigs) {
 
 TEST(DeformCli, FlexedFingerBendsTowardThePalm) {
   const std::string out = Temp("finger.obj");
-  auto r = RunDeform("--rig builtin:finger --pose " + kSource + "/configs/poses/finger-flex-90.json --out " + out +
-               " --cache-dir " + Temp("cache"));
+  auto r = RunDeform("--rig builtin:finger --pose " + kSource +
+                     "/configs/poses/finger-flex-90.json --out " + out + " --cache-dir " +
+                     Temp("cache"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const Obj o = ReadObj(out);
   double min_y = 0.0;
@@ -154,19 +168,25 @@ struct BadInput {
 
 TEST(DeformCli, BadInputExitsNonZeroWithOneClearLine) {
   const std::string bad_json = WriteTemp("bad.json", "{\"angles\": {");
-  const std::string unknown = WriteTemp("unknown.json", R"({"angles": {"index-finger-knuckle": [10, 0, 0]}})");
+  const std::string unknown =
+      WriteTemp("unknown.json", R"({"angles": {"index-finger-knuckle": [10, 0, 0]}})");
   const std::string inf = WriteTemp("inf.json", R"({"angles": {"wrist": [1e999, 0, 0]}})");
   const std::string type = WriteTemp("type.json", R"({"angles": {"wrist": ["ten", 0, 0]}})");
-  const std::string rig_bad = WriteTemp("rig.json", R"({"format": "handcast-rig", "version": 1, "asset": "nope.glb"})");
+  const std::string rig_bad =
+      WriteTemp("rig.json", R"({"format": "handcast-rig", "version": 1, "asset": "nope.glb"})");
   const std::string glb_bad = WriteTemp("garbage.glb", "glTF\x02garbage");
   const std::string out = Temp("o.obj");
   const std::vector<BadInput> cases = {
       {"--rig /nonexistent/rig.json --out " + out, "/nonexistent/rig.json: no such file"},
-      {"--rig builtin:finger --pose /nonexistent/pose.json --out " + out, "/nonexistent/pose.json: no such file"},
-      {"--rig builtin:finger --pose " + bad_json + " --out " + out, "bad.json: sample: not valid JSON: parse error at line 1"},
-      {"--rig builtin:finger --pose " + unknown + " --out " + out, "unknown joint 'index-finger-knuckle'"},
+      {"--rig builtin:finger --pose /nonexistent/pose.json --out " + out,
+       "/nonexistent/pose.json: no such file"},
+      {"--rig builtin:finger --pose " + bad_json + " --out " + out,
+       "bad.json: sample: not valid JSON: parse error at line 1"},
+      {"--rig builtin:finger --pose " + unknown + " --out " + out,
+       "unknown joint 'index-finger-knuckle'"},
       {"--rig builtin:finger --pose " + inf + " --out " + out, "inf.json: sample: not valid JSON"},
-      {"--rig builtin:finger --pose " + type + " --out " + out, "angles.wrist[0]: expected a number"},
+      {"--rig builtin:finger --pose " + type + " --out " + out,
+       "angles.wrist[0]: expected a number"},
       {"--rig " + rig_bad + " --out " + out, "nope.glb: no such file"},
       {"--rig " + glb_bad + " --out " + out, "not a readable glTF 2.0 file"},
       {"--rig builtin:finger --weights artist --out " + out, "no artist weights"},

@@ -15,8 +15,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data), size);
   if (auto interest = ParseInterest(bytes)) {
     const std::string again = EncodeInterest(*interest);
-    auto reparsed = ParseInterest({reinterpret_cast<const std::uint8_t*>(again.data()), again.size()});
-    if (!reparsed || reparsed->edge != interest->edge || reparsed->levels != interest->levels) std::abort();
+    auto reparsed =
+        ParseInterest({reinterpret_cast<const std::uint8_t*>(again.data()), again.size()});
+    if (!reparsed || reparsed->edge != interest->edge || reparsed->levels != interest->levels)
+      std::abort();
   }
   if (auto name = NameFromToken(text))
     if (NameFromToken(SubjectToken(*name)) != name) std::abort();

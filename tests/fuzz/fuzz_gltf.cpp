@@ -12,8 +12,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (rig.mesh.normals.size() != rig.mesh.vertex_count()) __builtin_trap();
     for (std::uint32_t i : rig.mesh.indices)
       if (i >= rig.mesh.vertex_count()) __builtin_trap();
-    if (rig.artist_weights && !handcast::ValidateSkinWeights(*rig.artist_weights, rig.mesh.vertex_count(),
-                                                              rig.skeleton.joint_count()).ok())
+    if (rig.artist_weights &&
+        !handcast::ValidateSkinWeights(*rig.artist_weights, rig.mesh.vertex_count(),
+                                       rig.skeleton.joint_count())
+             .ok())
       __builtin_trap();
   }
   return 0;

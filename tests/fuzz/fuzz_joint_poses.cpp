@@ -37,7 +37,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       const float a = s.angles_rad[j][k];
       if (!std::isfinite(a)) __builtin_trap();
       const float deg = a * 57.29577951308232f;
-      if (deg < rig.limits[j].min[k] - 1e-3f || deg > rig.limits[j].max[k] + 1e-3f) __builtin_trap();
+      if (deg < rig.limits[j].min[k] - 1e-3f || deg > rig.limits[j].max[k] + 1e-3f)
+        __builtin_trap();
     }
   if (!std::isfinite(s.root_rotation.w) || !std::isfinite(s.root_position_m.x)) __builtin_trap();
   return 0;

@@ -18,7 +18,8 @@
 namespace {
 
 handcast::Rig FuzzRig() {
-  auto loaded = handcast::LoadRig(std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json");
+  auto loaded =
+      handcast::LoadRig(std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json");
   return loaded.ok() ? loaded->rig : handcast::MakeBuiltinFinger();
 }
 
@@ -29,10 +30,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static const handcast::SampleDecoder decoder(rig);
   if (size < 1 || size > 65536) return 0;
   const std::uint32_t length = static_cast<std::uint32_t>(size - 1);
-  std::vector<std::uint8_t> message = {handcast::protocol::kMagic, 1,
-                                       static_cast<std::uint8_t>(handcast::protocol::MessageType::kPublishSample), data[0],
-                                       static_cast<std::uint8_t>(length), static_cast<std::uint8_t>(length >> 8),
-                                       static_cast<std::uint8_t>(length >> 16), static_cast<std::uint8_t>(length >> 24)};
+  std::vector<std::uint8_t> message = {
+      handcast::protocol::kMagic,
+      1,
+      static_cast<std::uint8_t>(handcast::protocol::MessageType::kPublishSample),
+      data[0],
+      static_cast<std::uint8_t>(length),
+      static_cast<std::uint8_t>(length >> 8),
+      static_cast<std::uint8_t>(length >> 16),
+      static_cast<std::uint8_t>(length >> 24)};
   message.insert(message.end(), data + 1, data + size);
   auto m = handcast::protocol::DecodeMessage(message);
   if (!m.ok()) return 0;
@@ -44,6 +50,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   for (const auto& a : sample.angles_rad)
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(a[k])) __builtin_trap();
-  if (!std::isfinite(sample.root_position_m.x) || !std::isfinite(sample.root_rotation.w)) __builtin_trap();
+  if (!std::isfinite(sample.root_position_m.x) || !std::isfinite(sample.root_rotation.w))
+    __builtin_trap();
   return 0;
 }

@@ -46,11 +46,15 @@ double Ms(Clock::duration d) { return std::chrono::duration<double, std::milli>(
 // One nats-server on loopback; `routes` makes it part of a cluster.
 class NatsProcess {
  public:
-  NatsProcess(int port, int cluster_port = 0, const std::vector<int>& routes = {}, const std::string& extra = "") : port_(port) {
+  NatsProcess(int port, int cluster_port = 0, const std::vector<int>& routes = {},
+              const std::string& extra = "")
+      : port_(port) {
     log_ = TempPath("nats-" + std::to_string(port) + ".log");
-    std::string cmd = std::string(HANDCAST_NATS_SERVER_BIN) + " -a 127.0.0.1 -p " + std::to_string(port) + " -n nats-" + std::to_string(port);
+    std::string cmd = std::string(HANDCAST_NATS_SERVER_BIN) + " -a 127.0.0.1 -p " +
+                      std::to_string(port) + " -n nats-" + std::to_string(port);
     if (cluster_port) {
-      cmd += " --cluster_name handcast-test --cluster nats://127.0.0.1:" + std::to_string(cluster_port);
+      cmd += " --cluster_name handcast-test --cluster nats://127.0.0.1:" +
+             std::to_string(cluster_port);
       std::string r;
       for (int p : routes) {
         if (!r.empty()) r += ',';
@@ -62,7 +66,8 @@ class NatsProcess {
     cmd += " " + extra;
     pid_ = fork();
     if (pid_ == 0) {
-      execl("/bin/sh", "sh", "-c", ("exec " + cmd + " > " + log_ + " 2>&1").c_str(), static_cast<char*>(nullptr));
+      execl("/bin/sh", "sh", "-c", ("exec " + cmd + " > " + log_ + " 2>&1").c_str(),
+            static_cast<char*>(nullptr));
       _exit(127);
     }
     const auto deadline = Clock::now() + std::chrono::seconds(20);
@@ -95,10 +100,13 @@ std::string Http(const std::string& port, const std::string& path) {
 std::string ConnectedNats(const ServerProcess& node) {
   const std::string text = Http(node.http_port, "/metrics");
   std::smatch m;
-  return std::regex_search(text, m, std::regex("handcast_nats_server\\{url=\"([^\"]+)\"\\} 1")) ? std::string(m[1]) : "";
+  return std::regex_search(text, m, std::regex("handcast_nats_server\\{url=\"([^\"]+)\"\\} 1"))
+             ? std::string(m[1])
+             : "";
 }
 
-std::unique_ptr<test::TestClient> Viewer(const ServerProcess& edge, std::uint8_t roles = protocol::kRoleViewer) {
+std::unique_ptr<test::TestClient> Viewer(const ServerProcess& edge,
+                                         std::uint8_t roles = protocol::kRoleViewer) {
   std::string why;
   auto c = test::TestClient::Connect(edge.ws(), roles, &why);
   EXPECT_TRUE(c) << why;
@@ -106,7 +114,8 @@ std::unique_ptr<test::TestClient> Viewer(const ServerProcess& edge, std::uint8_t
 }
 
 // Waits until `c` lists `name` (compute announcements reach an edge within half a second).
-bool WaitForStream(test::TestClient& c, const std::string& name, std::chrono::seconds within = std::chrono::seconds(15)) {
+bool WaitForStream(test::TestClient& c, const std::string& name,
+                   std::chrono::seconds within = std::chrono::seconds(15)) {
   return c.WaitFor([&] { return c.StreamId(name) != 0; }, within);
 }
 
@@ -119,7 +128,8 @@ std::size_t DecodedSince(const test::TestClient& c, std::size_t from) {
 // The longest time between consecutive frames in [from, end).
 double MaxGapMs(const test::TestClient& c, std::size_t from) {
   double gap = 0;
-  for (std::size_t i = from + 1; i < c.frames.size(); ++i) gap = std::max(gap, Ms(c.frames[i].at - c.frames[i - 1].at));
+  for (std::size_t i = from + 1; i < c.frames.size(); ++i)
+    gap = std::max(gap, Ms(c.frames[i].at - c.frames[i - 1].at));
   return gap;
 }
 
@@ -129,7 +139,8 @@ class Cluster : public ::testing::Test {
     if (Shell(std::string("command -v ") + HANDCAST_NATS_SERVER_BIN).exit_code != 0)
       GTEST_SKIP() << "nats-server is not installed (scripts/setup.sh installs it)";
   }
-  static std::string Node(const std::string& role, const std::string& name, const std::string& nats, const std::string& more = "") {
+  static std::string Node(const std::string& role, const std::string& name, const std::string& nats,
+                          const std::string& more = "") {
     return "--role " + role + " --node-name " + name + " --nats " + nats + " " + more;
   }
 };
@@ -160,7 +171,10 @@ TEST_F(Cluster, EdgesServeTheComputeNodesStreamsAsTheSingleServerWould) {
   b->Subscribe(b->StreamId("hand"), 1);
   const auto t0 = Clock::now();
   ASSERT_TRUE(a->WaitFor([&] { return DecodedSince(*a, 0) > 0; }, std::chrono::seconds(10)));
-  std::printf("[ figure ] first frame through an edge %.1f ms after SUBSCRIBE (late joiner: the keyframe at once)\n", Ms(Clock::now() - t0));
+  std::printf(
+      "[ figure ] first frame through an edge %.1f ms after SUBSCRIBE (late joiner: the keyframe "
+      "at once)\n",
+      Ms(Clock::now() - t0));
   a->Pump(std::chrono::milliseconds(1500));
   b->Pump(std::chrono::milliseconds(300));
   EXPECT_TRUE(a->frames.front().header.keyframe) << "a late joiner starts with a keyframe";
@@ -186,11 +200,15 @@ TEST_F(Cluster, EdgesServeTheComputeNodesStreamsAsTheSingleServerWould) {
   a->Control(a->StreamId("hand"), protocol::PlaybackAction::kPause);
   EXPECT_NE(a->WaitForError(protocol::ErrorCode::kForbidden), "");
   b->Control(b->StreamId("hand"), protocol::PlaybackAction::kPause);
-  ASSERT_TRUE(b->WaitFor([&] { return !b->playback.empty() && !b->playback.back().playing; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(b->WaitFor([&] { return !b->playback.empty() && !b->playback.back().playing; },
+                         std::chrono::seconds(5)));
   EXPECT_EQ(b->playback.back().stream_id, b->StreamId("hand"));
-  ASSERT_TRUE(direct->WaitFor([&] { return direct->Stream("hand")->state == protocol::StreamState::kPaused; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(direct->WaitFor(
+      [&] { return direct->Stream("hand")->state == protocol::StreamState::kPaused; },
+      std::chrono::seconds(5)));
   b->Control(b->StreamId("hand"), protocol::PlaybackAction::kSeek, 1e6);
-  EXPECT_NE(b->WaitForError(protocol::ErrorCode::kInvalidArgument), "") << "the compute node's refusal reaches the viewer";
+  EXPECT_NE(b->WaitForError(protocol::ErrorCode::kInvalidArgument), "")
+      << "the compute node's refusal reaches the viewer";
   b->Control(b->StreamId("hand"), protocol::PlaybackAction::kPlay);
   ASSERT_TRUE(b->WaitFor([&] { return b->playback.back().playing; }, std::chrono::seconds(5)));
 
@@ -199,20 +217,24 @@ TEST_F(Cluster, EdgesServeTheComputeNodesStreamsAsTheSingleServerWould) {
   p.stream_name = "hand";
   p.body = protocol::SampleJson{"{}"};
   b->Send(p);
-  EXPECT_NE(b->WaitForError(protocol::ErrorCode::kUnexpectedMessage).find("edge"), std::string::npos);
+  EXPECT_NE(b->WaitForError(protocol::ErrorCode::kUnexpectedMessage).find("edge"),
+            std::string::npos);
   protocol::Subscribe bad;
   bad.stream_name = "nope";
   a->Send(bad);
   EXPECT_NE(a->WaitForError(protocol::ErrorCode::kUnknownStream), "");
   a->Subscribe(a->StreamId("finger"), 7);
-  EXPECT_NE(a->WaitForError(protocol::ErrorCode::kInvalidArgument).find("levels of detail"), std::string::npos);
+  EXPECT_NE(a->WaitForError(protocol::ErrorCode::kInvalidArgument).find("levels of detail"),
+            std::string::npos);
 
   // The edge's HTTP side: /api/streams, /metrics with the NATS figures, /healthz.
   EXPECT_NE(Http(e1.http_port, "/api/streams").find("\"compute_node\": \"c1\""), std::string::npos);
   const std::string metrics = Http(e1.http_port, "/metrics");
   EXPECT_NE(metrics.find("handcast_nats_messages_in_total"), std::string::npos);
   EXPECT_NE(metrics.find("handcast_edge_frames_in_total"), std::string::npos);
-  EXPECT_NE(Http(compute.http_port, "/metrics").find("handcast_cluster_levels_active{stream=\"hand\",lod=\"1\"} 1"), std::string::npos);
+  EXPECT_NE(Http(compute.http_port, "/metrics")
+                .find("handcast_cluster_levels_active{stream=\"hand\",lod=\"1\"} 1"),
+            std::string::npos);
   EXPECT_EQ(Http(e1.http_port, "/healthz"), "ok\n");
 }
 
@@ -220,7 +242,9 @@ TEST_F(Cluster, AKilledEdgesViewersResumeThroughAnotherEdgeOrTheSameAddress) {
   NatsProcess nats(FreePort());
   ServerProcess compute(Node("compute", "c1", nats.url()));
   const int port = FreePort(), tcp = FreePort();
-  const std::string e1_args = Node("edge", "e1", nats.url(), "--port " + std::to_string(port) + " --tcp-port " + std::to_string(tcp));
+  const std::string e1_args =
+      Node("edge", "e1", nats.url(),
+           "--port " + std::to_string(port) + " --tcp-port " + std::to_string(tcp));
   auto e1 = std::make_unique<ServerProcess>(e1_args, false);
   ServerProcess e2(Node("edge", "e2", nats.url()));
   ASSERT_TRUE(compute.up() && e1->up() && e2.up());
@@ -241,14 +265,17 @@ TEST_F(Cluster, AKilledEdgesViewersResumeThroughAnotherEdgeOrTheSameAddress) {
     ASSERT_NE(v->closed(), "") << "the viewer sees its edge go";
     // Reconnect: the addresses in turn, from the one after the lost edge, every 100 ms.
     std::unique_ptr<test::TestClient> again;
-    for (std::size_t i = first + 1; !again && Clock::now() - killed < std::chrono::seconds(20); ++i) {
-      again = test::TestClient::Connect(addresses[i % addresses.size()], protocol::kRoleViewer, &why);
+    for (std::size_t i = first + 1; !again && Clock::now() - killed < std::chrono::seconds(20);
+         ++i) {
+      again =
+          test::TestClient::Connect(addresses[i % addresses.size()], protocol::kRoleViewer, &why);
       if (!again) std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ASSERT_TRUE(again) << why;
     ASSERT_TRUE(WaitForStream(*again, "hand"));
     again->Subscribe(again->StreamId("hand"), 0);
-    ASSERT_TRUE(again->WaitFor([&] { return DecodedSince(*again, 0) > 0; }, std::chrono::seconds(10)));
+    ASSERT_TRUE(
+        again->WaitFor([&] { return DecodedSince(*again, 0) > 0; }, std::chrono::seconds(10)));
     const double ms = Ms(Clock::now() - killed);
     std::printf("[ figure ] edge killed -> viewer decoding again %s: %.0f ms\n", what, ms);
     EXPECT_LT(ms, 10000.0);
@@ -257,11 +284,13 @@ TEST_F(Cluster, AKilledEdgesViewersResumeThroughAnotherEdgeOrTheSameAddress) {
   // Same address: the edge comes back on its port (a supervisor restarting it).
   e1 = std::make_unique<ServerProcess>(e1_args, false);
   ASSERT_TRUE(e1->up()) << e1->output;
-  run(0, "through the same address after a restart", [&] { e1 = std::make_unique<ServerProcess>(e1_args, false); });
+  run(0, "through the same address after a restart",
+      [&] { e1 = std::make_unique<ServerProcess>(e1_args, false); });
 }
 
 TEST_F(Cluster, LosingOneOfThreeNatsNodesIsAShortGap) {
-  const int p1 = FreePort(), p2 = FreePort(), p3 = FreePort(), r1 = FreePort(), r2 = FreePort(), r3 = FreePort();
+  const int p1 = FreePort(), p2 = FreePort(), p3 = FreePort(), r1 = FreePort(), r2 = FreePort(),
+            r3 = FreePort();
   std::vector<std::unique_ptr<NatsProcess>> nats;
   nats.push_back(std::make_unique<NatsProcess>(p1, r1, std::vector<int>{r2, r3}));
   nats.push_back(std::make_unique<NatsProcess>(p2, r2, std::vector<int>{r1, r3}));
@@ -272,20 +301,24 @@ TEST_F(Cluster, LosingOneOfThreeNatsNodesIsAShortGap) {
   ServerProcess edge(Node("edge", "e1", all));
   ASSERT_TRUE(compute.up() && edge.up());
   auto v = Viewer(edge);
-  ASSERT_TRUE(v && WaitForStream(*v, "hand", std::chrono::seconds(20))) << "the cluster forms and routes announcements";
+  ASSERT_TRUE(v && WaitForStream(*v, "hand", std::chrono::seconds(20)))
+      << "the cluster forms and routes announcements";
   v->Subscribe(v->StreamId("hand"), 0);
   ASSERT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 30; }, std::chrono::seconds(10)));
   // Kill the NATS node the edge is on (the worse case: its subscriptions move with it).
   std::string on;
-  ASSERT_TRUE(v->WaitFor([&] { return !(on = ConnectedNats(edge)).empty(); }, std::chrono::seconds(5)));
+  ASSERT_TRUE(
+      v->WaitFor([&] { return !(on = ConnectedNats(edge)).empty(); }, std::chrono::seconds(5)));
   const std::size_t before = v->frames.size();
   for (auto& n : nats)
     if (n->url() == on) n->Kill();
   v->Pump(std::chrono::seconds(4));
   const std::size_t after = v->frames.size() - before;
   const double gap = MaxGapMs(*v, before > 0 ? before - 1 : 0);
-  std::printf("[ figure ] NATS node %s killed: longest gap between frames %.0f ms; %zu frames in the next 4 s (60 Hz: 240)\n",
-              on.c_str(), gap, after);
+  std::printf(
+      "[ figure ] NATS node %s killed: longest gap between frames %.0f ms; %zu frames in the next "
+      "4 s (60 Hz: 240)\n",
+      on.c_str(), gap, after);
   EXPECT_TRUE(v->closed().empty()) << "the viewer's connection to its edge is not affected";
   EXPECT_TRUE(v->removed.empty()) << "no stream is taken for gone";
   EXPECT_GT(after, 120u) << "frames continue through another NATS node";
@@ -308,10 +341,14 @@ TEST_F(Cluster, AKilledComputeNodesStreamsAreAnnouncedGoneOrTakenOver) {
     ASSERT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 10; }, std::chrono::seconds(10)));
     const auto killed = Clock::now();
     c1->Kill();
-    ASSERT_TRUE(v->WaitFor([&] { return std::find(v->removed.begin(), v->removed.end(), id) != v->removed.end(); },
-                           std::chrono::seconds(10)))
+    ASSERT_TRUE(v->WaitFor(
+        [&] { return std::find(v->removed.begin(), v->removed.end(), id) != v->removed.end(); },
+        std::chrono::seconds(10)))
         << "the viewer is told its stream is gone";
-    std::printf("[ figure ] compute node killed -> STREAM_REMOVED at the viewer: %.0f ms (node timeout 2 s)\n", Ms(Clock::now() - killed));
+    std::printf(
+        "[ figure ] compute node killed -> STREAM_REMOVED at the viewer: %.0f ms (node timeout 2 "
+        "s)\n",
+        Ms(Clock::now() - killed));
     EXPECT_TRUE(v->streams.empty());
     EXPECT_TRUE(v->closed().empty()) << "the viewer stays connected to its edge";
     // The node comes back: its streams are offered again, under new ids.
@@ -329,7 +366,8 @@ TEST_F(Cluster, AKilledComputeNodesStreamsAreAnnouncedGoneOrTakenOver) {
   v->Subscribe(id, 0);
   ASSERT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 10; }, std::chrono::seconds(10)));
   std::this_thread::sleep_for(std::chrono::milliseconds(700));  // c2's announcements reach the edge
-  const bool c1_owns = Http(edge.http_port, "/api/streams").find("\"compute_node\": \"c1\"") != std::string::npos;
+  const bool c1_owns =
+      Http(edge.http_port, "/api/streams").find("\"compute_node\": \"c1\"") != std::string::npos;
   ASSERT_TRUE(c1_owns) << Http(edge.http_port, "/api/streams");
   const std::size_t before = v->frames.size();
   const auto killed = Clock::now();
@@ -337,23 +375,25 @@ TEST_F(Cluster, AKilledComputeNodesStreamsAreAnnouncedGoneOrTakenOver) {
   v->Pump(std::chrono::seconds(5));
   ASSERT_GT(v->frames.size(), before + 60) << "frames continue from the standby";
   const double gap = MaxGapMs(*v, before > 0 ? before - 1 : 0);
-  std::printf("[ figure ] compute node killed, standby took over: longest gap %.0f ms (node timeout 2 s)\n", gap);
+  std::printf(
+      "[ figure ] compute node killed, standby took over: longest gap %.0f ms (node timeout 2 s)\n",
+      gap);
   (void)killed;
   EXPECT_TRUE(v->removed.empty()) << "a stream taken over is not removed";
   EXPECT_EQ(v->StreamId("hand"), id) << "and keeps its id";
   EXPECT_TRUE(v->frames[before].header.keyframe || v->frames.back().decoded);
   std::size_t decoded_after = DecodedSince(*v, before);
   EXPECT_GT(decoded_after, 60u) << "the standby's frames decode (a keyframe first)";
-  EXPECT_NE(Http(edge.http_port, "/api/streams").find("\"compute_node\": \"c2\""), std::string::npos);
-  EXPECT_NE(Http(edge.http_port, "/metrics").find("handcast_edge_takeovers_total"), std::string::npos);
+  EXPECT_NE(Http(edge.http_port, "/api/streams").find("\"compute_node\": \"c2\""),
+            std::string::npos);
+  EXPECT_NE(Http(edge.http_port, "/metrics").find("handcast_edge_takeovers_total"),
+            std::string::npos);
 }
 
 TEST_F(Cluster, AStalledEdgeDoesNotStallTheOthers) {
   // write_deadline: the NATS server cuts off a client that does not read for 2 s (slow consumer).
   const std::string conf = TempPath("nats-slow.conf");
-  {
-    std::ofstream(conf) << "write_deadline: \"2s\"\n";
-  }
+  { std::ofstream(conf) << "write_deadline: \"2s\"\n"; }
   const int monitor = FreePort();
   NatsProcess nats(FreePort(), 0, {}, "-c " + conf + " -m " + std::to_string(monitor));
   ASSERT_TRUE(nats.up()) << nats.Log();
@@ -372,20 +412,27 @@ TEST_F(Cluster, AStalledEdgeDoesNotStallTheOthers) {
   kill(stalled.pid(), SIGCONT);
   const std::size_t during = a->frames.size() - before;
   const double gap = MaxGapMs(*a, before);
-  std::printf("[ figure ] one edge stalled 5 s: the other edge's viewer got %zu frames (60 Hz: 300), longest gap %.0f ms\n", during, gap);
+  std::printf(
+      "[ figure ] one edge stalled 5 s: the other edge's viewer got %zu frames (60 Hz: 300), "
+      "longest gap %.0f ms\n",
+      during, gap);
   EXPECT_GT(during, 200u) << "the healthy edge keeps its frame rate";
   EXPECT_LT(gap, 1000.0);
   // The stalled edge comes back: the NATS server cut it off (slow consumer) or it catches up;
   // either way its viewer gets frames again and the edge reports it.
   const std::size_t b_before = b->frames.size();
-  ASSERT_TRUE(b->WaitFor([&] { return b->frames.size() > b_before + 30; }, std::chrono::seconds(15))) << stalled.Output();
-  const std::string varz = Shell("curl -s --max-time 5 http://127.0.0.1:" + std::to_string(monitor) + "/varz").output;
+  ASSERT_TRUE(
+      b->WaitFor([&] { return b->frames.size() > b_before + 30; }, std::chrono::seconds(15)))
+      << stalled.Output();
+  const std::string varz =
+      Shell("curl -s --max-time 5 http://127.0.0.1:" + std::to_string(monitor) + "/varz").output;
   std::smatch m;
   const bool found = std::regex_search(varz, m, std::regex("\"slow_consumers\": (\\d+)"));
   const std::string metrics = Http(stalled.http_port, "/metrics");
   std::smatch r;
   std::regex_search(metrics, r, std::regex("handcast_nats_reconnects_total (\\d+)"));
-  std::printf("[ figure ] NATS server slow consumers: %s; the stalled edge reconnected %s times\n", found ? std::string(m[1]).c_str() : "?",
+  std::printf("[ figure ] NATS server slow consumers: %s; the stalled edge reconnected %s times\n",
+              found ? std::string(m[1]).c_str() : "?",
               r.size() > 1 ? std::string(r[1]).c_str() : "?");
   EXPECT_TRUE(found) << varz;
 }
@@ -415,7 +462,8 @@ TEST_F(Cluster, NodesStartBeforeNatsAndConnectWhenItComes) {
   const std::string url = "nats://127.0.0.1:" + std::to_string(port);
   ServerProcess edge(Node("edge", "e1", url));
   ASSERT_TRUE(edge.up()) << edge.output;
-  EXPECT_NE(Http(edge.http_port, "/healthz").find("not connected to NATS"), std::string::npos) << "unhealthy while cut off";
+  EXPECT_NE(Http(edge.http_port, "/healthz").find("not connected to NATS"), std::string::npos)
+      << "unhealthy while cut off";
   ServerProcess compute(Node("compute", "c1", url));
   ASSERT_TRUE(compute.up()) << compute.output;
   NatsProcess nats(port);

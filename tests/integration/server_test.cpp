@@ -2,27 +2,25 @@
 // them: view over WebSocket and TCP, a keyframe dumped and decoded by Google's draco_decoder,
 // live publishing with handcast-send, bad input answered with errors while others keep
 // receiving, and SIGTERM ending the server cleanly.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <array>
 #include <atomic>
-#include <utility>
+#include <boost/asio.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
-
-#include <glm/geometric.hpp>
-
-#include <boost/asio.hpp>
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "support/server_process.h"
 #include "test_client.h"
@@ -47,7 +45,8 @@ nlohmann::json ReadJson(const std::string& path) {
 }
 
 bool HandInstalled() {
-  return std::filesystem::exists(kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz");
+  return std::filesystem::exists(
+      kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz");
 }
 
 TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
@@ -55,13 +54,15 @@ TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
   Server server("");
   ASSERT_TRUE(server.up()) << server.output;
   const std::string ws_json = Temp("ws.json"), tcp_json = Temp("tcp.json");
-  auto ws = Shell(View("--url " + server.ws() + " --stream hand --lod 1 --frames 90 --json " + ws_json));
+  auto ws =
+      Shell(View("--url " + server.ws() + " --stream hand --lod 1 --frames 90 --json " + ws_json));
   ASSERT_EQ(ws.exit_code, 0) << ws.output;
-  auto tcp = Shell(View("--url " + server.tcp() + " --stream finger --lod 2 --frames 90 --json " + tcp_json));
+  auto tcp = Shell(
+      View("--url " + server.tcp() + " --stream finger --lod 2 --frames 90 --json " + tcp_json));
   ASSERT_EQ(tcp.exit_code, 0) << tcp.output;
   const auto a = ReadJson(ws_json), b = ReadJson(tcp_json);
   EXPECT_EQ(a["frames"], 90);
-  EXPECT_EQ(a["vertices"], 4630);   // the WebXR hand, welded, one Loop level
+  EXPECT_EQ(a["vertices"], 4630);  // the WebXR hand, welded, one Loop level
   EXPECT_GE(a["keyframes"], 1);
   EXPECT_EQ(b["frames"], 90);
   EXPECT_EQ(b["vertices"], 22274);  // the builtin finger at level 2
@@ -74,7 +75,8 @@ TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
 
 TEST(Server, DumpedKeyframeDecodesWithDracoDecoder) {
   if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
-  if (Shell("command -v draco_decoder").exit_code != 0) GTEST_SKIP() << "draco_decoder not installed";
+  if (Shell("command -v draco_decoder").exit_code != 0)
+    GTEST_SKIP() << "draco_decoder not installed";
   Server server("");
   ASSERT_TRUE(server.up()) << server.output;
   const std::string dir = Temp("dump");
@@ -99,20 +101,26 @@ TEST(Server, DumpedKeyframeDecodesWithDracoDecoder) {
 
 TEST(Server, LivePublishReachesViewers) {
   const std::string config = Temp("live.json");
-  std::ofstream(config) << R"({"format": "handcast-server", "version": 1,
-    "streams": [{"name": "live", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]}]})";
+  std::ofstream(config)
+      << R"({"format": "handcast-server", "version": 1,
+    "streams": [{"name": "live", "rig": ")"
+      << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]}]})";
   Server server("--config " + config);
   ASSERT_TRUE(server.up()) << server.output;
   // A log of the finger curling, 2 s at 60 Hz.
   const std::string log = Temp("curl.jsonl");
   {
     std::ofstream out(log);
-    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 60})" << "\n";
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 60})"
+        << "\n";
     for (int i = 0; i < 120; ++i)
-      out << R"({"t": )" << i / 60.0 << R"(, "angles": {"index-finger-phalanx-intermediate": [)" << (i % 60) * 1.5 << ", 0, 0]}}\n";
+      out << R"({"t": )" << i / 60.0 << R"(, "angles": {"index-finger-phalanx-intermediate": [)"
+          << (i % 60) * 1.5 << ", 0, 0]}}\n";
   }
   std::thread sender([&] {
-    auto r = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+    auto r =
+        Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.tcp() + " --stream live --log " +
+              log + " --rig " + kSource + "/configs/rigs/finger.json");
     EXPECT_EQ(r.exit_code, 0) << r.output;
   });
   const std::string json = Temp("live-view.json");
@@ -123,7 +131,9 @@ TEST(Server, LivePublishReachesViewers) {
   EXPECT_GT(s["frames"].get<int>(), 30) << v.output;
   EXPECT_EQ(s["vertices"], 1394);
   // Publishing to a stream the server does not have ends with a clear message.
-  auto bad = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream nope --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+  auto bad =
+      Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream nope --log " +
+            log + " --rig " + kSource + "/configs/rigs/finger.json");
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.output.find("no stream 'nope'"), std::string::npos) << bad.output;
 }
@@ -131,7 +141,8 @@ TEST(Server, LivePublishReachesViewers) {
 std::string RawTcp(const std::string& port, const std::vector<std::uint8_t>& bytes) {
   boost::asio::io_context io;
   boost::asio::ip::tcp::socket s(io);
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(port))});
+  s.connect(
+      {boost::asio::ip::make_address("127.0.0.1"), static_cast<unsigned short>(std::stoi(port))});
   boost::asio::write(s, boost::asio::buffer(bytes));
   std::string got;
   std::array<char, 4096> buf;
@@ -178,18 +189,24 @@ TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
   std::filesystem::remove(recording);
   const std::string config = Temp("record.json");
   std::ofstream(config) << R"({"format": "handcast-server", "version": 1,
-    "streams": [{"name": "live", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"},
-                 "lods": [0], "record": ")" << recording << R"("}]})";
+    "streams": [{"name": "live", "rig": ")"
+                        << kSource << R"(/configs/rigs/finger.json", "source": {"type": "live"},
+                 "lods": [0], "record": ")"
+                        << recording << R"("}]})";
   Server server("--config " + config);
   ASSERT_TRUE(server.up()) << server.output;
   const std::string log = Temp("to-record.jsonl");
   {
     std::ofstream out(log);
-    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 30})" << "\n";
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 30})"
+        << "\n";
     for (int i = 0; i < 30; ++i)
-      out << R"({"t": )" << i / 30.0 << R"(, "angles": {"index-finger-phalanx-proximal": [)" << i * 2 << ", 0, 0]}}\n";
+      out << R"({"t": )" << i / 30.0 << R"(, "angles": {"index-finger-phalanx-proximal": [)"
+          << i * 2 << ", 0, 0]}}\n";
   }
-  auto sent = Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json");
+  auto sent =
+      Shell(std::string(HANDCAST_SEND_BIN) + " --url " + server.ws() + " --stream live --log " +
+            log + " --rig " + kSource + "/configs/rigs/finger.json");
   ASSERT_EQ(sent.exit_code, 0) << sent.output;
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EXPECT_EQ(server.Terminate(), 0) << server.Output();
@@ -205,7 +222,10 @@ TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
   // The recording replays as a stream of its own.
   const std::string replay = Temp("replay.json");
   std::ofstream(replay) << R"({"format": "handcast-server", "version": 1,
-    "streams": [{"name": "again", "rig": ")" << kSource << R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" << recording << R"("}, "lods": [0]}]})";
+    "streams": [{"name": "again", "rig": ")"
+                        << kSource
+                        << R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")"
+                        << recording << R"("}, "lods": [0]}]})";
   Server again("--config " + replay);
   ASSERT_TRUE(again.up()) << again.output;
   auto v = Shell(View("--url " + again.tcp() + " --stream again --frames 10"));
@@ -215,27 +235,33 @@ TEST(Server, RecordingSurvivesSigtermAndReplaysTheSameSamples) {
 std::string Send(const std::string& args) { return std::string(HANDCAST_SEND_BIN) + " " + args; }
 
 // A config with live streams of the WebXR right hand (`extra` goes into each stream object).
-std::string LiveHandConfig(const std::string& file, const std::vector<std::string>& names, const std::string& extra = "",
-                           const std::string& top = "") {
+std::string LiveHandConfig(const std::string& file, const std::vector<std::string>& names,
+                           const std::string& extra = "", const std::string& top = "") {
   const std::string path = Temp(file);
   std::ofstream out(path);
   out << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)";
   for (std::size_t i = 0; i < names.size(); ++i)
     out << (i ? ", " : "") << R"({"name": ")" << names[i] << R"(", "rig": ")" << kSource
-        << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0], "wrinkles": false)" << extra << "}";
+        << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0], "wrinkles": false)"
+        << extra << "}";
   out << "]}";
   return path;
 }
 
-std::string FingerTap() { return kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz"; }
+std::string FingerTap() {
+  return kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
+}
 
 // The last decoded mesh of each distinct capture time of a stream's frames, in order.
-std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> MeshesByCapture(const TestClient& c, std::uint32_t id) {
+std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> MeshesByCapture(const TestClient& c,
+                                                                              std::uint32_t id) {
   std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> out;
   for (const auto& f : c.frames) {
     if (f.header.stream_id != id || !f.decoded) continue;
-    if (out.empty() || out.back().first != f.header.capture_us) out.emplace_back(f.header.capture_us, f.positions_m);
-    else out.back().second = f.positions_m;
+    if (out.empty() || out.back().first != f.header.capture_us)
+      out.emplace_back(f.header.capture_us, f.positions_m);
+    else
+      out.back().second = f.positions_m;
   }
   return out;
 }
@@ -243,7 +269,8 @@ std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> MeshesByCapture(co
 double MaxDistance(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>& b) {
   if (a.size() != b.size() || a.empty()) return 1e9;
   double d = 0.0;
-  for (std::size_t i = 0; i < a.size(); ++i) d = std::max(d, static_cast<double>(glm::distance(a[i], b[i])));
+  for (std::size_t i = 0; i < a.size(); ++i)
+    d = std::max(d, static_cast<double>(glm::distance(a[i], b[i])));
   return d;
 }
 
@@ -261,13 +288,15 @@ TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
   viewer->Subscribe(b);
   std::atomic<int> done{0};
   std::thread sender([&] {
-    auto r = Shell(Send("--url " + server.tcp() + " --stream frames --leap " + FingerTap() + " --format leap --rate 0.5"));
+    auto r = Shell(Send("--url " + server.tcp() + " --stream frames --leap " + FingerTap() +
+                        " --format leap --rate 0.5"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     EXPECT_EQ(r.output.find("server:"), std::string::npos) << r.output;  // no error came back
     ++done;
   });
   std::thread sender2([&] {
-    auto r = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format json --rate 0.5"));
+    auto r = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() +
+                        " --format json --rate 0.5"));
     EXPECT_EQ(r.exit_code, 0) << r.output;
     ++done;
   });
@@ -297,10 +326,12 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   viewer->Subscribe(a);
   viewer->Subscribe(b);
   viewer->Pump(std::chrono::milliseconds(100));
-  auto r1 = Shell(Send("--url " + server.ws() + " --stream poses --leap " + FingerTap() + " --format joint_poses --rate 4"));
+  auto r1 = Shell(Send("--url " + server.ws() + " --stream poses --leap " + FingerTap() +
+                       " --format joint_poses --rate 4"));
   EXPECT_EQ(r1.exit_code, 0) << r1.output;
   EXPECT_EQ(r1.output.find("server:"), std::string::npos) << r1.output;
-  auto r2 = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() + " --format angles --rate 4"));
+  auto r2 = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() +
+                       " --format angles --rate 4"));
   EXPECT_EQ(r2.exit_code, 0) << r2.output;
   EXPECT_EQ(r2.output.find("server:"), std::string::npos) << r2.output;
   viewer->Pump(std::chrono::milliseconds(300));
@@ -319,37 +350,48 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   body.joints.push_back({0, {0, 1, 0}, {0, 0, 0, 1}});
   p.body = body;
   pub->Send(p);  // "poses" has a publisher no more (handcast-send left): this one takes it
-  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample).find("joints[1].index: 0 (wrist) appears twice"), std::string::npos);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample)
+                .find("joints[1].index: 0 (wrist) appears twice"),
+            std::string::npos);
   body.joints.pop_back();
   body.joints.push_back({40, {0, 1, 0}, {0, 0, 0, 1}});
   p.body = body;
   pub->Send(p);
-  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 1).find("joints[1].index: 40"), std::string::npos);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 1).find("joints[1].index: 40"),
+            std::string::npos);
   body.joints.back() = {3, {0, 1, 0}, {0, 0, 0.5f, 0.5f}};
   p.body = body;
   pub->Send(p);
-  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 2).find("joints[1].orientation: not a unit quaternion"), std::string::npos);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 2)
+                .find("joints[1].orientation: not a unit quaternion"),
+            std::string::npos);
   body.joints.back() = {3, {0, NAN, 0}, {0, 0, 0, 1}};
   p.body = body;
   pub->Send(p);
-  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 3).find("joints[1].position_m[1]"), std::string::npos);
+  EXPECT_NE(pub->WaitForError(protocol::ErrorCode::kBadSample, 3).find("joints[1].position_m[1]"),
+            std::string::npos);
   for (const auto& e : pub->errors) std::printf("  bad_sample: %s\n", e.text.c_str());
   EXPECT_TRUE(pub->closed().empty());
 }
 
-std::string FingerConfig(const std::string& file, const std::string& stream_json, const std::string& top = "") {
+std::string FingerConfig(const std::string& file, const std::string& stream_json,
+                         const std::string& top = "") {
   const std::string path = Temp(file);
-  std::ofstream(path) << R"({"format": "handcast-server", "version": 1, )" << top << R"("streams": [)" << stream_json << "]}";
+  std::ofstream(path) << R"({"format": "handcast-server", "version": 1, )" << top
+                      << R"("streams": [)" << stream_json << "]}";
   return path;
 }
 std::string LiveFinger(const std::string& name) {
-  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]})";
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource +
+         R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0]})";
 }
-protocol::PublishSample FingerSample(const std::string& stream, double pip_deg, std::uint64_t capture_us = 0) {
+protocol::PublishSample FingerSample(const std::string& stream, double pip_deg,
+                                     std::uint64_t capture_us = 0) {
   protocol::PublishSample p;
   p.stream_name = stream;
   p.capture_us = capture_us;
-  p.body = protocol::SampleJson{R"({"angles": {"index-finger-phalanx-intermediate": [)" + std::to_string(pip_deg) + ", 0, 0]}}"};
+  p.body = protocol::SampleJson{R"({"angles": {"index-finger-phalanx-intermediate": [)" +
+                                std::to_string(pip_deg) + ", 0, 0]}}"};
   return p;
 }
 const protocol::StreamAdvertise* LastAdvert(const TestClient& c, const std::string& name) {
@@ -363,12 +405,15 @@ const protocol::StreamAdvertise* LastAdvert(const TestClient& c, const std::stri
 TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
   const std::string dir = Temp("recs");
   std::filesystem::remove_all(dir);
-  Server server("--token s3cret --config " + FingerConfig("rec.json", LiveFinger("live"), R"("recordings_dir": ")" + dir + R"(", )"));
+  Server server(
+      "--token s3cret --config " +
+      FingerConfig("rec.json", LiveFinger("live"), R"("recordings_dir": ")" + dir + R"(", )"));
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;
   EXPECT_FALSE(TestClient::Connect(server.ws(), protocol::kRoleController, &why));  // no token
   EXPECT_NE(why.find("token"), std::string::npos) << why;
-  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why, "s3cret");
+  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer,
+                                 &why, "s3cret");
   ASSERT_TRUE(ctl) << why;
   auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
   ASSERT_TRUE(viewer) << why;
@@ -377,21 +422,39 @@ TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
   EXPECT_FALSE(ctl->Stream("live")->recording);
   // Refused: not a controller; names with a path, a leading dot, a control character.
   viewer->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "x"});
-  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"),
+            std::string::npos);
   std::size_t n = 0;
-  for (const auto& [name, why_refused] : std::vector<std::pair<std::string, std::string>>{
-           {"../escape", "path separator"}, {"sub\\dir", "path separator"}, {".hidden", "starts with a dot"}, {"a\x01b", "control character"}}) {
+  for (const auto& [name, why_refused] :
+       std::vector<std::pair<std::string, std::string>>{{"../escape", "path separator"},
+                                                        {"sub\\dir", "path separator"},
+                                                        {".hidden", "starts with a dot"},
+                                                        {"a\x01b", "control character"}}) {
     ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, name});
-    EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find(why_refused), std::string::npos) << name;
+    EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find(why_refused),
+              std::string::npos)
+        << name;
   }
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("not recording"), std::string::npos);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("not recording"),
+            std::string::npos);
   // Start: advertised with the recording flag.
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take1"});
-  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
-  ASSERT_TRUE(viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(ctl->WaitFor(
+      [&] {
+        auto* a = LastAdvert(*ctl, "live");
+        return a && a->stream.recording;
+      },
+      std::chrono::seconds(5)));
+  ASSERT_TRUE(viewer->WaitFor(
+      [&] {
+        auto* a = LastAdvert(*viewer, "live");
+        return a && a->stream.recording;
+      },
+      std::chrono::seconds(5)));
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, "take2"});
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("already recording"), std::string::npos);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, n++).find("already recording"),
+            std::string::npos);
   auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why, "s3cret");
   ASSERT_TRUE(pub) << why;
   for (int i = 0; i < 10; ++i) {
@@ -399,7 +462,12 @@ TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
     pub->Pump(std::chrono::milliseconds(40));
   }
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
-  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && !a->stream.recording; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(ctl->WaitFor(
+      [&] {
+        auto* a = LastAdvert(*ctl, "live");
+        return a && !a->stream.recording;
+      },
+      std::chrono::seconds(5)));
   // The file: in the folder, a header and the samples, the last one the last sent.
   std::ifstream in(dir + "/take1.jsonl");
   std::vector<std::string> lines;
@@ -410,11 +478,17 @@ TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
   ASSERT_FALSE(last.is_discarded());
   EXPECT_NEAR(last["angles"]["index-finger-phalanx-intermediate"][0].get<double>(), 45.0, 1e-3);
   std::size_t files = 0;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) files += e.is_regular_file();
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+    files += e.is_regular_file();
   EXPECT_EQ(files, 1u);
   // An empty name: the server picks one (the stream's name and the time).
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStart, ""});
-  ASSERT_TRUE(ctl->WaitFor([&] { auto* a = LastAdvert(*ctl, "live"); return a && a->stream.recording; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(ctl->WaitFor(
+      [&] {
+        auto* a = LastAdvert(*ctl, "live");
+        return a && a->stream.recording;
+      },
+      std::chrono::seconds(5)));
   EXPECT_EQ(server.Terminate(), 0);
   files = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir))
@@ -425,7 +499,8 @@ TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
 // A publisher that leaves: its stream holds the pose (publisher_gone); one that comes back in
 // time takes it on; after the timeout the stream is removed and offered again under a new id.
 TEST(Server, PublisherGoneHoldsThenTimesOut) {
-  Server server("--publisher-timeout 1.5 --config " + FingerConfig("gone.json", LiveFinger("live")));
+  Server server("--publisher-timeout 1.5 --config " +
+                FingerConfig("gone.json", LiveFinger("live")));
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;
   auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
@@ -434,8 +509,12 @@ TEST(Server, PublisherGoneHoldsThenTimesOut) {
   EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
   viewer->Subscribe(id);
   auto state_is = [&](protocol::StreamState st, std::uint32_t want_id) {
-    return viewer->WaitFor([&] { auto* a = LastAdvert(*viewer, "live"); return a && a->stream.state == st && a->stream.stream_id == want_id; },
-                           std::chrono::seconds(5));
+    return viewer->WaitFor(
+        [&] {
+          auto* a = LastAdvert(*viewer, "live");
+          return a && a->stream.state == st && a->stream.stream_id == want_id;
+        },
+        std::chrono::seconds(5));
   };
   {
     auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
@@ -446,7 +525,8 @@ TEST(Server, PublisherGoneHoldsThenTimesOut) {
   }
   ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
   EXPECT_FALSE(LastAdvert(*viewer, "live")->stream.publisher_present);
-  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->frames.empty(); }, std::chrono::seconds(5)));  // the held pose
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->frames.empty(); },
+                              std::chrono::seconds(5)));  // the held pose
   {
     auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
     ASSERT_TRUE(pub) << why;
@@ -457,7 +537,8 @@ TEST(Server, PublisherGoneHoldsThenTimesOut) {
   ASSERT_TRUE(state_is(protocol::StreamState::kPublisherGone, id));
   ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->removed.empty(); }, std::chrono::seconds(10)));
   EXPECT_EQ(viewer->removed.front(), id);
-  ASSERT_TRUE(viewer->WaitFor([&] { return viewer->StreamId("live") != 0; }, std::chrono::seconds(2)));
+  ASSERT_TRUE(
+      viewer->WaitFor([&] { return viewer->StreamId("live") != 0; }, std::chrono::seconds(2)));
   const std::uint32_t again = viewer->StreamId("live");
   EXPECT_NE(again, id);
   EXPECT_EQ(viewer->Stream("live")->state, protocol::StreamState::kWaiting);
@@ -486,36 +567,45 @@ TEST(Server, SecondPublisherAndFloodsAreRefused) {
   first->Send(FingerSample("live", 20.0));
   first->Pump(std::chrono::milliseconds(100));
   second->Send(FingerSample("live", 40.0));
-  EXPECT_NE(second->WaitForError(protocol::ErrorCode::kPublisherExists).find("already has a publisher"), std::string::npos);
+  EXPECT_NE(
+      second->WaitForError(protocol::ErrorCode::kPublisherExists).find("already has a publisher"),
+      std::string::npos);
   // 3000 samples at once: more than the 1000 a second allowed.
   for (int i = 0; i < 3000; ++i) first->Send(FingerSample("live", i % 90));
-  EXPECT_NE(first->WaitForError(protocol::ErrorCode::kRateLimited, 0, std::chrono::seconds(10)).find("samples per second"), std::string::npos);
+  EXPECT_NE(first->WaitForError(protocol::ErrorCode::kRateLimited, 0, std::chrono::seconds(10))
+                .find("samples per second"),
+            std::string::npos);
   // Still publishing after the flood (a second later the bucket has refilled).
   first->Pump(std::chrono::milliseconds(1100));
   const std::size_t before = viewer->frames.size();
   viewer->Pump(std::chrono::milliseconds(100));
   first->Send(FingerSample("live", 77.0));
-  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(
+      viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
   EXPECT_TRUE(first->closed().empty());
 }
 
 std::string ReplayFinger(const std::string& name, double seconds, bool loop) {
-  return R"({"name": ")" + name + R"(", "rig": ")" + kSource + R"(/configs/rigs/finger.json", "source": {"type": "flex-cycle", "seconds": )" +
+  return R"({"name": ")" + name + R"(", "rig": ")" + kSource +
+         R"(/configs/rigs/finger.json", "source": {"type": "flex-cycle", "seconds": )" +
          std::to_string(seconds) + R"(}, "lods": [0], "loop": )" + (loop ? "true" : "false") + "}";
 }
 
 // PLAYBACK_CONTROL from a controller: pause stops the frames, seek moves the position (and shows
 // it), speed scales the media clock; bad values and the wrong role or stream are refused.
 TEST(Server, ReplayPauseSeekSpeed) {
-  Server server("--config " + FingerConfig("playback.json", ReplayFinger("replay", 20.0, false) + ", " + LiveFinger("live")));
+  Server server("--config " + FingerConfig("playback.json", ReplayFinger("replay", 20.0, false) +
+                                                                ", " + LiveFinger("live")));
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;
-  auto ctl = TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  auto ctl =
+      TestClient::Connect(server.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
   ASSERT_TRUE(ctl) << why;
   ctl->keep_positions = false;
   const std::uint32_t id = ctl->StreamId("replay");
   ctl->Subscribe(id);
-  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && ctl->frames.size() > 5; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && ctl->frames.size() > 5; },
+                           std::chrono::seconds(5)));
   EXPECT_TRUE(ctl->playback.front().playing);
   EXPECT_NEAR(ctl->playback.front().duration_s, 20.0, 1e-9);
   auto state_after = [&](std::size_t n) {
@@ -536,7 +626,8 @@ TEST(Server, ReplayPauseSeekSpeed) {
   const auto at5 = state_after(n);
   EXPECT_NEAR(at5.position_s, 5.0, 1e-9);
   EXPECT_FALSE(at5.playing);
-  EXPECT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > paused_frames; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(
+      ctl->WaitFor([&] { return ctl->frames.size() > paused_frames; }, std::chrono::seconds(5)));
   // Speed 4, play for a while, pause: the media clock ran four times as fast as the wall clock.
   n = ctl->playback.size();
   ctl->Control(id, protocol::PlaybackAction::kSpeed, 4.0);
@@ -557,17 +648,24 @@ TEST(Server, ReplayPauseSeekSpeed) {
   // Refused: seek outside [0, duration], speed 0 and above 16, control of a live stream, a viewer.
   std::size_t e = 0;
   ctl->Control(id, protocol::PlaybackAction::kSeek, 25.0);
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("PLAYBACK_CONTROL.value: seek to 25"), std::string::npos);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++)
+                .find("PLAYBACK_CONTROL.value: seek to 25"),
+            std::string::npos);
   ctl->Control(id, protocol::PlaybackAction::kSpeed, 0.0);
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"),
+            std::string::npos);
   ctl->Control(id, protocol::PlaybackAction::kSpeed, 20.0);
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"), std::string::npos);
+  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("speed"),
+            std::string::npos);
   ctl->Control(ctl->StreamId("live"), protocol::PlaybackAction::kPause);
-  EXPECT_NE(ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("live, not a replay"), std::string::npos);
+  EXPECT_NE(
+      ctl->WaitForError(protocol::ErrorCode::kInvalidArgument, e++).find("live, not a replay"),
+      std::string::npos);
   auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
   ASSERT_TRUE(viewer) << why;
   viewer->Control(id, protocol::PlaybackAction::kPlay);
-  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"), std::string::npos);
+  EXPECT_NE(viewer->WaitForError(protocol::ErrorCode::kForbidden).find("controller"),
+            std::string::npos);
   for (const auto& err : ctl->errors) std::printf("  refused: %s\n", err.text.c_str());
 }
 
@@ -613,16 +711,20 @@ TEST(Server, LateJoinerGetsAKeyframeThenConsistentFrames) {
 TEST(Server, RecordThenReplayGivesTheSameMeshes) {
   const std::string recording = Temp("record-replay.jsonl");
   std::filesystem::remove(recording);
-  const std::string live_cfg = FingerConfig("rr-live.json", R"({"name": "live", "rig": ")" + kSource +
-                                                                R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0], "record": ")" +
-                                                                recording + R"("})");
+  const std::string live_cfg = FingerConfig(
+      "rr-live.json",
+      R"({"name": "live", "rig": ")" + kSource +
+          R"(/configs/rigs/finger.json", "source": {"type": "live"}, "lods": [0], "record": ")" +
+          recording + R"("})");
   const std::string log = Temp("rr-in.jsonl");
   {
     std::ofstream out(log);
-    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 4})" << "\n";
+    out << R"({"format": "handcast-log", "version": 1, "rig": "finger", "rate_hz": 4})"
+        << "\n";
     for (int i = 0; i < 8; ++i)
-      out << R"({"t": )" << i * 0.2 << R"(, "angles": {"index-finger-phalanx-proximal": [)" << i * 9.5 << R"(, 0, 0], "index-finger-phalanx-intermediate": [)"
-          << 80 - i * 7.25 << ", 0, 0]}}\n";
+      out << R"({"t": )" << i * 0.2 << R"(, "angles": {"index-finger-phalanx-proximal": [)"
+          << i * 9.5 << R"(, 0, 0], "index-finger-phalanx-intermediate": [)" << 80 - i * 7.25
+          << ", 0, 0]}}\n";
   }
   std::vector<std::pair<std::uint64_t, std::vector<glm::vec3>>> live_meshes;
   {
@@ -636,7 +738,8 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
     viewer->Pump(std::chrono::milliseconds(100));
     std::atomic<bool> sent{false};
     std::thread sender([&] {
-      auto r = Shell(Send("--url " + server.tcp() + " --stream live --log " + log + " --rig " + kSource + "/configs/rigs/finger.json"));
+      auto r = Shell(Send("--url " + server.tcp() + " --stream live --log " + log + " --rig " +
+                          kSource + "/configs/rigs/finger.json"));
       EXPECT_EQ(r.exit_code, 0) << r.output;
       sent = true;
     });
@@ -645,7 +748,8 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
     viewer->Pump(std::chrono::milliseconds(200));
     EXPECT_EQ(server.Terminate(), 0);
     live_meshes = MeshesByCapture(*viewer, id);
-    std::erase_if(live_meshes, [](const auto& m) { return m.first == 0; });  // the bind pose before any sample
+    std::erase_if(live_meshes,
+                  [](const auto& m) { return m.first == 0; });  // the bind pose before any sample
   }
   ASSERT_EQ(live_meshes.size(), 8u);
   std::vector<double> times;
@@ -656,23 +760,29 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
     while (std::getline(in, line)) times.push_back(nlohmann::json::parse(line)["t"].get<double>());
   }
   ASSERT_EQ(times.size(), 8u);
-  Server replay("--config " + FingerConfig("rr-replay.json", R"({"name": "again", "rig": ")" + kSource +
-                                                               R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" + recording +
-                                                               R"("}, "lods": [0], "loop": false})"));
+  Server replay(
+      "--config " +
+      FingerConfig("rr-replay.json",
+                   R"({"name": "again", "rig": ")" + kSource +
+                       R"(/configs/rigs/finger.json", "source": {"type": "log", "path": ")" +
+                       recording + R"("}, "lods": [0], "loop": false})"));
   ASSERT_TRUE(replay.up()) << replay.output;
   std::string why;
-  auto ctl = TestClient::Connect(replay.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
+  auto ctl =
+      TestClient::Connect(replay.ws(), protocol::kRoleController | protocol::kRoleViewer, &why);
   ASSERT_TRUE(ctl) << why;
   const std::uint32_t id = ctl->StreamId("again");
   ctl->Subscribe(id);
   ctl->Control(id, protocol::PlaybackAction::kPause);
-  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; }, std::chrono::seconds(5)));
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; },
+                           std::chrono::seconds(5)));
   ctl->Pump(std::chrono::milliseconds(200));  // the frame that showed the pause
   double worst = 0.0;
   for (std::size_t k = 0; k < times.size(); ++k) {
     const std::size_t states = ctl->playback.size(), frames = ctl->frames.size();
     ctl->Control(id, protocol::PlaybackAction::kSeek, times[k] - times[0]);
-    ASSERT_TRUE(ctl->WaitFor([&] { return ctl->playback.size() > states; }, std::chrono::seconds(5)));
+    ASSERT_TRUE(
+        ctl->WaitFor([&] { return ctl->playback.size() > states; }, std::chrono::seconds(5)));
     // The frame that shows the seek (it may come before or after the state), then nothing.
     ASSERT_TRUE(ctl->WaitFor([&] { return ctl->frames.size() > frames; }, std::chrono::seconds(5)));
     ctl->Pump(std::chrono::milliseconds(150));
@@ -682,7 +792,8 @@ TEST(Server, RecordThenReplayGivesTheSameMeshes) {
     worst = std::max(worst, d);
     EXPECT_LT(d, 1e-6) << "sample " << k;
   }
-  std::printf("  record -> replay: worst vertex distance %.3g m over %zu samples\n", worst, times.size());
+  std::printf("  record -> replay: worst vertex distance %.3g m over %zu samples\n", worst,
+              times.size());
 }
 
 // Bad samples in every format get bad_sample naming the field; the publisher keeps its
@@ -703,12 +814,16 @@ TEST(Server, BadSamplesNameTheFieldAndTheStreamGoesOn) {
     return p;
   };
   const std::vector<std::pair<protocol::PublishSample, std::string>> cases = {
-      {with_body(protocol::SampleJson{R"({"angles": {"pinky-finger-tip": [1, 2, 3]}})"}), "pinky-finger-tip"},
-      {with_body(protocol::SampleJson{R"({"angles": {"index-finger-phalanx-proximal": [1, "x", 3]}})"}), "index-finger-phalanx-proximal[1]"},
+      {with_body(protocol::SampleJson{R"({"angles": {"pinky-finger-tip": [1, 2, 3]}})"}),
+       "pinky-finger-tip"},
+      {with_body(
+           protocol::SampleJson{R"({"angles": {"index-finger-phalanx-proximal": [1, "x", 3]}})"}),
+       "index-finger-phalanx-proximal[1]"},
       {with_body(protocol::SampleJson{R"({"angles": )"}), "line 1"},
       {with_body(protocol::SampleAngles{{{9, {0, 0, 0}}}, {}}), "joints[0].index: 9"},
       {with_body(protocol::SampleAngles{{{1, {0, NAN, 0}}}, {}}), "joints[0].angles_rad[1]"},
-      {with_body(protocol::SampleLeap{R"({"timestamp": 1, "hands": []})"}), "cannot take Leap frames"},
+      {with_body(protocol::SampleLeap{R"({"timestamp": 1, "hands": []})"}),
+       "cannot take Leap frames"},
       {with_body(protocol::SampleJson{""}), "PUBLISH_SAMPLE"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
@@ -719,16 +834,19 @@ TEST(Server, BadSamplesNameTheFieldAndTheStreamGoesOn) {
   }
   const std::size_t before = viewer->frames.size();
   pub->Send(FingerSample("live", 50.0));
-  EXPECT_TRUE(viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(
+      viewer->WaitFor([&] { return viewer->frames.size() > before; }, std::chrono::seconds(5)));
   EXPECT_TRUE(pub->closed().empty());
 }
 
 TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   const std::string config = Temp("bad.json");
-  std::ofstream(config) << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
+  std::ofstream(config)
+      << R"({"format": "handcast-server", "version": 1, "streams": [{"name": "x", "rig": "builtin:finger", "source": {"type": "webcam"}}]})";
   auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --config " + config);
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.output.find("bad.json: streams[0].source.type: expected"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad.json: streams[0].source.type: expected"), std::string::npos)
+      << r.output;
   auto h = Shell(std::string(HANDCAST_SERVER_BIN) + " --help");
   EXPECT_EQ(h.exit_code, 0);
   EXPECT_NE(h.output.find("--tcp-port"), std::string::npos);

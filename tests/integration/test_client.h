@@ -5,21 +5,20 @@
 #pragma once
 
 #include <algorithm>
+#include <boost/asio/io_context.hpp>
 #include <chrono>
 #include <functional>
 #include <map>
-#include <optional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <variant>
 #include <vector>
 
-#include <boost/asio/io_context.hpp>
-
 #include "client_transport.h"
 #include "codec/frame_decoder.h"
-#include "stream_grid.h"
 #include "protocol/cpp/codec.h"
+#include "stream_grid.h"
 
 namespace handcast::test {
 
@@ -33,8 +32,8 @@ struct ReceivedFrame {
 class TestClient {
  public:
   // Connects, sends HELLO and waits for WELCOME and STREAM_LIST (nullptr and *why on failure).
-  static std::unique_ptr<TestClient> Connect(const std::string& url, std::uint8_t roles, std::string* why,
-                                             const std::string& token = "") {
+  static std::unique_ptr<TestClient> Connect(const std::string& url, std::uint8_t roles,
+                                             std::string* why, const std::string& token = "") {
     auto c = std::unique_ptr<TestClient>(new TestClient());
     auto parsed = ParseClientUrl(url);
     if (!parsed.ok()) {
@@ -48,16 +47,19 @@ class TestClient {
     }
     c->transport_ = *t;
     TestClient* self = c.get();
-    c->transport_->Start([self](std::span<const std::uint8_t> bytes) { self->OnMessage(bytes); },
-                         [self](const std::string& w) { self->closed_ = w.empty() ? "closed" : w; });
+    c->transport_->Start(
+        [self](std::span<const std::uint8_t> bytes) { self->OnMessage(bytes); },
+        [self](const std::string& w) { self->closed_ = w.empty() ? "closed" : w; });
     protocol::Hello hello;
     hello.roles = roles;
     hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
     hello.token = token;
     hello.client_name = "integration-test";
     c->Send(hello);
-    if (!c->WaitFor([&] { return c->welcome_.has_value() && c->lists_ > 0; }, std::chrono::seconds(10))) {
-      *why = c->errors.empty() ? "no WELCOME / STREAM_LIST (" + c->closed_ + ")" : c->errors.back().text;
+    if (!c->WaitFor([&] { return c->welcome_.has_value() && c->lists_ > 0; },
+                    std::chrono::seconds(10))) {
+      *why = c->errors.empty() ? "no WELCOME / STREAM_LIST (" + c->closed_ + ")"
+                               : c->errors.back().text;
       return nullptr;
     }
     return c;
@@ -102,11 +104,13 @@ class TestClient {
   std::string WaitForError(protocol::ErrorCode code, std::size_t from = 0,
                            std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
     std::string text;
-    WaitFor([&] {
-      for (std::size_t i = from; i < errors.size(); ++i)
-        if (errors[i].code == code) return text = errors[i].text, true;
-      return false;
-    }, timeout);
+    WaitFor(
+        [&] {
+          for (std::size_t i = from; i < errors.size(); ++i)
+            if (errors[i].code == code) return text = errors[i].text, true;
+          return false;
+        },
+        timeout);
     return text;
   }
   const std::string& closed() const { return closed_; }
@@ -115,7 +119,8 @@ class TestClient {
     Pump(std::chrono::milliseconds(50));
   }
 
-  std::vector<protocol::StreamInfo> streams;       // the current list (STREAM_LIST + ADVERTISE - REMOVED)
+  std::vector<protocol::StreamInfo>
+      streams;  // the current list (STREAM_LIST + ADVERTISE - REMOVED)
   std::vector<protocol::StreamAdvertise> adverts;  // every STREAM_ADVERTISE, in order
   std::vector<std::uint32_t> removed;              // every STREAM_REMOVED id
   std::vector<protocol::Error> errors;
@@ -137,9 +142,13 @@ class TestClient {
       auto it = decoders_.find(fv->header.stream_id);
       if (it == decoders_.end()) {
         // The decoder takes the stream's grid from its record (the list comes first).
-        const auto info = std::find_if(streams.begin(), streams.end(),
-                                       [&](const protocol::StreamInfo& s) { return s.stream_id == fv->header.stream_id; });
-        it = decoders_.emplace(fv->header.stream_id, info == streams.end() ? FrameDecoder() : DecoderFor(*info)).first;
+        const auto info = std::find_if(
+            streams.begin(), streams.end(),
+            [&](const protocol::StreamInfo& s) { return s.stream_id == fv->header.stream_id; });
+        it = decoders_
+                 .emplace(fv->header.stream_id,
+                          info == streams.end() ? FrameDecoder() : DecoderFor(*info))
+                 .first;
       }
       FrameDecoder& d = it->second;
       auto kind = d.Decode(fv->payload);
@@ -150,17 +159,21 @@ class TestClient {
     }
     auto m = protocol::DecodeMessage(bytes, &code);
     if (!m.ok()) return;
-    if (auto* w = std::get_if<protocol::Welcome>(&*m)) welcome_ = *w;
+    if (auto* w = std::get_if<protocol::Welcome>(&*m))
+      welcome_ = *w;
     else if (auto* l = std::get_if<protocol::StreamList>(&*m)) {
       streams = l->streams;
       ++lists_;
     } else if (auto* a = std::get_if<protocol::StreamAdvertise>(&*m)) {
       adverts.push_back(*a);
-      std::erase_if(streams, [&](const protocol::StreamInfo& s) { return s.stream_id == a->stream.stream_id; });
+      std::erase_if(streams, [&](const protocol::StreamInfo& s) {
+        return s.stream_id == a->stream.stream_id;
+      });
       streams.push_back(a->stream);
     } else if (auto* r = std::get_if<protocol::StreamRemoved>(&*m)) {
       removed.push_back(r->stream_id);
-      std::erase_if(streams, [&](const protocol::StreamInfo& s) { return s.stream_id == r->stream_id; });
+      std::erase_if(streams,
+                    [&](const protocol::StreamInfo& s) { return s.stream_id == r->stream_id; });
     } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
       errors.push_back(*e);
     } else if (auto* p = std::get_if<protocol::PlaybackState>(&*m)) {

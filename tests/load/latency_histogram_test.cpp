@@ -1,12 +1,12 @@
 // The load tester's histogram against the exact answer of a sorted vector.
 #include "latency_histogram.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace handcast {
 namespace {
@@ -30,14 +30,16 @@ TEST(LatencyHistogram, BucketsTileTheRangeWithoutGapsWithinTheirPrecision) {
     ASSERT_GE(hi, lo);
     // Relative width below 1/128 above the exact range.
     if (lo >= 256) {
-      ASSERT_LE(static_cast<double>(hi - lo + 1) / static_cast<double>(lo), 1.0 / 128.0 + 1e-12) << i;
+      ASSERT_LE(static_cast<double>(hi - lo + 1) / static_cast<double>(lo), 1.0 / 128.0 + 1e-12)
+          << i;
     }
     ASSERT_EQ(LatencyHistogram::IndexOf(lo), i);
     ASSERT_EQ(LatencyHistogram::IndexOf(hi), i);
     expected_low = hi + 1;
   }
   EXPECT_EQ(expected_low, LatencyHistogram::kMaxValue + 1);
-  EXPECT_EQ(LatencyHistogram::IndexOf(LatencyHistogram::kMaxValue * 4), LatencyHistogram::kBucketCount - 1);
+  EXPECT_EQ(LatencyHistogram::IndexOf(LatencyHistogram::kMaxValue * 4),
+            LatencyHistogram::kBucketCount - 1);
 }
 
 TEST(LatencyHistogram, PercentilesWithinPrecisionOfTheSortedTruth) {
@@ -52,7 +54,8 @@ TEST(LatencyHistogram, PercentilesWithinPrecisionOfTheSortedTruth) {
   }
   std::sort(values.begin(), values.end());
   for (double p : {1.0, 10.0, 50.0, 90.0, 99.0, 99.9, 99.99, 100.0}) {
-    const std::size_t rank = std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(p / 100.0 * values.size())));
+    const std::size_t rank =
+        std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(p / 100.0 * values.size())));
     const double truth = static_cast<double>(values[rank - 1]);
     const double got = static_cast<double>(h.ValueAtPercentile(p));
     EXPECT_GE(got, truth) << "p" << p;

@@ -19,7 +19,9 @@ void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
   if (g_counting) ++g_allocations;
   return std::malloc(size ? size : 1);
 }
-void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept { return operator new(size, tag); }
+void* operator new[](std::size_t size, const std::nothrow_t& tag) noexcept {
+  return operator new(size, tag);
+}
 // Out of line, so GCC does not inline free() into a delete of memory it saw come from new and
 // warn about a mismatch (-Wmismatched-new-delete) that is not there.
 [[gnu::noinline]] static void Release(void* p) noexcept { std::free(p); }

@@ -24,10 +24,12 @@ class ServerProcess {
  public:
   // `ephemeral_ports`: the server picks free ports (else `args` names them).
   explicit ServerProcess(const std::string& args, bool ephemeral_ports = true) {
-    out_path_ = TempPath("server-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".out");
+    out_path_ =
+        TempPath("server-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".out");
     pid_ = fork();
     if (pid_ == 0) {
-      const std::string cmd = std::string(HANDCAST_SERVER_BIN) + (ephemeral_ports ? " --port 0 --tcp-port 0 " : " ") + args + " > " +
+      const std::string cmd = std::string(HANDCAST_SERVER_BIN) +
+                              (ephemeral_ports ? " --port 0 --tcp-port 0 " : " ") + args + " > " +
                               out_path_ + " 2>&1";
       execl("/bin/sh", "sh", "-c", ("exec " + cmd).c_str(), static_cast<char*>(nullptr));
       _exit(127);

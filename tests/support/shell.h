@@ -32,7 +32,8 @@ inline ShellResult Shell(const std::string& cmd) {
 
 // A file name in this test process's own temporary folder.
 inline std::string TempPath(const std::string& name) {
-  const auto dir = std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("handcast-it-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   return (dir / name).string();
 }

@@ -4,10 +4,9 @@
 #pragma once
 
 #include <cmath>
+#include <glm/geometric.hpp>
 #include <numbers>
 #include <vector>
-
-#include <glm/geometric.hpp>
 
 #include "rig/rig.h"
 
@@ -36,14 +35,16 @@ inline CylinderRig MakeCylinderRig(float radius_m = 0.01f, float length_m = 0.1f
   for (int r = 0; r < rings; ++r) {
     const float z = -length_m * static_cast<float>(r) / static_cast<float>(rings - 1);
     for (int s = 0; s < segments; ++s) {
-      const float phi = 2.0f * std::numbers::pi_v<float> * static_cast<float>(s) / static_cast<float>(segments);
+      const float phi =
+          2.0f * std::numbers::pi_v<float> * static_cast<float>(s) / static_cast<float>(segments);
       m.positions_m.emplace_back(radius_m * std::cos(phi), radius_m * std::sin(phi), z);
       m.normals.emplace_back(std::cos(phi), std::sin(phi), 0.0f);
     }
   }
   for (int r = 0; r + 1 < rings; ++r)
     for (int s = 0; s < segments; ++s) {
-      const auto a = c.Vertex(r, s), b = c.Vertex(r, s + 1), cc = c.Vertex(r + 1, s), d = c.Vertex(r + 1, s + 1);
+      const auto a = c.Vertex(r, s), b = c.Vertex(r, s + 1), cc = c.Vertex(r + 1, s),
+                 d = c.Vertex(r + 1, s + 1);
       m.indices.insert(m.indices.end(), {a, cc, b, b, cc, d});
     }
   // Caps: centre vertices.
@@ -60,7 +61,8 @@ inline CylinderRig MakeCylinderRig(float radius_m = 0.01f, float length_m = 0.1f
   Skeleton& sk = c.rig.skeleton;
   sk.names = {"upper", "lower", "end"};
   sk.parents = {-1, 0, 1};
-  for (float z : {0.0f, c.joint_z, -length_m}) sk.bind_world.push_back(RigidTransform(glm::quat(1, 0, 0, 0), {0, 0, z}));
+  for (float z : {0.0f, c.joint_z, -length_m})
+    sk.bind_world.push_back(RigidTransform(glm::quat(1, 0, 0, 0), {0, 0, z}));
   [[maybe_unused]] Status st = sk.Finalize();
   c.rig.limits.assign(3, JointLimitsDeg{});
 
@@ -69,7 +71,8 @@ inline CylinderRig MakeCylinderRig(float radius_m = 0.01f, float length_m = 0.1f
   c.weights.weights.assign(4 * n, 0.0f);
   for (std::size_t v = 0; v < n; ++v) {
     const float z = m.positions_m[v].z;
-    const float t = std::clamp((c.joint_z - z) / blend_width_m + 0.5f, 0.0f, 1.0f);  // 0 upper, 1 lower
+    const float t =
+        std::clamp((c.joint_z - z) / blend_width_m + 0.5f, 0.0f, 1.0f);  // 0 upper, 1 lower
     std::vector<std::pair<int, float>> cand = {{0, 1.0f - t}, {1, t}};
     PackInfluences(cand, 0.0f, &c.weights.joints[4 * v], &c.weights.weights[4 * v]);
   }
@@ -80,7 +83,9 @@ inline CylinderRig MakeCylinderRig(float radius_m = 0.01f, float length_m = 0.1f
 inline double MeshVolume(std::span<const glm::vec3> p, std::span<const std::uint32_t> idx) {
   double v = 0.0;
   for (std::size_t t = 0; t + 2 < idx.size(); t += 3)
-    v += glm::dot(glm::dvec3(p[idx[t]]), glm::cross(glm::dvec3(p[idx[t + 1]]), glm::dvec3(p[idx[t + 2]]))) / 6.0;
+    v += glm::dot(glm::dvec3(p[idx[t]]),
+                  glm::cross(glm::dvec3(p[idx[t + 1]]), glm::dvec3(p[idx[t + 2]]))) /
+         6.0;
   return v;
 }
 

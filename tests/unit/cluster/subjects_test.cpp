@@ -1,17 +1,22 @@
 // The cluster's wire pieces that are not the protocol's: subject names (a stream name can never
 // add a token or a wildcard), the interest message, the --nats list.
+#include "cluster/subjects.h"
+
 #include <gtest/gtest.h>
 
 #include "cluster/nats_bus.h"
-#include "cluster/subjects.h"
 
 namespace handcast::cluster {
 namespace {
 
-std::span<const std::uint8_t> Bytes(const std::string& s) { return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()}; }
+std::span<const std::uint8_t> Bytes(const std::string& s) {
+  return {reinterpret_cast<const std::uint8_t*>(s.data()), s.size()};
+}
 
 TEST(ClusterSubjects, StreamNamesBecomeOneTokenAndComeBack) {
-  for (const std::string& name : std::vector<std::string>{"hand", "left hand", "a.b", "*", ">", "%41", "ünïcode", "", "x-y_z", std::string("\0\x7f", 2)}) {
+  for (const std::string& name :
+       std::vector<std::string>{"hand", "left hand", "a.b", "*", ">", "%41", "ünïcode", "", "x-y_z",
+                                std::string("\0\x7f", 2)}) {
     const std::string token = SubjectToken(name);
     EXPECT_EQ(token.find_first_of(".*> \t"), std::string::npos) << name;
     ASSERT_TRUE(NameFromToken(token)) << token;
@@ -53,7 +58,8 @@ TEST(ClusterSubjects, InterestRoundTripsAndBadOnesAreRefused) {
   EXPECT_FALSE(ParseInterest(Bytes(R"({"edge": 3, "levels": []})")));
   EXPECT_FALSE(ParseInterest(Bytes(R"({"edge": "e", "levels": {}})")));
   // Entries of the wrong shape are skipped, the rest kept.
-  out = ParseInterest(Bytes(R"({"edge": "e", "levels": [["hand", -1], ["hand", 300], [1, 2], ["x"], ["ok", 2]]})"));
+  out = ParseInterest(
+      Bytes(R"({"edge": "e", "levels": [["hand", -1], ["hand", 300], [1, 2], ["x"], ["ok", 2]]})"));
   ASSERT_TRUE(out);
   ASSERT_EQ(out->levels.size(), 1u);
   EXPECT_EQ(out->levels[0].first, "ok");
@@ -62,8 +68,10 @@ TEST(ClusterSubjects, InterestRoundTripsAndBadOnesAreRefused) {
 TEST(ClusterNats, ServerListsAreParsedOrRefusedWithTheReason) {
   auto ok = ParseNatsServers("nats://127.0.0.1:4222, 127.0.0.1:4223,nats://h");
   ASSERT_TRUE(ok.ok()) << ok.status().message();
-  EXPECT_EQ(*ok, (std::vector<std::string>{"nats://127.0.0.1:4222", "nats://127.0.0.1:4223", "nats://h"}));
-  for (const char* bad : {"", " , ", "http://x:1", "nats://:4222", "nats://h:0", "nats://h:99999", "nats://h:12ab", "nats://h/x"}) {
+  EXPECT_EQ(*ok, (std::vector<std::string>{"nats://127.0.0.1:4222", "nats://127.0.0.1:4223",
+                                           "nats://h"}));
+  for (const char* bad : {"", " , ", "http://x:1", "nats://:4222", "nats://h:0", "nats://h:99999",
+                          "nats://h:12ab", "nats://h/x"}) {
     auto r = ParseNatsServers(bad);
     EXPECT_FALSE(r.ok()) << bad;
     if (!r.ok()) {

@@ -303,9 +303,11 @@ TEST_P(KeyframeAtLevel, FromKeyframeDecodesToThePositionsOfFloatUpdates) {
   FrameDecoder df, di(record);
   std::vector<std::uint8_t> bf, bi;
   ASSERT_TRUE(ef->EncodeKeyframe(first->frame.out_positions_m, first->frame.out_normals,
-                                 first->frame.out_compression, bf).ok());
+                                 first->frame.out_compression, bf)
+                  .ok());
   ASSERT_TRUE(ei->EncodeKeyframe(first->frame.out_positions_m, first->frame.out_normals,
-                                 first->frame.out_compression, bi).ok());
+                                 first->frame.out_compression, bi)
+                  .ok());
   ASSERT_TRUE(df.Decode(bf).ok() && di.Decode(bi).ok());
   for (float deg : {30.0f, 0.0f, 60.0f, 30.0f, 0.0f}) {
     const HandFrame* h = CurledHand(GetParam(), deg);

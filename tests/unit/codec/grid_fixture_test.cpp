@@ -55,8 +55,7 @@ void Sheet(int t, std::vector<glm::vec3>& p, std::vector<float>& c) {
 
 std::string Bits(std::span<const float> v) {
   std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i)
-  {
+  for (std::size_t i = 0; i < v.size(); ++i) {
     if (i > 0) s += ',';
     s += std::to_string(std::bit_cast<std::uint32_t>(v[i]));
   }
@@ -132,12 +131,14 @@ std::string BuildFixture() {
   EXPECT_TRUE(enc->EncodeKeyframe(p, {}, c, bytes).ok());
   EXPECT_EQ(*dec.Decode(bytes), PayloadKind::kKeyframe);
   std::ostringstream j;
-  j << "{\n  \"about\": \"tests/unit/codec/grid_fixture_test.cpp wrote this; floats are binary32 bit "
+  j << "{\n  \"about\": \"tests/unit/codec/grid_fixture_test.cpp wrote this; floats are binary32 "
+       "bit "
        "patterns\",\n";
   const float origin[3] = {box.origin_m.x, box.origin_m.y, box.origin_m.z};
   j << "  \"grid\": {\"grid_origin_m_bits\": " << Bits(origin)
-    << ", \"grid_range_m_bits\": " << Bits(std::span(&box.range_m, 1)) << ", \"position_bits\": "
-    << o.position_bits << ", \"compression_bits\": " << o.compression_bits
+    << ", \"grid_range_m_bits\": " << Bits(std::span(&box.range_m, 1))
+    << ", \"position_bits\": " << o.position_bits
+    << ", \"compression_bits\": " << o.compression_bits
     << ", \"delta_format\": \"from_keyframe\"},\n";
   j << "  \"vertex_count\": " << dec.frame().vertex_count() << ",\n";
   j << "  \"keyframe\": {\"positions_bits\": " << Bits(Flat(dec.frame().positions_m))

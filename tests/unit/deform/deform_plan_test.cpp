@@ -1,7 +1,8 @@
 #include "deform/deform_plan.h"
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
 
 #include "deform/rig_setup.h"
 #include "rig/rig_config.h"
@@ -32,13 +33,15 @@ std::unique_ptr<Setup> Load(const std::string& rig_json) {
   return s;
 }
 
-std::unique_ptr<DeformPlan> Plan(const Setup& s, int level, bool wrinkles, bool stretch_map = false) {
+std::unique_ptr<DeformPlan> Plan(const Setup& s, int level, bool wrinkles,
+                                 bool stretch_map = false) {
   DeformOptions o;
   o.subdiv_level = level;
   o.wrinkles = wrinkles;
   o.stretch_map = stretch_map;
   o.wrinkle = s.stages.wrinkle;
-  auto plan = DeformPlan::Create(s.loaded.rig, s.weights, s.stages.curves ? &*s.stages.curves : nullptr, o);
+  auto plan =
+      DeformPlan::Create(s.loaded.rig, s.weights, s.stages.curves ? &*s.stages.curves : nullptr, o);
   EXPECT_TRUE(plan.ok()) << plan.status().ToString();
   return plan.ok() ? std::move(plan).value() : nullptr;
 }
@@ -91,7 +94,8 @@ TEST(DeformPlan, BindPoseWithWrinklesIsTheRefinedRestSurfaceExactly) {
     ASSERT_TRUE(RunDeform(*plain, bind, g).ok());
     ASSERT_EQ(f.out_positions_m.size(), g.out_positions_m.size());
     for (std::size_t v = 0; v < f.out_positions_m.size(); ++v)
-      ASSERT_LT(glm::distance(f.out_positions_m[v], g.out_positions_m[v]), 1e-6f) << "level " << level << " vertex " << v;
+      ASSERT_LT(glm::distance(f.out_positions_m[v], g.out_positions_m[v]), 1e-6f)
+          << "level " << level << " vertex " << v;
     for (float c : f.out_compression) ASSERT_LT(c, 1e-5f);
     for (float h : f.wrinkle.curve_height_m) ASSERT_EQ(h, 0.0f);
   }
@@ -117,10 +121,11 @@ TEST(DeformPlan, FlexedFingerWrinklesOnThePalmSideOnly) {
   }
   EXPECT_GT(palmar_pip, 0.2e-3f);  // a fold of a few tenths of a millimetre on a 18 mm finger
   EXPECT_LT(palmar_pip, 1.5e-3f);
-  EXPECT_EQ(dorsal_pip, 0.0f);     // the back of a flexed joint is stretched, not wrinkled
+  EXPECT_EQ(dorsal_pip, 0.0f);  // the back of a flexed joint is stretched, not wrinkled
   // Displacement: only where curves reach; the stretch map is red on the palm side of the PIP.
   float max_d = 0.0f;
-  for (std::size_t v = 0; v < a.out_positions_m.size(); ++v) max_d = std::max(max_d, glm::distance(a.out_positions_m[v], b.out_positions_m[v]));
+  for (std::size_t v = 0; v < a.out_positions_m.size(); ++v)
+    max_d = std::max(max_d, glm::distance(a.out_positions_m[v], b.out_positions_m[v]));
   EXPECT_GT(max_d, 0.2e-3f);
   EXPECT_LT(max_d, 1.5e-3f);
 }
@@ -154,7 +159,8 @@ TEST(DeformPlan, OneDegreeMovesEveryVertexOnlyALittle) {
   ASSERT_TRUE(RunDeform(*plan, s60, a).ok());
   ASSERT_TRUE(RunDeform(*plan, s61, b).ok());
   float max_move = 0.0f;
-  for (std::size_t v = 0; v < a.out_positions_m.size(); ++v) max_move = std::max(max_move, glm::distance(a.out_positions_m[v], b.out_positions_m[v]));
+  for (std::size_t v = 0; v < a.out_positions_m.size(); ++v)
+    max_move = std::max(max_move, glm::distance(a.out_positions_m[v], b.out_positions_m[v]));
   // Skinning alone moves a fingertip ~1.5 mm per degree at two joints; wrinkles must add no jump.
   EXPECT_LT(max_move, 3.5e-3f);
   float max_h = 0.0f;

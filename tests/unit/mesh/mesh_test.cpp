@@ -1,5 +1,6 @@
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
 
 #include "core/file_io.h"
 #include "mesh/mesh_io.h"

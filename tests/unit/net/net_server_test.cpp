@@ -3,16 +3,16 @@
 // a healthy one keeps receiving.
 #include "net/net_server.h"
 
-#include <condition_variable>
-#include <filesystem>
-#include <fstream>
-#include <thread>
+#include <gtest/gtest.h>
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-#include <gtest/gtest.h>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <thread>
 
 namespace handcast {
 namespace {
@@ -26,7 +26,8 @@ using tcp = asio::ip::tcp;
 // Test framing for TCP: a 4-byte little-endian length, then the bytes.
 StatusOr<std::size_t> LengthPrefixed(std::span<const std::uint8_t> b) {
   if (b.size() < 4) return std::size_t{0};
-  const std::uint32_t n = b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<std::uint32_t>(b[3]) << 24);
+  const std::uint32_t n =
+      b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<std::uint32_t>(b[3]) << 24);
   if (n > 1000000) return InvalidArgument("length " + std::to_string(n) + " too large");
   return b.size() >= 4 + n ? std::size_t{4 + n} : std::size_t{0};
 }
@@ -126,7 +127,8 @@ TEST_F(NetServerTest, WebSocketAndTcpEchoThroughTheHooks) {
   asio::write(t, asio::buffer(std::vector<std::uint8_t>{0, 'z'}));
   std::vector<std::uint8_t> got(3 * 4 + 2 + 3 + 1);
   asio::read(t, asio::buffer(got));  // the echo returns each whole message, prefix included
-  EXPECT_EQ(std::string(got.begin(), got.end()), std::string("\x02\0\0\0hi\x03\0\0\0abc\x01\0\0\0z", 18));
+  EXPECT_EQ(std::string(got.begin(), got.end()),
+            std::string("\x02\0\0\0hi\x03\0\0\0abc\x01\0\0\0z", 18));
   EXPECT_TRUE(rec_.WaitFor([&] { return rec_.open.size() == 2; }));
   EXPECT_EQ(server_->connection_count(), 2u);
 }
@@ -182,8 +184,9 @@ TEST_F(NetServerTest, HttpRoutesStaticFilesAndNoTraversal) {
   EXPECT_EQ(index.result(), http::status::ok);
   EXPECT_EQ(index.body(), "<h1>viewer</h1>");
   EXPECT_EQ(Get("/js/app.js")[http::field::content_type], "text/javascript; charset=utf-8");
-  for (const char* bad : {"/../handcast-secret.txt", "/js/../../handcast-secret.txt", "/%2e%2e/handcast-secret.txt",
-                          "/js/..%2f..%2fhandcast-secret.txt", "/nope.html"}) {
+  for (const char* bad :
+       {"/../handcast-secret.txt", "/js/../../handcast-secret.txt", "/%2e%2e/handcast-secret.txt",
+        "/js/..%2f..%2fhandcast-secret.txt", "/nope.html"}) {
     auto r = Get(bad);
     EXPECT_EQ(r.result(), http::status::not_found) << bad;
     EXPECT_EQ(r.body().find("secret"), std::string::npos) << bad;
@@ -261,7 +264,7 @@ TEST_F(NetServerTest, StalledViewerIsDroppedWhileAHealthyOneKeepsUp) {
       if (r.find("stalled") != std::string::npos) return true;
     return false;
   }));
-  EXPECT_EQ(server_->connection_count(), 1u);            // the healthy one stays
+  EXPECT_EQ(server_->connection_count(), 1u);              // the healthy one stays
   EXPECT_GT(healthy_bytes.load(), std::size_t{50} << 20);  // and received most frames
   EXPECT_GT(conns[0]->stats().frames_dropped + conns[1]->stats().frames_dropped, 0u);
   reading = false;

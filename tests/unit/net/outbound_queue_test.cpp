@@ -68,7 +68,8 @@ TEST(OutboundQueue, ControlIsOrderedBoundedAndFirst) {
 
 TEST(OutboundQueue, MemoryStaysBoundedHoweverManyFramesArrive) {
   OutboundQueue q(8, 2);
-  for (int i = 0; i < 100000; ++i) q.PushFrame({static_cast<std::uint32_t>(i % 3), false, Bytes(1000, 0)});
+  for (int i = 0; i < 100000; ++i)
+    q.PushFrame({static_cast<std::uint32_t>(i % 3), false, Bytes(1000, 0)});
   EXPECT_LE(q.pending_bytes(), 3u * 2u * 1000u);
   EXPECT_EQ(q.frames_dropped(), 100000u - 6u);
 }

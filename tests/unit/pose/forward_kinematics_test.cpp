@@ -8,8 +8,10 @@
 namespace handcast {
 namespace {
 
-std::vector<glm::mat4> PosedWorld(const Rig& rig, const JointSample& s, std::vector<glm::mat4>* skin_out = nullptr) {
-  std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count())), skin(posed.size());
+std::vector<glm::mat4> PosedWorld(const Rig& rig, const JointSample& s,
+                                  std::vector<glm::mat4>* skin_out = nullptr) {
+  std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count())),
+      skin(posed.size());
   PoseJob job{&rig.skeleton, &rig.axes, &s, posed, skin};
   EXPECT_TRUE(job.Validate().ok());
   job.Run();
@@ -40,7 +42,9 @@ TEST(ForwardKinematics, PositiveFlexionBendsTowardThePalm) {
   EXPECT_NEAR(t.y, -0.045f, 1e-6f);
   EXPECT_NEAR(t.z, -0.045f, 1e-6f);
   // The joint itself does not move; its children rotate with it.
-  EXPECT_NEAR(glm::distance(glm::vec3(posed[static_cast<std::size_t>(pip)][3]), glm::vec3(0, 0, -0.045f)), 0.0f, 1e-7f);
+  EXPECT_NEAR(
+      glm::distance(glm::vec3(posed[static_cast<std::size_t>(pip)][3]), glm::vec3(0, 0, -0.045f)),
+      0.0f, 1e-7f);
   const glm::vec3 bone_dir = -glm::vec3(posed[static_cast<std::size_t>(tip)][2]);  // local -Z
   EXPECT_NEAR(bone_dir.y, -1.0f, 1e-6f);
 }
@@ -51,7 +55,8 @@ TEST(ForwardKinematics, AnglesComposeAlongTheChain) {
   for (const char* name : {"index-finger-phalanx-proximal", "index-finger-phalanx-intermediate"})
     s.angles_rad[static_cast<std::size_t>(rig.skeleton.Find(name))] = {glm::radians(45.0f), 0, 0};
   const auto posed = PosedWorld(rig, s);
-  const glm::vec3 dir = -glm::vec3(posed[static_cast<std::size_t>(rig.skeleton.Find("index-finger-phalanx-distal"))][2]);
+  const glm::vec3 dir = -glm::vec3(
+      posed[static_cast<std::size_t>(rig.skeleton.Find("index-finger-phalanx-distal"))][2]);
   EXPECT_NEAR(dir.y, -1.0f, 1e-6f);  // 45 + 45 = 90 degrees
 }
 
@@ -94,7 +99,10 @@ TEST(ForwardKinematics, WebXrFlexionCurlsTheIndexTowardThePalm) {
   EXPECT_GT(glm::dot(moved, palm), 0.02f);  // tens of millimetres toward the palm
   // And the thumb tip lies on the palm side of the index knuckle in the rest pose.
   const auto thumb_tip = static_cast<std::size_t>(rig.skeleton.Find("thumb-tip"));
-  EXPECT_GT(glm::dot(glm::vec3(rig.skeleton.bind_world[thumb_tip][3]) - glm::vec3(rig.skeleton.bind_world[mcp][3]), palm), 0.0f);
+  EXPECT_GT(glm::dot(glm::vec3(rig.skeleton.bind_world[thumb_tip][3]) -
+                         glm::vec3(rig.skeleton.bind_world[mcp][3]),
+                     palm),
+            0.0f);
 }
 
 }  // namespace

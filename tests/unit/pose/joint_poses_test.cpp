@@ -3,13 +3,13 @@
 // singularity) and the same joint transforms and skinned mesh (everywhere), to float error.
 #include "pose/joint_poses.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
+#include <glm/geometric.hpp>
 #include <limits>
 #include <random>
-
-#include <glm/geometric.hpp>
-#include <gtest/gtest.h>
 
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
@@ -42,7 +42,8 @@ std::vector<glm::vec3> Mesh(const Rig& rig, const JointSample& s) {
     for (int k = 0; k < kMaxInfluences; ++k) {
       const std::size_t i = v * kMaxInfluences + static_cast<std::size_t>(k);
       const auto j = w.joints[i];
-      p += w.weights[i] * glm::vec3(posed[j] * rig.skeleton.inverse_bind[j] * glm::vec4(rig.mesh.positions_m[v], 1.0f));
+      p += w.weights[i] * glm::vec3(posed[j] * rig.skeleton.inverse_bind[j] *
+                                    glm::vec4(rig.mesh.positions_m[v], 1.0f));
     }
     out.push_back(p);
   }
@@ -58,7 +59,8 @@ JointSample RandomSample(const Rig& rig, std::mt19937& rng) {
     for (int k = 0; k < 3; ++k) {
       // Abduction and twist within +-80 degrees: beyond, another angle triple gives the same
       // rotation (the tips have no limits), and the converter rightly prefers the smaller one.
-      const float lo = k == 0 ? l.min[k] : std::max(l.min[k], -80.0f), hi = k == 0 ? l.max[k] : std::min(l.max[k], 80.0f);
+      const float lo = k == 0 ? l.min[k] : std::max(l.min[k], -80.0f),
+                  hi = k == 0 ? l.max[k] : std::min(l.max[k], 80.0f);
       std::uniform_real_distribution<float> d(lo, hi);
       s.angles_rad[static_cast<std::size_t>(j)][k] = glm::radians(d(rng));
     }
@@ -91,20 +93,24 @@ TEST(JointPoses, FkPosesConvertBackToTheSameAnglesAndMesh) {
       // Near +-90 degrees of flexion abduction and twist share an axis: only the rotation counts.
       if (std::fabs(std::cos(truth.angles_rad[j].x)) < 0.1f) continue;
       for (int k = 0; k < 3; ++k)
-        worst_angle = std::max(worst_angle, static_cast<double>(std::fabs(back.angles_rad[j][k] - truth.angles_rad[j][k])));
+        worst_angle = std::max(worst_angle, static_cast<double>(std::fabs(back.angles_rad[j][k] -
+                                                                          truth.angles_rad[j][k])));
       ++compared_angles;
     }
     const auto a = Posed(*rig, truth), b = Posed(*rig, back);
     for (std::size_t j = 0; j < a.size(); ++j)
-      for (int c = 0; c < 4; ++c) worst_joint = std::max(worst_joint, static_cast<double>(glm::length(a[j][c] - b[j][c])));
+      for (int c = 0; c < 4; ++c)
+        worst_joint = std::max(worst_joint, static_cast<double>(glm::length(a[j][c] - b[j][c])));
     const auto ma = Mesh(*rig, truth), mb = Mesh(*rig, back);
-    for (std::size_t v = 0; v < ma.size(); ++v) worst_mesh = std::max(worst_mesh, static_cast<double>(glm::distance(ma[v], mb[v])));
+    for (std::size_t v = 0; v < ma.size(); ++v)
+      worst_mesh = std::max(worst_mesh, static_cast<double>(glm::distance(ma[v], mb[v])));
   }
   EXPECT_GT(compared_angles, 3000);
   EXPECT_LT(worst_angle, 2e-5) << "radians";
   EXPECT_LT(worst_joint, 1e-5);
   EXPECT_LT(worst_mesh, 1e-5) << "metres";
-  std::printf("joint poses round trip: worst angle %.2e rad, joint %.2e, vertex %.2e m\n", worst_angle, worst_joint, worst_mesh);
+  std::printf("joint poses round trip: worst angle %.2e rad, joint %.2e, vertex %.2e m\n",
+              worst_angle, worst_joint, worst_mesh);
 }
 
 TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
@@ -113,10 +119,12 @@ TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok());
   JointSample truth = JointSample::Bind(rig->skeleton.joint_count());
-  const auto pip = static_cast<std::size_t>(rig->skeleton.Find("index-finger-phalanx-intermediate"));
+  const auto pip =
+      static_cast<std::size_t>(rig->skeleton.Find("index-finger-phalanx-intermediate"));
   const auto mcp = static_cast<std::size_t>(rig->skeleton.Find("middle-finger-phalanx-proximal"));
   truth.angles_rad[pip] = {glm::radians(90.0f), glm::radians(3.0f), glm::radians(-2.0f)};
-  truth.angles_rad[mcp] = {glm::radians(93.0f), glm::radians(10.0f), 0.0f};  // past 90: the other Euler branch
+  truth.angles_rad[mcp] = {glm::radians(93.0f), glm::radians(10.0f),
+                           0.0f};  // past 90: the other Euler branch
   auto poses = WebXrJointPosesOf(*rig, truth);
   ASSERT_TRUE(poses.ok());
   JointSample back;
@@ -126,7 +134,8 @@ TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
   EXPECT_NEAR(back.angles_rad[mcp].y, truth.angles_rad[mcp].y, 1e-4);
   const auto a = Posed(*rig, truth), b = Posed(*rig, back);
   for (std::size_t j = 0; j < a.size(); ++j)
-    for (int c = 0; c < 4; ++c) EXPECT_LT(glm::length(a[j][c] - b[j][c]), 2e-5f) << rig->skeleton.names[j];
+    for (int c = 0; c < 4; ++c)
+      EXPECT_LT(glm::length(a[j][c] - b[j][c]), 2e-5f) << rig->skeleton.names[j];
 }
 
 TEST(JointPoses, OutOfRangeIsClampedAndCounted) {

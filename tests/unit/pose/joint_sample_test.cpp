@@ -1,6 +1,7 @@
 #include "pose/joint_sample.h"
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 
 #include "rig/builtin_finger.h"
@@ -20,8 +21,10 @@ class JointSampleTest : public ::testing::Test {
 };
 
 TEST_F(JointSampleTest, ParsesCanonicalForm) {
-  auto s = ParseJointSample(R"({"t": 1.25, "angles": {"index-finger-phalanx-intermediate": [90, 0, 0],
-      "index-finger-phalanx-distal": [10, 2]}, "root": {"position": [0.1, 0, 0], "rotation": [0, 0, 0, 2]}})", rig_);
+  auto s =
+      ParseJointSample(R"({"t": 1.25, "angles": {"index-finger-phalanx-intermediate": [90, 0, 0],
+      "index-finger-phalanx-distal": [10, 2]}, "root": {"position": [0.1, 0, 0], "rotation": [0, 0, 0, 2]}})",
+                       rig_);
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   EXPECT_DOUBLE_EQ(s->t_s, 1.25);
   const int pip = rig_.skeleton.Find("index-finger-phalanx-intermediate");
@@ -43,26 +46,48 @@ TEST_F(JointSampleTest, UnknownJointIsAnErrorThatNamesIt) {
 
 TEST_F(JointSampleTest, NonFiniteAndWrongTypesAreErrorsThatNameTheField) {
   // JSON has no NaN literal; nlohmann refuses it as a parse error.
-  EXPECT_EQ(ParseJointSample(R"({"angles": {"wrist": [NaN, 0, 0]}})", rig_).status().code(), StatusCode::kParseError);
+  EXPECT_EQ(ParseJointSample(R"({"angles": {"wrist": [NaN, 0, 0]}})", rig_).status().code(),
+            StatusCode::kParseError);
   nlohmann::json doc = {{"angles", {{"wrist", {std::nan(""), 0.0, 0.0}}}}};
   auto s = ParseJointSampleJson(doc, rig_);
   ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.status().message().find("angles.wrist[0]"), std::string::npos) << s.status().message();
+  EXPECT_NE(s.status().message().find("angles.wrist[0]"), std::string::npos)
+      << s.status().message();
   doc = {{"angles", {{"wrist", {0.0, std::numeric_limits<double>::infinity()}}}}};
-  EXPECT_NE(ParseJointSampleJson(doc, rig_).status().message().find("angles.wrist[1]"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"angles": {"wrist": "90"}})", rig_).status().message().find("angles.wrist"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"angles": {"wrist": [1, 2, 3, 4]}})", rig_).status().message().find("angles.wrist"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"t": "now"})", rig_).status().message().find("t:"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"root": {"rotation": [0, 0, 0, 0]}})", rig_).status().message().find("root.rotation"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"root": {"position": [0, 0]}})", rig_).status().message().find("root.position"), std::string::npos);
-  EXPECT_NE(ParseJointSample(R"({"angels": {}})", rig_).status().message().find("angels"), std::string::npos);
+  EXPECT_NE(ParseJointSampleJson(doc, rig_).status().message().find("angles.wrist[1]"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"angles": {"wrist": "90"}})", rig_)
+                .status()
+                .message()
+                .find("angles.wrist"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"angles": {"wrist": [1, 2, 3, 4]}})", rig_)
+                .status()
+                .message()
+                .find("angles.wrist"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"t": "now"})", rig_).status().message().find("t:"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"root": {"rotation": [0, 0, 0, 0]}})", rig_)
+                .status()
+                .message()
+                .find("root.rotation"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"root": {"position": [0, 0]}})", rig_)
+                .status()
+                .message()
+                .find("root.position"),
+            std::string::npos);
+  EXPECT_NE(ParseJointSample(R"({"angels": {}})", rig_).status().message().find("angels"),
+            std::string::npos);
   EXPECT_EQ(ParseJointSample("[1, 2]", rig_).status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(ParseJointSample("{", rig_).status().code(), StatusCode::kParseError);
 }
 
 TEST_F(JointSampleTest, OutOfRangeAnglesAreClampedOrRefused) {
   SampleParseReport report;
-  auto s = ParseJointSample(R"({"angles": {"index-finger-phalanx-intermediate": [150, -9, 0]}})", rig_, {}, &report);
+  auto s = ParseJointSample(R"({"angles": {"index-finger-phalanx-intermediate": [150, -9, 0]}})",
+                            rig_, {}, &report);
   ASSERT_TRUE(s.ok());
   EXPECT_EQ(report.clamped, 2);
   const int pip = rig_.skeleton.Find("index-finger-phalanx-intermediate");
@@ -70,13 +95,15 @@ TEST_F(JointSampleTest, OutOfRangeAnglesAreClampedOrRefused) {
   EXPECT_NEAR(s->angles_rad[static_cast<std::size_t>(pip)].y, glm::radians(-5.0f), 1e-6f);
   SampleParseOptions strict;
   strict.clamp_to_limits = false;
-  auto r = ParseJointSample(R"({"angles": {"index-finger-phalanx-intermediate": [150, 0, 0]}})", rig_, strict);
+  auto r = ParseJointSample(R"({"angles": {"index-finger-phalanx-intermediate": [150, 0, 0]}})",
+                            rig_, strict);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("limits"), std::string::npos);
 }
 
 TEST_F(JointSampleTest, RoundTripsThroughJson) {
-  auto s = ParseJointSample(R"({"t": 0.5, "angles": {"index-finger-phalanx-proximal": [30, 4, -2]}})", rig_);
+  auto s = ParseJointSample(
+      R"({"t": 0.5, "angles": {"index-finger-phalanx-proximal": [30, 4, -2]}})", rig_);
   ASSERT_TRUE(s.ok());
   auto again = ParseJointSampleJson(JointSampleToJson(*s, rig_.skeleton), rig_);
   ASSERT_TRUE(again.ok()) << again.status().ToString();

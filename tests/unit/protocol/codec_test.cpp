@@ -214,7 +214,8 @@ TEST(ProtocolStreamGrid, RecordCarriesTheGridBitForBit) {
   for (int a = 0; a < 3; ++a)
     EXPECT_EQ(std::bit_cast<std::uint32_t>(got.grid_origin_m[static_cast<std::size_t>(a)]),
               std::bit_cast<std::uint32_t>(s.grid_origin_m[static_cast<std::size_t>(a)]));
-  EXPECT_EQ(std::bit_cast<std::uint32_t>(got.grid_range_m), std::bit_cast<std::uint32_t>(s.grid_range_m));
+  EXPECT_EQ(std::bit_cast<std::uint32_t>(got.grid_range_m),
+            std::bit_cast<std::uint32_t>(s.grid_range_m));
   // The grid's extremes are accepted.
   for (std::uint8_t bits : {std::uint8_t{8}, std::uint8_t{24}}) {
     StreamInfo t = s;

@@ -1,9 +1,9 @@
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-#include <map>
-
 #include <glm/geometric.hpp>
-#include <gtest/gtest.h>
+#include <map>
 
 #include "core/file_io.h"
 #include "mesh/weld.h"
@@ -35,13 +35,16 @@ TEST(WebXrHand, LoadsMeshSkeletonAndArtistWeights) {
     for (int j = 0; j < 25; ++j) {
       const std::string& name = rig.skeleton.names[static_cast<std::size_t>(j)];
       const int p = rig.skeleton.parents[static_cast<std::size_t>(j)];
-      EXPECT_EQ(p < 0 ? std::string() : rig.skeleton.names[static_cast<std::size_t>(p)], WebXrParentName(name)) << name;
+      EXPECT_EQ(p < 0 ? std::string() : rig.skeleton.names[static_cast<std::size_t>(p)],
+                WebXrParentName(name))
+          << name;
     }
     // Bones run along each joint's local -Z.
     const int prox = rig.skeleton.Find("middle-finger-phalanx-proximal");
     const int inter = rig.skeleton.Find("middle-finger-phalanx-intermediate");
-    const glm::vec3 d = glm::normalize(glm::vec3(rig.skeleton.inverse_bind[static_cast<std::size_t>(prox)] *
-                                                 rig.skeleton.bind_world[static_cast<std::size_t>(inter)][3]));
+    const glm::vec3 d =
+        glm::normalize(glm::vec3(rig.skeleton.inverse_bind[static_cast<std::size_t>(prox)] *
+                                 rig.skeleton.bind_world[static_cast<std::size_t>(inter)][3]));
     EXPECT_LT(d.z, -0.99f);
     // 1360 vertices at 1159 distinct positions (glTF splits at normal/UV seams).
     EXPECT_EQ(WeldByPosition(rig.mesh).mesh.vertex_count(), 1159u);
@@ -60,16 +63,22 @@ TEST(BuiltinFinger, IsAClosedManifoldFingerOfRealisticSize) {
     for (int e = 0; e < 3; ++e) ++directed[{m.indices[3 * t + e], m.indices[3 * t + (e + 1) % 3]}];
   for (const auto& [edge, count] : directed) {
     ASSERT_EQ(count, 1) << "edge " << edge.first << "-" << edge.second << " repeats";
-    ASSERT_EQ(directed.count({edge.second, edge.first}), 1u) << "edge " << edge.first << "-" << edge.second << " is on a boundary";
+    ASSERT_EQ(directed.count({edge.second, edge.first}), 1u)
+        << "edge " << edge.first << "-" << edge.second << " is on a boundary";
   }
   // Outward normals: positive enclosed volume; about 2 cm across; 11 cm from stub to tip.
   double vol = 0.0;
   for (std::size_t t = 0; t < m.triangle_count(); ++t)
     vol += glm::dot(glm::dvec3(m.positions_m[m.indices[3 * t]]),
-                    glm::cross(glm::dvec3(m.positions_m[m.indices[3 * t + 1]]), glm::dvec3(m.positions_m[m.indices[3 * t + 2]]))) / 6.0;
+                    glm::cross(glm::dvec3(m.positions_m[m.indices[3 * t + 1]]),
+                               glm::dvec3(m.positions_m[m.indices[3 * t + 2]]))) /
+           6.0;
   EXPECT_GT(vol, 0.0);
   glm::vec3 lo(1e9f), hi(-1e9f);
-  for (const auto& p : m.positions_m) { lo = glm::min(lo, p); hi = glm::max(hi, p); }
+  for (const auto& p : m.positions_m) {
+    lo = glm::min(lo, p);
+    hi = glm::max(hi, p);
+  }
   EXPECT_NEAR(hi.x - lo.x, 0.021f, 0.002f);
   EXPECT_NEAR(hi.z - lo.z, 0.110f, 0.001f);
   // Joints named like the WebXR index finger; phalanges 45/25/20 mm.
@@ -77,8 +86,10 @@ TEST(BuiltinFinger, IsAClosedManifoldFingerOfRealisticSize) {
   ASSERT_EQ(sk.joint_count(), 6);
   EXPECT_EQ(sk.names[2], "index-finger-phalanx-proximal");
   auto z = [&](const char* n) { return sk.bind_world[static_cast<std::size_t>(sk.Find(n))][3].z; };
-  EXPECT_NEAR(z("index-finger-phalanx-proximal") - z("index-finger-phalanx-intermediate"), 0.045f, 1e-6f);
-  EXPECT_NEAR(z("index-finger-phalanx-intermediate") - z("index-finger-phalanx-distal"), 0.025f, 1e-6f);
+  EXPECT_NEAR(z("index-finger-phalanx-proximal") - z("index-finger-phalanx-intermediate"), 0.045f,
+              1e-6f);
+  EXPECT_NEAR(z("index-finger-phalanx-intermediate") - z("index-finger-phalanx-distal"), 0.025f,
+              1e-6f);
   EXPECT_NEAR(z("index-finger-phalanx-distal") - z("index-finger-tip"), 0.020f, 1e-6f);
   EXPECT_FALSE(rig.artist_weights.has_value());
   EXPECT_EQ(rig.default_weights, WeightSource::kHeat);
@@ -91,7 +102,8 @@ TEST(RigConfig, BuiltinSpecAndRigJsonAgree) {
   ASSERT_TRUE(b.ok()) << b.status().ToString();
   EXPECT_EQ(a->rig.mesh.positions_m, b->rig.mesh.positions_m);
   EXPECT_EQ(b->rig.name, "finger");
-  const auto pip = static_cast<std::size_t>(b->rig.skeleton.Find("index-finger-phalanx-intermediate"));
+  const auto pip =
+      static_cast<std::size_t>(b->rig.skeleton.Find("index-finger-phalanx-intermediate"));
   EXPECT_EQ(b->rig.limits[pip].max.x, 110.0f);
 }
 
@@ -114,26 +126,53 @@ class RigErrors : public ::testing::Test {
 TEST_F(RigErrors, NameTheFileAndTheField) {
   EXPECT_NE(ErrorOf("{not json").find("not valid JSON"), std::string::npos);
   EXPECT_NE(ErrorOf(R"({"format": "x"})").find("format"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": {"nested": 1}, "version": 1})").find("format"), std::string::npos);  // found by fuzz_rig_json
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 7, "asset": "builtin:finger"})").find("version"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1})").find("asset"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:hand"})").find("builtin:hand"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "missing.glb"})").find("missing.glb: no such file"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "weights": "artist"})").find("no skin weights"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "axes": {"flex": [0, 0, 0]}})").find("axes.flex"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "limits_deg": {"elbow": {}}})").find("limits_deg.elbow"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "limits_deg": {"wrist": {"flex": [10, -10]}}})").find("limits_deg.wrist.flex"), std::string::npos);
-  const std::string msg = ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "joint_naming": "maya"})");
+  EXPECT_NE(ErrorOf(R"({"format": {"nested": 1}, "version": 1})").find("format"),
+            std::string::npos);  // found by fuzz_rig_json
+  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 7, "asset": "builtin:finger"})")
+                .find("version"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1})").find("asset"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "builtin:hand"})")
+                .find("builtin:hand"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"format": "handcast-rig", "version": 1, "asset": "missing.glb"})")
+                .find("missing.glb: no such file"),
+            std::string::npos);
+  EXPECT_NE(
+      ErrorOf(
+          R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "weights": "artist"})")
+          .find("no skin weights"),
+      std::string::npos);
+  EXPECT_NE(
+      ErrorOf(
+          R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "axes": {"flex": [0, 0, 0]}})")
+          .find("axes.flex"),
+      std::string::npos);
+  EXPECT_NE(
+      ErrorOf(
+          R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "limits_deg": {"elbow": {}}})")
+          .find("limits_deg.elbow"),
+      std::string::npos);
+  EXPECT_NE(
+      ErrorOf(
+          R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "limits_deg": {"wrist": {"flex": [10, -10]}}})")
+          .find("limits_deg.wrist.flex"),
+      std::string::npos);
+  const std::string msg = ErrorOf(
+      R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "joint_naming": "maya"})");
   EXPECT_NE(msg.find("rig.json"), std::string::npos);
   EXPECT_NE(msg.find("joint_naming"), std::string::npos);
 }
 
 TEST_F(RigErrors, BrokenGlbIsRefusedCleanly) {
   EXPECT_EQ(LoadGltfRigFromMemory("", "empty.glb").status().code(), StatusCode::kParseError);
-  EXPECT_EQ(LoadGltfRigFromMemory("glTF\x02\0\0\0garbage", "bad.glb").status().code(), StatusCode::kParseError);
+  EXPECT_EQ(LoadGltfRigFromMemory("glTF\x02\0\0\0garbage", "bad.glb").status().code(),
+            StatusCode::kParseError);
   EXPECT_FALSE(LoadGltfRigFromMemory(R"({"asset": {"version": "2.0"}})", "empty.gltf").ok());
-  auto bytes = ReadFileToString(std::string(HANDCAST_SOURCE_DIR) +
-                                "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb");
+  auto bytes = ReadFileToString(
+      std::string(HANDCAST_SOURCE_DIR) +
+      "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb");
   if (!bytes.ok()) GTEST_SKIP() << "WebXR asset not installed";
   // Every truncation of a real file fails with a message, never a crash.
   for (std::size_t len = 0; len < bytes->size(); len += 997) {
@@ -161,8 +200,10 @@ TEST(GltfLoader, ExternalBuffersOutsideTheAssetFolderAreRefused) {
   const auto dir = std::filesystem::temp_directory_path() / "handcast-gltf-fs";
   std::filesystem::create_directories(dir / "asset");
   std::ofstream(dir / "secret.bin", std::ios::binary) << std::string(64, 'x');
-  for (const std::string& uri : std::vector<std::string>{"../secret.bin", (dir / "secret.bin").string(), "/etc/hostname", "$(touch pwned).bin"}) {
-    const std::string gltf = R"({"asset": {"version": "2.0"}, "buffers": [{"uri": ")" + uri + R"(", "byteLength": 64}]})";
+  for (const std::string& uri : std::vector<std::string>{
+           "../secret.bin", (dir / "secret.bin").string(), "/etc/hostname", "$(touch pwned).bin"}) {
+    const std::string gltf = R"({"asset": {"version": "2.0"}, "buffers": [{"uri": ")" + uri +
+                             R"(", "byteLength": 64}]})";
     auto r = LoadGltfRigFromMemory(gltf, "in-folder.gltf", {}, (dir / "asset").string());
     ASSERT_FALSE(r.ok()) << uri;
     EXPECT_EQ(r.status().code(), StatusCode::kParseError) << uri << ": " << r.status().message();

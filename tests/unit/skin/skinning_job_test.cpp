@@ -1,10 +1,10 @@
 #include "skin/skinning_job.h"
 
-#include <random>
-
-#include <glm/gtx/norm.hpp>  // before dual_quaternion.hpp, which uses length2 without including it
-#include <glm/gtx/dual_quaternion.hpp>
 #include <gtest/gtest.h>
+
+#include <glm/gtx/dual_quaternion.hpp>
+#include <glm/gtx/norm.hpp>  // before dual_quaternion.hpp, which uses length2 without including it
+#include <random>
 
 #include "pose/forward_kinematics.h"
 #include "support/test_meshes.h"
@@ -72,10 +72,15 @@ TEST(SkinningJob, BindPoseReproducesRestMeshExactly) {
 TEST(SkinningJob, SingleRigidJointMovesVerticesRigidly) {
   CylinderRig c = MakeCylinderRig();
   for (std::size_t i = 0; i < c.weights.weights.size(); i += 4) {  // everything on "upper"
-    c.weights.joints[i] = 0; c.weights.weights[i] = 1.0f;
-    for (int k = 1; k < 4; ++k) { c.weights.joints[i + k] = 0; c.weights.weights[i + k] = 0.0f; }
+    c.weights.joints[i] = 0;
+    c.weights.weights[i] = 1.0f;
+    for (int k = 1; k < 4; ++k) {
+      c.weights.joints[i + k] = 0;
+      c.weights.weights[i + k] = 0.0f;
+    }
   }
-  const glm::mat4 m = RigidTransform(glm::angleAxis(1.1f, glm::normalize(glm::vec3(0.3f, -0.5f, 0.8f))), {0.02f, -0.01f, 0.05f});
+  const glm::mat4 m = RigidTransform(
+      glm::angleAxis(1.1f, glm::normalize(glm::vec3(0.3f, -0.5f, 0.8f))), {0.02f, -0.01f, 0.05f});
   const std::vector<glm::mat4> skin = {m, m, m};
   for (auto method : {SkinningMethod::kDualQuaternion, SkinningMethod::kLinear}) {
     const Skinned out = Skin(c, skin, method);
@@ -124,9 +129,11 @@ TEST(SkinningJob, TwistDoesNotCandyWrapUnderDqs) {
 
 // Independent reference: glm's dual quaternions, the largest weight as the pivot, both parts
 // divided by ‖b0‖, applied through glm's 3x4 matrix conversion.
-glm::vec3 ReferenceDqs(std::span<const glm::mat4> skin, const std::uint16_t* j, const float* w, glm::vec3 p) {
+glm::vec3 ReferenceDqs(std::span<const glm::mat4> skin, const std::uint16_t* j, const float* w,
+                       glm::vec3 p) {
   int pivot = 0;
-  for (int k = 1; k < 4; ++k) if (w[k] > w[pivot]) pivot = k;
+  for (int k = 1; k < 4; ++k)
+    if (w[k] > w[pivot]) pivot = k;
   auto to_dq = [](const glm::mat4& m) {
     return glm::dualquat(glm::normalize(glm::quat_cast(glm::mat3(m))), glm::vec3(m[3]));
   };
@@ -155,15 +162,19 @@ TEST(SkinningJob, DqsMatchesIndependentReferenceOnRandomPoses) {
   for (std::size_t v = 0; v < n; ++v) {
     rest[v] = 0.05f * glm::vec3(unit(rng), unit(rng), unit(rng));
     std::vector<std::pair<int, float>> cand;
-    for (int k = 0; k < 4; ++k) cand.emplace_back((v * 7 + static_cast<std::size_t>(k) * 3) % joints, 0.05f + std::fabs(unit(rng)));
+    for (int k = 0; k < 4; ++k)
+      cand.emplace_back((v * 7 + static_cast<std::size_t>(k) * 3) % joints,
+                        0.05f + std::fabs(unit(rng)));
     PackInfluences(cand, 0.0f, &ji[4 * v], &wi[4 * v]);
   }
   std::vector<float> scratch(SkinningJob::ScratchFloats(joints));
   for (int trial = 0; trial < 20; ++trial) {
     std::vector<glm::mat4> skin;
     for (int j = 0; j < joints; ++j) {
-      const glm::vec3 axis = glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) + glm::vec3(0, 0, 1e-3f));
-      skin.push_back(RigidTransform(glm::angleAxis(1.5f * unit(rng), axis), 0.03f * glm::vec3(unit(rng), unit(rng), unit(rng))));
+      const glm::vec3 axis =
+          glm::normalize(glm::vec3(unit(rng), unit(rng), unit(rng)) + glm::vec3(0, 0, 1e-3f));
+      skin.push_back(RigidTransform(glm::angleAxis(1.5f * unit(rng), axis),
+                                    0.03f * glm::vec3(unit(rng), unit(rng), unit(rng))));
     }
     SkinningJob job;
     job.skin_transforms = skin;
@@ -175,14 +186,16 @@ TEST(SkinningJob, DqsMatchesIndependentReferenceOnRandomPoses) {
     ASSERT_TRUE(job.ValidateWeights().ok());
     job.Run();
     for (std::size_t v = 0; v < n; ++v)
-      ASSERT_NEAR(glm::distance(out[v], ReferenceDqs(skin, &ji[4 * v], &wi[4 * v], rest[v])), 0.0f, 1e-6f)
+      ASSERT_NEAR(glm::distance(out[v], ReferenceDqs(skin, &ji[4 * v], &wi[4 * v], rest[v])), 0.0f,
+                  1e-6f)
           << "trial " << trial << " vertex " << v;
   }
 }
 
 TEST(SkinningJob, AntipodalDualQuaternionsGiveIdenticalOutput) {
   const CylinderRig c = MakeCylinderRig();
-  const auto skin = Pose(c, {glm::vec3(0.2f, 0.1f, 0.3f), glm::vec3(glm::radians(100.0f), 0.2f, -0.4f), glm::vec3(0)});
+  const auto skin = Pose(
+      c, {glm::vec3(0.2f, 0.1f, 0.3f), glm::vec3(glm::radians(100.0f), 0.2f, -0.4f), glm::vec3(0)});
   std::vector<DualQuat> dq, flipped;
   for (const auto& m : skin) dq.push_back(DualQuat::FromRigid(m));
   flipped = dq;

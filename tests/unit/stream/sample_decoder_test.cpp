@@ -1,14 +1,13 @@
 // PUBLISH_SAMPLE bodies to samples: Leap v6 frames converted as a recording is, joint poses,
 // the binary angles, and bad input refused naming the field.
-#include "stream/sample_source.h"
+#include <gtest/gtest.h>
 
 #include <cmath>
-
-#include <gtest/gtest.h>
 
 #include "rig/builtin_finger.h"
 #include "rig/rig_config.h"
 #include "source/leap_recording.h"
+#include "stream/sample_source.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -23,7 +22,8 @@ const Rig* WebXr(const char* file) {
 
 TEST(SampleDecoder, LeapFramesGiveTheSamplesOfTheRecordingsConversion) {
   const Rig* rig = WebXr("webxr-right.json");
-  if (!rig || !std::filesystem::exists(test::FingerTapPath())) GTEST_SKIP() << "run scripts/setup.sh";
+  if (!rig || !std::filesystem::exists(test::FingerTapPath()))
+    GTEST_SKIP() << "run scripts/setup.sh";
   auto frames = LoadLeapFrameObjects(test::FingerTapPath());
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->objects.size(), frames->recording.frames.size());
@@ -44,7 +44,8 @@ TEST(SampleDecoder, LeapFramesGiveTheSamplesOfTheRecordingsConversion) {
     ASSERT_TRUE(want.ok());
     ASSERT_EQ(got.angles_rad.size(), want->angles_rad.size());
     // The text round trip (JSON doubles of the file's millimetres) keeps every number exactly.
-    for (std::size_t j = 0; j < got.angles_rad.size(); ++j) EXPECT_EQ(got.angles_rad[j], want->angles_rad[j]) << i << " " << j;
+    for (std::size_t j = 0; j < got.angles_rad.size(); ++j)
+      EXPECT_EQ(got.angles_rad[j], want->angles_rad[j]) << i << " " << j;
     EXPECT_EQ(got.root_position_m, want->root_position_m);
     EXPECT_EQ(got.root_rotation, want->root_rotation);
   }
@@ -91,10 +92,12 @@ TEST(SampleDecoder, BadLeapFramesNameTheField) {
   refuse("{\"id\": 1", "leap");
   refuse("[1, 2]", "leap: expected a frame object");
   refuse(R"({"id": 1, "hands": []})", "leap.timestamp: missing");
-  refuse(R"({"id": 1, "timestamp": 5, "hands": [{"id": 3, "type": "right", "palmPosition": [0, "x", 0]}]})",
-         "leap.hands[0].palmPosition");
+  refuse(
+      R"({"id": 1, "timestamp": 5, "hands": [{"id": 3, "type": "right", "palmPosition": [0, "x", 0]}]})",
+      "leap.hands[0].palmPosition");
   // A frame without the rig's hand is no sample and no error: the stream holds its pose.
-  auto none = decoder.Decode(protocol::SampleLeap{R"({"id": 1, "timestamp": 5, "hands": [], "pointables": []})"}, &s);
+  auto none = decoder.Decode(
+      protocol::SampleLeap{R"({"id": 1, "timestamp": 5, "hands": [], "pointables": []})"}, &s);
   ASSERT_TRUE(none.ok());
   EXPECT_FALSE(none->has_sample);
   // The builtin finger has no WebXR hand: it takes no Leap frames and no joint poses.
@@ -103,28 +106,32 @@ TEST(SampleDecoder, BadLeapFramesNameTheField) {
   EXPECT_EQ(fd.capabilities() & protocol::kCapSamplesLeap, 0u);
   auto r = fd.Decode(protocol::SampleLeap{R"({"timestamp": 1})"}, &s);
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.status().message().find("cannot take Leap frames"), std::string::npos) << r.status().message();
+  EXPECT_NE(r.status().message().find("cannot take Leap frames"), std::string::npos)
+      << r.status().message();
 }
 
 TEST(SampleDecoder, JointPosesOfAPoseGiveThatPose) {
   const Rig* rig = WebXr("webxr-right.json");
   if (!rig) GTEST_SKIP() << "run scripts/setup.sh";
   JointSample truth = JointSample::Bind(rig->skeleton.joint_count());
-  truth.angles_rad[static_cast<std::size_t>(rig->skeleton.Find("index-finger-phalanx-proximal"))] = {0.7f, 0.1f, 0.05f};
+  truth.angles_rad[static_cast<std::size_t>(rig->skeleton.Find("index-finger-phalanx-proximal"))] =
+      {0.7f, 0.1f, 0.05f};
   truth.root_position_m = {0.1f, 1.3f, -0.2f};
   truth.root_rotation = glm::normalize(glm::quat(0.9f, 0.1f, 0.3f, -0.2f));
   auto poses = WebXrJointPosesOf(*rig, truth);
   ASSERT_TRUE(poses.ok());
   protocol::SampleJointPoses body;
   for (const auto& p : *poses)
-    body.joints.push_back({static_cast<std::uint16_t>(p.index), {p.position_m.x, p.position_m.y, p.position_m.z},
+    body.joints.push_back({static_cast<std::uint16_t>(p.index),
+                           {p.position_m.x, p.position_m.y, p.position_m.z},
                            {p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w}});
   const SampleDecoder decoder(*rig);
   JointSample got;
   auto r = decoder.Decode(body, &got);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   for (std::size_t j = 0; j < got.angles_rad.size(); ++j)
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR(got.angles_rad[j][k], truth.angles_rad[j][k], 2e-5) << rig->skeleton.names[j];
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(got.angles_rad[j][k], truth.angles_rad[j][k], 2e-5) << rig->skeleton.names[j];
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(got.root_position_m[k], truth.root_position_m[k], 1e-6);
   EXPECT_GT(std::fabs(glm::dot(got.root_rotation, truth.root_rotation)), 1.0f - 1e-6f);
   // Bad input names the field.
@@ -151,7 +158,8 @@ TEST(SampleDecoder, AnglesAreCheckedAndClamped) {
   const Rig* webxr = WebXr("webxr-right.json");
   if (!webxr) GTEST_SKIP() << "run scripts/setup.sh";
   const Rig& rig = *webxr;
-  const auto pip = static_cast<std::uint16_t>(rig.skeleton.Find("index-finger-phalanx-intermediate"));
+  const auto pip =
+      static_cast<std::uint16_t>(rig.skeleton.Find("index-finger-phalanx-intermediate"));
   const SampleDecoder decoder(rig);
   JointSample s;
   protocol::SampleAngles a;
@@ -163,18 +171,21 @@ TEST(SampleDecoder, AnglesAreCheckedAndClamped) {
   a.joints = {{1, {0.1f, 0.0f, 0.0f}}, {1, {0.2f, 0.0f, 0.0f}}};
   auto dup = decoder.Decode(a, &s);
   ASSERT_FALSE(dup.ok());
-  EXPECT_NE(dup.status().message().find("joints[1].index: 1"), std::string::npos) << dup.status().message();
+  EXPECT_NE(dup.status().message().find("joints[1].index: 1"), std::string::npos)
+      << dup.status().message();
   a.joints = {{200, {0.1f, 0.0f, 0.0f}}};
   auto unknown = decoder.Decode(a, &s);
   ASSERT_FALSE(unknown.ok());
-  EXPECT_NE(unknown.status().message().find("joints[0].index: 200, the rig has"), std::string::npos);
+  EXPECT_NE(unknown.status().message().find("joints[0].index: 200, the rig has"),
+            std::string::npos);
   SampleParseOptions strict;
   strict.clamp_to_limits = false;
   const SampleDecoder refusing(rig, strict);
   a.joints = {{pip, {3.0f, 0.0f, 0.0f}}};
   auto out = refusing.Decode(a, &s);
   ASSERT_FALSE(out.ok());
-  EXPECT_NE(out.status().message().find("outside the rig's limits"), std::string::npos) << out.status().message();
+  EXPECT_NE(out.status().message().find("outside the rig's limits"), std::string::npos)
+      << out.status().message();
 }
 
 }  // namespace

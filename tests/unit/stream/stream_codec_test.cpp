@@ -66,7 +66,8 @@ StreamSettings FingerSettings(DeltaFormat format) {
 JointSample Pose(const Stream& stream, int tick) {
   JointSample j = JointSample::Bind(stream.rig().skeleton.joint_count());
   for (std::size_t k = 0; k < j.angles_rad.size(); ++k)
-    j.angles_rad[k].x = 0.4f + 0.3f * std::sin(0.3f * static_cast<float>(tick) + static_cast<float>(k));
+    j.angles_rad[k].x =
+        0.4f + 0.3f * std::sin(0.3f * static_cast<float>(tick) + static_cast<float>(k));
   return j;
 }
 

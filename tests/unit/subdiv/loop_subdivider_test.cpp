@@ -1,16 +1,16 @@
 #include "subdiv/loop_subdivider.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
+#include <glm/geometric.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/mat3x3.hpp>
 #include <map>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <glm/geometric.hpp>
-#include <glm/gtc/matrix_transform.hpp>
-#include <glm/mat3x3.hpp>
-#include <gtest/gtest.h>
 
 #include "mesh/weld.h"
 #include "rig/builtin_finger.h"

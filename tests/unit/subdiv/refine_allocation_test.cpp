@@ -1,12 +1,12 @@
 // Refine() is a per-frame job: it must not allocate.
-#include <vector>
-
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "mesh/weld.h"
-#include "support/allocation_counter.h"
 #include "rig/builtin_finger.h"
 #include "subdiv/loop_subdivider.h"
+#include "support/allocation_counter.h"
 
 namespace handcast {
 namespace {
