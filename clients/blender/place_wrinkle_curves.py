@@ -52,10 +52,10 @@ Parameters (scaled to the finger)
     * palmar: width_m = 3.8 mm * k in [3, 4] mm, max_height_m = 1.1 mm * k in [0.8, 1.2] mm,
       r_min_m = 0.5 mm * k in [0.4, 0.6] mm. A flexion crease gathers the palmar skin of a
       band about 2 x width (7-8 mm, ~0.85 finger radius) across it. In the arc model
-      (algorithms.md section 3) that strip, l0 ~ 7.6 mm, folds to h ~ 1.0 mm at 5 %
-      compression and ~ 1.4 mm at 10 %, so the 1.1 mm cap (~12 % of the radius: a deep but
-      not cutting fold) only acts at strong flexion. The doubled PIP creases, 2-3 mm apart,
-      overlap: at strong flexion they read as one deep fold.
+      (docs/algorithms.md#the-circular-arc-fold) that strip, l0 ~ 7.6 mm, folds to
+      h ~ 1.0 mm at 5 % compression and ~ 1.4 mm at 10 %, so the 1.1 mm cap (~12 % of the
+      radius: a deep but not cutting fold) only acts at strong flexion. The doubled PIP
+      creases, 2-3 mm apart, overlap: at strong flexion they read as one deep fold.
     * dorsal: width_m = 3.0 mm * k in [3, 4] mm, max_height_m = 0.8 mm * k in [0.8, 1.2] mm,
       r_min_m as palmar. Knuckle wrinkles are shallower than creases: l0 ~ 6 mm reaches the
       0.8 mm cap at ~ 5 % compression, so they stay a texture on the knuckle rather than a

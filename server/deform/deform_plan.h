@@ -6,10 +6,10 @@
 //   stretch field → wrinkles → normals
 //
 // Surfaces. Skinning runs on the asset's vertices at level 0 (so the output keeps the asset's
-// vertex order and count) and on the welded vertices at level ≥ 1 (subdivision must not tear at
-// UV seams; algorithms.md §6). Stretch and wrinkles run on the welded surface: the refined one
-// at level ≥ 1, the welded coarse one at level 0, whose result maps back to asset vertices.
-// Output at level ≥ 1: the fine welded mesh (its first vertices are the welded coarse ones).
+// vertex order and count) and on the welded vertices at level ≥ 1 (subdivision must not tear at UV
+// seams; docs/algorithms.md#seams). Stretch and wrinkles run on the welded surface: the refined one
+// at level ≥ 1, the welded coarse one at level 0, whose result maps back to asset vertices. Output
+// at level ≥ 1: the fine welded mesh (its first vertices are the welded coarse ones).
 #pragma once
 
 #include <memory>

@@ -82,7 +82,7 @@ void SkinDqsScalar(const SkinArgs& a, std::size_t begin, std::size_t end) {
       const float* t = T + c * J;
       b[c] = ((w[0] * t[jv[0]] + w[1] * t[jv[1]]) + w[2] * t[jv[2]]) + w[3] * t[jv[3]];
     }
-    // Both parts by ‖b0‖ (shared/docs/algorithms.md §1).
+    // Both parts by ‖b0‖ (docs/algorithms.md#dual-quaternion-skinning, Normalisation).
     const float inv = 1.0f / std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3]);
     const float a0 = b[0] * inv, dx0 = b[1] * inv, dy0 = b[2] * inv, dz0 = b[3] * inv;
     const float ae = b[4] * inv, dxe = b[5] * inv, dye = b[6] * inv, dze = b[7] * inv;

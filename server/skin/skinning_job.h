@@ -2,7 +2,7 @@
 // nothing. Spans in, spans out; Validate() checks them, Run() does the work.
 //
 // Dual quaternion skinning (Kavan et al. 2008), with the two corrections of
-// shared/docs/algorithms.md §1:
+// docs/algorithms.md#dual-quaternion-skinning:
 //   - antipodality: each influence is flipped into the hemisphere of slot 0, which holds the
 //     vertex's largest weight (PackInfluences sorts them; ValidateWeights checks), so a tiny
 //     weight can never choose the hemisphere (the signs are a per-frame joint×joint table);

@@ -139,7 +139,8 @@ StatusOr<SkinWeights> ComputeBoneHeatWeights(const TriangleMesh& mesh, const Ske
     if (progress) progress(stage, fraction);
   };
 
-  // Heat flows over the welded surface: a glTF seam would otherwise cut it (algorithms.md §6).
+  // Heat flows over the welded surface: a glTF seam would otherwise cut it
+  // (docs/algorithms.md#seams).
   const WeldedMesh welded = WeldByPosition(mesh);
   const TriangleMesh& surface = welded.mesh;
   const std::size_t n = surface.vertex_count();

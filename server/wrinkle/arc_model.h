@@ -1,4 +1,4 @@
-// The circular-arc fold model (Rohmer et al. 2010, §5; shared/docs/algorithms.md §3).
+// The circular-arc fold model (Rohmer et al. 2010, §5; docs/algorithms.md#the-circular-arc-fold).
 //
 // A strip of rest length l0 across a wrinkle, compressed to l = λ·l0, buckles into a circular
 // arc of radius r and half-angle θ that keeps its length:

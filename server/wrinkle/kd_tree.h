@@ -1,8 +1,8 @@
 // A kd-tree over a fixed point set, for the one-time wrinkle binding (nearest rest vertex of a
-// curve sample, vertices within a curve's width). The one seam to FLANN (algorithms.md §3, §7):
-// FLANN's headers are included by kd_tree.cpp only, because they #define BLOCK_BYTES, which
-// breaks Boost.Beast in any translation unit that sees both. Swapping FLANN for nanoflann
-// touches kd_tree.cpp alone.
+// curve sample, vertices within a curve's width). The one seam to FLANN (docs/algorithms.md,
+// sections "Radiating curves with a kd-tree" and "Pitfalls and costs"): FLANN's headers are
+// included by kd_tree.cpp only, because they #define BLOCK_BYTES, which breaks Boost.Beast in any
+// translation unit that sees both. Swapping FLANN for nanoflann touches kd_tree.cpp alone.
 //
 // Exact search (FLANN KDTreeSingleIndex, L2). Distances here are plain metres; the squaring
 // FLANN's radiusSearch wants happens inside. The tree keeps its own copy of the points (a

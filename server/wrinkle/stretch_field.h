@@ -1,8 +1,9 @@
-// The stretch tensor field of a deformed surface (Rohmer et al. 2010; shared/docs/
-// algorithms.md §3): per triangle, the deformation gradient F maps the rest triangle to the
-// deformed one, C = FᵀF is the right Cauchy–Green tensor and the square roots of its eigenvalues
-// λ1 ≤ λ2 are the principal stretches (λ1 < 1: compression along its eigenvector). Averaged to
-// vertices by area, max(0, 1 − λ1) is the compression map the seed report shows in its Figure 3.
+// The stretch tensor field of a deformed surface (Rohmer et al. 2010;
+// docs/algorithms.md#the-stretch-tensor-field): per triangle, the deformation gradient F maps the
+// rest triangle to the deformed one, C = FᵀF is the right Cauchy–Green tensor and the square roots
+// of its eigenvalues λ1 ≤ λ2 are the principal stretches (λ1 < 1: compression along its
+// eigenvector). Averaged to vertices by area, max(0, 1 − λ1) is the compression map the seed report
+// shows in its Figure 3.
 //
 // Frames. Each rest triangle (p0, p1, p2) has its own orthonormal 2D frame in its plane:
 // e1 along p1 − p0, e2 = n × e1 (n the unit face normal). Dm holds the rest edges in that frame,
@@ -13,7 +14,7 @@
 // of their triangle; RestDirection() turns one into a rest-space 3D vector.
 //
 // Prepared once from the rest surface the wrinkles run on (the refined, welded surface:
-// algorithms.md §6); StretchFieldJob runs per frame and allocates nothing.
+// docs/algorithms.md#seams); StretchFieldJob runs per frame and allocates nothing.
 #pragma once
 
 #include <cmath>

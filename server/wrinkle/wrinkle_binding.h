@@ -1,7 +1,8 @@
 // Binding wrinkle curves to a rest surface: once per rig and subdivision level, read-only after.
 //
-// The surface is the one the wrinkles run on: the refined, welded rest mesh (algorithms.md §6),
-// the same vertices and triangles (same order) that StretchFieldJob and WrinkleJob see.
+// The surface is the one the wrinkles run on: the refined, welded rest mesh
+// (docs/algorithms.md#seams), the same vertices and triangles (same order) that StretchFieldJob
+// and WrinkleJob see.
 //
 // Per curve (Rohmer et al. 2010, §5; the seed report's step 3):
 //   1. resample the polyline at spacing ≤ sample_spacing_fraction · width_m;

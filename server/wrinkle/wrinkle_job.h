@@ -11,7 +11,7 @@
 //   3. per bound vertex i and curve j reaching it: ΔP_ji = h_j · profile(d_ji) · n_i, n_i the
 //      deformed unit normal, profile(d) = cos²(π/2 · d / width_m) (wrinkle_binding.h);
 //   4. curves reaching the same vertex combine by Wires (Singh & Fiume 1998; the seed report's
-//      equation 2, in its corrected form, algorithms.md §3):
+//      equation 2, in its corrected form, docs/algorithms.md#wires-blending):
 //        ΔP_i = Σ_j ‖ΔP_ji‖^m ΔP_ji / Σ_j ‖ΔP_ji‖^m,   0 when every ΔP_ji = 0.
 //      All ΔP_ji of a vertex lie along n_i, so this is a scalar blend of a_j = h_j · profile_ji:
 //      a_i = Σ a_j^(m+1) / Σ a_j^m, between their mean (m = 0) and their maximum (m → ∞).

@@ -1,6 +1,6 @@
 // Loop subdivision per frame (LoopSubdivider::Refine, one thread) on the welded WebXR hand, the
-// welded builtin finger and a ~10k-vertex finger (the size algorithms.md §4 quotes), levels 1-3,
-// beside a memcpy of the same bytes the stencil loop streams (stencil table + fine output),
+// welded builtin finger and a ~10k-vertex finger (the size docs/algorithms.md#costs quotes), levels
+// 1-3, beside a memcpy of the same bytes the stencil loop streams (stencil table + fine output),
 // measured in the same run: the ratio is the figure that holds on a noisy shared machine.
 // Also the one-time Create() cost (refiner + stencil table) per mesh and level.
 #include <benchmark/benchmark.h>

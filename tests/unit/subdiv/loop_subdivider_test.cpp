@@ -137,7 +137,7 @@ TEST(LoopSubdivider, WeldedHandStaysClosedAtLevelTwo) {
 }
 
 TEST(LoopSubdivider, UnweldedHandTearsOpenAtItsSeams) {
-  // The reason for welding (algorithms.md §6): the asset's split vertices are boundaries.
+  // The reason for welding (docs/algorithms.md#seams): the asset's split vertices are boundaries.
   const auto hand = AssetHand();
   SKIP_WITHOUT_HAND(hand);
   const LoopSubdivider s = MustCreate(*hand, 1);

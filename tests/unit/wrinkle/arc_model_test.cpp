@@ -42,7 +42,7 @@ TEST(ArcModel, MatchesClosedFormWithinOnePercent) {
 }
 
 TEST(ArcModel, ReproducesTheNotesExamples) {
-  // algorithms.md §3: λ = 0.95 → h ≈ 0.135·l0, λ = 0.90 → h ≈ 0.187·l0.
+  // docs/algorithms.md#the-circular-arc-fold: λ = 0.95 → h ≈ 0.135·l0, λ = 0.90 → h ≈ 0.187·l0.
   EXPECT_NEAR(FoldHeight(0.95, kL0, kUnclamped) / kL0, 0.135, 0.001);
   EXPECT_NEAR(FoldHeight(0.90, kL0, kUnclamped) / kL0, 0.187, 0.001);
   // Below λ = 2/π the arc passes a half circle (θ > π/2).
