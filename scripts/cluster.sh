@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A local handcast cluster on loopback (README, "Cluster"): a 3-node NATS cluster
+# A local handcast cluster on loopback (docs/cluster.md): a 3-node NATS cluster
 # (configs/cluster/nats-{1,2,3}.conf), two compute nodes and three edge nodes.
 #
 #   scripts/cluster.sh            start it, print the viewer and metrics URLs, wait for Ctrl-C

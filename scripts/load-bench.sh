@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The load benchmarks of the README, server and tester on this machine: handcast-server with
-# configs/load-test.json (16 replayed hands, 4 live streams) and handcast-load against it.
+# The load benchmarks of docs/performance.md, server and tester on this machine:
+# handcast-server with configs/load-test.json (16 replayed hands, 4 live streams) and
+# handcast-load against it.
 #
 #   scripts/load-bench.sh [OUT_DIR]     (default out/load-bench; BUILD_DIR to use another build;
 #                                        SECTIONS="viewers streams ramp memory" to run some)

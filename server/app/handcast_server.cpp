@@ -3,8 +3,8 @@
 //   handcast-server [--config FILE] [--port P] [--tcp-port P] [flags]
 //   handcast-server --role compute|edge --nats nats://host:port[,...] [--node-name N] [flags]
 //
-// --role all (the default) runs everything in one process, no NATS. A cluster (issue 6, README
-// "Beyond one machine") runs compute nodes (streams, published on NATS) and edge nodes (viewers,
+// --role all (the default) runs everything in one process, no NATS. A cluster (issue 6,
+// docs/cluster.md) runs compute nodes (streams, published on NATS) and edge nodes (viewers,
 // fed from NATS); see server/cluster/.
 //
 // With no config it runs the embedded default: the WebXR right hand replaying the real Leap

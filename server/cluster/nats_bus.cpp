@@ -164,7 +164,7 @@ StatusOr<std::unique_ptr<NatsBus>> NatsBus::Connect(const NatsOptions& options) 
   if (s == NATS_OK) s = natsOptions_SetMaxPendingMsgs(o, options.pending_messages);
   if (s == NATS_OK) s = natsOptions_SetNoEcho(o, false);
   // Write each publish at once instead of leaving it for the client's flusher thread: a frame
-  // is a whole message every 16 ms, and the edge hop's latency is the point (README).
+  // is a whole message every 16 ms, and the edge hop's latency is the point (docs/cluster.md).
   if (s == NATS_OK) s = natsOptions_SetSendAsap(o, true);
   if (s == NATS_OK) s = natsOptions_SetDisconnectedCB(o, &NatsCallbacks::Disconnected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetReconnectedCB(o, &NatsCallbacks::Connected, bus.get());

@@ -1,6 +1,6 @@
 // Frame encoding for the WebXR hand at levels 0–2: every candidate payload, its bytes per frame
 // and per vertex, and the median encode and decode time, beside a memcpy of the raw positions
-// in the same run (the baseline the ratios in the README use).
+// in the same run (the baseline the ratios in docs/performance.md use).
 //
 // The hand moves: a 60-frame loop (1 s at 60 Hz) curling every phalanx 45° ± 35°, so the
 // frame-to-frame formats see real motion, about 3.7° per frame at its fastest. The quantisation
@@ -335,7 +335,8 @@ void Register() {
 
 int main(int argc, char** argv) {
   // BENCH_MALLOPT=1: glibc keeps freed memory (mmap and trim thresholds raised), so Draco's
-  // per-encode allocations land on warm pages. It made no measurable difference (README).
+  // per-encode allocations land on warm pages. It made no measurable difference
+  // (docs/performance.md).
   if (const char* m = std::getenv("BENCH_MALLOPT"); m && std::string(m) == "1") {
     mallopt(M_MMAP_THRESHOLD, 64 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);

@@ -3,7 +3,8 @@
 // the viewer. The faults of issue 6: an edge killed, a NATS node killed, a compute node killed
 // (with and without a standby), a stalled edge. Times are printed as figures; the bounds
 // asserted are "recovers at all, well before a user gives up" (the measured figures are in
-// scripts/cluster-bench.sh's summary and the README), since these machines are shared and noisy.
+// scripts/cluster-bench.sh's summary and docs/cluster.md), since these machines are shared and
+// noisy.
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>

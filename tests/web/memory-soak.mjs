@@ -3,7 +3,7 @@
 // collection, the page's JS heap, DOM nodes and event listeners (Chromium's Performance
 // metrics), three's live GPU geometries and textures, and the resident memory of the whole
 // Chromium process tree (browser, renderer, GPU, the decoder worker's wasm heap included).
-// Not part of the test suite (it takes minutes); the README gives its figures.
+// Not part of the test suite (it takes minutes); docs/performance.md gives its figures.
 //
 //   node tests/web/memory-soak.mjs [--minutes 5] [--every 20] [--lod 1] [--server BIN]
 import { spawn } from 'node:child_process';
