@@ -49,7 +49,8 @@ class GridQuantizer {
   // `v` must already be inside [origin, origin + range]. Draco computes
   // floor((v − origin) · inverse + 0.5); the argument is ≥ 0.5 there, where floor is the
   // truncating conversion, bit for bit, and the conversion is a single instruction where
-  // std::floor is a libm call on baseline x86-64 (no SSE4.1): ~20 % of a delta frame's encode.
+  // std::floor is a libm call on baseline x86-64 (no SSE4.1), which showed in the profile of a
+  // delta frame's encode (docs/performance.md).
   std::int32_t Quantize(float v) const {
     return static_cast<std::int32_t>((v - origin_) * inverse_delta_ + 0.5f);
   }
@@ -70,7 +71,7 @@ Status FromDraco(const draco::Status& status, const std::string& what);
 
 // What a payload may claim before Draco sees it. Draco allocates from the counts in the bytes
 // (num_points, num_faces, components) before it finds out that the data behind them is missing:
-// a few corrupted bytes asked it for 23 GB in our tests. So the header is read here first.
+// a few corrupted bytes asked it for gigabytes in our tests. So the header is read here first.
 struct GeometryLimits {
   std::size_t max_points = 0;
   std::size_t max_faces = 0;

@@ -73,7 +73,7 @@ StatusOr<QuantizationBox> QuantizationBoxForReach(const glm::vec3& centre_m, flo
 
 enum class KeyframeMethod {
   kEdgebreaker,  // Draco's connectivity compression; renumbers vertices (speeds 0–10)
-  kSequential,   // Draco's sequential mesh encoding; keeps the order, ~10× the bytes
+  kSequential,   // Draco's sequential mesh encoding; keeps the order, many times the bytes
 };
 
 enum class PayloadKind { kKeyframe, kDelta };
@@ -90,13 +90,13 @@ struct FrameCodecOptions {
   bool compression = false;  // keyframes and delta frames carry the compression scalar
   int compression_bits = 8;  // 4..16, on [0, 1]
   KeyframeMethod keyframe_method = KeyframeMethod::kEdgebreaker;
-  // Draco encoding speed 0 (smallest) .. 10 (fastest). bench_codec: 5, 6 and 7 give the same
-  // bytes, 6 and 7 encode ~25% faster than 5; 8–10 are 12–31% bigger and no faster.
+  // Draco encoding speed 0 (smallest) .. 10 (fastest). Chosen by bench_codec: 5, 6 and 7 give
+  // the same bytes and 6 and 7 encode faster than 5; 8–10 are bigger and no faster
+  // (docs/performance.md).
   int keyframe_speed = 7;
-  // Chosen by bench_codec (README table; level 2, keyframe every 30 frames): kFromKeyframe
-  // 1.8 B/vertex (2.3 with the compression scalar) against 2.9 (3.3) for kPositions and 0.9
-  // (1.1) for kFromPrevious; all encode in 1.3–2.0 ms on the shared machine (no format meets
-  // the 1 ms goal). It is the one under 2.5 B/vertex that needs no chain: every delta decodes
+  // Chosen by bench_codec (the table in docs/performance.md): in bytes kFromKeyframe is well
+  // below kPositions and above kFromPrevious, and the three take about the same time to encode.
+  // It is the one within the bytes-per-vertex goal that needs no chain: every delta decodes
   // with the last keyframe alone, so a viewer may skip frames, and a late joiner or a viewer
   // that fell behind gets the cached keyframe bytes (Stream::Tick; no keyframe encoded on
   // demand). Its size grows with the distance from the keyframe. kFromPrevious is the

@@ -19,8 +19,8 @@
 // Allocation: our side allocates nothing per frame once `out` has grown to its largest size
 // (Draco's attribute buffers, the encoder and its output buffer are made in Create() and
 // reused). Draco's encoder itself allocates inside every encode (quantised copies of the
-// attributes, prediction and entropy-coder buffers): bench_codec counts ~40 allocations and
-// ~1 MB per delta frame and ~270 allocations and ~5.5 MB per keyframe at level 2.
+// attributes, prediction and entropy-coder buffers), keyframes far more than delta frames;
+// bench_codec counts them (figures in docs/performance.md).
 //
 // Not thread-safe: one encoder per stream and level, used from one thread at a time.
 #pragma once
