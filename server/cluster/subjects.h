@@ -1,12 +1,11 @@
 // The NATS subjects the cluster roles speak on (PROTOCOL.md section 13 documents them):
 //
-//   handcast.announce                              compute → edges: STREAM_LIST of a node (every
-//   0.5 s) handcast.<node>.interest                       edges → compute: the (stream, lod) pairs
-//   an edge feeds handcast.<node>.<stream>.<lod>.frame           compute → edges: every encoded
-//   FRAME, once handcast.<node>.<stream>.<lod>.keyframe        request → the level's current
-//   keyframe (late joiners) handcast.<node>.<stream>.control               request:
-//   PLAYBACK_CONTROL → PLAYBACK_STATE or ERROR handcast.<node>.<stream>.state compute → edges:
-//   PLAYBACK_STATE
+//   handcast.announce                        compute → edges: a node's STREAM_LIST, every 0.5 s
+//   handcast.<node>.interest                 edges → compute: the (stream, lod) pairs it feeds
+//   handcast.<node>.<stream>.<lod>.frame     compute → edges: every encoded FRAME, once
+//   handcast.<node>.<stream>.<lod>.keyframe  request → the level's current keyframe (late joiners)
+//   handcast.<node>.<stream>.control         request: PLAYBACK_CONTROL → PLAYBACK_STATE or ERROR
+//   handcast.<node>.<stream>.state           compute → edges: PLAYBACK_STATE
 //
 // <node> is the compute node's name; <stream> the stream's name as a subject token (bytes other
 // than A-Z a-z 0-9 _ - written %XX, so a name never adds a token or a wildcard).
