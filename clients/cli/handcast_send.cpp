@@ -1,8 +1,8 @@
 // handcast-send: publishes joint samples to a live stream, with their original timing.
 //
 //   handcast-send --url URL --stream NAME (--log FILE | --leap FILE.json.lz | --stdin)
-//                 [--format json|angles|joint_poses|leap] [--rate X] [--loop] [--token T] [--rig
-//                 RIG]
+//                 [--format json|angles|joint_poses|leap] [--rate X] [--loop] [--token T]
+//                 [--rig RIG]
 //
 // --log: a handcast log (JSON Lines: a header, then one canonical sample per line, t in
 // seconds). --leap: a LeapJS Playback recording, converted to joint angles for --rig (default

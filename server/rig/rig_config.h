@@ -5,10 +5,10 @@
 //   {"format": "handcast-rig", "version": 1, "name": "webxr-right",
 //    "asset": "<path relative to this file>" | "builtin:finger",
 //    "joint_naming": "auto" | "webxr" | "nodes",            (optional, default auto)
-//    "weights": "artist" | "heat",                           (optional; artist if the asset has
-//    them) "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional)
-//    "limits_deg": {"<joint name or *-suffix>": {"flex": [min,max], "abduction": [...], "twist":
-//    [...]}},
+//    "weights": "artist" | "heat",                 (optional; artist if the asset has them)
+//    "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional)
+//    "limits_deg": {"<joint name or *-suffix>":
+//                       {"flex": [min,max], "abduction": [...], "twist": [...]}},
 //    ...sections for later stages ("heat", "wrinkles", ...), kept as JSON for them to read}
 #pragma once
 
