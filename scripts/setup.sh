@@ -7,7 +7,8 @@
 #
 #   scripts/setup.sh            build and run
 #   scripts/setup.sh --tests    also what the test suite drives (clang for the fuzzers,
-#                               Blender for the curve exporter, Chromium for the viewer test)
+#                               Blender for the curve exporter, Chromium for the viewer test,
+#                               the Prometheus Python client for the /metrics parser test)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -20,7 +21,7 @@ packages=(
   libnats-dev nats-server curl
 )
 if [[ "${1:-}" == "--tests" ]]; then
-  packages+=(clang libclang-rt-14-dev blender python3-numpy chromium)
+  packages+=(clang libclang-rt-14-dev blender python3-numpy python3-prometheus-client chromium)
 fi
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 

@@ -45,6 +45,28 @@ if(HANDCAST_BUILD_TESTS)
       endif()
     endif()
   endforeach()
+  # MetricsWriter's text through a real Prometheus parser: metrics_exposition writes hostile
+  # label values and help, tests/support/parse_metrics.py (the Prometheus Python client) reads
+  # them back byte for byte. Debian's python3 first: scripts/setup.sh --tests installs its
+  # python3-prometheus-client. Without the module, or without python3, the test fails.
+  add_executable(metrics_exposition support/metrics_exposition.cpp)
+  target_link_libraries(metrics_exposition PRIVATE handcast_core handcast_warnings)
+  find_program(HANDCAST_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+  find_program(HANDCAST_PYTHON3 python3)
+  set(python3 ${HANDCAST_PYTHON3})
+  if(NOT python3)
+    set(python3 python3)
+  endif()
+  set(exposition ${CMAKE_BINARY_DIR}/test-artifacts/metrics/hostile)
+  add_test(NAME metrics_exposition_write
+    COMMAND metrics_exposition ${exposition}.prom ${exposition}.expect.json)
+  add_test(NAME metrics_prometheus_parser
+    COMMAND ${python3} ${HANDCAST_SOURCE_DIR}/tests/support/parse_metrics.py ${exposition}.prom
+            --expect ${exposition}.expect.json)
+  set_tests_properties(metrics_exposition_write PROPERTIES LABELS unit
+                       FIXTURES_SETUP metrics_exposition)
+  set_tests_properties(metrics_prometheus_parser PROPERTIES LABELS unit
+                       FIXTURES_REQUIRED metrics_exposition)
   add_subdirectory(cli)
   if(TARGET handcast_load)
     add_subdirectory(load)
