@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -28,7 +29,10 @@ class Reader {
  public:
   explicit Reader(std::string file) : file_(std::move(file)) {}
   Status Fail(const std::string& field, const std::string& expected) const {
-    return InvalidArgument(file_ + ": " + field + ": expected " + expected);
+    return Invalid(field, "expected " + expected);
+  }
+  Status Invalid(const std::string& field, const std::string& what) const {
+    return InvalidArgument(file_ + ": " + field + ": " + what);
   }
   template <typename T>
   Status Get(const nlohmann::json& obj, const char* key, const std::string& field, T& out) const {
@@ -189,6 +193,14 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "name", f, sc.settings.name));
     if (sc.settings.name.empty() || sc.settings.name.size() > 128)
       return r.Fail(f + ".name", "a name of 1..128 bytes");
+    // Names go into logs, URLs and /metrics labels: no control characters (the metrics writer
+    // escapes '"' and '\', which stay allowed).
+    for (const unsigned char byte : sc.settings.name)
+      if (byte < 0x20 || byte == 0x7f) {
+        char code[8];
+        std::snprintf(code, sizeof code, "0x%02x", byte);
+        return r.Invalid(f + ".name", std::string("has a control character (") + code + ")");
+      }
     for (const auto& other : c.streams)
       if (other.settings.name == sc.settings.name)
         return r.Fail(f + ".name",

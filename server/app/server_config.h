@@ -21,7 +21,9 @@
 //                 "delta_format": "from_keyframe" | "positions" | "from_previous",
 //                 "record": "recordings/live.jsonl" (live streams)}]}
 //
-// Relative paths are relative to the config file's folder (the embedded default: configs/).
+// A stream's name is 1..128 bytes, unique, without control characters (bytes < 0x20, 0x7f);
+// quotes and backslashes are fine. Relative paths are relative to the config file's folder (the
+// embedded default: configs/).
 #pragma once
 
 #include <string>

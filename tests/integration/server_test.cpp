@@ -852,4 +852,37 @@ TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   EXPECT_NE(h.output.find("--tcp-port"), std::string::npos);
 }
 
+// Stream names go into logs and /metrics labels: a control character is refused at start,
+// naming the stream's field and the byte. Quotes and backslashes stay allowed (the metrics
+// writer escapes them): such a stream starts and is viewed by its name.
+TEST(Server, StreamNameWithAControlCharacterFailsAtStart) {
+  const std::string quoted = R"(quote\"and\\backslash)";  // JSON for quote"and\backslash
+  const std::string good = ReplayFinger("a", 4.0, true) + ", " + ReplayFinger(quoted, 4.0, true);
+  const std::pair<const char*, const char*> cases[] = {{"\\n", "0x0a"},
+                                                       {"\\t", "0x09"},
+                                                       {"\\u0001", "0x01"},
+                                                       {"\\u001b[31m", "0x1b"},
+                                                       {"\\u007f", "0x7f"}};
+  for (const auto& [json_escape, byte] : cases) {
+    const std::string config = FingerConfig(
+        "control.json",
+        good + ", " + ReplayFinger(std::string("bad") + json_escape + "name", 4.0, true));
+    auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --config " + config);
+    EXPECT_EQ(r.exit_code, 2) << json_escape << ": " << r.output;
+    EXPECT_NE(
+        r.output.find(std::string("control.json: streams[2].name: has a control character (") +
+                      byte + ")"),
+        std::string::npos)
+        << r.output;
+  }
+  Server server("--config " + FingerConfig("quoted.json", good));
+  ASSERT_TRUE(server.up()) << server.output;
+  auto v = Shell(View("--url " + server.ws() +
+                      R"( --stream 'quote"and\backslash' --lod 0 --frames 5 --json )" +
+                      Temp("quoted-view.json")));
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  EXPECT_EQ(ReadJson(Temp("quoted-view.json"))["frames"], 5);
+  EXPECT_EQ(server.Terminate(), 0) << server.Output();
+}
+
 }  // namespace
