@@ -64,6 +64,17 @@ def check_lines(text):
     if text and not text.endswith("\n"):
         raise Failure("the last line does not end with a line feed")
     helped, typed, sampled = set(), {}, set()
+    current, closed = None, set()  # the family whose lines these are; families already ended
+
+    def enter(family, where):
+        nonlocal current
+        if family == current:
+            return
+        if family in closed:
+            raise Failure(f"{where}: more of {family} after other families: not one group")
+        if current is not None:
+            closed.add(current)
+        current = family
     for number, line in enumerate(text.split("\n")[:-1], 1):
         where = f"line {number}"
         if line.startswith("#"):
@@ -84,14 +95,17 @@ def check_lines(text):
                     if name in sampled:
                         raise Failure(f"{where}: # TYPE {name} after samples of it")
                     typed[name] = parts[3]
+                    enter(name, where)
             continue
         if not line.strip():
             continue
         name = re.match(r"[^{ \t]*", line).group(0)
         if not METRIC_NAME.match(name):
             raise Failure(f"{where}: a sample without a valid metric name: {line!r}")
-        for base in (name, re.sub(r"_(bucket|sum|count)\Z", "", name)):
-            sampled.add(base)
+        base = re.sub(r"_(bucket|sum|count)\Z", "", name)
+        family = base if name not in typed and typed.get(base) in ("histogram", "summary") else name
+        sampled.update((name, base))
+        enter(family, where)
     return typed
 
 
@@ -104,11 +118,9 @@ def parsed_sample_name(name, typ):
 
 
 def check_families(families):
-    seen = set()
+    # (Families split into groups were refused by check_lines. The parser's names may repeat
+    # legitimately: a gauge X and a counter X_total are both "X" to it.)
     for f in families:
-        if f.name in seen:
-            raise Failure(f"family {f.name} appears twice: its samples are not in one group")
-        seen.add(f.name)
         for s in f.samples:
             for label in s.labels:
                 if not LABEL_NAME.match(label) or label.startswith("__"):
@@ -172,16 +184,14 @@ def labels_equal(parsed, expected_bytes):
 
 
 def check_expectations(families, expect):
-    by_name = {f.name: f for f in families}
+    by_name = {(f.name, f.type): f for f in families}
     types = {}
     for e in expect.get("families", []):
         name, typ = e["name"], e["type"]
         types[name] = typ
-        f = by_name.get(parsed_family_name(name, typ))
+        f = by_name.get((parsed_family_name(name, typ), typ))
         if f is None:
-            raise Failure(f"family {name} missing; found {sorted(by_name)}")
-        if f.type != typ:
-            raise Failure(f"family {name}: type {f.type}, expected {typ}")
+            raise Failure(f"{typ} family {name} missing; found {sorted(by_name)}")
         if "help_hex" in e and f.documentation.encode("utf-8") != bytes.fromhex(e["help_hex"]):
             raise Failure(
                 f"family {name}: help {f.documentation!r}, "
@@ -189,7 +199,7 @@ def check_expectations(families, expect):
             )
     for e in expect.get("samples", []):
         fam, typ = e["family"], types.get(e["family"], "untyped")
-        f = by_name.get(parsed_family_name(fam, typ))
+        f = by_name.get((parsed_family_name(fam, typ), typ))
         want_name = parsed_sample_name(e["name"], typ)
         want = decode_labels(e["labels"])
         found = [s for s in (f.samples if f else []) if s.name == want_name]
@@ -205,7 +215,7 @@ def check_expectations(families, expect):
             raise Failure(f"{e['name']}{want}: value {match[0].value}, expected {e['value']}")
     for e in expect.get("histograms", []):
         fam = e["family"]
-        f = by_name.get(fam)
+        f = by_name.get((fam, "histogram"))
         want = decode_labels(e["labels"])
         where = f"{fam}{want}"
         if f is None:
