@@ -11,6 +11,7 @@
 
 #include "core/file_io.h"
 #include "core/json.h"
+#include "core/text.h"
 #include "rig/rig_config.h"
 #include "source/leap_to_angles.h"
 #include "source/sample_log.h"
@@ -195,12 +196,8 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
       return r.Fail(f + ".name", "a name of 1..128 bytes");
     // Names go into logs, URLs and /metrics labels: no control characters (the metrics writer
     // escapes '"' and '\', which stay allowed).
-    for (const unsigned char byte : sc.settings.name)
-      if (byte < 0x20 || byte == 0x7f) {
-        char code[8];
-        std::snprintf(code, sizeof code, "0x%02x", byte);
-        return r.Invalid(f + ".name", std::string("has a control character (") + code + ")");
-      }
+    if (const std::string fault = ControlCharacterFault(sc.settings.name); !fault.empty())
+      return r.Invalid(f + ".name", fault);
     for (const auto& other : c.streams)
       if (other.settings.name == sc.settings.name)
         return r.Fail(f + ".name",
