@@ -88,6 +88,8 @@ enum class ErrorCode : std::uint16_t {
   kShuttingDown = 15,
   kTooManyConnections = 16,
 };
+// The highest code: tables indexed by code (counters) are sized from it.
+inline constexpr ErrorCode kLastErrorCode = ErrorCode::kTooManyConnections;
 
 // HELLO / WELCOME roles (a bit mask).
 inline constexpr std::uint8_t kRoleViewer = 0x01;

@@ -22,8 +22,8 @@
 #include <filesystem>
 
 #include "app/server_config.h"
-#include "cluster/compute_node.h"
-#include "cluster/edge_hub.h"
+#include "compute/compute_node.h"
+#include "edge/edge_hub.h"
 
 #ifndef HANDCAST_DEFAULT_CONFIGS_DIR
 #define HANDCAST_DEFAULT_CONFIGS_DIR "configs"
@@ -181,8 +181,8 @@ int main(int argc, char** argv) {
   // Set before any network thread runs, read by /metrics only.
   const ComputeNode* compute_for_metrics = nullptr;
   if (role == "compute")
-    config.hub.extra_metrics = [&compute_for_metrics] {
-      return compute_for_metrics ? compute_for_metrics->MetricsText() : std::string();
+    config.hub.extra_metrics = [&compute_for_metrics](MetricsWriter& w) {
+      if (compute_for_metrics) compute_for_metrics->WriteMetrics(w);
     };
   Hub hub(config.hub);
   for (auto& s : *streams) {

@@ -49,38 +49,31 @@ StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list) {
   return out;
 }
 
-std::string NatsMetricsText(const NatsStats& n) {
-  std::ostringstream o;
-  o << "# HELP handcast_nats_connected 1 while this node is connected to a NATS server.\n# TYPE "
-       "handcast_nats_connected gauge\n"
-    << "handcast_nats_connected " << (n.connected ? 1 : 0) << "\n";
-  if (!n.server.empty())
-    o << "# HELP handcast_nats_server The NATS server this node is connected to.\n# TYPE "
-         "handcast_nats_server gauge\n"
-      << "handcast_nats_server{url=\"" << n.server << "\"} 1\n";
-  o << "# TYPE handcast_nats_messages_in_total counter\nhandcast_nats_messages_in_total "
-    << n.messages_in << "\n";
-  o << "# TYPE handcast_nats_messages_out_total counter\nhandcast_nats_messages_out_total "
-    << n.messages_out << "\n";
-  o << "# TYPE handcast_nats_bytes_in_total counter\nhandcast_nats_bytes_in_total " << n.bytes_in
-    << "\n";
-  o << "# TYPE handcast_nats_bytes_out_total counter\nhandcast_nats_bytes_out_total " << n.bytes_out
-    << "\n";
-  o << "# TYPE handcast_nats_reconnects_total counter\nhandcast_nats_reconnects_total "
-    << n.reconnects << "\n";
-  o << "# TYPE handcast_nats_disconnects_total counter\nhandcast_nats_disconnects_total "
-    << n.disconnects << "\n";
-  o << "# HELP handcast_nats_slow_consumer_total Slow-consumer reports from the NATS client (a "
-       "subscription fell behind).\n"
-    << "# TYPE handcast_nats_slow_consumer_total counter\nhandcast_nats_slow_consumer_total "
-    << n.slow_consumer_events << "\n";
-  o << "# HELP handcast_nats_dropped_total Messages the NATS client dropped for subscriptions that "
-       "fell behind.\n"
-    << "# TYPE handcast_nats_dropped_total counter\nhandcast_nats_dropped_total " << n.dropped
-    << "\n";
-  o << "# TYPE handcast_nats_publish_errors_total counter\nhandcast_nats_publish_errors_total "
-    << n.publish_errors << "\n";
-  return o.str();
+void WriteNatsMetrics(const NatsStats& n, MetricsWriter& w) {
+  w.Single("handcast_nats_connected", MetricType::kGauge,
+           "1 while this node is connected to a NATS server.",
+           static_cast<std::uint64_t>(n.connected ? 1 : 0));
+  if (!n.server.empty()) {
+    w.Family("handcast_nats_server", MetricType::kGauge,
+             "The NATS server this node is connected to.");
+    w.Sample(std::uint64_t{1}, {{"url", n.server}});
+  }
+  w.Single("handcast_nats_messages_in_total", MetricType::kCounter, "Messages received.",
+           n.messages_in);
+  w.Single("handcast_nats_messages_out_total", MetricType::kCounter, "Messages published.",
+           n.messages_out);
+  w.Single("handcast_nats_bytes_in_total", MetricType::kCounter, "Bytes received.", n.bytes_in);
+  w.Single("handcast_nats_bytes_out_total", MetricType::kCounter, "Bytes published.", n.bytes_out);
+  w.Single("handcast_nats_reconnects_total", MetricType::kCounter, "Reconnections.", n.reconnects);
+  w.Single("handcast_nats_disconnects_total", MetricType::kCounter, "Disconnections.",
+           n.disconnects);
+  w.Single("handcast_nats_slow_consumer_total", MetricType::kCounter,
+           "Slow-consumer reports from the NATS client (a subscription fell behind).",
+           n.slow_consumer_events);
+  w.Single("handcast_nats_dropped_total", MetricType::kCounter,
+           "Messages the NATS client dropped for subscriptions that fell behind.", n.dropped);
+  w.Single("handcast_nats_publish_errors_total", MetricType::kCounter, "Failed publishes.",
+           n.publish_errors);
 }
 
 std::string_view NatsMessage::subject() const { return natsMsg_GetSubject(m_); }

@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/metrics.h"
 #include "core/status.h"
 
 struct __natsConnection;
@@ -57,7 +58,7 @@ struct NatsStats {
 };
 
 // The figures as Prometheus text (handcast_nats_*), for a node's /metrics.
-std::string NatsMetricsText(const NatsStats& n);
+void WriteNatsMetrics(const NatsStats& n, MetricsWriter& out);
 
 // One inbound message, valid during the handler only.
 class NatsMessage {

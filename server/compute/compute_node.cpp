@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-
 #include "cluster/subjects.h"
 #include "protocol/cpp/codec.h"
 

@@ -2,7 +2,7 @@
 // and a lock-free histogram to feed it.
 //
 //   MetricsWriter w;
-//   using T = MetricsWriter::MetricType;
+//   using T = MetricType;
 //   w.Family("handcast_frames_sent_total", T::kCounter, "Frames sent to viewers.");
 //   for (const auto& s : streams) w.Sample(s.frames_sent, {{"stream", s.name}});
 //   w.Family("handcast_tick_seconds", T::kHistogram, "Time of one stream tick.")
@@ -86,6 +86,9 @@ class Histogram {
   std::atomic<double> sum_{0.0};
 };
 
+// The type line of a family (# TYPE).
+enum class MetricType { kCounter, kGauge, kHistogram };
+
 // Builds one exposition: families in the order first named, each "# HELP" (when the help is not
 // empty) and "# TYPE" once, followed by its samples. Not thread-safe: one writer per scrape.
 //
@@ -101,7 +104,7 @@ class Histogram {
 // Samples with the same labels twice in one family are not detected.
 class MetricsWriter {
  public:
-  enum class MetricType { kCounter, kGauge, kHistogram };
+  using MetricType = handcast::MetricType;
 
   // Starts (or, see above, returns to) family `name`.
   MetricsWriter& Family(std::string_view name, MetricType type, std::string_view help);

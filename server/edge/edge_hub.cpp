@@ -7,6 +7,7 @@
 #include <set>
 
 #include "cluster/subjects.h"
+#include "core/text.h"
 #include "protocol/cpp/codec.h"
 #include "session/stream_json.h"
 
@@ -200,7 +201,8 @@ Refusal EdgeHub::Control(const ConnectionPtr& c, const ClientView& client,
   const MessageType type = MessageType::kPlaybackControl;
   std::unique_lock lock(mu_);
   RemoteStream* s = FindLocked(pc.stream_id, "");
-  if (!s) return Refuse(ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id), type);
+  if (!s)
+    return Refuse(ErrorCode::kUnknownStream, "no stream " + std::to_string(pc.stream_id), type);
   if (!client.controller())
     return Refuse(ErrorCode::kForbidden, "playback control needs the controller role", type, s->id);
   const std::uint64_t n = next_request_++;
@@ -300,6 +302,13 @@ void EdgeHub::OnAnnounce(const NatsMessage& m) {
     for (const auto& info : list.streams) {
       if (info.name.empty() || info.vertex_counts.empty() || !named.insert(info.name).second)
         continue;
+      // Names reach logs and /metrics: one with a control character is refused here.
+      if (const std::string fault = ControlCharacterFault(info.name); !fault.empty()) {
+        if (bad_messages_.fetch_add(1) % 100 == 0)
+          spdlog::warn("edge {}: a stream announced by '{}' refused: its name {}", cluster_.node,
+                       node, fault);
+        continue;
+      }
       auto [it, created] = streams_.try_emplace(info.name);
       RemoteStream& s = it->second;
       if (created) {
@@ -605,8 +614,8 @@ void EdgeHub::Loop() {
     for (auto& [c, id] : timed_out) {
       control_timeouts_.fetch_add(1, std::memory_order_relaxed);
       session_.SendError(c, ErrorCode::kTimeout,
-                "the stream's compute node did not answer PLAYBACK_CONTROL in time",
-                static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl), id);
+                         "the stream's compute node did not answer PLAYBACK_CONTROL in time",
+                         static_cast<std::uint8_t>(protocol::MessageType::kPlaybackControl), id);
     }
     for (const auto& name : resubscribe) ConnectFeeds(name);
     session_.Housekeeping();

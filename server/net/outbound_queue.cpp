@@ -73,6 +73,8 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
     item.is_frame = true;
     item.stream_id = f.stream_id;
     item.keyframe = f.keyframe;
+    item.latency = std::move(f.latency);
+    item.capture_us = f.capture_us;
     item.dropped_before = slot.dropped_unreported;
     slot.dropped_unreported = 0;
     return item;

@@ -25,11 +25,15 @@
 namespace handcast {
 
 using SharedBytes = std::shared_ptr<const std::vector<std::uint8_t>>;
+class Histogram;  // core/metrics.h
 
 struct OutboundFrame {
   std::uint32_t stream_id = 0;
   bool keyframe = false;
   SharedBytes bytes;  // the whole encoded message (header + payload)
+  // When given: observes capture_us → the time the frame is written to the socket, in seconds.
+  std::shared_ptr<Histogram> latency = nullptr;
+  std::uint64_t capture_us = 0;
 };
 
 struct OutboundItem {
@@ -38,6 +42,8 @@ struct OutboundItem {
   std::uint32_t stream_id = 0;
   std::uint32_t dropped_before = 0;  // frames of this stream skipped since the last one sent
   bool keyframe = false;
+  std::shared_ptr<Histogram> latency = nullptr;  // OutboundFrame's
+  std::uint64_t capture_us = 0;
 };
 
 class OutboundQueue {

@@ -95,25 +95,26 @@ SourceSample ReplaySource::Take(double now_s, std::uint64_t now_us) {
   return s;
 }
 
-Status ReplaySource::Control(int action, double value, double now_s) {
+Status ReplaySource::Control(protocol::PlaybackAction action, double value, double now_s) {
   std::lock_guard lock(mu_);
   changed_ = true;
   switch (action) {
-    case 1:
+    case protocol::PlaybackAction::kPlay:
       cursor_.Play(now_s);
       return Status::Ok();
-    case 2:
+    case protocol::PlaybackAction::kPause:
       cursor_.Pause(now_s);
       return Status::Ok();
-    case 3:
+    case protocol::PlaybackAction::kSeek:
       return cursor_.Seek(now_s, value);
-    case 4:
+    case protocol::PlaybackAction::kSpeed:
       return cursor_.SetSpeed(now_s, value);
-    case 5:
+    case protocol::PlaybackAction::kLoop:
       cursor_.SetLoop(now_s, value != 0.0);
       return Status::Ok();
     default:
-      return InvalidArgument("playback: unknown action " + std::to_string(action));
+      return InvalidArgument("playback: unknown action " +
+                             std::to_string(static_cast<int>(action)));
   }
 }
 

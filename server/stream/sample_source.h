@@ -51,7 +51,7 @@ class ReplaySource {
   ReplaySource(ReplayCursor cursor, std::string origin);
   SourceSample Take(double now_s, std::uint64_t now_us);
   // Playback control; returns the state after it.
-  Status Control(int action, double value, double now_s);  // protocol::PlaybackAction values
+  Status Control(protocol::PlaybackAction action, double value, double now_s);
   ReplayState State(double now_s) const;
   const std::string& origin() const { return origin_; }
 

@@ -86,6 +86,9 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
     if (!enc.ok())
       return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
     lod.encoder.emplace(std::move(enc).value());
+    lod.timings.encode_seconds = std::make_shared<Histogram>(Histogram::LatencyBucketsSeconds());
+    lod.timings.capture_to_send_seconds =
+        std::make_shared<Histogram>(Histogram::LatencyBucketsSeconds());
     s->lods_.push_back(std::move(lod));
   }
   const int joints = s->loaded_.rig.skeleton.joint_count();
@@ -104,8 +107,10 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
     if (!cursor.ok()) return cursor.status().WithContext(where);
     s->replay_ = std::make_unique<ReplaySource>(std::move(cursor).value(), settings.replay_origin);
     const double now = 0.0;
-    HANDCAST_RETURN_IF_ERROR(s->replay_->Control(5, settings.replay_loop ? 1.0 : 0.0, now));
-    HANDCAST_RETURN_IF_ERROR(s->replay_->Control(4, settings.replay_speed, now));
+    HANDCAST_RETURN_IF_ERROR(s->replay_->Control(protocol::PlaybackAction::kLoop,
+                                                 settings.replay_loop ? 1.0 : 0.0, now));
+    HANDCAST_RETURN_IF_ERROR(
+        s->replay_->Control(protocol::PlaybackAction::kSpeed, settings.replay_speed, now));
   }
   return s;
 }
@@ -379,24 +384,29 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         counters_.bytes_encoded.fetch_add(update->size(), std::memory_order_relaxed);
       }
     }
-    counters_.encode_us_total.fetch_add(ElapsedUs(t1), std::memory_order_relaxed);
+    const std::uint64_t encode_us = ElapsedUs(t1);
+    counters_.encode_us_total.fetch_add(encode_us, std::memory_order_relaxed);
+    lod.timings.encode_seconds->Observe(static_cast<double>(encode_us) * 1e-6);
     counters_.frames_encoded.fetch_add(1, std::memory_order_relaxed);
     lod.ticks_since_keyframe = interval_keyframe ? 1 : lod.ticks_since_keyframe + 1;
     // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
+    // A held pose's frames are not this sample's latency (its capture time is old).
+    const std::shared_ptr<Histogram> latency =
+        sample.fresh ? lod.timings.capture_to_send_seconds : nullptr;
     for (const auto& t : targets) {
       if (t.lod != static_cast<int>(l)) continue;
       if (interval_keyframe || (t.needs_keyframe && !joiners_share_keyframe)) {
         if (!keyframe) continue;
-        t.connection->SendFrame({stream_id, true, keyframe});
+        t.connection->SendFrame({stream_id, true, keyframe, latency, sample.capture_us});
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
       if (t.needs_keyframe) {  // kFromKeyframe: the keyframe the updates refer to, then the update
-        t.connection->SendFrame({stream_id, true, lod.last_keyframe});
+        t.connection->SendFrame({stream_id, true, lod.last_keyframe});  // not this sample's
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
       }
       if (!update) continue;
-      t.connection->SendFrame({stream_id, false, update});
+      t.connection->SendFrame({stream_id, false, update, latency, sample.capture_us});
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "codec/frame_encoder.h"
+#include "core/metrics.h"
 #include "deform/deform_plan.h"
 #include "deform/rig_setup.h"
 #include "net/connection.h"
@@ -36,9 +37,9 @@ struct StreamSettings {
   double rate_hz = 60.0;
   int keyframe_interval = 120;  // ticks between keyframes (late joiners get one at once)
   // Box filled from the rig when range_m == 0. Per-frame updates are kFromKeyframe by default
-  // (FrameCodecOptions; the integer change since the last keyframe: at level 2 with the stretch
-  // map 2.3 B/vertex against 3.3 for kPositions): the stream record carries the grid a client
-  // needs for them (PROTOCOL.md section 5). Config key "delta_format" picks another format.
+  // (FrameCodecOptions; the integer change since the last keyframe, smaller than kPositions'
+  // floats; docs/performance.md): the stream record carries the grid a client needs for them
+  // (PROTOCOL.md section 5). Config key "delta_format" picks another format.
   FrameCodecOptions codec;
   // Source: exactly one of live, replay samples.
   bool live = false;
@@ -49,6 +50,13 @@ struct StreamSettings {
   // Live streams: record every sample the stream renders to this handcast log (append-only,
   // flushed per record). An existing file is never overwritten: ".1", ".2", ... are tried.
   std::string record_path;
+};
+
+// Per level of detail, for /metrics (latency histograms a dashboard can plot).
+struct LodTimings {
+  std::shared_ptr<Histogram> encode_seconds;  // one frame's encoding (keyframe or update)
+  // Sample capture → the frame written to a viewer's socket (observed by the network layer).
+  std::shared_ptr<Histogram> capture_to_send_seconds;
 };
 
 struct StreamCounters {
@@ -68,6 +76,7 @@ class Stream {
   const Rig& rig() const { return loaded_.rig; }
   protocol::StreamInfo Info() const;
   const StreamCounters& counters() const { return counters_; }
+  const LodTimings& timings(std::size_t lod) const { return lods_[lod].timings; }
   std::chrono::nanoseconds period() const;
 
   // Viewers. Thread-safe.
@@ -77,8 +86,8 @@ class Stream {
   std::size_t subscriber_count() const;
 
   // Publisher and playback. Thread-safe.
-  LiveSource* live() { return live_.get(); }
-  ReplaySource* replay() { return replay_.get(); }
+  LiveSource* live_source() { return live_.get(); }        // null for a replay
+  ReplaySource* replay_source() { return replay_.get(); }  // null for a live stream
   std::optional<protocol::PlaybackState> Playback(double now_s) const;
   bool TakePublisherSlot(std::uint64_t connection_id);  // false: another publisher holds it
   void ReleasePublisherSlot(std::uint64_t connection_id);
@@ -110,6 +119,7 @@ class Stream {
     // for a keyframe) gets it and then this tick's update, so every viewer of the level shares
     // one keyframe, the reference of the updates (no keyframe encoded on demand).
     SharedBytes last_keyframe;
+    LodTimings timings;
   };
   struct Target {  // a subscriber as one tick sees it
     ConnectionPtr connection;

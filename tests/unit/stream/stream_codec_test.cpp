@@ -121,8 +121,8 @@ TEST(StreamCodec, LateJoinerSharesTheKeyframeAndEveryoneSeesTheSameMesh) {
     if (tick == 55) {
       ASSERT_TRUE(s.Subscribe(c, 0).ok());  // joins after the second keyframe
     }
-    s.live()->Publish(Pose(s, tick), us, us);
-    p.live()->Publish(Pose(p, tick), us, us);
+    s.live_source()->Publish(Pose(s, tick), us, us);
+    p.live_source()->Publish(Pose(p, tick), us, us);
     s.Tick(static_cast<double>(tick) / 60.0, us);
     p.Tick(static_cast<double>(tick) / 60.0, us);
     SCOPED_TRACE("tick " + std::to_string(tick));
@@ -169,7 +169,7 @@ TEST(StreamCodec, FromPreviousKeyframeOnDemandGoesToEveryViewer) {
     if (tick == 8) {
       ASSERT_TRUE(s.Subscribe(b, 0).ok());
     }
-    s.live()->Publish(Pose(s, tick), us, us);
+    s.live_source()->Publish(Pose(s, tick), us, us);
     s.Tick(static_cast<double>(tick) / 60.0, us);
     SCOPED_TRACE("tick " + std::to_string(tick));
     const auto ka = DecodeNew(*a, na, da);

@@ -1,0 +1,353 @@
+#include "session/session.h"
+
+#include <algorithm>
+#include <random>
+
+#include "protocol/cpp/codec.h"
+
+namespace handcast {
+namespace {
+
+using protocol::ErrorCode;
+using protocol::MessageType;
+
+std::uint64_t RandomSessionId() {
+  static thread_local std::mt19937_64 rng(std::random_device{}());
+  return rng() | 1;
+}
+
+constexpr std::size_t kClockSamples = 8;  // PONGs kept per client for its clock offset
+
+}  // namespace
+
+SharedBytes EncodeShared(const protocol::Message& m) {
+  auto bytes = std::make_shared<std::vector<std::uint8_t>>();
+  protocol::EncodeMessage(m, *bytes);
+  return bytes;
+}
+
+Refusal Refuse(ErrorCode code, std::string text, MessageType related, std::uint32_t stream_id) {
+  protocol::Error e;
+  e.code = code;
+  e.related_type = static_cast<std::uint8_t>(related);
+  e.stream_id = stream_id;
+  e.text = std::move(text);
+  return e;
+}
+
+std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token,
+                                          bool token_for_viewing) {
+  protocol::Error e;
+  e.related_type = static_cast<std::uint8_t>(MessageType::kHello);
+  e.closing = true;
+  if (hello.protocol_version < protocol::kMinProtocolVersion) {
+    e.code = ErrorCode::kUnsupportedVersion;
+    e.text = "protocol version " + std::to_string(hello.protocol_version) +
+             " is not supported; this server speaks " +
+             std::to_string(protocol::kMinProtocolVersion) + ".." +
+             std::to_string(protocol::kMaxProtocolVersion);
+    return e;
+  }
+  const bool needs_token =
+      !token.empty() &&
+      ((hello.roles & (protocol::kRolePublisher | protocol::kRoleController)) || token_for_viewing);
+  if (needs_token && hello.token != token) {
+    e.code = ErrorCode::kNotAuthenticated;
+    e.text = hello.token.empty() ? "this server needs a token" : "wrong token";
+    return e;
+  }
+  return std::nullopt;
+}
+
+NetHooks ProtocolFramingHooks() {
+  NetHooks h;
+  h.patch_frame = [](const OutboundItem& item, std::uint64_t send_us,
+                     std::span<std::uint8_t> prefix) -> std::size_t {
+    if (prefix.size() < protocol::kFrameHeaderBytes) return 0;
+    // The shared buffer holds the whole FRAME; this viewer's copy of its header gets the
+    // per-viewer fields (dropped_since_last, send_us; PROTOCOL.md, FRAME).
+    protocol::SetFrameViewerFields(prefix.first<protocol::kFrameHeaderBytes>(), item.dropped_before,
+                                   send_us);
+    if (item.latency && item.capture_us != 0 && send_us >= item.capture_us)
+      item.latency->Observe(static_cast<double>(send_us - item.capture_us) * 1e-6);
+    return protocol::kFrameHeaderBytes;
+  };
+  h.tcp_message_length = [](std::span<const std::uint8_t> bytes) -> StatusOr<std::size_t> {
+    if (bytes.size() < protocol::kHeaderBytes) {
+      if (!bytes.empty() && bytes[0] != protocol::kMagic)
+        return InvalidArgument("not a handcast message (bad magic byte)");
+      return std::size_t{0};
+    }
+    auto header = protocol::DecodeHeader(bytes.first(protocol::kHeaderBytes),
+                                         protocol::kMaxControlMessageBytes);
+    if (!header.ok()) return header.status();
+    return bytes.size() >= header->message_bytes() ? header->message_bytes() : std::size_t{0};
+  };
+  h.error_message = [](const Status& s) {
+    protocol::Error e;
+    e.code = s.message().find("too large") != std::string::npos       ? ErrorCode::kTooLarge
+             : s.message().find("slow consumer") != std::string::npos ? ErrorCode::kSlowConsumer
+                                                                      : ErrorCode::kMalformed;
+    e.text = s.message();
+    e.closing = true;
+    return EncodeShared(e);
+  };
+  return h;
+}
+
+Session::Session(SessionBackend& backend, SessionOptions options)
+    : backend_(backend), options_(std::move(options)) {}
+
+NetHooks Session::Hooks() {
+  NetHooks h = ProtocolFramingHooks();
+  h.on_open = [this](const ConnectionPtr& c) { OnOpen(c); };
+  h.on_message = [this](const ConnectionPtr& c, std::span<const std::uint8_t> b) {
+    OnMessage(c, b);
+  };
+  h.on_close = [this](const ConnectionPtr& c, std::string_view why) { OnClose(c, why); };
+  h.http = [this](const HttpRequestInfo& r) { return OnHttp(r); };
+  return h;
+}
+
+HttpReply Session::OnHttp(const HttpRequestInfo& r) const {
+  const std::string path = r.target.substr(0, r.target.find('?'));
+  if (path == "/healthz") {
+    if (auto why = backend_.Unhealthy()) return {503, "text/plain; charset=utf-8", *why + "\n"};
+    return {200, "text/plain; charset=utf-8", "ok\n"};
+  }
+  if (path == "/api/streams") return {200, "application/json", backend_.StreamsJson()};
+  if (path == "/metrics") return {200, "text/plain; version=0.0.4", MetricsText()};
+  return {};
+}
+
+template <typename Pick>
+std::vector<ConnectionPtr> Session::Select(Pick pick) const {
+  std::vector<ConnectionPtr> out;
+  std::lock_guard lock(mu_);
+  for (const auto& [id, client] : clients_) {
+    if (!pick(id, client)) continue;
+    if (auto it = connections_.find(id); it != connections_.end())
+      if (auto c = it->second.lock()) out.push_back(std::move(c));
+  }
+  return out;
+}
+
+void Session::Send(const ConnectionPtr& c, const protocol::Message& m) {
+  c->SendControl(EncodeShared(m));
+}
+
+void Session::SendError(const ConnectionPtr& c, const protocol::Error& e) {
+  const auto idx = static_cast<std::size_t>(e.code);
+  if (idx < errors_by_code_.size()) errors_by_code_[idx].fetch_add(1, std::memory_order_relaxed);
+  Send(c, e);
+  if (e.closing) c->Close(e.text);
+}
+
+void Session::SendError(const ConnectionPtr& c, ErrorCode code, std::string text,
+                        std::uint8_t related, std::uint32_t stream_id, bool closing) {
+  protocol::Error e;
+  e.code = code;
+  e.related_type = related;
+  e.stream_id = stream_id;
+  e.text = std::move(text);
+  e.closing = closing;
+  SendError(c, e);
+}
+
+void Session::Broadcast(const protocol::Message& m) { Broadcast(EncodeShared(m)); }
+
+void Session::Broadcast(const SharedBytes& bytes) {
+  for (auto& c : Select([](std::uint64_t, const Client& client) { return client.welcomed; }))
+    c->SendControl(bytes);
+}
+
+void Session::SendToSubscribers(std::uint32_t stream_id, const protocol::Message& m,
+                                const ConnectionPtr& also) {
+  SendToSubscribers(stream_id, EncodeShared(m), also);
+}
+
+void Session::SendToSubscribers(std::uint32_t stream_id, const SharedBytes& bytes,
+                                const ConnectionPtr& also) {
+  const std::uint64_t also_id = also ? also->id() : 0;
+  for (auto& c : Select([&](std::uint64_t id, const Client&client) {
+         return id == also_id || std::find(client.subscriptions.begin(), client.subscriptions.end(),
+                                           stream_id) != client.subscriptions.end();
+       }))
+    c->SendControl(bytes);
+}
+
+bool Session::IsSubscribed(std::uint64_t connection_id, std::uint32_t stream_id) const {
+  std::lock_guard lock(mu_);
+  auto it = clients_.find(connection_id);
+  return it != clients_.end() &&
+         std::find(it->second.subscriptions.begin(), it->second.subscriptions.end(), stream_id) !=
+             it->second.subscriptions.end();
+}
+
+void Session::ForgetStream(std::uint32_t stream_id) {
+  std::lock_guard lock(mu_);
+  for (auto& [id, client] : clients_) std::erase(client.subscriptions, stream_id);
+}
+
+void Session::Housekeeping() {
+  const auto now = std::chrono::steady_clock::now();
+  {
+    std::lock_guard lock(mu_);
+    if (now < next_ping_) return;
+    next_ping_ = now + options_.ping_interval;
+  }
+  const SharedBytes ping = EncodeShared(protocol::Ping{NowMicros()});
+  for (auto& c : Select([](std::uint64_t, const Client& client) { return client.welcomed; }))
+    c->SendControl(ping);
+}
+
+std::size_t Session::client_count() const {
+  std::lock_guard lock(mu_);
+  return clients_.size();
+}
+
+std::uint64_t Session::errors_sent(ErrorCode code) const {
+  const auto idx = static_cast<std::size_t>(code);
+  return idx < errors_by_code_.size() ? errors_by_code_[idx].load() : 0;
+}
+
+void Session::OnOpen(const ConnectionPtr& c) {
+  connections_total_.fetch_add(1, std::memory_order_relaxed);
+  std::lock_guard lock(mu_);
+  Client client;
+  client.view.id = c->id();
+  clients_[c->id()] = std::move(client);
+  connections_[c->id()] = c;
+}
+
+void Session::OnClose(const ConnectionPtr& c, std::string_view reason) {
+  Client gone;
+  {
+    std::lock_guard lock(mu_);
+    auto it = clients_.find(c->id());
+    if (it == clients_.end()) return;
+    gone = std::move(it->second);
+    clients_.erase(it);
+    connections_.erase(c->id());
+  }
+  backend_.Closed(c, gone.subscriptions, reason);
+}
+
+void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
+  const auto type = static_cast<std::uint8_t>(MessageType::kHello);
+  const std::optional<protocol::Error> refusal =
+      CheckHello(hello, options_.token, options_.token_for_viewing);
+  bool again = false;
+  {
+    std::lock_guard lock(mu_);
+    auto it = clients_.find(c->id());
+    if (it == clients_.end()) return;
+    again = it->second.welcomed;
+    if (!again && !refusal) {
+      it->second.welcomed = true;
+      it->second.view.roles = hello.roles;
+      it->second.view.capabilities = hello.capabilities;
+    }
+  }
+  if (again) return SendError(c, ErrorCode::kUnexpectedMessage, "HELLO: already welcomed", type);
+  if (refusal) return SendError(c, *refusal);
+  protocol::Welcome w;
+  w.protocol_version = std::min(hello.protocol_version, protocol::kMaxProtocolVersion);
+  w.roles = hello.roles;
+  w.session_id = RandomSessionId();
+  w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals |
+                   backend_.Capabilities();
+  w.server_time_us = NowMicros();
+  Send(c, w);
+  Send(c, backend_.List());
+}
+
+void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
+                          const protocol::Subscribe& s) {
+  SessionBackend::Subscribed r = backend_.Subscribe(c, client, s);
+  if (r.refusal) return SendError(c, *r.refusal);
+  std::lock_guard lock(mu_);
+  auto it = clients_.find(c->id());
+  if (it == clients_.end()) return;
+  auto& subs = it->second.subscriptions;
+  if (std::find(subs.begin(), subs.end(), r.stream_id) == subs.end()) subs.push_back(r.stream_id);
+}
+
+void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes) {
+  ErrorCode code = ErrorCode::kNone;
+  auto decoded = protocol::DecodeMessage(bytes, &code);
+  const std::uint8_t type = bytes.size() > 2 ? bytes[2] : 0;
+  if (!decoded.ok()) {
+    return SendError(c, code == ErrorCode::kNone ? ErrorCode::kMalformed : code,
+                     decoded.status().message(), type, 0, protocol::ErrorClosesConnection(code));
+  }
+  protocol::Message& m = *decoded;
+  if (auto* hello = std::get_if<protocol::Hello>(&m)) return OnHello(c, *hello);
+  ClientView client;
+  bool welcomed = false;
+  {
+    std::lock_guard lock(mu_);
+    auto it = clients_.find(c->id());
+    if (it == clients_.end()) return;
+    welcomed = it->second.welcomed;
+    if (welcomed) {
+      if (auto* pong = std::get_if<protocol::Pong>(&m)) {
+        // The answer to our PING: the offset of the sample with the smallest round trip.
+        auto& clock = it->second.clock;
+        clock.push_back(protocol::MeasureClock(*pong, NowMicros()));
+        if (clock.size() > kClockSamples) clock.erase(clock.begin());
+        it->second.view.clock_offset_us = protocol::BestClockSample(clock).offset_us;
+        return;
+      }
+      client = it->second.view;
+    }
+  }
+  if (!welcomed)
+    return SendError(c, ErrorCode::kNotAuthenticated, "the first message must be HELLO", type, 0,
+                     true);
+  if (auto* ping = std::get_if<protocol::Ping>(&m)) {
+    const std::uint64_t now = NowMicros();
+    return Send(c, protocol::Pong{ping->send_us, now, NowMicros()});
+  }
+  if (auto* sub = std::get_if<protocol::Subscribe>(&m)) return OnSubscribe(c, client, *sub);
+  if (auto* unsub = std::get_if<protocol::Unsubscribe>(&m)) {
+    {
+      std::lock_guard lock(mu_);
+      if (auto it = clients_.find(c->id()); it != clients_.end())
+        std::erase(it->second.subscriptions, unsub->stream_id);
+    }
+    return backend_.Unsubscribe(c, unsub->stream_id);
+  }
+  if (std::holds_alternative<protocol::StreamList>(m)) return Send(c, backend_.List());
+  Refusal refusal;
+  if (auto* kr = std::get_if<protocol::KeyframeRequest>(&m))
+    refusal = backend_.RequestKeyframe(c, *kr);
+  else if (auto* pc = std::get_if<protocol::PlaybackControl>(&m))
+    refusal = backend_.Control(c, client, *pc);
+  else if (auto* rc = std::get_if<protocol::RecordControl>(&m))
+    refusal = backend_.Record(c, client, *rc);
+  else if (auto* pub = std::get_if<protocol::PublishSample>(&m))
+    refusal = backend_.Publish(c, client, *pub);
+  else
+    refusal =
+        Refuse(ErrorCode::kUnexpectedMessage, "this message type is not accepted from a client",
+               static_cast<MessageType>(type));
+  if (refusal) SendError(c, *refusal);
+}
+
+std::string Session::MetricsText() const {
+  MetricsWriter w;
+  w.Single("handcast_connections", MetricType::kGauge, "Open connections.",
+           static_cast<std::uint64_t>(client_count()));
+  w.Single("handcast_connections_total", MetricType::kCounter, "Connections accepted.",
+           connections_total_.load());
+  w.Family("handcast_errors_total", MetricType::kCounter, "ERROR messages sent, by code.");
+  for (std::size_t i = 1; i < errors_by_code_.size(); ++i)
+    if (const auto n = errors_by_code_[i].load())
+      w.Sample(n, {{"code", std::to_string(i)},
+                   {"name", protocol::ErrorCodeName(static_cast<ErrorCode>(i))}});
+  backend_.WriteMetrics(w);
+  return w.Take();
+}
+
+}  // namespace handcast
