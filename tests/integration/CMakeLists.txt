@@ -4,6 +4,9 @@ find_program(HANDCAST_NATS_SERVER nats-server)
 if(NOT HANDCAST_NATS_SERVER)
   set(HANDCAST_NATS_SERVER nats-server)
 endif()
+# Debian's python3 first (it has python3-prometheus-client; the /metrics test parses with it).
+find_program(HANDCAST_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
+find_program(HANDCAST_PYTHON3 python3)
 add_executable(test_integration server_test.cpp load_test.cpp)
 target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings
                       handcast_client_transport handcast_codec)
@@ -14,6 +17,7 @@ target_compile_definitions(test_integration PRIVATE
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
   HANDCAST_VIEW_BIN="$<TARGET_FILE:handcast-view>"
   HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>"
+  HANDCAST_PYTHON3="${HANDCAST_PYTHON3}"
   HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_integration handcast-server handcast-view handcast-send handcast-load)
 gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)

@@ -885,4 +885,43 @@ TEST(Server, StreamNameWithAControlCharacterFailsAtStart) {
   EXPECT_EQ(server.Terminate(), 0) << server.Output();
 }
 
+// /metrics of a real server whose stream names are hostile to the text format (quotes,
+// backslashes, braces, '=', ',', '#', non-ASCII), after frames were sent: the Prometheus
+// client's own parser reads it (tests/support/parse_metrics.py), the latency histograms are
+// there with observations, and the names come back escaped, not broken.
+TEST(Server, MetricsParseWithHostileStreamNames) {
+  const std::string names[] = {R"(a\"b)", R"(back\\slash)", R"({x=\"y\",z})", "# HELP \u00fc"};
+  std::string streams;
+  for (const auto& n : names) streams += (streams.empty() ? "" : ", ") + ReplayFinger(n, 4.0, true);
+  Server server("--config " + FingerConfig("hostile.json", streams));
+  ASSERT_TRUE(server.up()) << server.output;
+  auto v = Shell(View("--url " + server.ws() + R"( --stream 'a"b' --lod 0 --frames 20)"));
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+  const std::string file = Temp("hostile-metrics.prom");
+  auto curl = Shell("curl -sf --max-time 5 -o " + file + " http://127.0.0.1:" + server.http_port +
+                    "/metrics");
+  ASSERT_EQ(curl.exit_code, 0) << curl.output;
+  auto parsed = Shell(
+      std::string(HANDCAST_PYTHON3) + " " + kSource + "/tests/support/parse_metrics.py " + file +
+      " --require handcast_stream_viewers --require handcast_encode_seconds"
+      " --require handcast_capture_to_send_seconds --require handcast_errors_total");
+  EXPECT_EQ(parsed.exit_code, 0) << parsed.output;
+  std::ifstream in(file);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find(R"(handcast_stream_viewers{stream="a\"b"})"), std::string::npos) << text;
+  EXPECT_NE(text.find(R"(handcast_stream_viewers{stream="back\\slash"})"), std::string::npos);
+  EXPECT_NE(text.find(R"(handcast_stream_viewers{stream="{x=\"y\",z}"})"), std::string::npos);
+  // The viewed stream's level 0 saw frames encoded and sent.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(
+      text, m,
+      std::regex(R"(handcast_capture_to_send_seconds_count\{stream="a\\"b",lod="0"\} (\d+))")))
+      << text;
+  EXPECT_GE(std::stoi(m[1]), 10);
+  ASSERT_TRUE(std::regex_search(
+      text, m, std::regex(R"(handcast_encode_seconds_count\{stream="a\\"b",lod="0"\} (\d+))")));
+  EXPECT_GE(std::stoi(m[1]), 10);
+  EXPECT_EQ(server.Terminate(), 0) << server.Output();
+}
+
 }  // namespace
