@@ -9,19 +9,25 @@ function(handcast_module name)
   target_link_libraries(handcast_${name} PUBLIC ${M_DEPS} PRIVATE handcast_warnings ${M_PRIVATE_DEPS})
 endfunction()
 
+# Every module, upstream first; each line is one module and each must be there (a missing one
+# fails the configure). A new module gets its line at its place in the flow, and its unit tests
+# a tests/unit/<module>/CMakeLists.txt (see tests/CMakeLists.txt). The wire protocol
+# (handcast_protocol, which stream links) is protocol/cpp, added from the top level.
 add_subdirectory(core)
 add_subdirectory(mesh)
 add_subdirectory(rig)
 add_subdirectory(pose)
 add_subdirectory(weights)
 add_subdirectory(skin)
-set(HANDCAST_EXCLUDE_MODULES "" CACHE STRING "Modules to leave out of this build tree (development)")
-foreach(later subdiv wrinkle deform source codec protocol net stream cluster)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${later}/CMakeLists.txt AND NOT later IN_LIST HANDCAST_EXCLUDE_MODULES)
-    add_subdirectory(${later})
-  endif()
-endforeach()
+add_subdirectory(subdiv)
+add_subdirectory(wrinkle)
+add_subdirectory(deform)
+add_subdirectory(source)
+add_subdirectory(codec)
+add_subdirectory(net)
+add_subdirectory(stream)
+add_subdirectory(cluster)
+
+# The programs built on the modules.
 add_subdirectory(tools)
-if(TARGET handcast_stream AND TARGET handcast_cluster)
-  add_subdirectory(app)
-endif()
+add_subdirectory(app)
