@@ -1,58 +1,101 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# One test executable per module, mirroring server/<module>/ in tests/unit/<module>/.
+# ctest labels: unit (no processes, no network beyond loopback sockets), cli, integration, web,
+# blender, and tsan on the tests scripts/test.sh runs under ThreadSanitizer. A label with an
+# aggregate target <label>_tests (unit_tests, tsan_tests) has every executable that carries it
+# as a dependency, so `cmake --build --target tsan_tests` builds what `ctest -L tsan` runs.
+if(HANDCAST_BUILD_TESTS)
+  add_custom_target(unit_tests)
+  add_custom_target(tsan_tests)
+endif()
+
+# gtest_discover_tests with LABELS (several allowed) and PROPERTIES (single values), and the
+# executable added to its labels' aggregate targets. [TEST_FILTER] discovers part of the
+# executable (a gtest filter), so one executable's tests can carry different labels;
+# [WORKING_DIRECTORY] as gtest_discover_tests's.
+# CMake 3.25's gtest_discover_tests flattens a list given in PROPERTIES (LABELS "unit;tsan" sets
+# LABELS to unit and a property named tsan), so the labels are set by a script ctest reads after
+# the discovered tests (TEST_LIST names them).
+function(handcast_discover_tests target)
+  cmake_parse_arguments(D "" "TEST_FILTER;WORKING_DIRECTORY" "LABELS;PROPERTIES" ${ARGN})
+  get_property(n TARGET ${target} PROPERTY HANDCAST_DISCOVERY_COUNT)
+  math(EXPR n "${n} + 1")
+  set_property(TARGET ${target} PROPERTY HANDCAST_DISCOVERY_COUNT ${n})
+  set(list ${target}_${n}_TESTS)
+  set(options "")
+  if(D_TEST_FILTER)
+    list(APPEND options TEST_FILTER "${D_TEST_FILTER}")
+  endif()
+  if(D_WORKING_DIRECTORY)
+    list(APPEND options WORKING_DIRECTORY "${D_WORKING_DIRECTORY}")
+  endif()
+  gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 ${options} TEST_LIST ${list}
+                       PROPERTIES ${D_PROPERTIES})
+  set(script ${CMAKE_CURRENT_BINARY_DIR}/${list}_labels.cmake)
+  file(CONFIGURE OUTPUT ${script} CONTENT
+       "if(${list})\n  set_tests_properties(\${${list}} PROPERTIES LABELS \"${D_LABELS}\")\nendif()\n"
+       @ONLY)
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+  foreach(label IN LISTS D_LABELS)
+    if(TARGET ${label}_tests)
+      add_dependencies(${label}_tests ${target})
+    endif()
+  endforeach()
+endfunction()
+
+# One test executable per module, test_<module>, mirroring server/<module>/ in
+# tests/unit/<module>/: every .cpp there. Each module's folder declares its own executable with
+#   handcast_unit_test(<module> DEPS <libraries>... [DEFINITIONS <defs>...] [LABELS <extra>...]
+#                      [COUNTS_ALLOCATIONS])
+# (label unit always; COUNTS_ALLOCATIONS links the counting operator new of
+# support/allocation_counter.cpp, for tests that check "allocates nothing").
+set(HANDCAST_TESTS_DIR ${CMAKE_CURRENT_SOURCE_DIR})
+set(HANDCAST_TESTS_BINARY_DIR ${CMAKE_CURRENT_BINARY_DIR})
 function(handcast_unit_test module)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/${module}/*.cpp)
+  cmake_parse_arguments(T "COUNTS_ALLOCATIONS" "" "DEPS;DEFINITIONS;LABELS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
   if(NOT sources)
-    return()
+    message(FATAL_ERROR "handcast_unit_test(${module}): no .cpp in ${CMAKE_CURRENT_SOURCE_DIR}")
+  endif()
+  if(T_COUNTS_ALLOCATIONS)
+    list(APPEND sources ${HANDCAST_TESTS_DIR}/support/allocation_counter.cpp)
   endif()
   add_executable(test_${module} ${sources})
-  target_link_libraries(test_${module} PRIVATE ${ARGN} GTest::gtest_main handcast_warnings)
-  target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # Built and run in <build>/tests/, where they have always been.
+  set_target_properties(test_${module} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HANDCAST_TESTS_BINARY_DIR})
+  target_link_libraries(test_${module} PRIVATE ${T_DEPS} GTest::gtest_main handcast_warnings)
+  target_include_directories(test_${module} PRIVATE ${HANDCAST_TESTS_DIR})
   target_compile_definitions(test_${module} PRIVATE
     HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
-    HANDCAST_SHARED_DATA_DIR="${HANDCAST_SOURCE_DIR}/../shared/data")
-  gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+    HANDCAST_SHARED_DATA_DIR="${HANDCAST_SOURCE_DIR}/../shared/data"
+    ${T_DEFINITIONS})
+  handcast_discover_tests(test_${module} LABELS unit ${T_LABELS}
+                          WORKING_DIRECTORY ${HANDCAST_TESTS_BINARY_DIR})
 endfunction()
 
 if(HANDCAST_BUILD_TESTS)
-  handcast_unit_test(core handcast_core)
-  handcast_unit_test(mesh handcast_mesh)
-  handcast_unit_test(rig handcast_rig)
-  handcast_unit_test(pose handcast_pose)
-  handcast_unit_test(weights handcast_weights handcast_pose handcast_skin)
-  handcast_unit_test(skin handcast_skin handcast_pose handcast_weights)
-  foreach(later subdiv wrinkle deform source codec protocol net stream cluster)
-    if(TARGET handcast_${later})
-      if(later STREQUAL "subdiv")
-        handcast_unit_test(${later} handcast_${later} handcast_rig)
-      elseif(later STREQUAL "net")
-        handcast_unit_test(${later} handcast_${later})
-        target_compile_definitions(test_net PRIVATE BOOST_ASIO_NO_DEPRECATED)
-      elseif(later STREQUAL "deform")
-        handcast_unit_test(${later} handcast_${later} handcast_rig)
-      elseif(later STREQUAL "codec")
-        # The round trips encode real deformed hand frames; the grid fixture reads Draco's own
-        # quantised integers (handcast_draco).
-        handcast_unit_test(${later} handcast_${later} handcast_deform handcast_rig handcast_draco)
-      elseif(later STREQUAL "wrinkle")
-        # The finger test skins a real rig (heat weights, DQS) before wrinkling it.
-        handcast_unit_test(${later} handcast_${later} handcast_rig handcast_pose handcast_skin
-                           handcast_weights)
-      else()
-        handcast_unit_test(${later} handcast_${later})
-      endif()
-    endif()
-  endforeach()
+  # Every module's unit tests, in the order of server/CMakeLists.txt (protocol: protocol/cpp).
+  add_subdirectory(unit/core)
+  add_subdirectory(unit/mesh)
+  add_subdirectory(unit/rig)
+  add_subdirectory(unit/pose)
+  add_subdirectory(unit/weights)
+  add_subdirectory(unit/skin)
+  add_subdirectory(unit/subdiv)
+  add_subdirectory(unit/wrinkle)
+  add_subdirectory(unit/deform)
+  add_subdirectory(unit/source)
+  add_subdirectory(unit/codec)
+  add_subdirectory(unit/protocol)
+  add_subdirectory(unit/net)
+  add_subdirectory(unit/stream)
+  add_subdirectory(unit/cluster)
+
   add_subdirectory(cli)
-  if(TARGET handcast_load)
-    add_subdirectory(load)
-  endif()
+  add_subdirectory(load)
   add_subdirectory(blender)
-  if(TARGET handcast-server AND TARGET handcast-view)
-    add_subdirectory(integration)
-  endif()
+  add_subdirectory(integration)
 endif()
 
 if(HANDCAST_BUILD_BENCHMARKS)
@@ -75,7 +118,7 @@ endif()
 # It reports itself skipped (exit status 77) without chromium (scripts/setup.sh --tests installs
 # it), playwright-core or the built viewer (scripts/setup.sh builds clients/web/dist). It starts
 # a server and a browser, so it runs alone. Screenshots: <build>/test-artifacts/web/.
-if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE AND TARGET handcast-server)
+if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME web_viewer
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/viewer.test.mjs
             --server $<TARGET_FILE:handcast-server> --artifacts ${CMAKE_BINARY_DIR}/test-artifacts/web)
@@ -89,22 +132,8 @@ endif()
 # The documented local cluster (scripts/cluster.sh --check): 3 NATS nodes, 2 compute nodes, 3
 # edges on loopback; every edge must list both compute nodes' streams and deliver frames of each.
 # Ports moved below the ephemeral range, away from the defaults a developer may be using.
-if(HANDCAST_BUILD_TESTS AND TARGET handcast-server AND TARGET handcast-view)
+if(HANDCAST_BUILD_TESTS)
   add_test(NAME cluster_script_check COMMAND ${HANDCAST_SOURCE_DIR}/scripts/cluster.sh --check)
   set_tests_properties(cluster_script_check PROPERTIES LABELS integration TIMEOUT 180 RUN_SERIAL TRUE
     ENVIRONMENT "BUILD_DIR=${CMAKE_BINARY_DIR};BASE_PORT=24090;NATS_PORT=24222;LOG_DIR=${CMAKE_BINARY_DIR}/test-artifacts/cluster")
-endif()
-
-# Test binaries that check "allocates nothing" link the counting operator new.
-foreach(t test_subdiv test_deform)
-  if(TARGET ${t})
-    target_sources(${t} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support/allocation_counter.cpp)
-  endif()
-endforeach()
-
-# The skinning tests once more on the portable scalar path (the default run takes AVX2 where
-# the CPU has it), so both paths are held to the same assertions.
-if(HANDCAST_BUILD_TESTS AND TARGET test_skin)
-  add_test(NAME skin_scalar_path COMMAND test_skin)
-  set_tests_properties(skin_scalar_path PROPERTIES ENVIRONMENT HANDCAST_SKIN_SCALAR=1 LABELS unit)
 endif()

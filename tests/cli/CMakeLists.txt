@@ -6,16 +6,14 @@ target_compile_definitions(test_cli_deform PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")
 add_dependencies(test_cli_deform handcast-deform)
-gtest_discover_tests(test_cli_deform DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
+handcast_discover_tests(test_cli_deform LABELS cli)
 
-if(TARGET handcast-convert)
-  add_executable(test_cli_convert convert_cli_test.cpp)
-  target_link_libraries(test_cli_convert PRIVATE GTest::gtest_main handcast_source handcast_warnings)
-  target_include_directories(test_cli_convert PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
-  target_compile_definitions(test_cli_convert PRIVATE
-    HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
-    HANDCAST_SHARED_DATA_DIR="${HANDCAST_SOURCE_DIR}/../shared/data"
-    HANDCAST_CONVERT_BIN="$<TARGET_FILE:handcast-convert>")
-  add_dependencies(test_cli_convert handcast-convert)
-  gtest_discover_tests(test_cli_convert DISCOVERY_TIMEOUT 60 PROPERTIES LABELS cli)
-endif()
+add_executable(test_cli_convert convert_cli_test.cpp)
+target_link_libraries(test_cli_convert PRIVATE GTest::gtest_main handcast_source handcast_warnings)
+target_include_directories(test_cli_convert PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(test_cli_convert PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_SHARED_DATA_DIR="${HANDCAST_SOURCE_DIR}/../shared/data"
+  HANDCAST_CONVERT_BIN="$<TARGET_FILE:handcast-convert>")
+add_dependencies(test_cli_convert handcast-convert)
+handcast_discover_tests(test_cli_convert LABELS cli)

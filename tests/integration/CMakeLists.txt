@@ -16,7 +16,7 @@ target_compile_definitions(test_integration PRIVATE
   HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>"
   HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_integration handcast-server handcast-view handcast-send handcast-load)
-gtest_discover_tests(test_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120)
+handcast_discover_tests(test_integration LABELS integration PROPERTIES TIMEOUT 120)
 
 # The cluster's fault tests: several nats-server and handcast-server processes each, and frame
 # counts over seconds, so they run alone (RUN_SERIAL), not beside the other integration tests.
@@ -28,4 +28,5 @@ target_compile_definitions(test_cluster_integration PRIVATE
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
   HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_cluster_integration handcast-server)
-gtest_discover_tests(test_cluster_integration DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 120 RUN_SERIAL TRUE)
+handcast_discover_tests(test_cluster_integration LABELS integration
+                        PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)

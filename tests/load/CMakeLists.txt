@@ -1,4 +1,4 @@
 # The load tester's own pieces (its end-to-end runs are in tests/integration/load_test.cpp).
 add_executable(test_load latency_histogram_test.cpp)
 target_link_libraries(test_load PRIVATE handcast_load GTest::gtest_main handcast_warnings)
-gtest_discover_tests(test_load DISCOVERY_TIMEOUT 60 PROPERTIES LABELS unit)
+handcast_discover_tests(test_load LABELS unit)

@@ -1,0 +1,1 @@
+handcast_unit_test(cluster DEPS handcast_cluster)

@@ -1,0 +1,1 @@
+handcast_unit_test(core DEPS handcast_core)

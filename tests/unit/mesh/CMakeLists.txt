@@ -1,0 +1,1 @@
+handcast_unit_test(mesh DEPS handcast_mesh)

@@ -1,0 +1,1 @@
+handcast_unit_test(pose DEPS handcast_pose)

@@ -1,0 +1,1 @@
+handcast_unit_test(protocol DEPS handcast_protocol)

@@ -1,0 +1,1 @@
+handcast_unit_test(rig DEPS handcast_rig)

@@ -1,0 +1,1 @@
+handcast_unit_test(source DEPS handcast_source)

@@ -1,0 +1,1 @@
+handcast_unit_test(stream DEPS handcast_stream)

@@ -1,0 +1,1 @@
+handcast_unit_test(weights DEPS handcast_weights handcast_pose handcast_skin)
