@@ -20,13 +20,11 @@ set_tests_properties(blender_exporter PROPERTIES
   FIXTURES_SETUP blender_curves
   TIMEOUT 300)
 
-if(TARGET handcast_wrinkle AND TARGET handcast_subdiv)
-  add_executable(test_blender_export exported_curves_test.cpp)
-  target_link_libraries(test_blender_export PRIVATE handcast_wrinkle handcast_subdiv handcast_rig
-                        GTest::gtest_main handcast_warnings)
-  target_compile_definitions(test_blender_export PRIVATE
-    HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
-    HANDCAST_BLENDER_EXPORTED="${CMAKE_CURRENT_BINARY_DIR}/exported.json")
-  add_test(NAME blender_export_loads COMMAND test_blender_export)
-  set_tests_properties(blender_export_loads PROPERTIES LABELS blender FIXTURES_REQUIRED blender_curves)
-endif()
+add_executable(test_blender_export exported_curves_test.cpp)
+target_link_libraries(test_blender_export PRIVATE handcast_wrinkle handcast_subdiv handcast_rig
+                      GTest::gtest_main handcast_warnings)
+target_compile_definitions(test_blender_export PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_BLENDER_EXPORTED="${CMAKE_CURRENT_BINARY_DIR}/exported.json")
+add_test(NAME blender_export_loads COMMAND test_blender_export)
+set_tests_properties(blender_export_loads PROPERTIES LABELS blender FIXTURES_REQUIRED blender_curves)
