@@ -23,17 +23,20 @@ ctest --preset release -L web | tee build/release/ctest-web-summary.txt
 
 step "ASan+UBSan build (unit tests)"
 cmake --preset asan >/dev/null
-cmake --build --preset asan -j "$jobs"
+# unit_tests: every executable with a test labelled unit (tests/CMakeLists.txt).
+cmake --build --preset asan -j "$jobs" --target unit_tests
 step "ASan+UBSan tests"
 ctest --preset asan -j "$jobs" -L unit | tee build/asan/ctest-summary.txt
 
 step "ThreadSanitizer build (network and integration tests)"
 cmake --preset tsan >/dev/null
-cmake --build --preset tsan -j "$jobs" --target test_net test_integration test_cluster_integration handcast-server handcast-view handcast-send
+# tsan_tests: the executables with tests labelled tsan, and the programs they start.
+cmake --build --preset tsan -j "$jobs" --target tsan_tests
 step "ThreadSanitizer tests"
-# The cluster tests too (compute and edge nodes under TSan), but the stalled-edge one: it counts
-# level-2 frames a second, which a TSan-built compute node cannot make at 60 Hz.
-ctest --preset tsan -j "$jobs" -R 'NetServerTest|OutboundQueue|^Server\.|^Cluster\.' -E 'AStalledEdge' | tee build/tsan/ctest-summary.txt
+# Label tsan: the network unit tests, the server's integration tests and the cluster tests
+# (compute and edge nodes under TSan) but the stalled-edge one, which counts level-2 frames a
+# second, more than a TSan-built compute node makes at 60 Hz (tests/integration/CMakeLists.txt).
+ctest --preset tsan -j "$jobs" -L tsan | tee build/tsan/ctest-summary.txt
 
 if command -v clang++ >/dev/null 2>&1; then
   step "fuzzers (${fuzz_seconds}s each)"
