@@ -23,6 +23,7 @@ set_tests_properties(blender_exporter PROPERTIES
 add_executable(test_blender_export exported_curves_test.cpp)
 target_link_libraries(test_blender_export PRIVATE handcast_wrinkle handcast_subdiv handcast_rig
                       GTest::gtest_main handcast_warnings)
+target_include_directories(test_blender_export PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_blender_export PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_BLENDER_EXPORTED="${CMAKE_CURRENT_BINARY_DIR}/exported.json")

@@ -8,6 +8,7 @@
 #include "mesh/weld.h"
 #include "rig/rig_config.h"
 #include "subdiv/loop_subdivider.h"
+#include "support/assets.h"
 #include "wrinkle/wrinkle_binding.h"
 #include "wrinkle/wrinkle_curves.h"
 
@@ -16,8 +17,7 @@ namespace {
 
 TEST(BlenderExport, LoadsWithTheCxxLoaderInRigSpace) {
   const std::string path = HANDCAST_BLENDER_EXPORTED;
-  if (!std::filesystem::exists(path))
-    GTEST_SKIP() << path << " absent: the blender_exporter test did not run";
+  HANDCAST_REQUIRE_ASSET(path, path << " absent: the blender_exporter test did not run");
   auto curves = LoadWrinkleCurves(path);
   ASSERT_TRUE(curves.ok()) << curves.status().ToString();
   ASSERT_EQ(curves->curves.size(), 5u);

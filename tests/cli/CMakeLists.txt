@@ -2,6 +2,7 @@
 # input checked for its exit status and its one-line message.
 add_executable(test_cli_deform deform_cli_test.cpp)
 target_link_libraries(test_cli_deform PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json handcast_warnings)
+target_include_directories(test_cli_deform PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_cli_deform PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")

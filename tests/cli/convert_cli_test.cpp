@@ -14,6 +14,7 @@
 #include "source/leap_to_angles.h"
 #include "source/replay.h"
 #include "source/sample_log.h"
+#include "support/assets.h"
 #include "support/shell.h"
 #include "unit/source/test_paths.h"
 
@@ -88,7 +89,7 @@ void CheckSameReplay(const std::string& recording, const std::string& rig_file,
 }
 
 TEST(ConvertCli, FingerTapLogReplaysLikeTheRecording) {
-  if (!std::filesystem::exists(test::FingerTapPath())) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(test::FingerTapPath(), "run scripts/setup.sh");
   CheckSameReplay(test::FingerTapPath(), "webxr-right.json", "2");
 }
 
@@ -109,7 +110,7 @@ TEST(ConvertCli, SharedRecordingsOfEveryFormat) {
     CheckSameReplay(path, left ? "webxr-left.json" : "webxr-right.json", rec->format_version);
     ++ran;
   }
-  if (ran == 0) GTEST_SKIP() << "no shared recordings on this machine";
+  HANDCAST_OPTIONAL_SHARED_DATA(ran > 0, "no shared recordings on this machine");
 }
 
 TEST(ConvertCli, BadInputExitsWithOneLine) {

@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include "support/assets.h"
+
 namespace {
 
 const std::string kSource = HANDCAST_SOURCE_DIR;
@@ -75,7 +77,7 @@ bool HandInstalled() {
 }
 
 TEST(DeformCli, PosesTheWebXrHandKeepingAssetVertexOrder) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
   const std::string bind = Temp("hand-bind.obj"), fist = Temp("hand-fist.obj"),
                     joints = Temp("joints.json");
   auto r = RunDeform("--rig " + kSource + "/configs/rigs/webxr-right.json --out " + bind);

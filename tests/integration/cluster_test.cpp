@@ -12,6 +12,7 @@
 #include <regex>
 
 #include "integration/test_client.h"
+#include "support/assets.h"
 #include "support/server_process.h"
 #include "support/shell.h"
 
@@ -136,8 +137,9 @@ double MaxGapMs(const test::TestClient& c, std::size_t from) {
 class Cluster : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (Shell(std::string("command -v ") + HANDCAST_NATS_SERVER_BIN).exit_code != 0)
-      GTEST_SKIP() << "nats-server is not installed (scripts/setup.sh installs it)";
+    HANDCAST_REQUIRE_ASSET(
+        Shell(std::string("command -v ") + HANDCAST_NATS_SERVER_BIN).exit_code == 0,
+        "nats-server is not installed (scripts/setup.sh installs it)");
   }
   static std::string Node(const std::string& role, const std::string& name, const std::string& nats,
                           const std::string& more = "") {

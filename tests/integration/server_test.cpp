@@ -22,6 +22,7 @@
 #include <utility>
 #include <vector>
 
+#include "support/assets.h"
 #include "support/server_process.h"
 #include "test_client.h"
 
@@ -50,7 +51,7 @@ bool HandInstalled() {
 }
 
 TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
   Server server("");
   ASSERT_TRUE(server.up()) << server.output;
   const std::string ws_json = Temp("ws.json"), tcp_json = Temp("tcp.json");
@@ -74,9 +75,9 @@ TEST(Server, DefaultDemoStreamsTheHandOverWebSocketAndTcp) {
 }
 
 TEST(Server, DumpedKeyframeDecodesWithDracoDecoder) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
-  if (Shell("command -v draco_decoder").exit_code != 0)
-    GTEST_SKIP() << "draco_decoder not installed";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
+  HANDCAST_REQUIRE_ASSET(Shell("command -v draco_decoder").exit_code == 0,
+                         "draco_decoder not installed");
   Server server("");
   ASSERT_TRUE(server.up()) << server.output;
   const std::string dir = Temp("dump");
@@ -156,7 +157,7 @@ std::string RawTcp(const std::string& port, const std::vector<std::uint8_t>& byt
 }
 
 TEST(Server, BadInputGetsAnErrorAndOthersKeepReceiving) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
   Server server("");
   ASSERT_TRUE(server.up()) << server.output;
   const std::string json = Temp("steady.json");
@@ -277,7 +278,7 @@ double MaxDistance(const std::vector<glm::vec3>& a, const std::vector<glm::vec3>
 // Leap v6 frames published as they are (format leap: the server converts them) and as the
 // angles the client converted (format json) give the same meshes.
 TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
   Server server("--config " + LiveHandConfig("leap.json", {"frames", "angles"}));
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;
@@ -316,7 +317,7 @@ TEST(Server, LeapFramesAndTheirAnglesGiveTheSameMeshes) {
 
 // Joint poses (a headset's form) of the log's samples give the meshes of the samples' angles.
 TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
-  if (!HandInstalled()) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
   Server server("--config " + LiveHandConfig("poses.json", {"poses", "angles"}));
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;

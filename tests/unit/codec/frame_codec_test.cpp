@@ -18,6 +18,7 @@
 #include "codec/frame_decoder.h"
 #include "codec/frame_encoder.h"
 #include "hand_frames.h"
+#include "support/assets.h"
 
 namespace handcast {
 namespace {
@@ -139,7 +140,7 @@ class KeyframeAtLevel : public ::testing::TestWithParam<int> {};
 // within half of 1/255, and the same triangles (through the keyframe order) as the source.
 TEST_P(KeyframeAtLevel, RoundTripsThroughDraco) {
   const HandFrame* h = CurledHand(GetParam());
-  if (!h) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(h, "WebXR hand not installed");
   const FrameCodecOptions o = OptionsFor(*h);
   const std::size_t n = h->plan->output_vertex_count();
   auto enc = FrameEncoder::Create(o, h->plan->output_indices(), n);
@@ -192,7 +193,7 @@ TEST_P(KeyframeAtLevel, RoundTripsThroughDraco) {
 TEST_P(KeyframeAtLevel, DeltaFramesAreInKeyframeOrder) {
   const HandFrame* a = CurledHand(GetParam(), 60.0f);
   const HandFrame* b = CurledHand(GetParam(), 30.0f);
-  if (!a || !b) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(a && b, "WebXR hand not installed");
   const FrameCodecOptions o = OptionsFor(*a);
   auto enc = FrameEncoder::Create(o, a->plan->output_indices(), a->plan->output_vertex_count());
   ASSERT_TRUE(enc.ok()) << enc.status().ToString();
@@ -234,7 +235,7 @@ TEST_P(KeyframeAtLevel, IntegerDeltasReproduceDracoQuantisationExactly) {
   for (DeltaFormat format : {DeltaFormat::kFromPrevious, DeltaFormat::kFromKeyframe}) {
     SCOPED_TRACE(format == DeltaFormat::kFromPrevious ? "from previous" : "from keyframe");
     const HandFrame* first = CurledHand(GetParam(), 60.0f);
-    if (!first) GTEST_SKIP() << "WebXR hand not installed";
+    HANDCAST_REQUIRE_ASSET(first, "WebXR hand not installed");
     FrameCodecOptions o = OptionsFor(*first);
     o.delta_format = format;
     const std::size_t n = first->plan->output_vertex_count();
@@ -288,7 +289,7 @@ TEST_P(KeyframeAtLevel, IntegerDeltasReproduceDracoQuantisationExactly) {
 // stream record carries (box, position_bits, compression_bits).
 TEST_P(KeyframeAtLevel, FromKeyframeDecodesToThePositionsOfFloatUpdates) {
   const HandFrame* first = CurledHand(GetParam(), 60.0f);
-  if (!first) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(first, "WebXR hand not installed");
   FrameCodecOptions floats = OptionsFor(*first);
   FrameCodecOptions ints = floats;
   ints.delta_format = DeltaFormat::kFromKeyframe;
@@ -333,7 +334,7 @@ INSTANTIATE_TEST_SUITE_P(Hand, KeyframeAtLevel, ::testing::Values(0, 1, 2));
 TEST(FrameEncoder, KeyframeOrderHoldsForEverySpeedAndAttributeSet) {
   for (int level : {0, 1}) {
     const HandFrame* h = CurledHand(level);
-    if (!h) GTEST_SKIP() << "WebXR hand not installed";
+    HANDCAST_REQUIRE_ASSET(h, "WebXR hand not installed");
     for (int speed = 0; speed <= 10; ++speed)
       for (int layout = 0; layout < 4; ++layout) {
         const bool normals = layout & 1, compression = layout & 2;
@@ -374,7 +375,7 @@ TEST(FrameEncoder, KeyframeOrderHoldsForEverySpeedAndAttributeSet) {
 
 TEST(FrameEncoder, SequentialKeyframesKeepTheSourceOrder) {
   const HandFrame* h = CurledHand(1);
-  if (!h) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(h, "WebXR hand not installed");
   FrameCodecOptions o = OptionsFor(*h);
   o.keyframe_method = KeyframeMethod::kSequential;
   auto enc = FrameEncoder::Create(o, h->plan->output_indices(), h->plan->output_vertex_count());
@@ -467,7 +468,7 @@ TEST(FrameDecoder, RefusesDeltasThatDoNotFitTheKeyframe) {
 // payloads give an error or a frame, never a crash (ASan/UBSan builds check the "never").
 TEST(FrameDecoder, SurvivesGarbageTruncationAndCorruption) {
   const HandFrame* h = CurledHand(0);
-  if (!h) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(h, "WebXR hand not installed");
   auto enc = FrameEncoder::Create(OptionsFor(*h), h->plan->output_indices(),
                                   h->plan->output_vertex_count());
   ASSERT_TRUE(enc.ok());
@@ -525,10 +526,10 @@ TEST(FrameDecoder, SurvivesGarbageTruncationAndCorruption) {
 
 // The stock decoder (Debian package `draco`) reads our keyframes: its PLY has every vertex.
 TEST(DracoDecoderCli, DecodesKeyframes) {
-  if (std::system("command -v draco_decoder > /dev/null 2>&1") != 0)
-    GTEST_SKIP() << "draco_decoder not installed (Debian package draco)";
+  HANDCAST_REQUIRE_ASSET(std::system("command -v draco_decoder > /dev/null 2>&1") == 0,
+                         "draco_decoder not installed (Debian package draco)");
   const HandFrame* h = CurledHand(2);
-  if (!h) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(h, "WebXR hand not installed");
   auto enc = FrameEncoder::Create(OptionsFor(*h), h->plan->output_indices(),
                                   h->plan->output_vertex_count());
   ASSERT_TRUE(enc.ok());

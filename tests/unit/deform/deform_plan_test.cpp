@@ -7,6 +7,7 @@
 #include "deform/rig_setup.h"
 #include "rig/rig_config.h"
 #include "support/allocation_counter.h"
+#include "support/assets.h"
 
 namespace handcast {
 namespace {
@@ -54,7 +55,7 @@ JointSample Flexed(const Rig& rig, const char* joint, float deg) {
 
 TEST(DeformPlan, LevelZeroWithoutWrinklesIsPlainSkinningInAssetOrder) {
   auto s = Load("webxr-right.json");
-  if (!s) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(s, "WebXR hand not installed");
   auto plan = Plan(*s, 0, false);
   ASSERT_TRUE(plan);
   DeformFrame f = DeformFrame::For(*plan);
@@ -145,7 +146,7 @@ TEST(DeformPlan, RunDeformAllocatesNothing) {
 
 TEST(DeformPlan, OneDegreeMovesEveryVertexOnlyALittle) {
   auto s = Load("webxr-right.json");
-  if (!s) GTEST_SKIP() << "WebXR hand not installed";
+  HANDCAST_REQUIRE_ASSET(s, "WebXR hand not installed");
   auto plan = Plan(*s, 2, true);
   ASSERT_TRUE(plan);
   DeformFrame a = DeformFrame::For(*plan), b = DeformFrame::For(*plan);

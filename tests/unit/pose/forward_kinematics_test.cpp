@@ -4,6 +4,7 @@
 
 #include "rig/builtin_finger.h"
 #include "rig/rig_config.h"
+#include "support/assets.h"
 
 namespace handcast {
 namespace {
@@ -86,7 +87,7 @@ TEST(ForwardKinematics, RootMotionMovesTheWholeRig) {
 
 TEST(ForwardKinematics, WebXrFlexionCurlsTheIndexTowardThePalm) {
   auto loaded = LoadRig(std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json");
-  if (!loaded.ok()) GTEST_SKIP() << loaded.status().ToString() << " (run scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(loaded.ok(), loaded.status().ToString() << " (run scripts/setup.sh)");
   const Rig& rig = loaded->rig;
   JointSample s = JointSample::Bind(rig.skeleton.joint_count());
   const auto mcp = static_cast<std::size_t>(rig.skeleton.Find("index-finger-phalanx-proximal"));

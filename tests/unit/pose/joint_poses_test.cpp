@@ -13,6 +13,7 @@
 
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -73,7 +74,7 @@ JointSample RandomSample(const Rig& rig, std::mt19937& rng) {
 
 TEST(JointPoses, FkPosesConvertBackToTheSameAnglesAndMesh) {
   const Rig* rig = WebXrRig();
-  if (!rig) GTEST_SKIP() << "WebXR hand not installed (scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
   ASSERT_TRUE(rig->artist_weights.has_value());
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok()) << conv.status().ToString();
@@ -115,7 +116,7 @@ TEST(JointPoses, FkPosesConvertBackToTheSameAnglesAndMesh) {
 
 TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
   const Rig* rig = WebXrRig();
-  if (!rig) GTEST_SKIP() << "WebXR hand not installed (scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok());
   JointSample truth = JointSample::Bind(rig->skeleton.joint_count());
@@ -140,7 +141,7 @@ TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
 
 TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
   const Rig* rig = WebXrRig();
-  if (!rig) GTEST_SKIP() << "WebXR hand not installed (scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok());
   // A DIP bent sideways by 30 degrees (its abduction range is +-5) is clamped to 5.
@@ -160,7 +161,7 @@ TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
 
 TEST(JointPoses, BadInputNamesTheField) {
   const Rig* rig = WebXrRig();
-  if (!rig) GTEST_SKIP() << "WebXR hand not installed (scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok());
   auto good = WebXrJointPosesOf(*rig, JointSample::Bind(rig->skeleton.joint_count()));

@@ -11,6 +11,7 @@
 #include "rig/gltf_loader.h"
 #include "rig/rig_config.h"
 #include "rig/webxr_joints.h"
+#include "support/assets.h"
 
 namespace handcast {
 namespace {
@@ -24,7 +25,7 @@ StatusOr<LoadedRig> LoadWebXr(const char* side) {
 TEST(WebXrHand, LoadsMeshSkeletonAndArtistWeights) {
   for (const char* side : {"right", "left"}) {
     auto r = LoadWebXr(side);
-    if (!r.ok()) GTEST_SKIP() << r.status().ToString() << " (run scripts/setup.sh)";
+    HANDCAST_REQUIRE_ASSET(r.ok(), r.status().ToString() << " (run scripts/setup.sh)");
     const Rig& rig = r->rig;
     EXPECT_EQ(rig.mesh.vertex_count(), 1360u) << side;
     EXPECT_EQ(rig.skeleton.joint_count(), 25) << side;
@@ -173,7 +174,7 @@ TEST_F(RigErrors, BrokenGlbIsRefusedCleanly) {
   auto bytes = ReadFileToString(
       std::string(HANDCAST_SOURCE_DIR) +
       "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb");
-  if (!bytes.ok()) GTEST_SKIP() << "WebXR asset not installed";
+  HANDCAST_REQUIRE_ASSET(bytes.ok(), "WebXR asset not installed");
   // Every truncation of a real file fails with a message, never a crash.
   for (std::size_t len = 0; len < bytes->size(); len += 997) {
     auto r = LoadGltfRigFromMemory(std::string_view(*bytes).substr(0, len), "cut.glb");

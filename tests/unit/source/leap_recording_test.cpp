@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -124,8 +125,8 @@ TEST(LeapRecording, Format2UnpacksByTheKeyStructure) {
 
 TEST(LeapRecording, FingerTap) {
   auto rec = LoadLeapRecording(test::FingerTapPath());
-  if (!rec.ok() && !std::filesystem::exists(test::FingerTapPath()))
-    GTEST_SKIP() << test::FingerTapPath() << " is missing (run scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(rec.ok() || std::filesystem::exists(test::FingerTapPath()),
+                         test::FingerTapPath() << " is missing (run scripts/setup.sh)");
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   EXPECT_EQ(rec->format_version, "2");
   EXPECT_DOUBLE_EQ(rec->frame_rate_hz, 54.0);
@@ -168,8 +169,9 @@ TEST(LeapRecording, SharedRecordingsMatchTheirReadme) {
       {"confidence2-49fps.json.lz", 171, "0.1", true, false},
       {"three-claps.json.lz", 403, "0.1", true, false},
   };
-  if (!std::filesystem::exists(test::SharedRecording("")))
-    GTEST_SKIP() << test::SharedRecording("") << " is absent (it is only on developers' machines)";
+  HANDCAST_OPTIONAL_SHARED_DATA(test::SharedRecording(""),
+                                test::SharedRecording("")
+                                    << " is absent (it is only on developers' machines)");
   for (const Expected& e : table) {
     auto rec = LoadLeapRecording(test::SharedRecording(e.file));
     ASSERT_TRUE(rec.ok()) << rec.status().ToString();

@@ -13,6 +13,7 @@
 
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -31,7 +32,7 @@ const Rig* LoadOnce(const std::string& file) {
 
 #define REQUIRE_RIG(var, file)     \
   const Rig* var = LoadOnce(file); \
-  if (!var) GTEST_SKIP() << file << " not loadable (run scripts/setup.sh)"
+  HANDCAST_REQUIRE_ASSET(var, file << " not loadable (run scripts/setup.sh)")
 
 std::vector<glm::mat4> Pose(const Rig& rig, const JointSample& s) {
   std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count()));
@@ -182,7 +183,7 @@ TEST(LeapToAngles, WrongHandIsRefused) {
   left.type = LeapHandType::kLeft;
   EXPECT_EQ(conv->Convert(left, 0.0).status().code(), StatusCode::kInvalidArgument);
   REQUIRE_RIG(left_rig, "webxr-left.json");
-  if (!std::filesystem::exists(test::FingerTapPath())) GTEST_SKIP() << "finger-tap not installed";
+  HANDCAST_REQUIRE_ASSET(test::FingerTapPath(), "finger-tap not installed");
   LeapConversionReport report;
   auto samples = ConvertLeapRecording(test::FingerTapPath(), *left_rig, {}, &report);
   ASSERT_FALSE(samples.ok());
@@ -268,7 +269,7 @@ RecordingResult ConvertAndMeasure(const Rig& rig, const std::string& path,
 
 TEST(LeapToAngles, FingerTapBonesFollowTheLeapBones) {
   REQUIRE_RIG(rig, "webxr-right.json");
-  if (!std::filesystem::exists(test::FingerTapPath())) GTEST_SKIP() << "finger-tap not installed";
+  HANDCAST_REQUIRE_ASSET(test::FingerTapPath(), "finger-tap not installed");
   const RecordingResult r = ConvertAndMeasure(*rig, test::FingerTapPath(), "finger-tap-54fps");
   EXPECT_EQ(r.report.converted, 89);
   EXPECT_EQ(r.errors.n, 89u * 19u);  // metacarpals too: format 2 has carpPosition
@@ -297,8 +298,9 @@ TEST(LeapToAngles, FingerTapBonesFollowTheLeapBones) {
 TEST(LeapToAngles, SharedRecordingsBonesFollowTheLeapBones) {
   REQUIRE_RIG(right, "webxr-right.json");
   REQUIRE_RIG(left, "webxr-left.json");
-  if (!std::filesystem::exists(test::SharedRecording("")))
-    GTEST_SKIP() << test::SharedRecording("") << " is absent (it is only on developers' machines)";
+  HANDCAST_OPTIONAL_SHARED_DATA(test::SharedRecording(""),
+                                test::SharedRecording("")
+                                    << " is absent (it is only on developers' machines)");
   struct Case {
     const char* file;
     const Rig* rig;

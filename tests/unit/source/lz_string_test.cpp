@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/file_io.h"
+#include "support/assets.h"
 
 namespace handcast {
 namespace {
@@ -105,7 +106,7 @@ TEST(LzString, FingerTapRecordingDecompressesToJsonWith89Frames) {
   const std::string path = std::string(HANDCAST_SOURCE_DIR) +
                            "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
   auto bytes = ReadFileToString(path);
-  if (!bytes.ok()) GTEST_SKIP() << path << " is missing (run scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(bytes.ok(), path << " is missing (run scripts/setup.sh)");
   auto text = LzStringDecompressFromBase64(*bytes);
   ASSERT_TRUE(text.ok()) << text.status().ToString();
   EXPECT_EQ(text->size(), 320315u);  // the length lz-string's decompressFromBase64 gives

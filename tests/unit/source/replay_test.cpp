@@ -10,6 +10,7 @@
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
 #include "source/leap_to_angles.h"
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -208,8 +209,8 @@ TEST(Replay, RefusesBadSampleLists) {
 // neighbouring samples, the rotation of lerped angles and the slerp of the two rotations agree.
 TEST(Replay, LerpedAnglesMatchSlerpedRotationsOnRealData) {
   auto loaded = LoadRig(test::RigPath("webxr-right.json"));
-  if (!loaded.ok() || !std::filesystem::exists(test::FingerTapPath()))
-    GTEST_SKIP() << "WebXR hand or finger-tap not installed (run scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(loaded.ok() && std::filesystem::exists(test::FingerTapPath()),
+                         "WebXR hand or finger-tap not installed (run scripts/setup.sh)");
   const Rig& rig = loaded->rig;
   auto samples = ConvertLeapRecording(test::FingerTapPath(), rig);
   ASSERT_TRUE(samples.ok()) << samples.status().ToString();

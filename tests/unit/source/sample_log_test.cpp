@@ -14,6 +14,7 @@
 #include "rig/builtin_finger.h"
 #include "rig/rig_config.h"
 #include "source/leap_to_angles.h"
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -237,8 +238,8 @@ TEST_F(SampleLogTest, BadLinesAreErrorsNamingTheLine) {
 
 TEST_F(SampleLogTest, ConvertedFingerTapRoundTripsWithoutASecondClamp) {
   auto loaded = LoadRig(test::RigPath("webxr-right.json"));
-  if (!loaded.ok() || !fs::exists(test::FingerTapPath()))
-    GTEST_SKIP() << "WebXR hand or finger-tap not installed (run scripts/setup.sh)";
+  HANDCAST_REQUIRE_ASSET(loaded.ok() && fs::exists(test::FingerTapPath()),
+                         "WebXR hand or finger-tap not installed (run scripts/setup.sh)");
   const Rig& hand = loaded->rig;
   LeapConversionReport report;
   auto samples = ConvertLeapRecording(test::FingerTapPath(), hand, {}, &report);

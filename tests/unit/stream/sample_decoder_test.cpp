@@ -8,6 +8,7 @@
 #include "rig/rig_config.h"
 #include "source/leap_recording.h"
 #include "stream/sample_source.h"
+#include "support/assets.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -22,8 +23,8 @@ const Rig* WebXr(const char* file) {
 
 TEST(SampleDecoder, LeapFramesGiveTheSamplesOfTheRecordingsConversion) {
   const Rig* rig = WebXr("webxr-right.json");
-  if (!rig || !std::filesystem::exists(test::FingerTapPath()))
-    GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(rig && std::filesystem::exists(test::FingerTapPath()),
+                         "run scripts/setup.sh");
   auto frames = LoadLeapFrameObjects(test::FingerTapPath());
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   ASSERT_EQ(frames->objects.size(), frames->recording.frames.size());
@@ -55,9 +56,9 @@ TEST(SampleDecoder, LeapFramesGiveTheSamplesOfTheRecordingsConversion) {
 TEST(SampleDecoder, LeapFrameTakesTheHandOfTheRigsSide) {
   const Rig* left = WebXr("webxr-left.json");
   const Rig* right = WebXr("webxr-right.json");
-  if (!left || !right) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(left && right, "run scripts/setup.sh");
   const std::string path = test::SharedRecording("three-claps.json.lz");
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path;
+  HANDCAST_OPTIONAL_SHARED_DATA(path, "no " << path);
   auto frames = LoadLeapFrameObjects(path);
   ASSERT_TRUE(frames.ok()) << frames.status().ToString();
   const SampleDecoder l(*left), r(*right);
@@ -81,7 +82,7 @@ TEST(SampleDecoder, LeapFrameTakesTheHandOfTheRigsSide) {
 
 TEST(SampleDecoder, BadLeapFramesNameTheField) {
   const Rig* rig = WebXr("webxr-right.json");
-  if (!rig) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(rig, "run scripts/setup.sh");
   const SampleDecoder decoder(*rig);
   JointSample s;
   auto refuse = [&](const std::string& text, const std::string& expected) {
@@ -112,7 +113,7 @@ TEST(SampleDecoder, BadLeapFramesNameTheField) {
 
 TEST(SampleDecoder, JointPosesOfAPoseGiveThatPose) {
   const Rig* rig = WebXr("webxr-right.json");
-  if (!rig) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(rig, "run scripts/setup.sh");
   JointSample truth = JointSample::Bind(rig->skeleton.joint_count());
   truth.angles_rad[static_cast<std::size_t>(rig->skeleton.Find("index-finger-phalanx-proximal"))] =
       {0.7f, 0.1f, 0.05f};
@@ -156,7 +157,7 @@ TEST(SampleDecoder, JointPosesOfAPoseGiveThatPose) {
 
 TEST(SampleDecoder, AnglesAreCheckedAndClamped) {
   const Rig* webxr = WebXr("webxr-right.json");
-  if (!webxr) GTEST_SKIP() << "run scripts/setup.sh";
+  HANDCAST_REQUIRE_ASSET(webxr, "run scripts/setup.sh");
   const Rig& rig = *webxr;
   const auto pip =
       static_cast<std::uint16_t>(rig.skeleton.Find("index-finger-phalanx-intermediate"));

@@ -15,6 +15,7 @@
 #include "mesh/weld.h"
 #include "rig/builtin_finger.h"
 #include "rig/rig_config.h"
+#include "support/assets.h"
 #include "support/test_meshes.h"
 
 namespace handcast {
@@ -59,7 +60,7 @@ StatusOr<TriangleMesh> AssetHand() {
 }
 
 #define SKIP_WITHOUT_HAND(hand) \
-  if (!(hand).ok()) GTEST_SKIP() << (hand).status().ToString() << " (run scripts/setup.sh)"
+  HANDCAST_REQUIRE_ASSET((hand).ok(), (hand).status().ToString() << " (run scripts/setup.sh)")
 
 // A unit square in z = 0 cut into n x n cells, two triangles each, counter-clockwise from +z.
 TriangleMesh FlatGrid(int n) {

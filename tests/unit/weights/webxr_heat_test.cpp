@@ -1,5 +1,6 @@
 // Heat weights on the WebXR generic hand (1360 vertices at 1159 positions, 25 joints, artist
-// weights). Skipped when the asset is not installed (npm install).
+// weights). Skipped when the asset is not installed (npm install); failed with
+// HANDCAST_REQUIRE_ASSETS=1.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +11,7 @@
 
 #include "mesh/weld.h"
 #include "rig/gltf_loader.h"
+#include "support/assets.h"
 #include "weights/bone_heat.h"
 
 namespace handcast {
@@ -43,7 +45,7 @@ class WebXrHandHeat : public ::testing::Test {
     heat_ = nullptr;
   }
   void SetUp() override {
-    if (rig_ == nullptr) GTEST_SKIP() << kHandPath << " is missing (run npm install)";
+    HANDCAST_REQUIRE_ASSET(rig_ != nullptr, kHandPath << " is missing (run npm install)");
   }
 
   static Rig* rig_;

@@ -16,6 +16,7 @@
 #include "pose/forward_kinematics.h"
 #include "rig/builtin_finger.h"
 #include "skin/skinning_job.h"
+#include "support/assets.h"
 #include "weights/bone_heat.h"
 #include "wrinkle/stretch_field.h"
 #include "wrinkle/wrinkle_binding.h"
@@ -277,8 +278,8 @@ TEST_F(FingerWrinkles, MeasuredSubsetGivesTheSameWrinkles) {
 TEST_F(FingerWrinkles, ShippedCurveFileWrinklesTheFlexedJoint) {
   const std::string path = std::string(HANDCAST_SOURCE_DIR) + "/configs/wrinkles/finger.json";
   auto curves = LoadWrinkleCurves(path);
-  if (!curves.ok() && curves.status().code() == StatusCode::kNotFound)
-    GTEST_SKIP() << path << " not present";
+  HANDCAST_REQUIRE_ASSET(curves.ok() || curves.status().code() != StatusCode::kNotFound,
+                         path << " not present");
   ASSERT_TRUE(curves.ok()) << curves.status().ToString();
   auto binding = BindWrinkleCurves(Surface().positions_m, Surface().indices, *curves);
   ASSERT_TRUE(binding.ok()) << binding.status().ToString();

@@ -1,6 +1,6 @@
 // The repository's curve files for the WebXR hands bind onto the welded hand meshes (level 0) and
 // wrinkle only where a joint flexes. Skipped when the WebXR assets are not installed
-// (scripts/setup.sh) or the curve files are absent.
+// (scripts/setup.sh) or the curve files are absent (failed with HANDCAST_REQUIRE_ASSETS=1).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -12,6 +12,7 @@
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
 #include "skin/skinning_job.h"
+#include "support/assets.h"
 #include "wrinkle/stretch_field.h"
 #include "wrinkle/wrinkle_binding.h"
 #include "wrinkle/wrinkle_curves.h"
@@ -25,11 +26,11 @@ class WebXrCurves : public ::testing::TestWithParam<const char*> {};
 TEST_P(WebXrCurves, BindAndWrinkleOnlyTheFlexedFinger) {
   const std::string hand = GetParam();
   auto loaded = LoadRig(std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-" + hand + ".json");
-  if (!loaded.ok()) GTEST_SKIP() << loaded.status().ToString();
+  HANDCAST_REQUIRE_ASSET(loaded.ok(), loaded.status().ToString());
   auto curves = LoadWrinkleCurves(std::string(HANDCAST_SOURCE_DIR) + "/configs/wrinkles/webxr-" +
                                   hand + ".json");
-  if (!curves.ok() && curves.status().code() == StatusCode::kNotFound)
-    GTEST_SKIP() << curves.status().ToString();
+  HANDCAST_REQUIRE_ASSET(curves.ok() || curves.status().code() != StatusCode::kNotFound,
+                         curves.status().ToString());
   ASSERT_TRUE(curves.ok()) << curves.status().ToString();
   const Rig& rig = loaded->rig;
   ASSERT_TRUE(rig.artist_weights.has_value());
