@@ -5,8 +5,15 @@
 #
 #   scripts/test.sh                 everything
 #   FUZZ_SECONDS=300 scripts/test.sh  longer fuzz runs
+#
+# A missing asset fails here instead of skipping (HANDCAST_REQUIRE_ASSETS=1, always, not only in
+# CI): the npm packages, nats-server, draco_decoder, Blender, Chromium... are all installed by
+# `scripts/setup.sh --tests`, which this script needs anyway, so a skip would only hide a broken
+# set-up. The extra Leap recordings in ../shared/data are optional and still skip when absent.
+# HANDCAST_REQUIRE_ASSETS=0 scripts/test.sh allows the skips.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export HANDCAST_REQUIRE_ASSETS=${HANDCAST_REQUIRE_ASSETS:-1}
 jobs=$(nproc)
 fuzz_seconds=${FUZZ_SECONDS:-20}
 

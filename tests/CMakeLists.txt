@@ -44,6 +44,15 @@ function(handcast_discover_tests target)
   endforeach()
 endfunction()
 
+# A test whose program is not installed (Blender, node): it reports itself skipped (exit status
+# 77), or fails when HANDCAST_REQUIRE_ASSETS=1 is in the environment (scripts/test.sh sets it), as
+# the tests' own asset checks do (support/assets.h, tests/web/*.mjs, tests/blender/*.py).
+function(handcast_unavailable_test name reason)
+  add_test(NAME ${name} COMMAND sh -c [[echo "$1"; [ "$HANDCAST_REQUIRE_ASSETS" = 1 ] && exit 1; exit 77]]
+                                sh "${reason}")
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+endfunction()
+
 # One test executable per module, test_<module>, mirroring server/<module>/ in
 # tests/unit/<module>/: every .cpp there. Each module's folder declares its own executable with
 #   handcast_unit_test(<module> DEPS <libraries>... [DEFINITIONS <defs>...] [LABELS <extra>...]
@@ -112,12 +121,18 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME protocol_js COMMAND ${HANDCAST_NODE} --test ${HANDCAST_SOURCE_DIR}/protocol/js/test/)
   add_test(NAME protocol_vectors_unchanged COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/protocol/vectors/generate.mjs --check)
   set_tests_properties(protocol_js protocol_vectors_unchanged PROPERTIES LABELS unit)
+elseif(HANDCAST_BUILD_TESTS)
+  foreach(t protocol_js protocol_vectors_unchanged)
+    handcast_unavailable_test(${t} "node is not installed (scripts/setup.sh installs it)")
+    set_tests_properties(${t} PROPERTIES LABELS unit)
+  endforeach()
 endif()
 
 # The browser viewer in Debian's chromium against the real server (tests/web/viewer.test.mjs).
 # It reports itself skipped (exit status 77) without chromium (scripts/setup.sh --tests installs
-# it), playwright-core or the built viewer (scripts/setup.sh builds clients/web/dist). It starts
-# a server and a browser, so it runs alone. Screenshots: <build>/test-artifacts/web/.
+# it), playwright-core or the built viewer (scripts/setup.sh builds clients/web/dist), and fails
+# instead with HANDCAST_REQUIRE_ASSETS=1. It starts a server and a browser, so it runs alone.
+# Screenshots: <build>/test-artifacts/web/.
 if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME web_viewer
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/viewer.test.mjs
@@ -127,6 +142,11 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME web_viewer_edge
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/edge.test.mjs --server $<TARGET_FILE:handcast-server>)
   set_tests_properties(web_viewer_edge PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+elseif(HANDCAST_BUILD_TESTS)
+  foreach(t web_viewer web_viewer_edge)
+    handcast_unavailable_test(${t} "node is not installed (scripts/setup.sh installs it)")
+    set_tests_properties(${t} PROPERTIES LABELS web)
+  endforeach()
 endif()
 
 # The documented local cluster (scripts/cluster.sh --check): 3 NATS nodes, 2 compute nodes, 3

@@ -2,7 +2,8 @@
 # Its output, ${CMAKE_CURRENT_BINARY_DIR}/exported.json, is the fixture "blender_curves": a
 # C++ test that loads it with the wrinkle-curve loader declares FIXTURES_REQUIRED
 # blender_curves. Without Blender the test reports itself skipped (exit status 77), as it does
-# when the WebXR hand asset (node_modules) is missing.
+# when the WebXR hand asset (node_modules) is missing; with HANDCAST_REQUIRE_ASSETS=1 in the
+# environment (scripts/test.sh) either fails instead.
 find_program(HANDCAST_BLENDER_EXECUTABLE blender DOC "Blender, for the exporter tests")
 
 if(HANDCAST_BLENDER_EXECUTABLE)
@@ -11,8 +12,7 @@ if(HANDCAST_BLENDER_EXECUTABLE)
             --python ${CMAKE_CURRENT_SOURCE_DIR}/test_exporter.py
             -- --out ${CMAKE_CURRENT_BINARY_DIR}/exported.json)
 else()
-  add_test(NAME blender_exporter
-    COMMAND sh -c "echo 'blender not installed: skipping blender_exporter'; exit 77")
+  handcast_unavailable_test(blender_exporter "blender is not installed (scripts/setup.sh --tests installs it)")
 endif()
 set_tests_properties(blender_exporter PROPERTIES
   LABELS blender

@@ -15,7 +15,8 @@ naming the object and without writing a file.
 
 --out receives the full API export (five curves: vertex-poly, ring-bezier, props-nurbs,
 two-splines.1, two-splines.2; rig "webxr-right"), for the C++ loader test that needs it.
-Exit status: 0 all passed, 1 a check failed, 77 skipped (the .glb asset is not installed).
+Exit status: 0 all passed, 1 a check failed, 77 skipped (the .glb asset is not installed; with
+HANDCAST_REQUIRE_ASSETS=1 in the environment, as scripts/test.sh sets it, 1 instead).
 """
 
 import argparse
@@ -412,6 +413,9 @@ def main(argv):
     if os.path.exists(out_path):
         os.remove(out_path)  # never leave a stale file for the C++ test
     if not os.path.exists(GLB):
+        if os.environ.get("HANDCAST_REQUIRE_ASSETS") == "1":
+            print(f"FAIL required (HANDCAST_REQUIRE_ASSETS=1): {GLB} not installed (npm install)")
+            return 1
         print(f"SKIP: {GLB} not installed (npm install)")
         return SKIP
     results = Results()

@@ -7,7 +7,8 @@
 //   node tests/web/edge.test.mjs --server build/server/app/handcast-server
 //
 // Exit status 0 pass, 1 fail, 77 skipped (chromium, nats-server, playwright-core, the built
-// viewer or the server missing).
+// viewer or the server missing); with HANDCAST_REQUIRE_ASSETS=1 (scripts/test.sh) a missing one
+// fails instead.
 import { spawn, execFileSync } from 'node:child_process';
 import { existsSync } from 'node:fs';
 import { createServer } from 'node:net';
@@ -20,7 +21,14 @@ const arg = (name, fallback) => { const i = args.indexOf(name); return i >= 0 ? 
 const serverBin = resolve(arg('--server', join(root, 'build/server/app/handcast-server')));
 const chromiumBin = process.env.HANDCAST_CHROMIUM ?? '/usr/bin/chromium';
 const SKIP = 77;
-const skip = (why) => { console.log(`skipped: ${why}`); process.exit(SKIP); };
+const skip = (why) => {
+  if (process.env.HANDCAST_REQUIRE_ASSETS === '1') {
+    console.log(`FAIL required (HANDCAST_REQUIRE_ASSETS=1): ${why}`);
+    process.exit(1);
+  }
+  console.log(`skipped: ${why}`);
+  process.exit(SKIP);
+};
 let natsBin = '';
 try { natsBin = execFileSync('sh', ['-c', 'command -v nats-server'], { encoding: 'utf8' }).trim(); } catch { /* absent */ }
 if (!natsBin) skip('nats-server not found (scripts/setup.sh installs it)');

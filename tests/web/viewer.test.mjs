@@ -13,7 +13,9 @@
 // iwer's emulated headset sends joint poses; the server is killed and restarted on the same
 // ports and the page reconnects, resubscribes and decodes again.
 // Screenshots go to the artefacts folder (default build/test-artifacts/web). Exit status 0 pass,
-// 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing).
+// 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing); with
+// HANDCAST_REQUIRE_ASSETS=1 (scripts/test.sh) a missing one fails instead, as does a missing
+// npm iwer (the WebXR step).
 import { spawn } from 'node:child_process';
 import { existsSync, mkdirSync, readFileSync } from 'node:fs';
 import { createServer, connect } from 'node:net';
@@ -29,8 +31,13 @@ const chromiumBin = process.env.HANDCAST_CHROMIUM ?? '/usr/bin/chromium';
 const config = join(root, 'tests/web/viewer-config.json');
 const TOKEN = 'viewer-test-token';
 const SKIP = 77;
+const requireAssets = process.env.HANDCAST_REQUIRE_ASSETS === '1';
 
 function skip(why) {
+  if (requireAssets) {
+    console.log(`FAIL required (HANDCAST_REQUIRE_ASSETS=1): ${why}`);
+    process.exit(1);
+  }
   console.log(`skipped: ${why}`);
   process.exit(SKIP);
 }
@@ -341,7 +348,8 @@ try {
   // in the page before the viewer starts.
   const iwer = await iwerInitScript();
   if (!iwer) {
-    console.log('skip WebXR publishing: npm iwer is not installed');
+    if (requireAssets) check(false, 'npm iwer installed (HANDCAST_REQUIRE_ASSETS=1), for WebXR publishing');
+    else console.log('skip WebXR publishing: npm iwer is not installed');
   } else {
     const xrContext = await browser.newContext({ viewport: { width: 800, height: 500 } });
     await xrContext.addInitScript({ content: iwer });
