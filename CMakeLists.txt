@@ -18,6 +18,19 @@ option(HANDCAST_BUILD_TESTS "Build unit and integration tests" ON)
 option(HANDCAST_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 option(HANDCAST_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 set(HANDCAST_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+option(HANDCAST_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache for every build (scripts/setup.sh installs it), unless a launcher is given already
+# (-DCMAKE_CXX_COMPILER_LAUNCHER=..., or the environment variable of that name) or HANDCAST_CCACHE
+# is OFF. Per language, for C too should a C target appear.
+find_program(HANDCAST_CCACHE_PROGRAM ccache)
+if(HANDCAST_CCACHE AND HANDCAST_CCACHE_PROGRAM)
+  foreach(lang C CXX)
+    if(NOT CMAKE_${lang}_COMPILER_LAUNCHER)
+      set(CMAKE_${lang}_COMPILER_LAUNCHER ${HANDCAST_CCACHE_PROGRAM})
+    endif()
+  endforeach()
+endif()
 
 if(HANDCAST_SANITIZE)
   add_compile_options(-fsanitize=${HANDCAST_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs everything handcast needs on a Debian bookworm machine, as root: the compiler and
-# build tools, the libraries (all Debian packages), and the npm packages (the WebXR hand asset,
-# the Leap recording, three.js and the Draco decoder; gnuplot draws handcast-load's report),
-# then builds the browser viewer into clients/web/dist (served by handcast-server at /).
+# build tools (ccache too: the CMake build compiles through it when it is there), the libraries
+# (all Debian packages), and the npm packages (the WebXR hand asset, the Leap recording, three.js
+# and the Draco decoder; gnuplot draws handcast-load's report), then builds the browser viewer
+# into clients/web/dist (served by handcast-server at /).
 # Idempotent: a second run installs nothing and takes a second.
 #
 #   scripts/setup.sh            build and run
@@ -18,6 +19,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libnats-dev nats-server curl
+  ccache
 )
 if [[ "${1:-}" == "--tests" ]]; then
   packages+=(clang libclang-rt-14-dev blender python3-numpy chromium)

@@ -14,6 +14,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HANDCAST_REQUIRE_ASSETS=${HANDCAST_REQUIRE_ASSETS:-1}
+# The CMake build compiles through ccache when it is installed (scripts/setup.sh installs it): a
+# bounded cache, and this run's own hit counts logged apart from the cache's lifetime totals.
+export CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
+mkdir -p build
+export CCACHE_STATSLOG=$PWD/build/ccache-stats.log
+: >"$CCACHE_STATSLOG"
 jobs=$(nproc)
 fuzz_seconds=${FUZZ_SECONDS:-20}
 
@@ -72,5 +78,11 @@ else
 fi
 count() { grep -oE 'tests failed out of [0-9]+' "$1" | grep -oE '[0-9]+$' | tail -n 1; }
 total=$(( $(count build/release/ctest-summary.txt) + $(count build/release/ctest-web-summary.txt) + $(count build/asan/ctest-summary.txt) + $(count build/tsan/ctest-summary.txt) ))
+if command -v ccache >/dev/null 2>&1; then
+  step "ccache"
+  echo "this run:"
+  ccache --show-log-stats | grep -E '^ *(Hits|Misses):' || true
+  ccache --show-stats | grep -E 'Cache size' || true
+fi
 step "all tests passed"
 echo "${total} passed, 0 failed"
