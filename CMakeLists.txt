@@ -72,11 +72,15 @@ if(HANDCAST_BUILD_TESTS OR HANDCAST_BUILD_BENCHMARKS OR HANDCAST_BUILD_FUZZERS)
   add_subdirectory(tests)
 endif()
 
+# `format`: clang-format (.clang-format, Google style) over all our C++, the files scripts/test.sh
+# checks first (clang-format --dry-run -Werror; CI fails on any finding).
 find_program(CLANG_FORMAT clang-format)
 if(CLANG_FORMAT)
   file(GLOB_RECURSE HANDCAST_FORMAT_SOURCES CONFIGURE_DEPENDS
        ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/server/*.h
+       ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.h
+       ${CMAKE_CURRENT_SOURCE_DIR}/clients/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/clients/*.h
        ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.h)
   add_custom_target(format COMMAND ${CLANG_FORMAT} -i ${HANDCAST_FORMAT_SOURCES}
-                    COMMENT "clang-format (Google style) over server/ and tests/")
+                    COMMENT "clang-format (Google style) over server/, protocol/, clients/ and tests/")
 endif()

@@ -8,7 +8,8 @@
 #
 #   scripts/setup.sh            build and run
 #   scripts/setup.sh --tests    also what the test suite drives (clang for the fuzzers,
-#                               Blender for the curve exporter, Chromium for the viewer test)
+#                               clang-format for the format check, Blender for the curve
+#                               exporter, Chromium for the viewer test)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -22,7 +23,7 @@ packages=(
   ccache
 )
 if [[ "${1:-}" == "--tests" ]]; then
-  packages+=(clang libclang-rt-14-dev blender python3-numpy chromium)
+  packages+=(clang libclang-rt-14-dev clang-format blender python3-numpy chromium)
 fi
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 

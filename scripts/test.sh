@@ -25,6 +25,16 @@ fuzz_seconds=${FUZZ_SECONDS:-20}
 
 step() { printf '\n== %s\n' "$*"; }
 
+step "format (clang-format --dry-run -Werror over the tracked C++)"
+# The tree is formatted (.clang-format); any finding fails the run. To fix:
+# cmake --build --preset release --target format
+command -v clang-format >/dev/null 2>&1 || {
+  echo "clang-format not found (scripts/setup.sh --tests installs it)" >&2
+  exit 1
+}
+git ls-files -z '*.cpp' '*.h' | xargs -0 clang-format --dry-run -Werror
+echo "$(git ls-files '*.cpp' '*.h' | wc -l) files formatted"
+
 step "release build"
 cmake --preset release >/dev/null
 cmake --build --preset release -j "$jobs"
