@@ -23,7 +23,44 @@ export CCACHE_STATSLOG=$PWD/build/ccache-stats.log
 jobs=$(nproc)
 fuzz_seconds=${FUZZ_SECONDS:-20}
 
-step() { printf '\n== %s\n' "$*"; }
+# Steps: each one's wall-clock time is printed when it ends, and all of them in a table at the
+# end (also when a step fails, marked so).
+step_names=()
+step_seconds=()
+step_name=""
+step_start=$SECONDS
+mmss() { printf '%dm%02ds' $(($1 / 60)) $(($1 % 60)); }
+end_step() {
+  [[ -n "$step_name" ]] || return 0
+  local seconds=$((SECONDS - step_start))
+  step_names+=("$step_name")
+  step_seconds+=("$seconds")
+  printf -- '-- %s: %s\n' "$step_name" "$(mmss "$seconds")"
+  step_name=""
+}
+step() {
+  end_step
+  step_name="$*"
+  step_start=$SECONDS
+  printf '\n== %s\n' "$*"
+}
+durations() {
+  end_step
+  printf '\n== step durations (wall clock)\n'
+  local i
+  for i in "${!step_names[@]}"; do
+    printf '%9s  %s\n' "$(mmss "${step_seconds[$i]}")" "${step_names[$i]}"
+  done
+  printf '%9s  %s\n' "$(mmss "$SECONDS")" "total"
+}
+on_exit() {
+  local status=$?
+  if ((status != 0)); then
+    [[ -z "$step_name" ]] || step_name+=" (FAILED)"
+    durations
+  fi
+}
+trap on_exit EXIT
 
 step "format (clang-format --dry-run -Werror over the tracked C++)"
 # The tree is formatted (.clang-format); any finding fails the run. To fix:
@@ -88,11 +125,13 @@ else
 fi
 count() { grep -oE 'tests failed out of [0-9]+' "$1" | grep -oE '[0-9]+$' | tail -n 1; }
 total=$(( $(count build/release/ctest-summary.txt) + $(count build/release/ctest-web-summary.txt) + $(count build/asan/ctest-summary.txt) + $(count build/tsan/ctest-summary.txt) ))
+end_step
 if command -v ccache >/dev/null 2>&1; then
-  step "ccache"
+  printf '\n== ccache\n'
   echo "this run:"
   ccache --show-log-stats | grep -E '^ *(Hits|Misses):' || true
   ccache --show-stats | grep -E 'Cache size' || true
 fi
-step "all tests passed"
+durations
+printf '\n== %s\n' "all tests passed"
 echo "${total} passed, 0 failed"
