@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
-# Builds and runs every test: the release build (warnings as errors) with all unit, CLI and
-# integration tests; the unit tests again under ASan+UBSan; the network and integration tests
-# under ThreadSanitizer; then each libFuzzer target for a short run. Needs `scripts/setup.sh --tests` first. Exits non-zero on the first failure.
+# Checks the format, then builds and runs every test: the release build (warnings as errors)
+# with all unit, CLI and integration tests; the unit tests again under ASan+UBSan; the network
+# and integration tests under ThreadSanitizer (ctest label tsan); then each libFuzzer target for
+# a short run. Needs `scripts/setup.sh --tests` first. Exits non-zero on the first failure.
 #
-#   scripts/test.sh                 everything
-#   FUZZ_SECONDS=300 scripts/test.sh  longer fuzz runs
+#   scripts/test.sh                            everything
+#   FUZZ_TOTAL_SECONDS=3600 scripts/test.sh    longer fuzz runs (the total, shared by the targets)
+#   FUZZ_SECONDS=60 scripts/test.sh            a fixed time per fuzz target instead
+#
+# Time: the whole run must stay within 55 minutes on 2 cores (CI), mostly builds. The fuzzers
+# share a fixed budget, FUZZ_TOTAL_SECONDS (default 300), split equally among the targets
+# found, at least FUZZ_MIN_SECONDS (default 10) each: adding a fuzzer does not lengthen the
+# run (until 30 targets, where the floor starts to count).
 #
 # A missing asset fails here instead of skipping (HANDCAST_REQUIRE_ASSETS=1, always, not only in
 # CI): the npm packages, nats-server, draco_decoder, Blender, Chromium... are all installed by
@@ -21,7 +28,8 @@ mkdir -p build
 export CCACHE_STATSLOG=$PWD/build/ccache-stats.log
 : >"$CCACHE_STATSLOG"
 jobs=$(nproc)
-fuzz_seconds=${FUZZ_SECONDS:-20}
+fuzz_total_seconds=${FUZZ_TOTAL_SECONDS:-300}
+fuzz_min_seconds=${FUZZ_MIN_SECONDS:-10}
 
 # Steps: each one's wall-clock time is printed when it ends, and all of them in a table at the
 # end (also when a step fails, marked so).
@@ -99,11 +107,25 @@ step "ThreadSanitizer tests"
 ctest --preset tsan -j "$jobs" -L tsan | tee build/tsan/ctest-summary.txt
 
 if command -v clang++ >/dev/null 2>&1; then
-  step "fuzzers (${fuzz_seconds}s each)"
+  step "fuzz build (clang, libFuzzer + ASan+UBSan)"
   cmake --preset fuzz >/dev/null
   cmake --build --preset fuzz -j "$jobs"
+  fuzzers=()
   for fuzzer in build/fuzz/tests/fuzz/fuzz_*; do
-    [[ -x "$fuzzer" ]] || continue
+    [[ -f "$fuzzer" && -x "$fuzzer" ]] && fuzzers+=("$fuzzer")
+  done
+  if ((${#fuzzers[@]} == 0)); then
+    echo "no fuzz targets in build/fuzz/tests/fuzz" >&2
+    exit 1
+  fi
+  if [[ -n "${FUZZ_SECONDS:-}" ]]; then
+    fuzz_seconds=$FUZZ_SECONDS
+  else
+    fuzz_seconds=$((fuzz_total_seconds / ${#fuzzers[@]}))
+    ((fuzz_seconds >= fuzz_min_seconds)) || fuzz_seconds=$fuzz_min_seconds
+  fi
+  step "fuzzers (${#fuzzers[@]} targets, ${fuzz_seconds}s each: $((fuzz_seconds * ${#fuzzers[@]}))s)"
+  for fuzzer in "${fuzzers[@]}"; do
     name=$(basename "$fuzzer")
     corpus="build/fuzz/corpus/$name"
     mkdir -p "$corpus"
