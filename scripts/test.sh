@@ -109,7 +109,8 @@ ctest --preset tsan -j "$jobs" -L tsan | tee build/tsan/ctest-summary.txt
 if command -v clang++ >/dev/null 2>&1; then
   step "fuzz build (clang, libFuzzer + ASan+UBSan)"
   cmake --preset fuzz >/dev/null
-  cmake --build --preset fuzz -j "$jobs"
+  # fuzzers: the fuzz targets and the libraries they link, not the programs (tests/fuzz).
+  cmake --build --preset fuzz -j "$jobs" --target fuzzers
   fuzzers=()
   for fuzzer in build/fuzz/tests/fuzz/fuzz_*; do
     [[ -f "$fuzzer" && -x "$fuzzer" ]] && fuzzers+=("$fuzzer")

@@ -1,7 +1,10 @@
 # libFuzzer targets, one per parser of bytes from outside. Built by the `fuzz` preset (clang):
 # the libraries get -fsanitize=fuzzer-no-link,address,undefined from the top-level options.
+# `fuzzers` builds them all (and only what they link), for scripts/test.sh.
+add_custom_target(fuzzers)
 function(handcast_fuzzer name)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
+  add_dependencies(fuzzers fuzz_${name})
   target_link_libraries(fuzz_${name} PRIVATE ${ARGN} handcast_warnings)
   target_compile_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer,address,undefined)
