@@ -1,8 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# ctest labels: unit (no processes, no network beyond loopback sockets), cli, integration, web,
-# blender, and tsan on the tests scripts/test.sh runs under ThreadSanitizer. A label with an
+# ctest labels: unit (tests/unit, tests/load, the JavaScript protocol tests), cli, integration,
+# web, blender, and tsan on the tests scripts/test.sh runs under ThreadSanitizer. A label with an
 # aggregate target <label>_tests (unit_tests, tsan_tests) has every executable that carries it
 # as a dependency, so `cmake --build --target tsan_tests` builds what `ctest -L tsan` runs.
 if(HANDCAST_BUILD_TESTS)
@@ -72,7 +72,8 @@ function(handcast_unit_test module)
   endif()
   add_executable(test_${module} ${sources})
   # Built and run in <build>/tests/, where they have always been.
-  set_target_properties(test_${module} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${HANDCAST_TESTS_BINARY_DIR})
+  set_target_properties(test_${module} PROPERTIES
+                        RUNTIME_OUTPUT_DIRECTORY ${HANDCAST_TESTS_BINARY_DIR})
   target_link_libraries(test_${module} PRIVATE ${T_DEPS} GTest::gtest_main handcast_warnings)
   target_include_directories(test_${module} PRIVATE ${HANDCAST_TESTS_DIR})
   target_compile_definitions(test_${module} PRIVATE
@@ -84,7 +85,8 @@ function(handcast_unit_test module)
 endfunction()
 
 if(HANDCAST_BUILD_TESTS)
-  # Every module's unit tests, in the order of server/CMakeLists.txt (protocol: protocol/cpp).
+  # Every module's unit tests, in the order of server/CMakeLists.txt (protocol: protocol/cpp);
+  # a new module adds its line here too.
   add_subdirectory(unit/core)
   add_subdirectory(unit/mesh)
   add_subdirectory(unit/rig)
