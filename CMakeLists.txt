@@ -18,6 +18,19 @@ option(HANDCAST_BUILD_TESTS "Build unit and integration tests" ON)
 option(HANDCAST_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 option(HANDCAST_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 set(HANDCAST_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+option(HANDCAST_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache for every build (scripts/setup.sh installs it), unless a launcher is given already
+# (-DCMAKE_CXX_COMPILER_LAUNCHER=..., or the environment variable of that name) or HANDCAST_CCACHE
+# is OFF. Per language, for C too should a C target appear.
+find_program(HANDCAST_CCACHE_PROGRAM ccache)
+if(HANDCAST_CCACHE AND HANDCAST_CCACHE_PROGRAM)
+  foreach(lang C CXX)
+    if(NOT CMAKE_${lang}_COMPILER_LAUNCHER)
+      set(CMAKE_${lang}_COMPILER_LAUNCHER ${HANDCAST_CCACHE_PROGRAM})
+    endif()
+  endforeach()
+endif()
 
 if(HANDCAST_SANITIZE)
   add_compile_options(-fsanitize=${HANDCAST_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
@@ -52,20 +65,22 @@ set(HANDCAST_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_subdirectory(server)
 add_subdirectory(protocol/cpp)
-if(TARGET handcast_stream)
-  add_subdirectory(clients/cli)
-  add_subdirectory(clients/load)
-endif()
+add_subdirectory(clients/cli)
+add_subdirectory(clients/load)
 if(HANDCAST_BUILD_TESTS OR HANDCAST_BUILD_BENCHMARKS OR HANDCAST_BUILD_FUZZERS)
   enable_testing()
   add_subdirectory(tests)
 endif()
 
+# `format`: clang-format (.clang-format, Google style) over all our C++, the files scripts/test.sh
+# checks first (clang-format --dry-run -Werror; CI fails on any finding).
 find_program(CLANG_FORMAT clang-format)
 if(CLANG_FORMAT)
   file(GLOB_RECURSE HANDCAST_FORMAT_SOURCES CONFIGURE_DEPENDS
        ${CMAKE_CURRENT_SOURCE_DIR}/server/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/server/*.h
+       ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/protocol/*.h
+       ${CMAKE_CURRENT_SOURCE_DIR}/clients/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/clients/*.h
        ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tests/*.h)
   add_custom_target(format COMMAND ${CLANG_FORMAT} -i ${HANDCAST_FORMAT_SOURCES}
-                    COMMENT "clang-format (Google style) over server/ and tests/")
+                    COMMENT "clang-format (Google style) over server/, protocol/, clients/ and tests/")
 endif()

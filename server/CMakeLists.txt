@@ -9,6 +9,10 @@ function(handcast_module name)
   target_link_libraries(handcast_${name} PUBLIC ${M_DEPS} PRIVATE handcast_warnings ${M_PRIVATE_DEPS})
 endfunction()
 
+# Every module, upstream first; each line is one module and each must be there (a missing one
+# fails the configure). A new module gets its line at its place in the flow, and its unit tests
+# a tests/unit/<module>/CMakeLists.txt (see tests/CMakeLists.txt). The wire protocol
+# (handcast_protocol, which stream links) is protocol/cpp, added from the top level.
 add_subdirectory(core)
 add_subdirectory(mesh)
 add_subdirectory(rig)
@@ -26,5 +30,7 @@ add_subdirectory(stream)
 add_subdirectory(cluster)
 add_subdirectory(compute)
 add_subdirectory(edge)
+
+# The programs built on the modules.
 add_subdirectory(tools)
 add_subdirectory(app)

@@ -1,0 +1,1 @@
+handcast_unit_test(session DEPS handcast_session)
