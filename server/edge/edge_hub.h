@@ -1,8 +1,9 @@
 // The edge role: accepts viewers exactly as the single server does (the same protocol session on
 // WebSocket and TCP, the same bounded per-viewer queues, the web viewer at /) and feeds them from
-// NATS instead of running streams: it is the session's backend (session/session.h). It learns the streams from the compute nodes' announcements,
-// subscribes only to the (stream, level) pairs its viewers want, and fans each FRAME out to them
-// as the shared buffer Stream::Tick would have handed them.
+// NATS instead of running streams: it is the session's backend (session/session.h). It learns the
+// streams from the compute nodes' announcements, subscribes only to the (stream, level) pairs its
+// viewers want, and fans each FRAME out to them as the shared buffer Stream::Tick would have handed
+// them.
 //
 //   - Stream ids are the edge's own (PROTOCOL.md: never reused); frames, states and errors are
 //     rewritten from the compute node's ids, so two compute nodes never collide.
