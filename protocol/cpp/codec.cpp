@@ -21,7 +21,7 @@ std::uint8_t DefinedFlags(MessageType type) {
     case MessageType::kError:
       return 0x01;
     case MessageType::kSubscribe:
-      return 0x03;
+      return 0x07;
     case MessageType::kFrame:
       return 0x07;
     case MessageType::kPlaybackState:
@@ -34,7 +34,7 @@ std::uint8_t DefinedFlags(MessageType type) {
 }
 
 constexpr std::uint8_t kFlagErrorClosing = 0x01;
-constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02;
+constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02, kFlagAutoLod = 0x04;
 constexpr std::uint8_t kFlagKeyframe = 0x01, kFlagStretch = 0x02, kFlagNormals = 0x04;
 constexpr std::uint8_t kFlagPlaying = 0x01, kFlagLoop = 0x02;
 constexpr std::uint8_t kFlagHasRoot = 0x01;
@@ -450,6 +450,7 @@ Message ReadPayload(Reader& r, MessageType type, std::uint8_t flags) {
       Subscribe m;
       m.want_stretch = (flags & kFlagWantStretch) != 0;
       m.want_normals = (flags & kFlagWantNormals) != 0;
+      m.auto_lod = (flags & kFlagAutoLod) != 0;
       ReadStreamRef(r, m.stream_id, m.stream_name);
       m.lod = r.U8("lod");
       return m;
@@ -463,6 +464,19 @@ Message ReadPayload(Reader& r, MessageType type, std::uint8_t flags) {
       m.header = ReadFrameHeader(r, flags);
       const auto payload = r.Rest();
       m.payload.assign(payload.begin(), payload.end());
+      return m;
+    }
+    case MessageType::kFrameAck: {
+      FrameAck m;
+      m.stream_id = r.StreamId("stream_id");
+      m.sequence = r.U64("sequence");
+      if (!r.failed() && m.sequence == 0) r.Fail("sequence", "0; FRAME sequences start at 1");
+      m.lod = r.U8("lod");
+      if (!r.failed() && m.lod >= kMaxLods)
+        r.Fail("lod", std::to_string(m.lod) + ", expected 0.." + std::to_string(kMaxLods - 1));
+      m.bytes = r.U32("bytes");
+      m.decode_us = r.U32("decode_us");
+      m.send_us = r.U64("send_us");
       return m;
     }
     case MessageType::kPlaybackControl: {
@@ -698,7 +712,8 @@ std::uint8_t WritePayload(Writer& w, const Message& message) {
       w.U32(m.stream_id);
       w.Str(m.stream_name);
       w.U8(m.lod);
-      return Bit(m.want_stretch, kFlagWantStretch) | Bit(m.want_normals, kFlagWantNormals);
+      return Bit(m.want_stretch, kFlagWantStretch) | Bit(m.want_normals, kFlagWantNormals) |
+             Bit(m.auto_lod, kFlagAutoLod);
     }
     std::uint8_t operator()(const Unsubscribe& m) {
       w.U32(m.stream_id);
@@ -712,6 +727,15 @@ std::uint8_t WritePayload(Writer& w, const Message& message) {
       WriteFrameFields(w, m.header);
       w.Bytes(m.payload.data(), m.payload.size());
       return FrameFlags(m.header);
+    }
+    std::uint8_t operator()(const FrameAck& m) {
+      w.U32(m.stream_id);
+      w.U64(m.sequence);
+      w.U8(m.lod);
+      w.U32(m.bytes);
+      w.U32(m.decode_us);
+      w.U64(m.send_us);
+      return 0;
     }
     std::uint8_t operator()(const PlaybackControl& m) {
       w.U32(m.stream_id);

@@ -17,11 +17,12 @@ constexpr MessageType kTypeOfAlternative[] = {
     MessageType::kUnsubscribe,   MessageType::kKeyframeRequest,
     MessageType::kFrame,         MessageType::kPlaybackControl,
     MessageType::kPlaybackState, MessageType::kRecordControl,
-    MessageType::kPublishSample,
+    MessageType::kPublishSample, MessageType::kFrameAck,
 };
 static_assert(std::size(kTypeOfAlternative) == std::variant_size_v<Message>);
 static_assert(std::is_same_v<std::variant_alternative_t<12, Message>, Frame>);
 static_assert(std::is_same_v<std::variant_alternative_t<16, Message>, PublishSample>);
+static_assert(std::is_same_v<std::variant_alternative_t<17, Message>, FrameAck>);
 
 }  // namespace
 
@@ -59,6 +60,8 @@ const char* MessageTypeName(MessageType type) {
       return "KEYFRAME_REQUEST";
     case MessageType::kFrame:
       return "FRAME";
+    case MessageType::kFrameAck:
+      return "FRAME_ACK";
     case MessageType::kPlaybackControl:
       return "PLAYBACK_CONTROL";
     case MessageType::kPlaybackState:

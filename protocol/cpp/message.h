@@ -61,6 +61,7 @@ enum class MessageType : std::uint8_t {
   kUnsubscribe = 0x21,
   kKeyframeRequest = 0x22,
   kFrame = 0x23,
+  kFrameAck = 0x24,
   kPlaybackControl = 0x30,
   kPlaybackState = 0x31,
   kRecordControl = 0x32,
@@ -108,6 +109,8 @@ inline constexpr std::uint32_t kCapSamplesJointPoses = 1u << 6;
 inline constexpr std::uint32_t kCapSamplesLeap = 1u << 7;
 inline constexpr std::uint32_t kCapPlaybackControl = 1u << 8;
 inline constexpr std::uint32_t kCapRecording = 1u << 9;
+inline constexpr std::uint32_t kCapFrameAck = 1u << 10;  // FRAME_ACK flow control (section 7)
+inline constexpr std::uint32_t kCapAutoLod = 1u << 11;   // SUBSCRIBE.auto_lod (section 7)
 
 enum class StreamKind : std::uint8_t { kLive = 1, kReplay = 2 };
 enum class StreamState : std::uint8_t {
@@ -215,9 +218,10 @@ struct StreamRemoved {
 struct Subscribe {
   std::uint32_t stream_id = 0;
   std::string stream_name;
-  std::uint8_t lod = 0;
+  std::uint8_t lod = 0;  // with auto_lod: the highest level accepted (255: no limit)
   bool want_stretch = false;
   bool want_normals = false;
+  bool auto_lod = false;  // the server chooses the level, up to `lod` (needs kCapFrameAck)
   bool operator==(const Subscribe&) const = default;
 };
 
@@ -252,6 +256,18 @@ struct Frame {
   FrameHeader header;
   std::vector<std::uint8_t> payload;  // <= kMaxFramePayloadBytes
   bool operator==(const Frame&) const = default;
+};
+
+// FRAME_ACK (client -> server, with kCapFrameAck): the viewer has finished with the FRAME of
+// this stream with this sequence (and so with every earlier one). 29 payload bytes.
+struct FrameAck {
+  std::uint32_t stream_id = 0;  // != 0
+  std::uint64_t sequence = 0;   // != 0
+  std::uint8_t lod = 0;         // that FRAME's lod, < kMaxLods
+  std::uint32_t bytes = 0;      // that FRAME message's size as received (header included)
+  std::uint32_t decode_us = 0;  // from the FRAME's arrival to its mesh decoded; 0: not measured
+  std::uint64_t send_us = 0;    // the FRAME's send_us, echoed (server clock); 0: unknown
+  bool operator==(const FrameAck&) const = default;
 };
 
 struct PlaybackControl {
@@ -333,7 +349,7 @@ struct PublishSample {
 using Message =
     std::variant<Hello, Welcome, Error, Ping, Pong, StatusReport, StreamList, StreamAdvertise,
                  StreamRemoved, Subscribe, Unsubscribe, KeyframeRequest, Frame, PlaybackControl,
-                 PlaybackState, RecordControl, PublishSample>;
+                 PlaybackState, RecordControl, PublishSample, FrameAck>;
 
 MessageType TypeOf(const Message& message);
 SampleFormat FormatOf(const SampleBody& body);

@@ -48,7 +48,7 @@ export const MAX_COMPRESSION_BITS = 16;
 export const MessageType = Object.freeze({
   HELLO: 0x01, WELCOME: 0x02, ERROR: 0x03, PING: 0x04, PONG: 0x05, STATUS: 0x06,
   STREAM_LIST: 0x10, STREAM_ADVERTISE: 0x11, STREAM_REMOVED: 0x12,
-  SUBSCRIBE: 0x20, UNSUBSCRIBE: 0x21, KEYFRAME_REQUEST: 0x22, FRAME: 0x23,
+  SUBSCRIBE: 0x20, UNSUBSCRIBE: 0x21, KEYFRAME_REQUEST: 0x22, FRAME: 0x23, FRAME_ACK: 0x24,
   PLAYBACK_CONTROL: 0x30, PLAYBACK_STATE: 0x31, RECORD_CONTROL: 0x32,
   PUBLISH_SAMPLE: 0x40,
 });
@@ -66,6 +66,7 @@ export const Capability = Object.freeze({
   delta_frames: 1 << 0, stretch: 1 << 1, normals: 1 << 2, status: 1 << 3,
   samples_json: 1 << 4, samples_angles: 1 << 5, samples_joint_poses: 1 << 6,
   samples_leap: 1 << 7, playback_control: 1 << 8, recording: 1 << 9,
+  frame_ack: 1 << 10, auto_lod: 1 << 11,
 });
 
 const TYPE_NAMES = Object.fromEntries(Object.entries(MessageType).map(([k, v]) => [v, k]));
@@ -79,7 +80,7 @@ const DELTA_FORMATS = ['positions', 'from_previous', 'from_keyframe'];
 
 // Flag bits each type defines (section 4).
 const DEFINED_FLAGS = {
-  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x03, [MessageType.FRAME]: 0x07,
+  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x07,
   [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01,
 };
 const GRID_BYTES = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -325,7 +326,7 @@ const DECODERS = {
   },
   STREAM_REMOVED: (r) => ({ stream_id: r.streamId('stream_id') }),
   SUBSCRIBE: (r, flags) => {
-    const m = { want_stretch: (flags & 0x01) !== 0, want_normals: (flags & 0x02) !== 0 };
+    const m = { want_stretch: (flags & 0x01) !== 0, want_normals: (flags & 0x02) !== 0, auto_lod: (flags & 0x04) !== 0 };
     r.streamRef(m);
     m.lod = r.u8('lod');
     return m;
@@ -335,6 +336,16 @@ const DECODERS = {
   FRAME: (r, flags) => {
     const m = readFrameFields(r, flags, {});
     m.payload = r.rest();
+    return m;
+  },
+  FRAME_ACK: (r) => {
+    const m = { stream_id: r.streamId('stream_id'), sequence: r.u64('sequence') };
+    if (m.sequence === 0n) r.fail('sequence', '0; FRAME sequences start at 1');
+    m.lod = r.u8('lod');
+    if (m.lod >= MAX_LODS) r.fail('lod', `${m.lod}, expected 0..${MAX_LODS - 1}`);
+    m.bytes = r.u32('bytes');
+    m.decode_us = r.u32('decode_us');
+    m.send_us = r.u64('send_us');
     return m;
   },
   PLAYBACK_CONTROL: (r) => ({
@@ -535,11 +546,16 @@ const ENCODERS = {
   STREAM_REMOVED: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },
   SUBSCRIBE: (w, m) => {
     w.u32(m.stream_id, 'stream_id'); w.str(m.stream_name, 'stream_name'); w.u8(m.lod, 'lod');
-    return bit(m.want_stretch, 1) | bit(m.want_normals, 2);
+    return bit(m.want_stretch, 1) | bit(m.want_normals, 2) | bit(m.auto_lod, 4);
   },
   UNSUBSCRIBE: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },
   KEYFRAME_REQUEST: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },
   FRAME: (w, m) => { writeFrameFields(w, m); w.bytes(asBytes(m.payload)); return frameFlags(m); },
+  FRAME_ACK: (w, m) => {
+    w.u32(m.stream_id, 'stream_id'); w.u64(m.sequence, 'sequence'); w.u8(m.lod, 'lod');
+    w.u32(m.bytes, 'bytes'); w.u32(m.decode_us, 'decode_us'); w.u64(m.send_us, 'send_us');
+    return 0;
+  },
   PLAYBACK_CONTROL: (w, m) => {
     w.u32(m.stream_id, 'stream_id'); w.u8(enumCode(m.action, ACTIONS, 'action'), 'action'); w.f64(m.value, 'value');
     return 0;

@@ -30,7 +30,7 @@ class Bytes {
 const TYPES = {
   HELLO: 0x01, WELCOME: 0x02, ERROR: 0x03, PING: 0x04, PONG: 0x05, STATUS: 0x06,
   STREAM_LIST: 0x10, STREAM_ADVERTISE: 0x11, STREAM_REMOVED: 0x12,
-  SUBSCRIBE: 0x20, UNSUBSCRIBE: 0x21, KEYFRAME_REQUEST: 0x22, FRAME: 0x23,
+  SUBSCRIBE: 0x20, UNSUBSCRIBE: 0x21, KEYFRAME_REQUEST: 0x22, FRAME: 0x23, FRAME_ACK: 0x24,
   PLAYBACK_CONTROL: 0x30, PLAYBACK_STATE: 0x31, RECORD_CONTROL: 0x32, PUBLISH_SAMPLE: 0x40,
 };
 const KIND = { live: 1, replay: 2 };
@@ -63,12 +63,13 @@ function payload(m) {
     case 'STREAM_LIST': w.u16(m.streams.length); for (const s of m.streams) streamRecord(w, s); break;
     case 'STREAM_ADVERTISE': streamRecord(w, m.stream); break;
     case 'STREAM_REMOVED': case 'UNSUBSCRIBE': case 'KEYFRAME_REQUEST': w.u32(m.stream_id); break;
-    case 'SUBSCRIBE': flags = bits(m.want_stretch, m.want_normals); w.u32(m.stream_id).str(m.stream_name).u8(m.lod); break;
+    case 'SUBSCRIBE': flags = bits(m.want_stretch, m.want_normals, m.auto_lod); w.u32(m.stream_id).str(m.stream_name).u8(m.lod); break;
     case 'FRAME':
       flags = bits(m.keyframe, m.stretch, m.normals);
       w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u64(m.capture_us).u64(m.receipt_us)
         .u64(m.encode_done_us).u32(m.dropped_since_last).u64(m.send_us).hex(m.payload_hex);
       break;
+    case 'FRAME_ACK': w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u32(m.bytes).u32(m.decode_us).u64(m.send_us); break;
     case 'PLAYBACK_CONTROL': w.u32(m.stream_id).u8(ACTION[m.action]).f64(m.value); break;
     case 'PLAYBACK_STATE': flags = bits(m.playing, m.loop); w.u32(m.stream_id).f64(m.speed).f64(m.position_s).f64(m.duration_s); break;
     case 'RECORD_CONTROL': w.u32(m.stream_id).u8(RECORD[m.action]).str(m.name); break;
@@ -146,8 +147,11 @@ const valid = [
     grid_origin_m: [Math.fround(-0.141235), Math.fround(1.208765), Math.fround(-0.441235)],
     grid_range_m: Math.fround(0.28247), position_bits: 14, compression_bits: 8, delta_format: 'from_keyframe' } }],
   ['stream-removed', { type: 'STREAM_REMOVED', stream_id: 7 }],
-  ['subscribe-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false }],
-  ['subscribe-by-id-normals', { type: 'SUBSCRIBE', stream_id: 2, stream_name: '', lod: 0, want_stretch: false, want_normals: true }],
+  ['subscribe-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false, auto_lod: false }],
+  ['subscribe-by-id-normals', { type: 'SUBSCRIBE', stream_id: 2, stream_name: '', lod: 0, want_stretch: false, want_normals: true, auto_lod: false }],
+  // auto_lod: lod is the highest level accepted, 255 no limit (section 7, adaptive level of detail).
+  ['subscribe-auto-lod', { type: 'SUBSCRIBE', stream_id: 1, stream_name: '', lod: 255, want_stretch: true, want_normals: false, auto_lod: true }],
+  ['subscribe-auto-lod-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 2, want_stretch: false, want_normals: false, auto_lod: true }],
   ['unsubscribe', { type: 'UNSUBSCRIBE', stream_id: 2 }],
   ['keyframe-request', { type: 'KEYFRAME_REQUEST', stream_id: 1 }],
   ['frame-delta-lod1', {
@@ -165,6 +169,9 @@ const valid = [
     capture_us: '0', receipt_us: '0', encode_done_us: '0', dropped_since_last: 4294967295, send_us: '18446744073709551615',
     payload_hex: '',
   }],
+  // The ack of frame-delta-lod1: 61 bytes as received (57 + 4), decoded 850 µs after it arrived.
+  ['frame-ack', { type: 'FRAME_ACK', stream_id: 7, sequence: '1000', lod: 1, bytes: 61, decode_us: 850, send_us: t(2400) }],
+  ['frame-ack-extremes', { type: 'FRAME_ACK', stream_id: 4294967295, sequence: '18446744073709551615', lod: 7, bytes: 4294967295, decode_us: 0, send_us: '0' }],
   ['playback-control-play', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'play', value: 0 }],
   ['playback-control-pause', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'pause', value: 0 }],
   ['playback-control-seek', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'seek', value: 1.25 }],
@@ -226,7 +233,7 @@ const invalid = [
   ['type-zero', [...header(0x00, 0, 0)], 'malformed', 'type 0x00'],
   ['ping-flags', message(M.ping, { flags: 1 }), 'malformed', 'PING defines no flags'],
   ['frame-flag-bit3', message(M['frame-delta-lod1'], { flags: 0x08 }), 'malformed', 'FRAME bit 3 undefined'],
-  ['subscribe-flag-bit2', message(M['subscribe-by-name'], { flags: 0x05 }), 'malformed', 'SUBSCRIBE bit 2 undefined'],
+  ['subscribe-flag-bit3', message(M['subscribe-by-name'], { flags: 0x09 }), 'malformed', 'SUBSCRIBE bit 3 undefined (bit 2 is auto_lod)'],
   ['hello-roles-zero', withBytes(message(M['hello-viewer']), 10, [0]), 'malformed', 'HELLO.roles 0'],
   ['hello-roles-unknown-bit', withBytes(message(M['hello-viewer']), 10, [0x09]), 'malformed', 'HELLO.roles bit 3'],
   ['hello-token-past-end', withBytes(message(M['hello-viewer']), 15, [0xff, 0x00]), 'malformed', 'token length 255 runs past the payload'],
@@ -270,6 +277,12 @@ const invalid = [
   ['unsubscribe-id-zero', message({ type: 'UNSUBSCRIBE', stream_id: 0 }), 'malformed', 'stream_id 0'],
   ['keyframe-request-short', [...header(0x22, 0, 3), 1, 0, 0], 'malformed', 'three bytes of stream_id'],
   ['frame-id-zero', message({ ...M['frame-delta-lod1'], stream_id: 0 }), 'malformed', 'stream_id 0'],
+  ['frame-ack-flag-bit0', message(M['frame-ack'], { flags: 0x01 }), 'malformed', 'FRAME_ACK defines no flags'],
+  ['frame-ack-stream-id-zero', message({ ...M['frame-ack'], stream_id: 0 }), 'malformed', 'stream_id 0'],
+  ['frame-ack-sequence-zero', message({ ...M['frame-ack'], sequence: '0' }), 'malformed', 'sequence 0'],
+  ['frame-ack-lod-8', message({ ...M['frame-ack'], lod: 8 }), 'malformed', 'lod 8; a stream has at most 8 levels (0..7)'],
+  ['frame-ack-trailing-byte', (() => { const m = message(M['frame-ack']); return [...withBytes(m, 4, [30]), 0]; })(), 'malformed', 'FRAME_ACK with 30 payload bytes'],
+  ['frame-ack-truncated', (() => { const m = message(M['frame-ack']); return withBytes(m.slice(0, -1), 4, [28]); })(), 'malformed', 'FRAME_ACK one byte short'],
   ['frame-header-truncated', [...header(0x23, 0, 48), ...message(M['frame-delta-lod1']).slice(8, 56)], 'malformed', 'frame header one byte short'],
   ['playback-control-action-0', withBytes(message(M['playback-control-seek']), 12, [0]), 'malformed', 'action 0'],
   ['playback-control-action-6', withBytes(message(M['playback-control-seek']), 12, [6]), 'malformed', 'action 6'],

@@ -109,8 +109,8 @@ Message MessageFromJson(const json& d) {
   if (type == "STREAM_ADVERTISE") return StreamAdvertise{StreamInfoFromJson(d.at("stream"))};
   if (type == "STREAM_REMOVED") return StreamRemoved{d.at("stream_id")};
   if (type == "SUBSCRIBE")
-    return Subscribe{d.at("stream_id"), d.at("stream_name"), d.at("lod"), d.at("want_stretch"),
-                     d.at("want_normals")};
+    return Subscribe{d.at("stream_id"),    d.at("stream_name"),  d.at("lod"),
+                     d.at("want_stretch"), d.at("want_normals"), d.at("auto_lod")};
   if (type == "UNSUBSCRIBE") return Unsubscribe{d.at("stream_id")};
   if (type == "KEYFRAME_REQUEST") return KeyframeRequest{d.at("stream_id")};
   if (type == "FRAME") {
@@ -130,6 +130,9 @@ Message MessageFromJson(const json& d) {
     m.payload = FromHex(d.at("payload_hex"));
     return m;
   }
+  if (type == "FRAME_ACK")
+    return FrameAck{d.at("stream_id"), U64(d.at("sequence")), d.at("lod"),
+                    d.at("bytes"),     d.at("decode_us"),     U64(d.at("send_us"))};
   if (type == "PLAYBACK_CONTROL")
     return PlaybackControl{d.at("stream_id"),
                            EnumNamed(d.at("action").get<std::string>(), PlaybackActionName),
