@@ -128,6 +128,7 @@ TEST(ProtocolTable, MessageSizesAreTheDocumentedOnes) {
   EXPECT_EQ(Encode(Unsubscribe{1}).size(), 12u);
   EXPECT_EQ(Encode(KeyframeRequest{1}).size(), 12u);
   EXPECT_EQ(Encode(Frame{SampleFrameHeader(), {}}).size(), 57u);
+  EXPECT_EQ(Encode(FrameAck{1, 1, 0, 61, 0, 0}).size(), 37u);
   EXPECT_EQ(Encode(PlaybackControl{}).size(), 21u);
   EXPECT_EQ(Encode(PlaybackState{}).size(), 36u);
   EXPECT_EQ(Encode(RecordControl{1, RecordAction::kStop, ""}).size(), 15u);
@@ -159,6 +160,12 @@ TEST(ProtocolErrors, TextsNameTheMessageAndTheField) {
        "PUBLISH_SAMPLE.text: empty"},
       {PlaybackControl{1, PlaybackAction::kSpeed, NAN}, ErrorCode::kMalformed,
        StatusCode::kParseError, "PLAYBACK_CONTROL.value: not a finite number"},
+      {FrameAck{0, 1000, 1, 61, 850, 0}, ErrorCode::kMalformed, StatusCode::kParseError,
+       "FRAME_ACK.stream_id: 0; stream ids start at 1"},
+      {FrameAck{7, 0, 1, 61, 850, 0}, ErrorCode::kMalformed, StatusCode::kParseError,
+       "FRAME_ACK.sequence: 0; FRAME sequences start at 1"},
+      {FrameAck{7, 1000, 8, 61, 850, 0}, ErrorCode::kMalformed, StatusCode::kParseError,
+       "FRAME_ACK.lod: 8, expected 0..7"},
       {KeyframeRequest{0}, ErrorCode::kMalformed, StatusCode::kParseError,
        "KEYFRAME_REQUEST.stream_id: 0; stream ids start at 1"},
       {Hello{1, 0, 0, "", ""}, ErrorCode::kMalformed, StatusCode::kParseError,
@@ -316,6 +323,93 @@ TEST(ProtocolErrors, HeaderLimitCanBeLoweredByTheReceiver) {
   EXPECT_EQ(header.status().message(), "FRAME: 65593 bytes, the limit is 65536");
 }
 
+// FRAME_ACK (PROTOCOL.md section 5): 29 payload bytes at the documented offsets, no flags.
+TEST(ProtocolFrameAck, FieldsAreAtTheDocumentedOffsets) {
+  const FrameAck ack{7, 1000, 1, 61, 850, 1700000000002400ull};
+  const Bytes bytes = Encode(ack);
+  ASSERT_EQ(bytes.size(), 37u);
+  EXPECT_EQ(bytes[2], 0x24);
+  EXPECT_EQ(bytes[3], 0x00);
+  EXPECT_EQ(bytes[4], 29);
+  EXPECT_EQ(bytes[8 + 0], 7);     // stream_id
+  EXPECT_EQ(bytes[8 + 4], 0xE8);  // sequence 1000 = 0x3e8
+  EXPECT_EQ(bytes[8 + 5], 0x03);
+  EXPECT_EQ(bytes[8 + 12], 1);     // lod
+  EXPECT_EQ(bytes[8 + 13], 61);    // bytes
+  EXPECT_EQ(bytes[8 + 17], 0x52);  // decode_us 850 = 0x352
+  EXPECT_EQ(bytes[8 + 18], 0x03);
+  EXPECT_EQ(bytes[8 + 21], 0x60);  // send_us, low byte
+  auto decoded = DecodeMessage(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(std::get<FrameAck>(*decoded), ack);
+  EXPECT_EQ(TypeOf(*decoded), MessageType::kFrameAck);
+  EXPECT_STREQ(MessageTypeName(MessageType::kFrameAck), "FRAME_ACK");
+  EXPECT_TRUE(IsKnownMessageType(0x24));
+  EXPECT_FALSE(IsKnownMessageType(0x25));
+  // The highest lod decodes; the flags byte must stay zero; exactly 29 bytes.
+  EXPECT_TRUE(
+      DecodeMessage(Encode(FrameAck{1, 1, static_cast<std::uint8_t>(kMaxLods - 1), 0, 0, 0})).ok());
+  ErrorCode code = ErrorCode::kNone;
+  Bytes flagged = bytes;
+  flagged[3] = 0x01;
+  auto refused = DecodeMessage(flagged, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(code, ErrorCode::kMalformed);
+  EXPECT_EQ(refused.status().message(), "FRAME_ACK.flags: 0x01: bits 0x01 are not defined");
+  Bytes longer = bytes;
+  longer.push_back(0);
+  longer[4] = 30;
+  refused = DecodeMessage(longer, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().message(), "FRAME_ACK.payload: 1 bytes after the last field");
+  Bytes shorter(bytes.begin(), bytes.end() - 1);
+  shorter[4] = 28;
+  refused = DecodeMessage(shorter, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().message(), "FRAME_ACK.send_us: truncated: needs 8 bytes, 7 left");
+}
+
+TEST(ProtocolSubscribe, AutoLodIsFlagBitTwoAndTakesAnyLod) {
+  const Subscribe plain{1, "", 2, true, false, false};
+  const Subscribe autolod{1, "", 255, true, false, true};
+  EXPECT_EQ(Encode(plain)[3], 0x01);
+  EXPECT_EQ(Encode(autolod)[3], 0x05);
+  for (const Subscribe& s : {plain, autolod}) {
+    auto decoded = DecodeMessage(Encode(s));
+    ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+    EXPECT_EQ(std::get<Subscribe>(*decoded), s);
+  }
+  Bytes bit3 = Encode(autolod);
+  bit3[3] = 0x0D;
+  ErrorCode code = ErrorCode::kNone;
+  auto refused = DecodeMessage(bit3, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(code, ErrorCode::kMalformed);
+  EXPECT_EQ(refused.status().message(), "SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined");
+}
+
+TEST(ProtocolCapabilities, BitsAreTheDocumentedOnes) {
+  EXPECT_EQ(kCapDeltaFrames, 0x0001u);
+  EXPECT_EQ(kCapRecording, 0x0200u);
+  EXPECT_EQ(kCapFrameAck, 0x0400u);
+  EXPECT_EQ(kCapAutoLod, 0x0800u);
+  const std::uint32_t all[] = {
+      kCapDeltaFrames,     kCapStretch,       kCapNormals,           kCapStatus,
+      kCapSamplesJson,     kCapSamplesAngles, kCapSamplesJointPoses, kCapSamplesLeap,
+      kCapPlaybackControl, kCapRecording,     kCapFrameAck,          kCapAutoLod};
+  std::uint32_t seen = 0;
+  for (std::uint32_t bit : all) {
+    EXPECT_EQ(seen & bit, 0u);
+    seen |= bit;
+  }
+  EXPECT_EQ(seen, 0x0FFFu);
+  // Capabilities travel as they are, the new bits too.
+  const Hello hello{1, kRoleViewer, kCapDeltaFrames | kCapFrameAck | kCapAutoLod, "", "v"};
+  auto decoded = DecodeMessage(Encode(hello));
+  ASSERT_TRUE(decoded.ok());
+  EXPECT_EQ(std::get<Hello>(*decoded).capabilities, 0x0C01u);
+}
+
 TEST(ProtocolNames, EnumsAndCodesHaveTheirSpecNames) {
   EXPECT_STREQ(MessageTypeName(MessageType::kKeyframeRequest), "KEYFRAME_REQUEST");
   EXPECT_EQ(MessageTypeName(static_cast<MessageType>(0x7F)), nullptr);
@@ -384,7 +478,7 @@ class RandomMessages {
   explicit RandomMessages(unsigned seed) : rng_(seed) {}
 
   Message Next() {
-    switch (Int(0, 16)) {
+    switch (Int(0, 17)) {
       case 0:
         return Hello{U16(), static_cast<std::uint8_t>(Int(1, 7)), U32(), Str(kMaxTokenBytes),
                      Str(kMaxNameBytes)};
@@ -408,7 +502,7 @@ class RandomMessages {
       case 8:
         return StreamRemoved{Id()};
       case 9: {
-        Subscribe m{0, "", U8(), Bool(), Bool()};
+        Subscribe m{0, "", U8(), Bool(), Bool(), Bool()};
         Ref(m.stream_id, m.stream_name);
         return m;
       }
@@ -429,6 +523,13 @@ class RandomMessages {
         return PlaybackState{Id(), Bool(), Bool(), F64(), F64(), F64()};
       case 15:
         return RecordControl{Id(), static_cast<RecordAction>(Int(1, 2)), Str(kMaxNameBytes)};
+      case 17:
+        return FrameAck{Id(),
+                        std::max<std::uint64_t>(1, U64()),
+                        static_cast<std::uint8_t>(Int(0, static_cast<int>(kMaxLods) - 1)),
+                        U32(),
+                        U32(),
+                        U64()};
       default: {
         PublishSample m;
         Ref(m.stream_id, m.stream_name);
