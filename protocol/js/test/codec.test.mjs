@@ -7,7 +7,7 @@ import { readFileSync } from 'node:fs';
 import {
   decodeMessage, encodeMessage, encodeFrameHeader, setFrameViewerFields, decodeHeader, clockSample, nowUs, ProtocolError,
   ErrorCode, FRAME_HEADER_BYTES, MAX_FRAME_PAYLOAD_BYTES, MAX_FRAME_MESSAGE_BYTES, MAX_ERROR_TEXT_BYTES,
-  MAX_CONTROL_MESSAGE_BYTES,
+  MAX_CONTROL_MESSAGE_BYTES, MAX_LODS, MessageType, Capability,
 } from '../handcast-protocol.mjs';
 import { toHex } from './vectors.mjs';
 
@@ -117,4 +117,59 @@ test('the module has no imports (browser and node alike)', () => {
   const source = readFileSync(new URL('../handcast-protocol.mjs', import.meta.url), 'utf8');
   assert.doesNotMatch(source, /^\s*import\s/m);
   assert.doesNotMatch(source, /\brequire\(/);
+});
+
+test('FRAME_ACK: 37 bytes at the documented offsets, no flags, fields checked', () => {
+  const ack = { type: 'FRAME_ACK', stream_id: 7, sequence: 1000n, lod: 1, bytes: 61, decode_us: 850, send_us: T0 + 2400n };
+  const bytes = encodeMessage(ack);
+  assert.equal(bytes.length, 37);
+  assert.equal(toHex(bytes.subarray(0, 8)), 'c80124001d000000');
+  const view = new DataView(bytes.buffer);
+  assert.equal(view.getUint32(8, true), 7);
+  assert.equal(view.getBigUint64(12, true), 1000n);
+  assert.equal(bytes[20], 1);
+  assert.equal(view.getUint32(21, true), 61);
+  assert.equal(view.getUint32(25, true), 850);
+  assert.equal(view.getBigUint64(29, true), T0 + 2400n);
+  assert.deepStrictEqual(decodeMessage(bytes), ack);
+  assert.equal(MessageType.FRAME_ACK, 0x24);
+  // u64 fields take Numbers too, and decode as BigInt.
+  assert.equal(toHex(encodeMessage({ ...ack, sequence: 1000, send_us: Number(T0 + 2400n) })), toHex(bytes));
+  const refused = (m, message) => assert.throws(() => decodeMessage(encodeMessage(m)), { code: ErrorCode.malformed, message });
+  refused({ ...ack, stream_id: 0 }, 'FRAME_ACK.stream_id: 0; stream ids start at 1');
+  refused({ ...ack, sequence: 0n }, 'FRAME_ACK.sequence: 0; FRAME sequences start at 1');
+  refused({ ...ack, lod: MAX_LODS }, 'FRAME_ACK.lod: 8, expected 0..7');
+  assert.equal(decodeMessage(encodeMessage({ ...ack, lod: MAX_LODS - 1 })).lod, 7);
+  const flagged = bytes.slice();
+  flagged[3] = 1;
+  assert.throws(() => decodeMessage(flagged), { code: ErrorCode.malformed, message: 'FRAME_ACK.flags: 0x01: bits 0x01 are not defined' });
+  const longer = new Uint8Array(38);
+  longer.set(bytes);
+  longer[4] = 30;
+  assert.throws(() => decodeMessage(longer), { code: ErrorCode.malformed, message: 'FRAME_ACK.payload: 1 bytes after the last field' });
+  assert.throws(() => encodeMessage({ ...ack, bytes: 2 ** 32 }), RangeError);
+});
+
+test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire', () => {
+  const sub = { type: 'SUBSCRIBE', stream_id: 1, stream_name: '', lod: 255, want_stretch: true, want_normals: false, auto_lod: true };
+  const bytes = encodeMessage(sub);
+  assert.equal(bytes[3], 0x05);
+  assert.deepStrictEqual(decodeMessage(bytes), sub);
+  const plain = decodeMessage(encodeMessage({ ...sub, lod: 2, auto_lod: false }));
+  assert.equal(plain.auto_lod, false);
+  assert.equal(encodeMessage({ ...sub, auto_lod: false })[3], 0x01);
+  const bit3 = bytes.slice();
+  bit3[3] = 0x0d;
+  assert.throws(() => decodeMessage(bit3), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined' });
+});
+
+test('capability bits: frame_ack 0x400 and auto_lod 0x800, all distinct', () => {
+  assert.equal(Capability.frame_ack, 0x0400);
+  assert.equal(Capability.auto_lod, 0x0800);
+  const bits = Object.values(Capability);
+  assert.equal(bits.reduce((a, b) => a | b, 0), 0x0fff);
+  assert.equal(new Set(bits).size, bits.length);
+  const hello = encodeMessage({ type: 'HELLO', protocol_version: 1, roles: 1,
+    capabilities: Capability.delta_frames | Capability.frame_ack | Capability.auto_lod, token: '', client_name: 'v' });
+  assert.equal(decodeMessage(hello).capabilities, 0x0c01);
 });
