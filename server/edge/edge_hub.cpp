@@ -177,7 +177,7 @@ EdgeHub::Subscribed EdgeHub::Subscribe(const ConnectionPtr& c, const ClientView&
   Feed& feed = s->feeds[sub.lod];
   Viewer v{c, c->id(), 0};
   if (feed.keyframe && info.delta_format != protocol::DeltaFormat::kFromPrevious) {
-    c->SendFrame({s->id, true, feed.keyframe});
+    c->SendFrame({s->id, true, feed.keyframe, feed.keyframe_sequence});
     frames_out_.fetch_add(1, std::memory_order_relaxed);
     v.keyframe_sequence = feed.keyframe_sequence;
   }
@@ -433,6 +433,7 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
     ConnectionPtr connection;
     SharedBytes keyframe;  // first, when set
     bool frame = false;    // then this message
+    std::uint64_t keyframe_sequence = 0;
   };
   thread_local std::vector<Send> sends;  // one per NATS delivery thread, capacity kept
   sends.clear();
@@ -469,13 +470,14 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
       if (header.keyframe) {
         if (v.keyframe_sequence == header.sequence) continue;  // holds it (a keyframe sent again)
         v.keyframe_sequence = header.sequence;
-        sends.push_back({std::move(c), nullptr, true});
+        sends.push_back({std::move(c), nullptr, true, 0});
         continue;
       }
-      Send send{std::move(c), nullptr, true};
+      Send send{std::move(c), nullptr, true, 0};
       if (v.keyframe_sequence != feed.keyframe_sequence || v.keyframe_sequence == 0) {
         if (!feed.keyframe || chained) continue;  // waits for the keyframe
         send.keyframe = feed.keyframe;
+        send.keyframe_sequence = feed.keyframe_sequence;
         v.keyframe_sequence = feed.keyframe_sequence;
       }
       sends.push_back(std::move(send));
@@ -483,10 +485,11 @@ void EdgeHub::OnFrame(const std::string& name, const std::string& node, int lod,
   }
   for (auto& send : sends) {
     if (send.keyframe) {
-      send.connection->SendFrame({stream_id, true, std::move(send.keyframe)});
+      send.connection->SendFrame(
+          {stream_id, true, std::move(send.keyframe), send.keyframe_sequence});
       frames_out_.fetch_add(1, std::memory_order_relaxed);
     }
-    send.connection->SendFrame({stream_id, header.keyframe, frame});
+    send.connection->SendFrame({stream_id, header.keyframe, frame, header.sequence});
     frames_out_.fetch_add(1, std::memory_order_relaxed);
   }
   sends.clear();  // release the connections until the next frame

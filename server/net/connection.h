@@ -45,6 +45,13 @@ class Connection {
   virtual void Close(std::string reason) = 0;
   // Closes the socket at once (pending writes dropped); the server's shutdown uses it.
   virtual void Terminate() = 0;
+  // Flow control (OutboundQueue): at most `window` frames of each stream written and not yet
+  // acknowledged; 0 (the default) is no window.
+  virtual void SetFrameWindow(std::size_t /*window*/) {}
+  // FRAME_ACK: the frames of `stream_id` up to `sequence` are done with. `refused` runs (on the
+  // connection's strand) when no such frame was ever written to this connection.
+  virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/,
+                           std::function<void()> /*refused*/) {}
 
  protected:
   Connection(std::uint64_t id, std::string remote, Transport t)

@@ -1,5 +1,7 @@
 #include "net/net_server.h"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <spdlog/spdlog.h>
 
 #include <array>
@@ -192,6 +194,26 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
       self->close_reason_ = std::move(r);
       if (!self->writing_) self->derived().Shutdown();
     });
+  }
+
+  void SetFrameWindow(std::size_t window) override {
+    asio::post(strand_, [self = this->shared_from_this(), window] {
+      self->queue_.SetFrameWindow(window);
+      self->MaybeWrite();
+    });
+  }
+
+  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
+                   std::function<void()> refused) override {
+    asio::post(strand_,
+               [self = this->shared_from_this(), stream_id, sequence, r = std::move(refused)] {
+                 if (self->closed_) return;
+                 if (!self->queue_.Acknowledge(stream_id, sequence)) {
+                   if (r) r();
+                   return;
+                 }
+                 self->MaybeWrite();  // the window may have room again
+               });
   }
 
   // Closes the socket now, whatever is pending (its operations end with errors): Stop() uses it
@@ -638,20 +660,23 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 template <class Accept>
 void AcceptLoop(NetServer::Impl* impl, tcp::acceptor& acceptor, Accept on_socket) {
-  acceptor.async_accept(asio::make_strand(impl->ioc),
-                        [impl, &acceptor, on_socket](beast::error_code ec, tcp::socket socket) {
-                          if (ec) {
-                            if (ec != asio::error::operation_aborted)
-                              spdlog::warn("accept: {}", ec.message());
-                            if (impl->stopping || ec == asio::error::operation_aborted) return;
-                          } else {
-                            beast::error_code ignored;
-                            socket.set_option(tcp::no_delay(true), ignored);
-                            const auto endpoint = socket.remote_endpoint(ignored);
-                            on_socket(std::move(socket), endpoint.address().to_string());
-                          }
-                          AcceptLoop(impl, acceptor, on_socket);
-                        });
+  acceptor.async_accept(
+      asio::make_strand(impl->ioc),
+      [impl, &acceptor, on_socket](beast::error_code ec, tcp::socket socket) {
+        if (ec) {
+          if (ec != asio::error::operation_aborted) spdlog::warn("accept: {}", ec.message());
+          if (impl->stopping || ec == asio::error::operation_aborted) return;
+        } else {
+          beast::error_code ignored;
+          socket.set_option(tcp::no_delay(true), ignored);
+          if (const int lowat = static_cast<int>(impl->options.notsent_lowat_bytes); lowat > 0)
+            (void)setsockopt(socket.native_handle(), IPPROTO_TCP, TCP_NOTSENT_LOWAT, &lowat,
+                             sizeof lowat);
+          const auto endpoint = socket.remote_endpoint(ignored);
+          on_socket(std::move(socket), endpoint.address().to_string());
+        }
+        AcceptLoop(impl, acceptor, on_socket);
+      });
 }
 
 StatusOr<std::uint16_t> Listen(asio::io_context& ioc, std::optional<tcp::acceptor>& acceptor,

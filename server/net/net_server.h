@@ -33,6 +33,10 @@ struct NetOptions {
   std::size_t max_inbound_message_bytes = 256 * 1024;
   std::size_t max_control_queue = 64;
   std::size_t max_frames_per_stream = 2;
+  // TCP_NOTSENT_LOWAT on every connection: the kernel keeps at most this many bytes written but
+  // not yet sent, so a backlog stays in the queue above (newest wins) instead of hiding in the
+  // socket buffer (0: the kernel's default, unlimited).
+  std::size_t notsent_lowat_bytes = 16384;
   std::chrono::milliseconds http_timeout{10000};      // whole request, headers included
   std::chrono::milliseconds handshake_timeout{5000};  // WebSocket upgrade / TCP first bytes
   std::chrono::milliseconds idle_timeout{15000};      // no traffic: ping, then close

@@ -7,7 +7,7 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false});
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0});
   return slots_.back();
 }
 
@@ -63,6 +63,7 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     StreamSlot& slot = slots_[(next_slot_ + i) % slots_.size()];
     if (slot.frames.empty()) continue;
+    if (window_ > 0 && slot.in_flight.size() >= window_) continue;  // waits for an ack
     next_slot_ = (next_slot_ + i + 1) % slots_.size();
     OutboundFrame f = std::move(slot.frames.front());
     slot.frames.pop_front();
@@ -73,6 +74,9 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
     item.is_frame = true;
     item.stream_id = f.stream_id;
     item.keyframe = f.keyframe;
+    item.sequence = f.sequence;
+    if (window_ > 0) slot.in_flight.push_back(f.sequence);
+    slot.highest_written = std::max(slot.highest_written, f.sequence);
     item.latency = std::move(f.latency);
     item.capture_us = f.capture_us;
     item.dropped_before = slot.dropped_unreported;
@@ -89,6 +93,26 @@ bool OutboundQueue::TakeKeyframeNeeded(std::uint32_t stream_id) {
       return true;
     }
   return false;
+}
+
+bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence) {
+  for (auto& s : slots_) {
+    if (s.stream_id != stream_id) continue;
+    if (sequence <= s.highest_acked) return true;  // older than one acknowledged: nothing new
+    // Above it, the acknowledgement names a frame written and not yet acknowledged.
+    if (std::find(s.in_flight.begin(), s.in_flight.end(), sequence) == s.in_flight.end())
+      return false;
+    std::erase_if(s.in_flight, [&](std::uint64_t written) { return written <= sequence; });
+    s.highest_acked = sequence;
+    return true;
+  }
+  return false;
+}
+
+std::size_t OutboundQueue::in_flight(std::uint32_t stream_id) const {
+  for (const auto& s : slots_)
+    if (s.stream_id == stream_id) return s.in_flight.size();
+  return 0;
 }
 
 void OutboundQueue::DropStream(std::uint32_t stream_id) {

@@ -12,6 +12,11 @@
 //     frame still waiting. The count is reported with the next frame of the stream that goes
 //     out (the viewer is told how many it skipped); a keyframe dropped all the same (only
 //     keyframes pending) is remembered so the stream layer can send a new one.
+// Flow control (PROTOCOL.md section 7, FRAME_ACK): with a frame window W > 0 (a client that
+// acknowledges frames), at most W frames of a stream are written and not yet acknowledged; the
+// stream's next frames wait in its slot (newest wins, as above) until an acknowledgement frees
+// the window. Without a window (W = 0, clients that do not acknowledge) frames go as soon as the
+// socket takes them.
 // Buffers are shared, immutable, one per encoded frame for every viewer (shared_ptr<const>).
 // Not thread-safe: each connection touches its queue from its own strand only.
 #pragma once
@@ -30,7 +35,8 @@ class Histogram;  // core/metrics.h
 struct OutboundFrame {
   std::uint32_t stream_id = 0;
   bool keyframe = false;
-  SharedBytes bytes;  // the whole encoded message (header + payload)
+  SharedBytes bytes;           // the whole encoded message (header + payload)
+  std::uint64_t sequence = 0;  // the FRAME's, for acknowledgements
   // When given: observes capture_us → the time the frame is written to the socket, in seconds.
   std::shared_ptr<Histogram> latency = nullptr;
   std::uint64_t capture_us = 0;
@@ -42,6 +48,7 @@ struct OutboundItem {
   std::uint32_t stream_id = 0;
   std::uint32_t dropped_before = 0;  // frames of this stream skipped since the last one sent
   bool keyframe = false;
+  std::uint64_t sequence = 0;
   std::shared_ptr<Histogram> latency = nullptr;  // OutboundFrame's
   std::uint64_t capture_us = 0;
 };
@@ -67,12 +74,24 @@ class OutboundQueue {
   // Forget a stream (unsubscribed): its pending frames and counters go.
   void DropStream(std::uint32_t stream_id);
 
+  // Flow control: the window W (0: none). Frames already in flight stay counted.
+  void SetFrameWindow(std::size_t window) { window_ = window; }
+  std::size_t frame_window() const { return window_; }
+  // An acknowledgement of every written frame of `stream_id` up to `sequence`. At or below the
+  // highest sequence acknowledged it changes nothing; above it, it must name a frame written and
+  // not yet acknowledged, else it is refused (false; nothing changes).
+  bool Acknowledge(std::uint32_t stream_id, std::uint64_t sequence);
+  std::size_t in_flight(std::uint32_t stream_id) const;
+
  private:
   struct StreamSlot {
     std::uint32_t stream_id = 0;
     std::deque<OutboundFrame> frames;
     std::uint32_t dropped_unreported = 0;
     bool keyframe_needed = false;
+    std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
+    std::uint64_t highest_written = 0;
+    std::uint64_t highest_acked = 0;
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);
@@ -84,6 +103,7 @@ class OutboundQueue {
   std::size_t pending_frames_ = 0;
   std::size_t pending_bytes_ = 0;
   std::uint64_t frames_dropped_ = 0;
+  std::size_t window_ = 0;
 };
 
 }  // namespace handcast

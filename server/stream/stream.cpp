@@ -361,7 +361,10 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       header.normals = lod.encoder->options().normals;
       header.encode_done_us = NowMicros();
       keyframe = FrameMessage(header, lod.payload);
-      if (interval_keyframe) lod.last_keyframe = keyframe;
+      if (interval_keyframe) {
+        lod.last_keyframe = keyframe;
+        lod.last_keyframe_sequence = sequence;
+      }
       counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
       counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
     }
@@ -397,16 +400,17 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       if (t.lod != static_cast<int>(l)) continue;
       if (interval_keyframe || (t.needs_keyframe && !joiners_share_keyframe)) {
         if (!keyframe) continue;
-        t.connection->SendFrame({stream_id, true, keyframe, latency, sample.capture_us});
+        t.connection->SendFrame({stream_id, true, keyframe, sequence, latency, sample.capture_us});
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
       if (t.needs_keyframe) {  // kFromKeyframe: the keyframe the updates refer to, then the update
-        t.connection->SendFrame({stream_id, true, lod.last_keyframe});  // not this sample's
+        // Not this sample's: no latency observed.
+        t.connection->SendFrame({stream_id, true, lod.last_keyframe, lod.last_keyframe_sequence});
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
       }
       if (!update) continue;
-      t.connection->SendFrame({stream_id, false, update, latency, sample.capture_us});
+      t.connection->SendFrame({stream_id, false, update, sequence, latency, sample.capture_us});
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }

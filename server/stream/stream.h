@@ -119,6 +119,7 @@ class Stream {
     // for a keyframe) gets it and then this tick's update, so every viewer of the level shares
     // one keyframe, the reference of the updates (no keyframe encoded on demand).
     SharedBytes last_keyframe;
+    std::uint64_t last_keyframe_sequence = 0;
     LodTimings timings;
   };
   struct Target {  // a subscriber as one tick sees it

@@ -91,5 +91,87 @@ TEST(OutboundQueue, StreamsTakeTurnsAndCanBeDropped) {
   EXPECT_EQ(q.pending_bytes(), 0u);
 }
 
+// Flow control: with a window, at most W frames of a stream are written and unacknowledged; the
+// next wait (newest wins) until an acknowledgement, which covers every frame up to its sequence.
+TEST(OutboundQueue, TheWindowHoldsFramesUntilAcknowledged) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2);
+  for (std::uint8_t i = 1; i <= 2; ++i) q.PushFrame({7, false, Bytes(10, i), i});
+  ASSERT_TRUE(q.Pop());
+  ASSERT_TRUE(q.Pop());
+  EXPECT_EQ(q.in_flight(7), 2u);
+  for (std::uint8_t i = 3; i <= 6; ++i) q.PushFrame({7, false, Bytes(10, i), i});
+  EXPECT_FALSE(q.Pop());  // the window is full
+  EXPECT_FALSE(q.empty());
+  // Control messages are not held by the window.
+  q.PushControl(Bytes(3, 99));
+  auto control = q.Pop();
+  ASSERT_TRUE(control);
+  EXPECT_FALSE(control->is_frame);
+  EXPECT_TRUE(q.Acknowledge(7, 1));
+  auto next = q.Pop();  // newest wins while waiting: 3 and 4 were dropped
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->sequence, 5u);
+  EXPECT_EQ(next->dropped_before, 2u);
+  EXPECT_FALSE(q.Pop());
+  EXPECT_TRUE(q.Acknowledge(7, 5));  // covers 2 and 5
+  EXPECT_EQ(q.in_flight(7), 0u);
+  auto last = q.Pop();
+  ASSERT_TRUE(last);
+  EXPECT_EQ(last->sequence, 6u);
+}
+
+TEST(OutboundQueue, AcknowledgementsOfFramesNeverWrittenAreRefused) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2);
+  EXPECT_FALSE(q.Acknowledge(7, 1));  // nothing of stream 7 yet
+  q.PushFrame({7, false, Bytes(10, 1), 10});
+  EXPECT_FALSE(q.Acknowledge(7, 10));  // queued, not written
+  ASSERT_TRUE(q.Pop());
+  EXPECT_FALSE(q.Acknowledge(7, 11));  // the future
+  EXPECT_FALSE(q.Acknowledge(8, 10));  // another stream
+  EXPECT_EQ(q.in_flight(7), 1u);
+  EXPECT_TRUE(q.Acknowledge(7, 10));
+  EXPECT_TRUE(q.Acknowledge(7, 3));  // older than one acknowledged: changes nothing, no fault
+  EXPECT_EQ(q.in_flight(7), 0u);
+  // A sequence dropped before it was written (newest wins) was never sent either.
+  q.PushFrame({7, false, Bytes(10, 1), 11});
+  q.PushFrame({7, false, Bytes(10, 1), 12});
+  q.PushFrame({7, false, Bytes(10, 1), 13});  // 11 dropped
+  ASSERT_TRUE(q.Pop());
+  EXPECT_FALSE(q.Acknowledge(7, 11));
+  EXPECT_TRUE(q.Acknowledge(7, 12));
+}
+
+TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(3);
+  std::uint64_t sequence = 0, last_written = 0, written = 0;
+  for (int round = 0; round < 200; ++round) {
+    for (int i = 0; i < 5; ++i) {
+      ++sequence;
+      q.PushFrame({7, round % 50 == 0 && i == 0, Bytes(10, 1), sequence});
+    }
+    while (auto item = q.Pop()) {
+      EXPECT_LE(q.in_flight(7), 3u);
+      last_written = item->sequence;
+      ++written;
+    }
+    EXPECT_LE(q.in_flight(7), 3u);
+    EXPECT_FALSE(q.Acknowledge(7, sequence + 100));          // the future: refused, nothing freed
+    if (round % 3 == 0) q.Acknowledge(7, last_written - 1);  // maybe never written
+    if (round % 2 == 0) {
+      EXPECT_TRUE(q.Acknowledge(7, last_written));
+    }
+  }
+  EXPECT_GT(written, 300u);  // the acks kept it moving
+  // Without a window (clients that do not acknowledge) nothing is held.
+  OutboundQueue plain(4, 2);
+  plain.PushFrame({7, false, Bytes(10, 1), 1});
+  ASSERT_TRUE(plain.Pop());
+  plain.PushFrame({7, false, Bytes(10, 1), 2});
+  EXPECT_TRUE(plain.Pop());
+}
+
 }  // namespace
 }  // namespace handcast
