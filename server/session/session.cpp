@@ -1,6 +1,7 @@
 #include "session/session.h"
 
 #include <algorithm>
+#include <nlohmann/json.hpp>
 #include <random>
 
 #include "protocol/cpp/codec.h"
@@ -186,7 +187,10 @@ bool Session::IsSubscribed(std::uint64_t connection_id, std::uint32_t stream_id)
 
 void Session::ForgetStream(std::uint32_t stream_id) {
   std::lock_guard lock(mu_);
-  for (auto& [id, client] : clients_) std::erase(client.subscriptions, stream_id);
+  for (auto& [id, client] : clients_) {
+    std::erase(client.subscriptions, stream_id);
+    client.auto_lod.erase(stream_id);
+  }
 }
 
 void Session::Housekeeping() {
@@ -247,6 +251,8 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
       it->second.welcomed = true;
       it->second.view.roles = hello.roles;
       it->second.view.capabilities = hello.capabilities;
+      it->second.ack_tokens = options_.max_acks_per_second;
+      it->second.ack_refill = std::chrono::steady_clock::now();
     }
   }
   if (again) return SendError(c, ErrorCode::kUnexpectedMessage, "HELLO: already welcomed", type);
@@ -256,7 +262,8 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
   w.roles = hello.roles;
   w.session_id = RandomSessionId();
   w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals |
-                   backend_.Capabilities();
+                   protocol::kCapFrameAck | protocol::kCapAutoLod | backend_.Capabilities();
+  if (hello.capabilities & protocol::kCapFrameAck) c->SetFrameWindow(options_.frame_window);
   w.server_time_us = NowMicros();
   Send(c, w);
   Send(c, backend_.List());
@@ -264,13 +271,113 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
 
 void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
                           const protocol::Subscribe& s) {
-  SessionBackend::Subscribed r = backend_.Subscribe(c, client, s);
+  protocol::Subscribe request = s;
+  if (s.auto_lod) {
+    if (!(client.capabilities & protocol::kCapFrameAck))
+      return SendError(c, ErrorCode::kInvalidArgument,
+                       "SUBSCRIBE.auto_lod needs capability frame_ack",
+                       static_cast<std::uint8_t>(MessageType::kSubscribe));
+    request.auto_lod = false;
+    request.lod = 0;  // auto starts at the lowest level and climbs
+  }
+  SessionBackend::Subscribed r = backend_.Subscribe(c, client, request);
   if (r.refusal) return SendError(c, *r.refusal);
+  std::vector<std::uint32_t> vertex_counts;
+  if (s.auto_lod)
+    for (const auto& info : backend_.List().streams)
+      if (info.stream_id == r.stream_id) vertex_counts = info.vertex_counts;
   std::lock_guard lock(mu_);
   auto it = clients_.find(c->id());
   if (it == clients_.end()) return;
   auto& subs = it->second.subscriptions;
   if (std::find(subs.begin(), subs.end(), r.stream_id) == subs.end()) subs.push_back(r.stream_id);
+  it->second.auto_lod.erase(r.stream_id);
+  if (s.auto_lod && !vertex_counts.empty())
+    it->second.auto_lod.emplace(r.stream_id,
+                                AutoLod{request, LodController(std::move(vertex_counts), s.lod)});
+}
+
+void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) {
+  const auto type = static_cast<std::uint8_t>(MessageType::kFrameAck);
+  const std::uint64_t now_us = NowMicros();
+  const auto now = std::chrono::steady_clock::now();
+  frame_acks_.fetch_add(1, std::memory_order_relaxed);
+  ClientView view;
+  std::optional<LodChange> change;
+  protocol::Subscribe resubscribe;
+  bool capable = false, subscribed = false, limited = false, tell = false;
+  std::uint64_t dropped = 0;
+  {
+    std::lock_guard lock(mu_);
+    auto it = clients_.find(c->id());
+    if (it == clients_.end()) return;
+    Client& client = it->second;
+    view = client.view;
+    capable = (view.capabilities & protocol::kCapFrameAck) != 0;
+    client.ack_tokens = std::min(
+        options_.max_acks_per_second,
+        client.ack_tokens + std::chrono::duration<double>(now - client.ack_refill).count() *
+                                options_.max_acks_per_second);
+    client.ack_refill = now;
+    limited = client.ack_tokens < 1.0;
+    if (!limited) client.ack_tokens -= 1.0;
+    if (limited) {
+      ++client.acks_dropped;
+      if (now - client.last_ack_error >= std::chrono::seconds(1)) {
+        tell = true;
+        dropped = std::exchange(client.acks_dropped, 0);
+        client.last_ack_error = now;
+      }
+    }
+    subscribed = std::find(client.subscriptions.begin(), client.subscriptions.end(),
+                           ack.stream_id) != client.subscriptions.end();
+    if (capable && !limited && subscribed)
+      if (auto a = client.auto_lod.find(ack.stream_id); a != client.auto_lod.end()) {
+        change = a->second.controller.OnAck(
+            {now_us, ack.sequence, ack.lod, ack.bytes, ack.decode_us, ack.send_us});
+        if (change) {
+          resubscribe = a->second.request;
+          resubscribe.lod = static_cast<std::uint8_t>(change->lod);
+        }
+      }
+  }
+  if (!capable)
+    return SendError(c, ErrorCode::kUnexpectedMessage,
+                     "FRAME_ACK: this connection did not announce capability frame_ack", type);
+  if (limited) {
+    if (tell)
+      SendError(c, ErrorCode::kRateLimited,
+                "more than " + std::to_string(static_cast<int>(options_.max_acks_per_second)) +
+                    " FRAME_ACKs per second; " + std::to_string(dropped) + " dropped",
+                type);
+    return;
+  }
+  if (!subscribed)
+    return SendError(
+        c, ErrorCode::kUnknownStream,
+        "FRAME_ACK.stream_id: not subscribed to stream " + std::to_string(ack.stream_id), type,
+        ack.stream_id);
+  c->Acknowledge(ack.stream_id, ack.sequence,
+                 [this, weak = std::weak_ptr<Connection>(c), ack, type] {
+                   if (auto conn = weak.lock())
+                     SendError(conn, ErrorCode::kInvalidArgument,
+                               "FRAME_ACK.sequence: " + std::to_string(ack.sequence) +
+                                   " was not sent on stream " + std::to_string(ack.stream_id),
+                               type, ack.stream_id);
+                 });
+  if (!change) return;
+  (change->lod > change->previous ? lod_changes_up_ : lod_changes_down_)
+      .fetch_add(1, std::memory_order_relaxed);
+  SessionBackend::Subscribed r = backend_.Subscribe(c, view, resubscribe);
+  if (r.refusal) return SendError(c, *r.refusal);
+  if (view.capabilities & protocol::kCapStatus) {
+    const nlohmann::json status = {{"type", "lod"},
+                                   {"stream_id", ack.stream_id},
+                                   {"lod", change->lod},
+                                   {"previous", change->previous},
+                                   {"reason", change->reason}};
+    Send(c, protocol::StatusReport{status.dump()});
+  }
 }
 
 void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes) {
@@ -309,12 +416,15 @@ void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     const std::uint64_t now = NowMicros();
     return Send(c, protocol::Pong{ping->send_us, now, NowMicros()});
   }
+  if (auto* ack = std::get_if<protocol::FrameAck>(&m)) return OnFrameAck(c, *ack);
   if (auto* sub = std::get_if<protocol::Subscribe>(&m)) return OnSubscribe(c, client, *sub);
   if (auto* unsub = std::get_if<protocol::Unsubscribe>(&m)) {
     {
       std::lock_guard lock(mu_);
-      if (auto it = clients_.find(c->id()); it != clients_.end())
+      if (auto it = clients_.find(c->id()); it != clients_.end()) {
         std::erase(it->second.subscriptions, unsub->stream_id);
+        it->second.auto_lod.erase(unsub->stream_id);
+      }
     }
     return backend_.Unsubscribe(c, unsub->stream_id);
   }
@@ -346,6 +456,12 @@ std::string Session::MetricsText() const {
     if (const auto n = errors_by_code_[i].load())
       w.Sample(n, {{"code", std::to_string(i)},
                    {"name", protocol::ErrorCodeName(static_cast<ErrorCode>(i))}});
+  w.Single("handcast_frame_acks_total", MetricType::kCounter, "FRAME_ACK messages received.",
+           frame_acks_.load());
+  w.Family("handcast_lod_changes_total", MetricType::kCounter,
+           "Levels of detail changed for auto subscriptions.");
+  w.Sample(lod_changes_up_.load(), {{"direction", "up"}});
+  w.Sample(lod_changes_down_.load(), {{"direction", "down"}});
   backend_.WriteMetrics(w);
   return w.Take();
 }

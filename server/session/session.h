@@ -26,6 +26,7 @@
 #include "net/connection.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/message.h"
+#include "session/lod_controller.h"
 
 namespace handcast {
 
@@ -90,6 +91,10 @@ struct SessionOptions {
   std::string token;  // empty: no token needed
   bool token_for_viewing = false;
   std::chrono::seconds ping_interval{5};
+  // Flow control for clients that acknowledge frames (PROTOCOL.md section 7): FRAMEs of a
+  // subscription written and not yet acknowledged, at most.
+  std::size_t frame_window = 2;
+  double max_acks_per_second = 1000.0;  // per connection; beyond: dropped, rate_limited
 };
 
 class Session {
@@ -129,17 +134,28 @@ class Session {
   std::string MetricsText() const;
 
  private:
+  // A subscription whose level the server chooses (SUBSCRIBE auto_lod).
+  struct AutoLod {
+    protocol::Subscribe request;  // as the backend is asked for it (a fixed level)
+    LodController controller;
+  };
   struct Client {
     bool welcomed = false;
     ClientView view;
     std::vector<std::uint32_t> subscriptions;
-    std::vector<protocol::ClockSample> clock;  // the last PONGs' measurements
+    std::vector<protocol::ClockSample> clock;   // the last PONGs' measurements
+    std::map<std::uint32_t, AutoLod> auto_lod;  // by stream id
+    // FRAME_ACK rate limit: a token bucket; a flood is dropped and told once a second.
+    double ack_tokens = 0.0;
+    std::chrono::steady_clock::time_point ack_refill{}, last_ack_error{};
+    std::uint64_t acks_dropped = 0;
   };
   void OnOpen(const ConnectionPtr& c);
   void OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> bytes);
   void OnClose(const ConnectionPtr& c, std::string_view reason);
   void OnHello(const ConnectionPtr& c, const protocol::Hello& hello);
   void OnSubscribe(const ConnectionPtr& c, const ClientView& client, const protocol::Subscribe& s);
+  void OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack);
   HttpReply OnHttp(const HttpRequestInfo& r) const;
   // The clients' live connections, chosen under the lock and returned to send to outside it.
   template <typename Pick>
@@ -151,7 +167,8 @@ class Session {
   std::map<std::uint64_t, Client> clients_;
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
-  std::atomic<std::uint64_t> connections_total_{0};
+  std::atomic<std::uint64_t> connections_total_{0}, frame_acks_{0}, lod_changes_up_{0},
+      lod_changes_down_{0};
   static constexpr std::size_t kErrorCodes = static_cast<std::size_t>(protocol::kLastErrorCode) + 1;
   std::array<std::atomic<std::uint64_t>, kErrorCodes> errors_by_code_{};
 };

@@ -32,6 +32,29 @@ class FakeConnection final : public Connection {
     closed_ = reason.empty() ? "closed" : reason;
   }
   void Terminate() override { Close("terminated"); }
+  void SetFrameWindow(std::size_t window) override { window_ = window; }
+  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
+                   std::function<void()> refused) override {
+    std::lock_guard lock(mu_);
+    if (sequence > highest_sent) {
+      refused_.push_back(std::move(refused));
+      return;
+    }
+    acked_.emplace_back(stream_id, sequence);
+  }
+  // Runs the `refused` callbacks (the real connection runs them on its strand).
+  void RunRefused() {
+    std::vector<std::function<void()>> r;
+    {
+      std::lock_guard lock(mu_);
+      r.swap(refused_);
+    }
+    for (auto& f : r) f();
+  }
+  std::size_t window_ = 0;
+  std::uint64_t highest_sent = 100;
+  std::vector<std::pair<std::uint32_t, std::uint64_t>> acked_;
+  std::vector<std::function<void()>> refused_;
 
   std::vector<protocol::Message> Take() {
     std::lock_guard lock(mu_);
@@ -75,6 +98,7 @@ class FakeBackend final : public SessionBackend {
   Subscribed Subscribe(const ConnectionPtr&, const ClientView& client,
                        const protocol::Subscribe& s) override {
     last_client = client;
+    last_subscribe = s;
     for (const auto& [id, name] : streams)
       if (id == s.stream_id || (s.stream_id == 0 && name == s.stream_name)) return {id, {}};
     return {0,
@@ -116,6 +140,7 @@ class FakeBackend final : public SessionBackend {
   std::vector<std::pair<std::uint32_t, std::string>> streams = {{1, "hand"}, {2, "finger"}};
   std::optional<std::string> unhealthy;
   ClientView last_client;
+  protocol::Subscribe last_subscribe;
   std::vector<std::uint32_t> unsubscribed;
   std::map<std::uint64_t, std::vector<std::uint32_t>> closed;
   int published = 0;
@@ -138,10 +163,12 @@ class SessionTest : public ::testing::Test {
     const auto bytes = Bytes(m);
     hooks_.on_message(c, bytes);
   }
-  std::shared_ptr<FakeConnection> Welcomed(std::uint64_t id, std::uint8_t roles) {
+  std::shared_ptr<FakeConnection> Welcomed(std::uint64_t id, std::uint8_t roles,
+                                           std::uint32_t capabilities = 0) {
     auto c = Open(id);
     protocol::Hello hello;
     hello.roles = roles;
+    hello.capabilities = capabilities;
     hello.token = "secret";
     Receive(c, hello);
     c->Take();
@@ -364,6 +391,90 @@ TEST_F(SessionTest, MetricsEscapeHostileStreamNames) {
     EXPECT_TRUE(line.starts_with("# ") || line.starts_with("handcast_")) << line;
     start = end + 1;
   }
+}
+
+protocol::FrameAck Ack(std::uint32_t stream_id, std::uint64_t sequence) {
+  protocol::FrameAck a;
+  a.stream_id = stream_id;
+  a.sequence = sequence;
+  a.bytes = 1000;
+  return a;
+}
+
+TEST_F(SessionTest, FrameAckCapabilityOpensTheWindow) {
+  auto plain = Open(60);
+  Receive(plain, protocol::Hello{});
+  const auto w = Of<protocol::Welcome>(plain->Take()).at(0);
+  EXPECT_TRUE(w.capabilities & protocol::kCapFrameAck);  // what the server offers
+  EXPECT_TRUE(w.capabilities & protocol::kCapAutoLod);
+  EXPECT_EQ(plain->window_, 0u);  // the client did not ask: no window
+  auto acking = Welcomed(61, protocol::kRoleViewer, protocol::kCapFrameAck);
+  EXPECT_EQ(acking->window_, 2u);
+}
+
+TEST_F(SessionTest, FrameAckReachesTheConnection) {
+  auto c = Welcomed(62, protocol::kRoleViewer, protocol::kCapFrameAck);
+  protocol::Subscribe sub;
+  sub.stream_id = 1;
+  Receive(c, sub);
+  Receive(c, Ack(1, 7));
+  Receive(c, Ack(1, 9));
+  EXPECT_EQ(c->acked_, (std::vector<std::pair<std::uint32_t, std::uint64_t>>{{1, 7}, {1, 9}}));
+  EXPECT_TRUE(Of<protocol::Error>(c->Take()).empty());
+}
+
+TEST_F(SessionTest, BadFrameAcksAreAnsweredAndTheConnectionStays) {
+  auto c = Welcomed(63, protocol::kRoleViewer, protocol::kCapFrameAck);
+  protocol::Subscribe sub;
+  sub.stream_id = 1;
+  Receive(c, sub);
+  Receive(c, Ack(2, 5));    // not subscribed to stream 2
+  Receive(c, Ack(1, 500));  // never sent (the fake has sent up to 100)
+  c->RunRefused();
+  const auto errors = Of<protocol::Error>(c->Take());
+  ASSERT_EQ(errors.size(), 2u);
+  EXPECT_EQ(errors[0].code, ErrorCode::kUnknownStream);
+  EXPECT_EQ(errors[1].code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(errors[1].text.find("FRAME_ACK.sequence: 500"), std::string::npos) << errors[1].text;
+  EXPECT_EQ(c->closed(), "");
+  EXPECT_TRUE(c->acked_.empty());
+  // Without the capability, a FRAME_ACK is out of place.
+  auto plain = Welcomed(64, protocol::kRoleViewer);
+  Receive(plain, sub);
+  Receive(plain, Ack(1, 5));
+  EXPECT_EQ(Of<protocol::Error>(plain->Take()).at(0).code, ErrorCode::kUnexpectedMessage);
+}
+
+TEST_F(SessionTest, AFloodOfFrameAcksIsDroppedAndToldOnce) {
+  auto c = Welcomed(65, protocol::kRoleViewer, protocol::kCapFrameAck);
+  protocol::Subscribe sub;
+  sub.stream_id = 1;
+  Receive(c, sub);
+  for (int i = 0; i < 3000; ++i) Receive(c, Ack(1, 1));
+  EXPECT_LE(c->acked_.size(), 1100u);  // the bucket: 1000 a second (plus what refilled)
+  EXPECT_GE(c->acked_.size(), 1000u);
+  const auto errors = Of<protocol::Error>(c->Take());
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0].code, ErrorCode::kRateLimited);
+  EXPECT_EQ(c->closed(), "");
+}
+
+TEST_F(SessionTest, AutoLodStartsAtTheLowestLevelAndNeedsFrameAck) {
+  auto plain = Welcomed(66, protocol::kRoleViewer);
+  protocol::Subscribe sub;
+  sub.stream_id = 1;
+  sub.auto_lod = true;
+  sub.lod = 255;
+  Receive(plain, sub);
+  const auto errors = Of<protocol::Error>(plain->Take());
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0].code, ErrorCode::kInvalidArgument);
+  EXPECT_FALSE(session_.IsSubscribed(66, 1));
+  auto acking = Welcomed(67, protocol::kRoleViewer, protocol::kCapFrameAck);
+  Receive(acking, sub);
+  EXPECT_TRUE(session_.IsSubscribed(67, 1));
+  EXPECT_FALSE(backend_.last_subscribe.auto_lod);  // the backend is asked for a fixed level
+  EXPECT_EQ(backend_.last_subscribe.lod, 0);
 }
 
 }  // namespace
