@@ -1,8 +1,14 @@
 // handcast-view: subscribes to one stream, decodes every frame with Draco, and reports.
 //
-//   handcast-view --url URL --stream NAME [--frames N] [--seconds S] [--lod L] [--dump DIR]
-//                 [--json SUMMARY.json] [--token T]
+//   handcast-view --url URL --stream NAME [--frames N] [--seconds S] [--lod L|auto[:MAX]]
+//                 [--warmup S] [--dump DIR] [--json SUMMARY.json] [--token T] [--no-ack]
+//                 [--decode-fps F]
 //
+// It acknowledges every frame once decoded (FRAME_ACK, PROTOCOL.md section 7: the server keeps
+// at most its window of frames unacknowledged, so latency is set by the link and this decoder,
+// not by buffers); --no-ack behaves as a client without the capability. --lod auto lets the
+// server choose the level (up to MAX); the summary tells the level at the end and how often it
+// changed. --decode-fps F makes it a slow device: it takes at least 1/F s per frame.
 // Latency is sample capture → decoded here, on the server's clock: timestamps are system-clock
 // microseconds, so on one host they compare directly; across hosts the PING offset corrects them.
 // --dump writes each keyframe's Draco payload as DIR/keyframe-<seq>.drc (the bytes received)
@@ -15,6 +21,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <thread>
 #include <utility>
 
 #include "client_transport.h"
@@ -43,7 +50,11 @@ struct Args {
   std::string url, stream, dump, json, token;
   long frames = 0;
   double seconds = 0.0;
-  int lod = 0;
+  double warmup = 0.0;  // the first seconds are left out of the figures
+  int lod = 0;          // the level, or with auto_lod the highest one
+  bool auto_lod = false;
+  bool ack = true;
+  double decode_fps = 0.0;  // > 0: at most this many frames decoded a second
 };
 
 int Run(const Args& a) {
@@ -65,8 +76,17 @@ int Run(const Args& a) {
   std::uint32_t stream_id = 0;
   std::vector<double> latency_ms;
   std::vector<protocol::ClockSample> clock;
-  long frames = 0, keyframes = 0, dropped = 0;
+  long frames = 0, keyframes = 0, dropped = 0, measured_frames = 0;
   std::uint64_t bytes = 0, last_seq = 0;
+  int lod_now = -1, lod_switches = 0;
+  // Per second of the run (from the start, warm-up included): frames, latencies, the level.
+  struct Second {
+    long frames = 0;
+    std::vector<double> latency_ms;
+    int lod = -1;
+  };
+  std::vector<Second> seconds;
+  auto slow_until = std::chrono::steady_clock::now();
   std::size_t vertices = 0;
   int exit_code = 0;
   std::string failure;
@@ -98,13 +118,38 @@ int Run(const Args& a) {
         protocol::ErrorCode code;
         if (bytes_in.size() > 2 &&
             bytes_in[2] == static_cast<std::uint8_t>(protocol::MessageType::kFrame)) {
+          const std::uint64_t arrived_at = Now();
           auto fv = protocol::DecodeFrameView(bytes_in, &code);
           if (!fv.ok()) return finish(1, "bad FRAME from the server: " + fv.status().message());
           if (fv->header.stream_id != stream_id) return;
-          dropped += fv->header.dropped_since_last;
+          const bool measuring =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >=
+              a.warmup;
+          if (measuring) dropped += fv->header.dropped_since_last;
           if (fv->header.dropped_since_last > 0) decoder.NoteFrameLost();
+          if (lod_now != fv->header.lod) {
+            if (lod_now >= 0) ++lod_switches;
+            lod_now = fv->header.lod;
+          }
           auto kind = decoder.Decode(fv->payload);
+          if (a.decode_fps > 0) {  // a slow device: this frame takes at least 1/F s
+            const auto now = std::chrono::steady_clock::now();
+            slow_until = std::max(slow_until, now) +
+                         std::chrono::microseconds(static_cast<long>(1e6 / a.decode_fps));
+            std::this_thread::sleep_until(slow_until);
+          }
           const std::uint64_t decoded_at = Now();
+          if (a.ack) {
+            protocol::FrameAck ack;
+            ack.stream_id = stream_id;
+            ack.sequence = fv->header.sequence;
+            ack.lod = fv->header.lod;
+            ack.bytes = static_cast<std::uint32_t>(bytes_in.size());
+            ack.decode_us = static_cast<std::uint32_t>(
+                std::min<std::uint64_t>(decoded_at - arrived_at, 0xffffffffu));
+            ack.send_us = fv->header.send_us;
+            t->Send(Encode(ack));
+          }
           if (!kind.ok()) {
             // Updates after a lost frame wait for the keyframe we ask for.
             t->Send(Encode(protocol::KeyframeRequest{stream_id}));
@@ -116,7 +161,10 @@ int Run(const Args& a) {
           const bool resent_keyframe =
               *kind == PayloadKind::kKeyframe && (frames == 0 || fv->header.sequence <= last_seq);
           ++frames;
-          bytes += bytes_in.size();
+          if (measuring) {
+            ++measured_frames;
+            bytes += bytes_in.size();
+          }
           last_seq = std::max(last_seq, fv->header.sequence);
           vertices = decoder.frame().vertex_count();
           const std::int64_t offset =
@@ -124,7 +172,15 @@ int Run(const Args& a) {
           const double lat = (static_cast<double>(decoded_at) + static_cast<double>(offset) -
                               static_cast<double>(fv->header.capture_us)) /
                              1000.0;
-          if (!resent_keyframe) latency_ms.push_back(lat);
+          if (!resent_keyframe && measuring) latency_ms.push_back(lat);
+          {
+            const auto second = static_cast<std::size_t>(
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+            if (seconds.size() <= second) seconds.resize(second + 1);
+            ++seconds[second].frames;
+            if (!resent_keyframe) seconds[second].latency_ms.push_back(lat);
+            seconds[second].lod = fv->header.lod;
+          }
           if (*kind == PayloadKind::kKeyframe) {
             ++keyframes;
             if (!a.dump.empty()) {
@@ -155,7 +211,7 @@ int Run(const Args& a) {
             if (s.name == a.stream) {
               stream_id = s.stream_id;
               decoder = DecoderFor(s);
-              if (a.lod >= static_cast<int>(s.vertex_counts.size()))
+              if (!a.auto_lod && a.lod >= static_cast<int>(s.vertex_counts.size()))
                 return finish(1, "stream '" + a.stream + "' has levels of detail 0.." +
                                      std::to_string(s.vertex_counts.size() - 1));
             }
@@ -165,6 +221,7 @@ int Run(const Args& a) {
           protocol::Subscribe sub;
           sub.stream_id = stream_id;
           sub.lod = static_cast<std::uint8_t>(a.lod);
+          sub.auto_lod = a.auto_lod;
           sub.want_stretch = true;
           sub.want_normals = true;
           t->Send(Encode(sub));
@@ -180,6 +237,7 @@ int Run(const Args& a) {
   protocol::Hello hello;
   hello.roles = protocol::kRoleViewer;
   hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+  if (a.ack) hello.capabilities |= protocol::kCapFrameAck;
   hello.token = a.token;
   hello.client_name = "handcast-view";
   t->Send(Encode(hello));
@@ -203,27 +261,40 @@ int Run(const Args& a) {
 
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double measured = std::max(0.0, elapsed - a.warmup);
   nlohmann::json summary = {
       {"frames", frames},
       {"keyframes", keyframes},
       {"dropped", dropped},
       {"vertices", vertices},
-      {"bytes_per_frame", frames ? static_cast<double>(bytes) / static_cast<double>(frames) : 0.0},
+      {"bytes_per_frame",
+       measured_frames ? static_cast<double>(bytes) / static_cast<double>(measured_frames) : 0.0},
       {"seconds", elapsed},
-      {"fps", elapsed > 0 ? static_cast<double>(frames) / elapsed : 0.0},
+      {"warmup_seconds", a.warmup},
+      {"fps", measured > 0 ? static_cast<double>(measured_frames) / measured : 0.0},
+      {"lod_final", lod_now},
+      {"lod_switches", lod_switches},
       {"latency_ms",
        {{"p50", Percentile(latency_ms, 0.5)},
         {"p90", Percentile(latency_ms, 0.9)},
         {"p99", Percentile(latency_ms, 0.99)},
         {"max",
          latency_ms.empty() ? 0.0 : *std::max_element(latency_ms.begin(), latency_ms.end())}}}};
+  nlohmann::json series = nlohmann::json::array();
+  for (std::size_t i = 0; i < seconds.size(); ++i)
+    series.push_back({{"t", i},
+                      {"frames", seconds[i].frames},
+                      {"lod", seconds[i].lod},
+                      {"latency_p50_ms", Percentile(seconds[i].latency_ms, 0.5)},
+                      {"latency_p99_ms", Percentile(seconds[i].latency_ms, 0.99)}});
+  summary["seconds_series"] = std::move(series);
   if (!failure.empty()) std::fprintf(stderr, "handcast-view: %s\n", failure.c_str());
   std::printf(
       "handcast-view: %ld frames (%ld keyframes, %ld dropped), %zu vertices, %.0f bytes/frame, "
-      "%.1f fps, latency p50 %.2f ms p99 %.2f ms\n",
+      "%.1f fps, latency p50 %.2f ms p99 %.2f ms, level %d (%d changes)\n",
       frames, keyframes, dropped, vertices, summary["bytes_per_frame"].get<double>(),
       summary["fps"].get<double>(), summary["latency_ms"]["p50"].get<double>(),
-      summary["latency_ms"]["p99"].get<double>());
+      summary["latency_ms"]["p99"].get<double>(), lod_now, lod_switches);
   if (!a.json.empty()) {
     const Status st = WriteFileAtomically(a.json, summary.dump(1) + "\n");
     if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());
@@ -242,7 +313,20 @@ int main(int argc, char** argv) {
   app.add_option("--stream", a.stream, "stream name")->required();
   app.add_option("--frames", a.frames, "stop after N decoded frames");
   app.add_option("--seconds", a.seconds, "stop after S seconds");
-  app.add_option("--lod", a.lod, "level of detail (0 = the coarsest)")->check(CLI::Range(0, 7));
+  std::string lod = "0";
+  app.add_option(
+         "--lod", lod,
+         "level of detail (0 = the coarsest), or auto[:MAX]: the server chooses (up to MAX)")
+      ->check([](const std::string& v) -> std::string {
+        if (v == "auto") return "";
+        const std::string digits = v.starts_with("auto:") ? v.substr(5) : v;
+        return digits.size() == 1 && digits[0] >= '0' && digits[0] <= '7'
+                   ? ""
+                   : "expected 0..7, auto or auto:MAX";
+      });
+  app.add_option("--warmup", a.warmup, "leave the first S seconds out of the figures");
+  app.add_flag("!--no-ack", a.ack, "do not acknowledge frames (a client without flow control)");
+  app.add_option("--decode-fps", a.decode_fps, "decode at most F frames a second (a slow device)");
   app.add_option("--dump", a.dump, "write keyframes (.drc) and the first/last frame (.ply) here");
   app.add_option("--json", a.json, "write a summary JSON");
   app.add_option("--token", a.token, "token, if the server wants one for viewing");
@@ -252,5 +336,11 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   if (a.frames <= 0 && a.seconds <= 0) a.seconds = 5.0;
+  a.auto_lod = lod.starts_with("auto");
+  a.lod = lod == "auto" ? 255 : (lod[lod.size() - 1] - '0');
+  if (a.auto_lod && !a.ack) {
+    std::fprintf(stderr, "handcast-view: --lod auto needs acknowledgements (not --no-ack)\n");
+    return 2;
+  }
   return handcast::Run(a);
 }

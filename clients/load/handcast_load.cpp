@@ -63,7 +63,11 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_flag("!--no-stop", o.stop_at_crossing,
                "ramp: go on to --viewers after a step that does not hold");
-  app.add_option("--lod", o.lod, "level of detail to subscribe to")->check(CLI::Range(0, 7));
+  std::string lod = std::to_string(o.lod);
+  app.add_option("--lod", lod, "level of detail to subscribe to, or auto: the server chooses")
+      ->check(CLI::IsMember({"0", "1", "2", "3", "4", "5", "6", "7", "auto"}));
+  app.add_flag("!--no-ack", o.ack,
+               "viewers do not acknowledge frames (clients without flow control)");
   app.add_option("--decoders", o.decoders, "viewers that also decode every payload with Draco")
       ->check(CLI::Range(0, 100000));
   app.add_flag(
@@ -85,6 +89,12 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   o.streams = SplitCommas(streams);
+  o.auto_lod = lod == "auto";
+  o.lod = o.auto_lod ? 255 : std::stoi(lod);
+  if (o.auto_lod && !o.ack) {
+    std::fprintf(stderr, "handcast-load: --lod auto needs acknowledgements (not --no-ack)\n");
+    return 2;
+  }
   o.progress = !quiet;
   if (o.streams.empty()) {
     std::fprintf(stderr, "handcast-load: --stream: at least one name\n");

@@ -77,6 +77,8 @@ nlohmann::json LoadResultsJson(const LoadResults& r) {
       {"frames_decoded", r.frames_decoded},
       {"decode_failures", r.decode_failures},
       {"vertices", r.vertices},
+      {"lod_switches", r.lod_switches},
+      {"viewers_at_lod", r.viewers_at_lod},
       {"server_rss_mb",
        {{"start", r.server_rss_mb_start},
         {"peak", r.server_rss_mb_peak},

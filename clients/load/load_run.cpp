@@ -132,6 +132,7 @@ struct Viewer {
   std::uint64_t frames_in_window = 0;  // frames since the current window (run or ramp step) began
   std::uint64_t frames = 0;
   std::uint64_t last_seq = 0;
+  int lod = -1;  // of the last frame
   std::optional<FrameDecoder> decoder;
 };
 
@@ -215,6 +216,7 @@ class LoadRun {
           hello.roles = protocol::kRoleViewer;
           hello.capabilities =
               protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+          if (o_.ack) hello.capabilities |= protocol::kCapFrameAck;
           hello.token = o_.token;
           hello.client_name = "handcast-load";
           v->transport->Send(EncodeClientMessage(hello));
@@ -277,7 +279,7 @@ class LoadRun {
       for (const auto& s : list->streams) {
         names += (names.empty() ? "" : ", ") + s.name;
         if (s.name != v.stream) continue;
-        if (o_.lod >= static_cast<int>(s.vertex_counts.size()))
+        if (!o_.auto_lod && o_.lod >= static_cast<int>(s.vertex_counts.size()))
           return Fatal("stream '" + v.stream + "' has levels of detail 0.." +
                        std::to_string(s.vertex_counts.size() - 1) + ", not " +
                        std::to_string(o_.lod));
@@ -289,6 +291,7 @@ class LoadRun {
       protocol::Subscribe sub;
       sub.stream_id = v.stream_id;
       sub.lod = static_cast<std::uint8_t>(o_.lod);
+      sub.auto_lod = o_.auto_lod;
       sub.want_stretch = o_.want_stretch;
       sub.want_normals = true;
       v.transport->Send(EncodeClientMessage(sub));
@@ -311,8 +314,26 @@ class LoadRun {
     }
   }
 
+  // FRAME_ACK once the viewer is done with the frame (read, or decoded).
+  void Ack(Viewer& v, const protocol::FrameView& f, std::size_t message_bytes,
+           std::uint64_t arrived_us) {
+    if (!o_.ack) return;
+    protocol::FrameAck ack;
+    ack.stream_id = v.stream_id;
+    ack.sequence = f.header.sequence;
+    ack.lod = f.header.lod;
+    ack.bytes = static_cast<std::uint32_t>(message_bytes);
+    ack.decode_us = static_cast<std::uint32_t>(ClientNowMicros() - arrived_us);
+    ack.send_us = f.header.send_us;
+    v.transport->Send(EncodeClientMessage(ack));
+  }
+
   void OnFrame(Viewer& v, const protocol::FrameView& f, std::size_t message_bytes) {
     const std::uint64_t now = ClientNowMicros();
+    if (v.lod != f.header.lod) {
+      if (v.lod >= 0) ++results_.lod_switches;
+      v.lod = f.header.lod;
+    }
     const std::int64_t server_now = static_cast<std::int64_t>(now) + offset_us_;
     const auto lat = static_cast<std::uint64_t>(
         std::max<std::int64_t>(0, server_now - static_cast<std::int64_t>(f.header.capture_us)));
@@ -346,9 +367,10 @@ class LoadRun {
       }
       step_dropped_ += f.header.dropped_since_last;
     }
-    if (!v.decoder) return;
+    if (!v.decoder) return Ack(v, f, message_bytes, now);
     if (f.header.dropped_since_last > 0) v.decoder->NoteFrameLost();
     auto kind = v.decoder->Decode(f.payload);
+    Ack(v, f, message_bytes, now);
     if (!kind.ok()) {
       if (measuring_) ++results_.decode_failures;
       v.transport->Send(EncodeClientMessage(protocol::KeyframeRequest{v.stream_id}));
@@ -606,6 +628,12 @@ class LoadRun {
 
   void Finish() {
     results_.viewers_connected = connected_;
+    for (const auto& v : viewers_)
+      if (v && v->lod >= 0) {
+        const auto l = static_cast<std::size_t>(v->lod);
+        if (results_.viewers_at_lod.size() <= l) results_.viewers_at_lod.resize(l + 1, 0);
+        ++results_.viewers_at_lod[l];
+      }
     results_.stream_fps = StreamFps();
     if (!fps_.empty()) {
       results_.fps_min = *std::min_element(fps_.begin(), fps_.end());

@@ -18,7 +18,9 @@ struct LoadOptions {
   std::string url;                   // ws://host:port or tcp://host:port
   std::vector<std::string> streams;  // viewers are spread over these, round robin
   int viewers = 1;
-  int lod = 1;
+  int lod = 1;                   // the level, or with auto_lod the highest (255: any)
+  bool auto_lod = false;         // the server chooses each viewer's level (needs ack)
+  bool ack = true;               // viewers acknowledge frames (FRAME_ACK: flow control)
   double seconds = 10.0;         // measured time (after every viewer is connected)
   double warmup_s = 1.0;         // after the last viewer connected, not measured
   int ramp = 0;                  // > 0: start with `ramp` viewers, add `ramp` per step
@@ -71,6 +73,8 @@ struct LoadResults {
   double stream_fps = 0;  // the streams' tick rate, from the sequence numbers
   std::uint64_t frames_received = 0, frames_dropped = 0, keyframes = 0, bytes = 0, errors = 0;
   std::uint64_t frames_decoded = 0, decode_failures = 0, vertices = 0;
+  std::uint64_t lod_switches = 0;   // level changes seen in the frames, all viewers
+  std::vector<int> viewers_at_lod;  // at the end: viewers per level (index = level)
   std::vector<std::pair<std::string, std::uint64_t>> errors_by_reason;
   LatencyHistogram latency;          // capture → received, µs, measured window
   LatencyHistogram latency_decoded;  // capture → decoded (decoding viewers)
