@@ -327,14 +327,20 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   viewer->Subscribe(a);
   viewer->Subscribe(b);
   viewer->Pump(std::chrono::milliseconds(100));
-  auto r1 = Shell(Send("--url " + server.ws() + " --stream poses --leap " + FingerTap() +
-                       " --format joint_poses --rate 4"));
-  EXPECT_EQ(r1.exit_code, 0) << r1.output;
-  EXPECT_EQ(r1.output.find("server:"), std::string::npos) << r1.output;
-  auto r2 = Shell(Send("--url " + server.ws() + " --stream angles --leap " + FingerTap() +
-                       " --format angles --rate 4"));
-  EXPECT_EQ(r2.exit_code, 0) << r2.output;
-  EXPECT_EQ(r2.output.find("server:"), std::string::npos) << r2.output;
+  // Each sender runs while the viewer reads (the server keeps no backlog for a viewer that does
+  // not read: newest wins, and the kernel holds little unsent).
+  for (const auto& [stream, format] : {std::pair{"poses", "joint_poses"}, {"angles", "angles"}}) {
+    std::atomic<bool> sent{false};
+    std::thread sender([&, stream = stream, format = format] {
+      auto r = Shell(Send("--url " + server.ws() + " --stream " + stream + " --leap " +
+                          FingerTap() + " --format " + format + " --rate 4"));
+      EXPECT_EQ(r.exit_code, 0) << r.output;
+      EXPECT_EQ(r.output.find("server:"), std::string::npos) << r.output;
+      sent = true;
+    });
+    viewer->WaitFor([&] { return sent.load(); }, std::chrono::seconds(30));
+    sender.join();
+  }
   viewer->Pump(std::chrono::milliseconds(300));
   const auto fa = MeshesByCapture(*viewer, a), fb = MeshesByCapture(*viewer, b);
   ASSERT_GT(fa.size(), 5u);
