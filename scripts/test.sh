@@ -24,6 +24,10 @@ export HANDCAST_REQUIRE_ASSETS=${HANDCAST_REQUIRE_ASSETS:-1}
 # The CMake build compiles through ccache when it is installed (scripts/setup.sh installs it): a
 # bounded cache, and this run's own hit counts logged apart from the cache's lifetime totals.
 export CCACHE_MAXSIZE=${CCACHE_MAXSIZE:-5G}
+# Paths relative to the checkout, and no working directory in the hash (debug info), so that a
+# clone in another folder (CI's) hits what an earlier run compiled.
+export CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD}
+export CCACHE_NOHASHDIR=${CCACHE_NOHASHDIR:-true}
 mkdir -p build
 export CCACHE_STATSLOG=$PWD/build/ccache-stats.log
 : >"$CCACHE_STATSLOG"

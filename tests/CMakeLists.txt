@@ -110,6 +110,7 @@ if(HANDCAST_BUILD_TESTS)
   # python3-prometheus-client. Without the module, or without python3, the test fails.
   add_executable(metrics_exposition support/metrics_exposition.cpp)
   target_link_libraries(metrics_exposition PRIVATE handcast_core handcast_warnings)
+  add_dependencies(unit_tests metrics_exposition)  # the ASan step builds only unit_tests
   find_program(HANDCAST_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
   find_program(HANDCAST_PYTHON3 python3)
   set(python3 ${HANDCAST_PYTHON3})
