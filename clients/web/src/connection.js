@@ -5,7 +5,10 @@
 // moves on to the next one at once, and backs off only after trying them all.
 //
 // Messages are decoded with the protocol's JavaScript codec; handlers get the codec's message
-// objects. Nothing here knows about frames or geometry.
+// objects. Nothing here knows about frames or geometry. HELLO announces capability frame_ack
+// (the owner acknowledges every FRAME: PROTOCOL.md section 7, flow control) and status (STATUS
+// messages, among them the server's level-of-detail changes); `canAck` and `canAutoLod` say
+// what the server granted.
 import {
   Capability, ErrorCode, Role, WEBSOCKET_PATH, WEBSOCKET_SUBPROTOCOL, clockSample, decodeMessage,
   encodeMessage, nowUs,
@@ -15,10 +18,14 @@ const PING_INTERVAL_MS = 1000;
 const CLOCK_SAMPLES = 8;           // PROTOCOL.md section 8: the smallest rtt of the last few
 const RECONNECT_MIN_MS = 250;
 const RECONNECT_MAX_MS = 4000;
+const HELLO_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
+  Capability.status | Capability.frame_ack;
 
 export class Connection {
   /**
-   * handlers: onMessage(message, bytes), onState(state, detail), onError(entry), onWelcome(welcome).
+   * handlers: onMessage(message, {bytes, arrivedMs}), onState(state, detail), onError(entry),
+   * onWelcome(welcome). bytes is the WebSocket message's length, arrivedMs performance.now()
+   * when it arrived (before decoding: a FRAME_ACK's decode_us starts there).
    * state is one of 'connecting', 'open' (WELCOME received), 'closed' (a reconnect is scheduled),
    * 'refused' (not_authenticated: waits for a new token instead of retrying).
    */
@@ -57,6 +64,10 @@ export class Connection {
   }
 
   get open() { return this.state === 'open'; }
+  /** FRAME_ACK is granted: HELLO asked for capability frame_ack and WELCOME has it. */
+  get canAck() { return !!this.welcome && (this.welcome.capabilities & HELLO_CAPABILITIES & Capability.frame_ack) !== 0; }
+  /** SUBSCRIBE may ask for auto_lod: the server has capability auto_lod and granted frame_ack. */
+  get canAutoLod() { return this.canAck && (this.welcome.capabilities & Capability.auto_lod) !== 0; }
 
   send(message) {
     if (!this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
@@ -82,7 +93,7 @@ export class Connection {
       ws.send(encodeMessage({
         type: 'HELLO', protocol_version: 1,
         roles: this.viewerOnly ? Role.viewer : Role.viewer | Role.controller | Role.publisher,
-        capabilities: Capability.delta_frames | Capability.stretch | Capability.normals,
+        capabilities: HELLO_CAPABILITIES,
         token: this.token, client_name: this.clientName,
       }));
     };
@@ -129,6 +140,7 @@ export class Connection {
   }
 
   received(data) {
+    const arrivedMs = performance.now();
     let m;
     try {
       m = decodeMessage(data);
@@ -160,7 +172,7 @@ export class Connection {
       default:
         break;
     }
-    this.handlers.onMessage?.(m);
+    this.handlers.onMessage?.(m, { bytes: data.byteLength, arrivedMs });
   }
 
   ping() { this.send({ type: 'PING', send_us: nowUs() }); }

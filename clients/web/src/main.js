@@ -6,6 +6,23 @@
 // Data flow: connection.js (session) → onFrame (one subscription; at most one decode in flight,
 // the newest frame waiting) → frame-decode.js (DRACOLoader) → hand-mesh.js → the render loop,
 // which measures latency when the frame is drawn.
+//
+// Flow control (PROTOCOL.md section 7): every FRAME of the subscribed stream that arrives is
+// acknowledged with FRAME_ACK once the page is done with it. A decoded frame is acknowledged at
+// once, with decode_us = its arrival → its mesh decoded; an ack of sequence N covers every frame
+// up to N, so frames skipped for a newer one (newest wins) are covered by the newer one's ack,
+// and whatever is left unacknowledged when nothing is waiting or decoding (a frame skipped for a
+// keyframe with an older sequence, one that could not be decoded) is acknowledged then, with
+// decode_us 0. The server keeps at most 2 frames unacknowledged per subscription, so one left
+// out would stop the stream. A frame whose sequence is at or below one acknowledged already (a
+// keyframe sent again: a joiner's, or a new level's, is the level's last interval keyframe, with
+// its old sequence) is covered by that ack and not acknowledged again: such an ack changes
+// nothing on the server, and its old sequence would only skew the server's count of frames
+// delivered against frames produced, by which it chooses the level.
+//
+// Level of detail: "auto" (the default; ?lod=auto) subscribes with auto_lod and lod 255, and the
+// server chooses the level and changes it mid-subscription (each change starts with that level's
+// keyframe; a STATUS says why); ?lod=N, or picking a level, fixes it.
 import {
   AmbientLight, Color, DirectionalLight, HemisphereLight, PerspectiveCamera, Scene, Vector3,
   WebGLRenderer,
@@ -22,6 +39,17 @@ const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
 const NO_WRINKLES_SUFFIX = '-nowrinkles';
 const MAX_ERRORS_KEPT = 100;
+const LATENCIES_KEPT = 512;
+const LOD_HISTORY_KEPT = 20;
+const AUTO_LOD_ANY = 255;     // SUBSCRIBE.lod with auto_lod: no upper limit
+const FALLBACK_LOD = 1;       // "auto" on a server that cannot choose
+
+/** ?lod=auto (or none) → 'auto'; ?lod=N → N. */
+function parseLod(v) {
+  if (v === null || v === '' || v === 'auto') return 'auto';
+  const n = Number(v);
+  return Number.isInteger(n) && n >= 0 ? n : 'auto';
+}
 
 // --- the figures tests read -----------------------------------------------------------------
 const hc = {
@@ -43,6 +71,9 @@ const hc = {
   droppedByServer: 0,       // sum of FRAME.dropped_since_last
   droppedByViewer: 0,       // frames replaced by a newer one before they were decoded
   lastLatencyMs: null,      // sample capture → drawn, server clock via the ping offset
+  recentLatenciesMs: [],    // the last LATENCIES_KEPT of them, oldest first
+  latencySamples: 0,        // every latency measured (so a reader knows how many are new)
+  acksSent: 0,              // FRAME_ACKs sent
   clockOffsetMs: 0,
   rttMs: null,
   fps: 0,
@@ -50,7 +81,11 @@ const hc = {
   vertexCount: 0,
   keyframeExtentM: 0,       // the diagonal of the last keyframe's bounding box, metres
   frameExtentM: 0,          // the same for the last frame drawn (keyframe or update)
-  lod: Number(params.get('lod') ?? 1),
+  // The level of detail: level, the one of the mesh on screen (null before the first keyframe);
+  // auto, the server chooses it; reason, why (with auto: the last STATUS's reason, "auto" before
+  // the first change); changes, the server's changes on this subscription; requested, the
+  // viewer's choice ('auto' or a level); history, the last changes {at, lod, previous, reason}.
+  lod: { level: null, auto: false, reason: '', changes: 0, requested: parseLod(params.get('lod')), history: [] },
   stretch: params.get('stretch') !== '0',
   playback: null,           // the last PLAYBACK_STATE of the selected stream
   errors: [],               // {at, source: 'server'|'client', code, codeName, related_type, stream_id, text}
@@ -118,18 +153,27 @@ loader.setDecoderPath('draco/');
 loader.setWorkerLimit(1);
 loader.preload();
 
-let sub = null;             // {generation, stream_id, name, lod, stretch, keyframe, awaitingKeyframe}
+let sub = null;             // {generation, stream_id, name, lod, auto, stretch, keyframe, keyframeLod, awaitingKeyframe}
 let generation = 0;
 const pending = { keyframe: null, delta: null };
 let decoding = false;
 let toDisplay = null;       // capture_us of the newest frame applied but not drawn yet
 const second = { frames: 0, bytes: 0, received: 0, start: performance.now() };
+// The subscribed stream's frames that arrived and are not acknowledged yet: {stream_id, waiting:
+// [{sequence, lod, bytes, send_us, arrivedMs}], highest: the highest sequence acknowledged}. Kept
+// across SUBSCRIBEs to the same stream (one subscription on the server, whose options changed),
+// new for another stream.
+let acks = null;
 
-function onFrame(m) {
+function onFrame(m, info) {
   hc.framesReceived++;
-  if (!sub || m.stream_id !== sub.stream_id || m.lod !== sub.lod) return;  // after UNSUBSCRIBE or a lod change
+  if (!sub || m.stream_id !== sub.stream_id) return;  // after UNSUBSCRIBE: not acknowledged
+  const bytes = info?.bytes ?? FRAME_HEADER_BYTES + m.payload.length;
+  m.ack = { sequence: m.sequence, lod: m.lod, bytes, send_us: m.send_us, arrivedMs: info?.arrivedMs ?? performance.now() };
+  if (conn.canAck && acks) acks.waiting.push(m.ack);
+  if (!sub.auto && m.lod !== sub.lod) return settleAcks();  // in flight from before a change of the fixed level
   hc.droppedByServer += m.dropped_since_last;
-  second.bytes += FRAME_HEADER_BYTES + m.payload.length;
+  second.bytes += bytes;
   second.received++;
   if (m.keyframe) {
     if (pending.keyframe) hc.droppedByViewer++;
@@ -137,11 +181,41 @@ function onFrame(m) {
     pending.keyframe = m;
     pending.delta = null;
   } else {
-    if (sub.awaitingKeyframe && !pending.keyframe && !decoding) return;  // nothing to apply it to
+    if (sub.awaitingKeyframe && !pending.keyframe && !decoding) return settleAcks();  // nothing to apply it to
     if (pending.delta) hc.droppedByViewer++;
     pending.delta = m;
   }
-  pump();
+  return pump();
+}
+
+function sendAck(f, decodeUs) {
+  if (!acks) return;
+  if (f.sequence > acks.highest && conn.send({
+    type: 'FRAME_ACK', stream_id: acks.stream_id, sequence: f.sequence, lod: f.lod, bytes: f.bytes,
+    decode_us: Math.max(0, Math.min(0xffffffff, Math.round(decodeUs))), send_us: f.send_us,
+  })) {
+    hc.acksSent++;
+    acks.highest = f.sequence;
+  }
+  acks.waiting = acks.waiting.filter((w) => w.sequence > f.sequence);
+}
+
+// A decoded frame: acknowledged at once, with the time from its arrival.
+function ackDecoded(m) {
+  if (acks && m.ack && acks.waiting.includes(m.ack)) sendAck(m.ack, (performance.now() - m.ack.arrivedMs) * 1000);
+}
+
+// Every frame that arrived and is still unacknowledged: one ack of the newest covers them all.
+function flushAcks() {
+  if (!acks || acks.waiting.length === 0) return;
+  let newest = acks.waiting[0];
+  for (const f of acks.waiting) if (f.sequence > newest.sequence) newest = f;
+  sendAck(newest, 0);
+}
+
+// When nothing waits or decodes, no frame that arrived may stay unacknowledged.
+function settleAcks() {
+  if (!decoding && !pending.keyframe && !pending.delta) flushAcks();
 }
 
 // The diagonal of the bounding box of x, y, z triples (a check that updates decode to the hand,
@@ -159,10 +233,11 @@ function extentOf(p) {
 function pump() {
   if (decoding || !sub) return;
   const m = pending.keyframe ?? pending.delta;
-  if (!m) return;
+  if (!m) return settleAcks();
   if (m === pending.keyframe) pending.keyframe = null; else pending.delta = null;
   const s = sub, gen = s.generation;
-  if (!m.keyframe && !s.keyframe) return pump();
+  // An update needs the keyframe of its level (with auto, a level's frames start with its keyframe).
+  if (!m.keyframe && (!s.keyframe || s.keyframeLod !== m.lod)) return pump();
   decoding = true;
   const stream = streamsById.get(s.stream_id);
   const work = m.keyframe ? decodeKeyframe(loader, m.payload, stream) : decodeDelta(loader, m.payload, s.keyframe, stream);
@@ -170,7 +245,9 @@ function pump() {
     if (!sub || sub.generation !== gen) return;
     if (m.keyframe) {
       s.keyframe = result;  // what later delta frames decode against
+      s.keyframeLod = m.lod;
       s.awaitingKeyframe = false;
+      hc.lod.level = m.lod;
       hand.applyKeyframe(result);
       hc.keyframesDecoded++;
       hc.vertexCount = result.vertexCount;
@@ -181,7 +258,12 @@ function pump() {
     hc.frameExtentM = extentOf(result.positions);
     if (m.keyframe) hc.keyframeExtentM = hc.frameExtentM;
     hc.framesDecoded++;
-    toDisplay = m.capture_us;
+    // A keyframe whose update is already waiting (a joiner's or a new level's keyframe is the
+    // level's last interval keyframe, up to K ticks old, followed at once by the current update)
+    // gets no latency figure of its own: the update's is the one that counts.
+    const superseded = m.keyframe && pending.delta && pending.delta.lod === m.lod && pending.delta.sequence > m.sequence;
+    if (!superseded) toDisplay = m.capture_us;
+    ackDecoded(m);
   }).catch((e) => {
     hc.decodeErrors++;
     recordError({ source: 'client', code: 0, codeName: 'decode', related_type: MessageType.FRAME, stream_id: m.stream_id, text: String(e.message ?? e) });
@@ -213,16 +295,32 @@ function wrinklesCounterpart(s) {
 function subscribe() {
   const s = streamByName(hc.selected);
   if (!s || !conn.open) return;
-  const lod = Math.max(0, Math.min(s.vertex_counts.length - 1, hc.lod));
-  if (sub && sub.stream_id !== s.stream_id && streamsById.has(sub.stream_id))
+  const requested = hc.lod.requested;
+  // auto needs the server's auto_lod and frame_ack; without them, a fixed level.
+  const auto = requested === 'auto' && conn.canAutoLod;
+  const lod = auto ? AUTO_LOD_ANY : Math.max(0, Math.min(s.vertex_counts.length - 1, requested === 'auto' ? FALLBACK_LOD : requested));
+  if (sub && sub.stream_id !== s.stream_id && streamsById.has(sub.stream_id)) {
+    flushAcks();  // what arrived of the old stream, acknowledged while it is still subscribed
     conn.send({ type: 'UNSUBSCRIBE', stream_id: sub.stream_id });
+  }
   const stretch = hc.stretch && s.has_stretch;
-  if (!sub || sub.stream_id !== s.stream_id) { hc.playback = null; fitCamera = true; }
-  sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, stretch, keyframe: null, awaitingKeyframe: true };
+  if (!sub || sub.stream_id !== s.stream_id) {
+    hc.playback = null;
+    fitCamera = true;
+    hc.lod.level = null;
+    acks = { stream_id: s.stream_id, waiting: [], highest: 0n };
+  }
+  sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, auto, stretch, keyframe: null, keyframeLod: null, awaitingKeyframe: true };
   pending.keyframe = pending.delta = null;
-  hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, stretch };
+  hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, auto, stretch };
+  // The server starts an auto subscription at level 0, and each SUBSCRIBE starts it afresh.
+  Object.assign(hc.lod, {
+    auto, changes: 0, history: [],
+    reason: auto ? 'auto' : requested === 'auto' ? 'fixed: the server does not choose levels (no capability auto_lod)' : 'fixed',
+  });
   hc.streamEvent = null;
-  conn.send({ type: 'SUBSCRIBE', stream_id: s.stream_id, stream_name: '', lod, want_stretch: stretch, want_normals: true });
+  conn.send({ type: 'SUBSCRIBE', stream_id: s.stream_id, stream_name: '', lod, want_stretch: stretch, want_normals: true, auto_lod: auto });
+  settleAcks();  // frames of the old subscription's options that arrived and were dropped above
   renderStreams();
 }
 
@@ -260,6 +358,7 @@ function removed(id) {
   if (sub && sub.stream_id === id) {
     hc.streamEvent = `stream "${s?.name ?? id}" was removed by the server`;
     sub = null;
+    acks = null;  // its subscription ended with it: nothing to acknowledge
     hc.subscribed = null;
     hc.playback = null;
   }
@@ -305,13 +404,18 @@ function renderStreams() {
   lodSel.replaceChildren();
   lodSel.disabled = !s;
   if (s) {
+    const auto = document.createElement('option');
+    auto.value = 'auto';
+    auto.textContent = conn.canAutoLod || !conn.open ? 'auto · the server chooses' : 'auto · not offered by this server';
+    lodSel.append(auto);
     s.vertex_counts.forEach((n, i) => {
       const o = document.createElement('option');
       o.value = String(i);
       o.textContent = `${i} · ${n.toLocaleString('en')} vertices`;
       lodSel.append(o);
     });
-    lodSel.value = String(sub?.lod ?? Math.min(hc.lod, s.vertex_counts.length - 1));
+    const r = hc.lod.requested;
+    lodSel.value = sub?.auto || (!sub && r === 'auto') ? 'auto' : String(sub?.lod ?? Math.min(r, s.vertex_counts.length - 1));
   }
   $('stretch').disabled = !!s && !s.has_stretch;
   const pair = wrinklesCounterpart(s);
@@ -393,7 +497,14 @@ seek.addEventListener('input', () => {
 seek.addEventListener('change', () => { dragging = false; control('seek', Number(seek.value)); });
 
 // --- options --------------------------------------------------------------------------------
-$('lod').addEventListener('change', (e) => { hc.lod = Number(e.target.value); subscribe(); });
+function setLod(choice) {
+  hc.lod.requested = parseLod(String(choice));
+  const url = new URL(location.href);
+  url.searchParams.set('lod', String(hc.lod.requested));
+  history.replaceState(null, '', url);
+  subscribe();
+}
+$('lod').addEventListener('change', (e) => setLod(e.target.value));
 $('stretch').checked = hc.stretch;
 $('stretch').addEventListener('change', (e) => {
   hc.stretch = e.target.checked;
@@ -411,7 +522,7 @@ tokenInput.addEventListener('change', () => {
   conn.setToken(tokenInput.value);
 });
 hc.select = select;
-hc.setLod = (lod) => { hc.lod = lod; subscribe(); };
+hc.setLod = setLod;  // 'auto' or a level
 
 // --- the session ------------------------------------------------------------------------------
 const conn = new Connection({
@@ -423,7 +534,7 @@ const conn = new Connection({
       hc.connectionDetail = detail;
       hc.reconnects = conn.reconnects;
       hc.serverUrl = conn.url;
-      if (state !== 'open') { sub = null; hc.subscribed = null; }
+      if (state !== 'open') { sub = null; hc.subscribed = null; acks = null; }
       renderStreams();
     },
     onWelcome(w) {
@@ -433,9 +544,10 @@ const conn = new Connection({
       $('control-note').textContent = (w.roles & Role.controller) ? '' : 'no controller role: playback control needs the token';
     },
     onError(e) { recordError(e); },
-    onMessage(m) {
+    onMessage(m, info) {
       switch (m.type) {
-        case 'FRAME': return onFrame(m);
+        case 'FRAME': return onFrame(m, info);
+        case 'STATUS': return onStatus(m);
         case 'STREAM_LIST': return setStreams(m.streams);
         case 'STREAM_ADVERTISE': return advertise(m.stream);
         case 'STREAM_REMOVED': return removed(m.stream_id);
@@ -458,6 +570,18 @@ const conn = new Connection({
 });
 const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName, mesh: hand.mesh });
 
+// STATUS: JSON for a person, except {"type": "lod", ...}: the server changed the level of an auto
+// subscription (PROTOCOL.md section 7, adaptive level of detail).
+function onStatus(m) {
+  let j;
+  try { j = JSON.parse(m.text); } catch { return; }
+  if (j?.type !== 'lod' || !sub?.auto || j.stream_id !== sub.stream_id) return;
+  hc.lod.reason = String(j.reason ?? '');
+  hc.lod.changes++;
+  hc.lod.history.push({ at: Date.now(), lod: j.lod, previous: j.previous, reason: hc.lod.reason });
+  if (hc.lod.history.length > LOD_HISTORY_KEPT) hc.lod.history.shift();
+}
+
 // --- overlay and render loop ------------------------------------------------------------------
 function updateOverlay(now) {
   const dt = (now - second.start) / 1000;
@@ -471,7 +595,12 @@ function updateOverlay(now) {
     hc.rttMs = conn.rttUs === null ? null : conn.rttUs / 1000;
     const c = hc.connection === 'open' ? `open${hc.reconnects ? ` (${hc.reconnects} reconnects)` : ''}` : hc.connection;
     $('o-connection').textContent = c;
-    $('o-stream').textContent = sub ? `${sub.name} · lod ${sub.lod}` : '—';
+    $('o-stream').textContent = sub ? sub.name : '—';
+    const level = hc.lod.level === null ? '—' : String(hc.lod.level);
+    const lodText = !sub ? '—' : sub.auto ? `${level} · auto: ${hc.lod.reason}` : `${level} · ${hc.lod.reason}`;
+    const oLod = $('o-lod');
+    oLod.textContent = lodText;
+    oLod.title = lodText;
     $('o-fps').textContent = hc.fps.toFixed(1);
     $('o-latency').textContent = hc.lastLatencyMs === null ? '—'
       : `${hc.lastLatencyMs.toFixed(1)} ms (clock offset ${hc.clockOffsetMs.toFixed(1)} ms${hc.rttMs === null ? '' : `, rtt ${hc.rttMs.toFixed(1)}`})`;
@@ -496,6 +625,9 @@ renderer.setAnimationLoop((time, xrFrame) => {
     // Only once a PONG measured the clock offset (WELCOME's estimate is off by the one-way delay).
     if (conn.rttUs !== null) {
       hc.lastLatencyMs = Number(nowUs() + BigInt(Math.round(conn.offsetUs)) - toDisplay) / 1000;
+      hc.recentLatenciesMs.push(hc.lastLatencyMs);
+      if (hc.recentLatenciesMs.length > LATENCIES_KEPT) hc.recentLatenciesMs.shift();
+      hc.latencySamples++;
       // The offset and rtt this figure was computed with (the overlay refreshes them only each second).
       hc.clockOffsetMs = conn.offsetUs / 1000;
       hc.rttMs = conn.rttUs / 1000;
