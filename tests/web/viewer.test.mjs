@@ -5,8 +5,13 @@
 //
 //   node tests/web/viewer.test.mjs [--server build/server/app/handcast-server] [--artifacts DIR]
 //
-// Checks, in order: frames decode and the vertex count matches /api/streams; the screenshot of
-// the hand is not blank; level-of-detail and wrinkles switching; pause, seek by dragging the
+// Checks, in order: frames decode and the vertex count matches /api/streams; the page
+// acknowledges frames (FRAME_ACK: its count and the server's /metrics grow); with the default
+// level of detail, auto, the server chooses the level and the overlay shows it and why; the
+// screenshot of the hand is not blank; fixed levels 0, 1 and 2, and at level 2 with the page's
+// CPU slowed down (software GL, a few frames a second) the latency stays bounded (flow control:
+// p99 over 10 s ≤ 1.5 s; HANDCAST_WEB_CPU_SLOWDOWN, default 5); back to auto; wrinkles
+// switching; pause, seek by dragging the
 // timeline, speed, play and loop off until the replay ends, each followed by the server's
 // PLAYBACK_STATE and stream state; control without the token is
 // refused and shown; a live publisher that leaves is shown; WebXR "publish my hand" under npm
@@ -32,6 +37,8 @@ const config = join(root, 'tests/web/viewer-config.json');
 const TOKEN = 'viewer-test-token';
 const SKIP = 77;
 const requireAssets = process.env.HANDCAST_REQUIRE_ASSETS === '1';
+// The latency step at level 2 slows the page's CPU this many times (see there; 1: not at all).
+const LEVEL2_CPU_SLOWDOWN = Number(process.env.HANDCAST_WEB_CPU_SLOWDOWN ?? 5);
 
 function skip(why) {
   if (requireAssets) {
@@ -120,6 +127,17 @@ const hc = (page) => page.evaluate(() => {
   const h = window.handcast;
   return JSON.parse(JSON.stringify({ ...h, select: undefined, control: undefined, setLod: undefined }));
 });
+// The server's counter of FRAME_ACKs received (every connection), from /metrics.
+async function frameAcksTotal() {
+  const text = await (await fetch(`${base}/metrics`)).text();
+  const line = text.split('\n').find((l) => l.startsWith('handcast_frame_acks_total '));
+  return line ? Number(line.split(' ')[1]) : null;
+}
+const quantile = (xs, q) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s.length ? s[Math.min(s.length - 1, Math.ceil(q * s.length) - 1)] : NaN;
+};
+
 async function waitFor(page, what, predicate, arg, timeoutMs = 20000) {
   try {
     await page.waitForFunction(predicate, arg, { timeout: timeoutMs, polling: 100 });
@@ -225,14 +243,15 @@ try {
   const page = await context.newPage();
   const pageErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
-  await page.goto(`${base}/?stream=hand&lod=1&token=${TOKEN}`);
+  await page.goto(`${base}/?stream=hand&token=${TOKEN}`);  // level of detail: the default, auto
   check(await page.evaluate(() => window.handcast?.webgl === true), 'WebGL works in headless chromium (SwiftShader)');
 
   // 1. Frames decode; the vertex count is the server's.
   check(await waitFor(page, 'frames to decode', () => window.handcast.framesDecoded >= 20 && window.handcast.keyframesDecoded >= 1, null, 30000),
     'frames decode (keyframe and per-frame updates)');
   let h = await hc(page);
-  check(h.vertexCount === handInfo.vertex_counts[1], 'vertex count at lod 1 matches /api/streams', `${h.vertexCount} vs ${handInfo.vertex_counts[1]}`);
+  check(h.lod.level !== null && h.vertexCount === handInfo.vertex_counts[h.lod.level], 'vertex count at the level in use matches /api/streams',
+    `level ${h.lod.level}: ${h.vertexCount} vs ${handInfo.vertex_counts[h.lod.level]}`);
   check(h.framesDecoded > h.keyframesDecoded, 'delta frames decode too', `${h.framesDecoded} frames, ${h.keyframesDecoded} keyframes`);
   // Updates decode to the same hand as the keyframe (a wrong grid or vertex order would not):
   // the bounding box of a posed hand stays within a third of its keyframe's.
@@ -247,6 +266,28 @@ try {
     `${h.lastLatencyMs?.toFixed(1)} ms, rtt ${h.rttMs?.toFixed(1)} ms`);
   check(h.connection === 'open' && (h.roles & 0x04) !== 0, 'connected with the controller role (token)');
   check(h.streams.length === streams.length, 'the page lists every stream', h.streams.map((s) => s.name).join(', '));
+
+  // 1b. Flow control and the automatic level of detail (PROTOCOL.md section 7).
+  const acks0 = { page: h.acksSent, server: await frameAcksTotal() };
+  check(acks0.page > 0 && acks0.server > 0, 'the page acknowledges frames (FRAME_ACK)',
+    `${acks0.page} sent, the server counted ${acks0.server}; ${h.framesReceived} frames received`);
+  check(h.lod.auto === true && h.subscribed?.auto === true && h.lod.requested === 'auto' && (h.serverCapabilities & protocol.Capability.auto_lod) !== 0,
+    'the default level of detail is auto (SUBSCRIBE auto_lod)', JSON.stringify({ ...h.lod, history: undefined }));
+  // The server starts at level 0 and climbs while the viewer keeps up; wait for its first change.
+  const changed = await waitFor(page, 'a level change', () => window.handcast.lod.changes >= 1, null, 15000);
+  if (changed) await waitFor(page, 'the new level on screen', () => window.handcast.lod.level === window.handcast.lod.history.at(-1).lod, null, 10000);
+  h = await hc(page);
+  const lastChange = h.lod.history.at(-1);
+  check(changed && h.lod.level === lastChange?.lod && h.vertexCount === handInfo.vertex_counts[h.lod.level] && h.decodeErrors === 0,
+    'auto: the server changes the level (STATUS) and the page decodes the new level',
+    `level ${h.lod.level}, ${h.vertexCount} vertices; changes: ${h.lod.history.map((c) => `${c.previous}→${c.lod} (${c.reason})`).join(', ') || 'none'}`);
+  await sleep(1200);  // the overlay refreshes once a second
+  // "L · auto: REASON", as of its last refresh (the level may have changed since).
+  const lodCell = await page.textContent('#o-lod');
+  const shown = /^(\d) · auto: (.+)$/.exec(lodCell);
+  h = await hc(page);
+  check(!!shown && Number(shown[1]) < handInfo.vertex_counts.length && (shown[2] === 'auto' || h.lod.history.some((c) => c.reason === shown[2])),
+    'the overlay shows the level and why', lodCell);
 
   // 2. A screenshot that shows the hand.
   await sleep(1500);  // overlay refreshes once a second
@@ -267,12 +308,46 @@ try {
   check(shaded.blueOverRed < 0, 'stretch map off: skin colour, not the ramp', `mean b − r ${shaded.blueOverRed.toFixed(0)}`);
   await page.click('#stretch');
 
-  // 3. Level of detail and wrinkles.
+  // 3. Fixed levels of detail, latency at the heaviest, back to auto; wrinkles.
   await page.selectOption('#lod', '0');
   check(await waitFor(page, 'lod 0', (n) => window.handcast.subscribed?.lod === 0 && window.handcast.vertexCount === n, handInfo.vertex_counts[0]),
     'lod 0 decodes with its vertex count', String(handInfo.vertex_counts[0]));
   await page.selectOption('#lod', '1');
-  await waitFor(page, 'lod 1 again', (n) => window.handcast.vertexCount === n, handInfo.vertex_counts[1]);
+  check(await waitFor(page, 'lod 1', (n) => window.handcast.lod.level === 1 && window.handcast.vertexCount === n, handInfo.vertex_counts[1]),
+    'lod 1 decodes with its vertex count', String(handInfo.vertex_counts[1]));
+  await page.selectOption('#lod', '2');
+  const fixed2 = await waitFor(page, 'lod 2', (n) => window.handcast.lod.level === 2 && window.handcast.vertexCount === n && window.handcast.lod.auto === false, handInfo.vertex_counts[2]);
+  h = await hc(page);
+  check(fixed2 && h.subscribed.lod === 2 && !h.subscribed.auto && /lod=2/.test(page.url()), 'picking level 2 fixes it at 2',
+    `level ${h.lod.level}, auto ${h.lod.auto}, ${h.vertexCount} vertices vs ${handInfo.vertex_counts[2]}, ${page.url()}`);
+  // Flow control: the server sends a slow viewer only what it finishes, so what it draws stays
+  // recent (without it, frames queue in the socket and latency grows to seconds). A slow viewer:
+  // level 2 with software GL, and the page's CPU throttled LEVEL2_CPU_SLOWDOWN times (DevTools
+  // CPU throttling), so that it decodes only a few level-2 frames a second on any machine.
+  const cdp = await context.newCDPSession(page);
+  await cdp.send('Emulation.setCPUThrottlingRate', { rate: LEVEL2_CPU_SLOWDOWN });
+  await sleep(1500);  // past the switch, and the page slowed down
+  const before2 = await hc(page);
+  const acksBefore2 = await frameAcksTotal();
+  await sleep(10000);
+  const after2 = await hc(page);
+  await cdp.send('Emulation.setCPUThrottlingRate', { rate: 1 });
+  await cdp.detach();
+  const fresh = Math.min(after2.latencySamples - before2.latencySamples, after2.recentLatenciesMs.length);
+  const lat2 = after2.recentLatenciesMs.slice(after2.recentLatenciesMs.length - fresh);
+  const p99 = quantile(lat2, 0.99);
+  check(lat2.length >= 5 && p99 <= 1500, `level 2, CPU ${LEVEL2_CPU_SLOWDOWN}× slower: latency stays bounded (p99 ≤ 1500 ms over 10 s)`,
+    `p99 ${p99.toFixed(0)} ms, median ${quantile(lat2, 0.5).toFixed(0)} ms over ${lat2.length} frames drawn ` +
+    `(${((after2.framesDecoded - before2.framesDecoded) / 10).toFixed(1)} decoded/s, ${after2.droppedByServer - before2.droppedByServer} skipped by the server)`);
+  const acksAfter2 = await frameAcksTotal();
+  check(after2.acksSent > before2.acksSent && acksAfter2 > acksBefore2 && before2.acksSent > acks0.page,
+    'acknowledgements keep coming (the page\'s count and the server\'s /metrics grow)',
+    `page ${acks0.page} → ${before2.acksSent} → ${after2.acksSent}, server ${acks0.server} → ${acksBefore2} → ${acksAfter2}`);
+  // Back to auto: the server starts the subscription again at level 0.
+  await page.selectOption('#lod', 'auto');
+  check(await waitFor(page, 'auto again', (n) => window.handcast.lod.auto && window.handcast.subscribed?.auto && window.handcast.lod.level === 0 &&
+    window.handcast.vertexCount === n, handInfo.vertex_counts[0]),
+  'back to auto: the server chooses again, from level 0', JSON.stringify({ ...(await hc(page)).lod, history: undefined }));
   const wrinklesEnabled = await page.isEnabled('#wrinkles');
   check(wrinklesEnabled, 'the wrinkles toggle is offered (the server has "hand" and "hand-nowrinkles")');
   if (wrinklesEnabled) {
@@ -282,6 +357,12 @@ try {
       'wrinkles off switches to "hand-nowrinkles" and decodes');
     await page.click('#wrinkles');
     await waitFor(page, 'back to "hand"', () => window.handcast.subscribed?.name === 'hand' && window.handcast.playback !== null);
+    // A stream subscribed again after UNSUBSCRIBE is a new subscription: it starts with an empty
+    // window (PROTOCOL.md section 7), whatever was still on its way when the page left it.
+    const back = await hc(page);
+    check(await waitFor(page, 'frames of "hand" again', (n) => window.handcast.framesDecoded >= n + 5, back.framesDecoded, 10000),
+      'back to "hand": frames decode again (a new subscription\'s window starts empty)',
+      `${(await hc(page)).framesDecoded - back.framesDecoded} frames decoded`);
   }
 
   // 4. Replay control: pause, seek by dragging the timeline, play.
@@ -395,7 +476,8 @@ try {
   check(pageErrors.length === 0, 'no uncaught page errors', pageErrors.join(' | '));
   h = await hc(page);
   console.log(`     figures: ${h.framesDecoded} frames decoded, ${h.keyframesDecoded} keyframes, ${h.fps.toFixed(1)} frames/s drawn, ` +
-    `latency ${h.lastLatencyMs?.toFixed(1)} ms, ${Math.round(h.bytesPerFrame)} B/frame, dropped ${h.droppedByServer} by server / ${h.droppedByViewer} in the page, ${h.reconnects} reconnects`);
+    `latency ${h.lastLatencyMs?.toFixed(1)} ms, ${Math.round(h.bytesPerFrame)} B/frame, dropped ${h.droppedByServer} by server / ${h.droppedByViewer} in the page, ${h.reconnects} reconnects, ` +
+    `${h.acksSent} acks, level ${h.lod.level} (${h.lod.auto ? `auto: ${h.lod.reason}` : 'fixed'})`);
 } catch (e) {
   check(false, 'the test ran to the end', e.stack ?? String(e));
 } finally {
