@@ -52,6 +52,10 @@ class Connection {
   // connection's strand) when no such frame was ever written to this connection.
   virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/,
                            std::function<void()> /*refused*/) {}
+  // A new subscription to `stream_id`: its window starts empty.
+  virtual void ResetFrameWindow(std::uint32_t /*stream_id*/) {}
+  // Unsubscribed: the stream's frames still queued are dropped.
+  virtual void DropStream(std::uint32_t /*stream_id*/) {}
 
  protected:
   Connection(std::uint64_t id, std::string remote, Transport t)

@@ -216,6 +216,20 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
                });
   }
 
+  void ResetFrameWindow(std::uint32_t stream_id) override {
+    asio::post(strand_, [self = this->shared_from_this(), stream_id] {
+      self->queue_.ResetFrameWindow(stream_id);
+      self->MaybeWrite();
+    });
+  }
+
+  void DropStream(std::uint32_t stream_id) override {
+    asio::post(strand_, [self = this->shared_from_this(), stream_id] {
+      self->queue_.DropStream(stream_id);
+      self->MaybeWrite();
+    });
+  }
+
   // Closes the socket now, whatever is pending (its operations end with errors): Stop() uses it
   // on connections whose peers did not finish the close in time.
   void Terminate() override {

@@ -7,7 +7,7 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0});
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0});
   return slots_.back();
 }
 
@@ -98,15 +98,16 @@ bool OutboundQueue::TakeKeyframeNeeded(std::uint32_t stream_id) {
 bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence) {
   for (auto& s : slots_) {
     if (s.stream_id != stream_id) continue;
-    if (sequence <= s.highest_acked) return true;  // older than one acknowledged: nothing new
-    // Above it, the acknowledgement names a frame written and not yet acknowledged.
-    if (std::find(s.in_flight.begin(), s.in_flight.end(), sequence) == s.in_flight.end())
-      return false;
+    if (sequence > s.highest_written) return false;  // never written on this connection
     std::erase_if(s.in_flight, [&](std::uint64_t written) { return written <= sequence; });
-    s.highest_acked = sequence;
     return true;
   }
   return false;
+}
+
+void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
+  for (auto& s : slots_)
+    if (s.stream_id == stream_id) s.in_flight.clear();
 }
 
 std::size_t OutboundQueue::in_flight(std::uint32_t stream_id) const {

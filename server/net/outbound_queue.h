@@ -77,10 +77,14 @@ class OutboundQueue {
   // Flow control: the window W (0: none). Frames already in flight stay counted.
   void SetFrameWindow(std::size_t window) { window_ = window; }
   std::size_t frame_window() const { return window_; }
-  // An acknowledgement of every written frame of `stream_id` up to `sequence`. At or below the
-  // highest sequence acknowledged it changes nothing; above it, it must name a frame written and
-  // not yet acknowledged, else it is refused (false; nothing changes).
+  // An acknowledgement of every written frame of `stream_id` up to `sequence` (one at or below
+  // an earlier acknowledgement frees what it covers, such as a keyframe sent again with an old
+  // sequence). False, and nothing changes, for a sequence above every frame of the stream
+  // written so far.
   bool Acknowledge(std::uint32_t stream_id, std::uint64_t sequence);
+  // A new subscription to `stream_id` starts with an empty window (frames of an earlier one may
+  // never be acknowledged: a client drops what arrives after UNSUBSCRIBE).
+  void ResetFrameWindow(std::uint32_t stream_id);
   std::size_t in_flight(std::uint32_t stream_id) const;
 
  private:
@@ -91,7 +95,6 @@ class OutboundQueue {
     bool keyframe_needed = false;
     std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
     std::uint64_t highest_written = 0;
-    std::uint64_t highest_acked = 0;
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);

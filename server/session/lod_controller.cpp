@@ -56,7 +56,10 @@ double LodController::PredictBytes(double frame_bytes, int to) const {
 }
 
 std::optional<LodChange> LodController::OnAck(const LodAck& ack) {
-  if (ack.lod != level_) return std::nullopt;  // a frame of the level before the last change
+  // A frame of the level before the last change, or a keyframe sent again (a new level's first
+  // frame is its last interval keyframe, with an older sequence): not this level's delivery.
+  if (ack.lod != level_ || ack.sequence < highest_sequence_) return std::nullopt;
+  highest_sequence_ = ack.sequence;
   Window& w = window_;
   if (changed_us_ == 0) changed_us_ = ack.now_us;  // the first ack: the level is held from now
   if (w.frames == 0) {

@@ -79,6 +79,7 @@ class LodController {
   std::uint64_t changed_us_ = 0;  // the last change, or the first ack (0: none yet)
   std::uint64_t last_up_us_ = 0;
   std::uint64_t last_down_us_ = 0;
+  std::uint64_t highest_sequence_ = 0;  // of the acks judged so far
   std::vector<double> seen_bytes_;  // per level: the median frame size when last there (0: never)
 };
 

@@ -290,7 +290,10 @@ void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
   auto it = clients_.find(c->id());
   if (it == clients_.end()) return;
   auto& subs = it->second.subscriptions;
-  if (std::find(subs.begin(), subs.end(), r.stream_id) == subs.end()) subs.push_back(r.stream_id);
+  if (std::find(subs.begin(), subs.end(), r.stream_id) == subs.end()) {
+    subs.push_back(r.stream_id);
+    c->ResetFrameWindow(r.stream_id);  // a new subscription: nothing of it in flight
+  }
   it->second.auto_lod.erase(r.stream_id);
   if (s.auto_lod && !vertex_counts.empty())
     it->second.auto_lod.emplace(r.stream_id,
@@ -426,6 +429,7 @@ void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
         it->second.auto_lod.erase(unsub->stream_id);
       }
     }
+    c->DropStream(unsub->stream_id);
     return backend_.Unsubscribe(c, unsub->stream_id);
   }
   if (std::holds_alternative<protocol::StreamList>(m)) return Send(c, backend_.List());

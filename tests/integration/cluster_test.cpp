@@ -178,7 +178,14 @@ TEST_F(Cluster, EdgesServeTheComputeNodesStreamsAsTheSingleServerWould) {
       "[ figure ] first frame through an edge %.1f ms after SUBSCRIBE (late joiner: the keyframe "
       "at once)\n",
       Ms(Clock::now() - t0));
-  a->Pump(std::chrono::milliseconds(1500));
+  // Both viewers read all along (the server keeps no backlog for one that does not read) until
+  // a has a run of frames; how fast they come is a benchmark's question (a sanitizer build of
+  // the compute node may not make 60 a second), not this test's.
+  const auto pumping_until = Clock::now() + std::chrono::seconds(20);
+  while (DecodedSince(*a, 0) <= 40 && Clock::now() < pumping_until) {
+    a->Pump(std::chrono::milliseconds(50));
+    b->Pump(std::chrono::milliseconds(50));
+  }
   b->Pump(std::chrono::milliseconds(300));
   EXPECT_TRUE(a->frames.front().header.keyframe) << "a late joiner starts with a keyframe";
   EXPECT_GT(DecodedSince(*a, 0), 40u);

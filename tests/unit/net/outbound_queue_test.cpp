@@ -134,13 +134,22 @@ TEST(OutboundQueue, AcknowledgementsOfFramesNeverWrittenAreRefused) {
   EXPECT_TRUE(q.Acknowledge(7, 10));
   EXPECT_TRUE(q.Acknowledge(7, 3));  // older than one acknowledged: changes nothing, no fault
   EXPECT_EQ(q.in_flight(7), 0u);
-  // A sequence dropped before it was written (newest wins) was never sent either.
-  q.PushFrame({7, false, Bytes(10, 1), 11});
-  q.PushFrame({7, false, Bytes(10, 1), 12});
-  q.PushFrame({7, false, Bytes(10, 1), 13});  // 11 dropped
+  // A keyframe sent again with an old sequence is freed by an ack of that sequence.
+  q.PushFrame({7, true, Bytes(10, 1), 4});
   ASSERT_TRUE(q.Pop());
-  EXPECT_FALSE(q.Acknowledge(7, 11));
-  EXPECT_TRUE(q.Acknowledge(7, 12));
+  EXPECT_EQ(q.in_flight(7), 1u);
+  EXPECT_TRUE(q.Acknowledge(7, 4));
+  EXPECT_EQ(q.in_flight(7), 0u);
+  // A new subscription starts with an empty window.
+  q.PushFrame({7, false, Bytes(10, 1), 12});
+  q.PushFrame({7, false, Bytes(10, 1), 13});
+  ASSERT_TRUE(q.Pop());
+  ASSERT_TRUE(q.Pop());
+  q.PushFrame({7, false, Bytes(10, 1), 14});
+  EXPECT_FALSE(q.Pop());
+  q.ResetFrameWindow(7);
+  EXPECT_EQ(q.in_flight(7), 0u);
+  EXPECT_TRUE(q.Pop());
 }
 
 TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
@@ -159,7 +168,7 @@ TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
     }
     EXPECT_LE(q.in_flight(7), 3u);
     EXPECT_FALSE(q.Acknowledge(7, sequence + 100));          // the future: refused, nothing freed
-    if (round % 3 == 0) q.Acknowledge(7, last_written - 1);  // maybe never written
+    if (round % 3 == 0) q.Acknowledge(7, last_written - 1);  // covers less
     if (round % 2 == 0) {
       EXPECT_TRUE(q.Acknowledge(7, last_written));
     }
