@@ -131,6 +131,7 @@ if(HANDCAST_BUILD_TESTS)
   add_subdirectory(load)
   add_subdirectory(blender)
   add_subdirectory(integration)
+  add_subdirectory(netns)
 endif()
 
 if(HANDCAST_BUILD_BENCHMARKS)
