@@ -10,7 +10,7 @@
 #                        burst HC_BURST (4kb: ≥ the MTU), queue HC_QUEUE_LATENCY (500ms); the
 #                        other direction (acks) is not shaped
 #   hc_server_start      the server, in the server namespace if there is one, else on loopback,
-#                        on ports it picks; sets hc_tcp_url and hc_ws_url
+#                        on ports it picks; sets hc_tcp_url and hc_ws_url (hc_server_stop)
 #   hc_view NAME ARGS... handcast-view --url <HC_URL or tcp> ARGS --json $hc_out/NAME.json, from
 #                        the viewer namespace if there is one; its output in $hc_out/NAME.txt;
 #                        returns its exit status (killed after its --seconds + 30 s)
@@ -36,7 +36,7 @@ hc_nice=${HC_NICE:--10}
 HC_BURST=${HC_BURST:-4kb}
 HC_QUEUE_LATENCY=${HC_QUEUE_LATENCY:-500ms}
 
-hc_cleanup() {
+hc_server_stop() {
   if [[ -n "$hc_server_pid" ]]; then
     kill "$hc_server_pid" 2>/dev/null || true
     for _ in $(seq 50); do kill -0 "$hc_server_pid" 2>/dev/null || break; sleep 0.1; done
@@ -44,6 +44,10 @@ hc_cleanup() {
     wait "$hc_server_pid" 2>/dev/null || true
     hc_server_pid=""
   fi
+}
+
+hc_cleanup() {
+  hc_server_stop
   # Deleting a namespace takes its end of the veth pair, and with it the other end.
   [[ -z "$hc_ns_view" ]] || ip netns del "$hc_ns_view" 2>/dev/null || true
   [[ -z "$hc_ns_server" ]] || ip netns del "$hc_ns_server" 2>/dev/null || true
