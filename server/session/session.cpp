@@ -360,14 +360,13 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         c, ErrorCode::kUnknownStream,
         "FRAME_ACK.stream_id: not subscribed to stream " + std::to_string(ack.stream_id), type,
         ack.stream_id);
-  c->Acknowledge(ack.stream_id, ack.sequence,
-                 [this, weak = std::weak_ptr<Connection>(c), ack, type] {
-                   if (auto conn = weak.lock())
-                     SendError(conn, ErrorCode::kInvalidArgument,
-                               "FRAME_ACK.sequence: " + std::to_string(ack.sequence) +
-                                   " was not sent on stream " + std::to_string(ack.stream_id),
-                               type, ack.stream_id);
-                 });
+  c->Acknowledge(ack.stream_id, ack.sequence, [this, weak = std::weak_ptr<Connection>(c), ack] {
+    if (auto conn = weak.lock())
+      SendError(conn, ErrorCode::kInvalidArgument,
+                "FRAME_ACK.sequence: " + std::to_string(ack.sequence) + " was not sent on stream " +
+                    std::to_string(ack.stream_id),
+                static_cast<std::uint8_t>(MessageType::kFrameAck), ack.stream_id);
+  });
   if (!change) return;
   (change->lod > change->previous ? lod_changes_up_ : lod_changes_down_)
       .fetch_add(1, std::memory_order_relaxed);
