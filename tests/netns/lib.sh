@@ -48,13 +48,17 @@ hc_server_stop() {
 
 hc_cleanup() {
   hc_server_stop
-  # Deleting a namespace takes its end of the veth pair, and with it the other end.
+  # Whatever of ours still runs in our namespaces (a viewer of an interrupted run); deleting a
+  # namespace takes its end of the veth pair, and with it the other end.
+  local ns p
+  for ns in $hc_ns_view $hc_ns_server; do
+    for p in $(ip netns pids "$ns" 2>/dev/null); do kill -9 "$p" 2>/dev/null || true; done
+  done
   [[ -z "$hc_ns_view" ]] || ip netns del "$hc_ns_view" 2>/dev/null || true
   [[ -z "$hc_ns_server" ]] || ip netns del "$hc_ns_server" 2>/dev/null || true
   hc_ns_view="" hc_ns_server=""
 }
 
-hc_in_server() { if [[ -n "$hc_ns_server" ]]; then ip netns exec "$hc_ns_server" "$@"; else "$@"; fi; }
 hc_in_view() { if [[ -n "$hc_ns_view" ]]; then ip netns exec "$hc_ns_view" "$@"; else "$@"; fi; }
 
 # Namespaces a run killed without its EXIT trap left behind (ctest's timeout kills outright):
@@ -104,7 +108,14 @@ hc_shape() {  # RATE, e.g. 3mbit
 hc_server_start() {
   local bind=127.0.0.1 log=$hc_out/server.log
   [[ -z "$hc_ns_server" ]] || bind=$hc_server_ip
-  hc_in_server nice -n "$hc_nice" "$hc_server_bin" --bind "$bind" --port 0 --tcp-port 0 --log-level info >"$log" 2>&1 &
+  # A simple command in the background, not a function: $! is then the server itself (ip netns
+  # exec and nice exec it), which hc_server_stop stops; a function's subshell would leave it.
+  local args=(--bind "$bind" --port 0 --tcp-port 0 --log-level info)
+  if [[ -n "$hc_ns_server" ]]; then
+    ip netns exec "$hc_ns_server" nice -n "$hc_nice" "$hc_server_bin" "${args[@]}" >"$log" 2>&1 &
+  else
+    nice -n "$hc_nice" "$hc_server_bin" "${args[@]}" >"$log" 2>&1 &
+  fi
   hc_server_pid=$!
   local deadline=$((SECONDS + 60))
   while ((SECONDS < deadline)) && ! grep -q "viewer at" "$log" 2>/dev/null; do
