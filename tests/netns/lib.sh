@@ -22,8 +22,13 @@
 #   hc_ok COND TEXT      "ok TEXT" when COND is True, else "FAIL TEXT", counted in hc_failures
 #   hc_row NAME LINK LEVEL FLOW, hc_table: the summary table's lines
 #   hc_cleanup           stops the server, deletes the namespaces (the caller traps it on EXIT)
+#   hc_test_setup NAME OUT ARGS...
+#                        a test script's start: its --server BIN / --view BIN / --out DIR
+#                        (defaults: build/release's programs, OUT), the programs checked, the
+#                        output folder made, hc_cleanup trapped on exit
 #
-# Needs: hc_server_bin, hc_view_bin, hc_out (a folder) set by the caller; python3 (or $PYTHON).
+# Needs: hc_server_bin, hc_view_bin, hc_out (a folder) set by the caller (or hc_test_setup);
+# python3 (or $PYTHON).
 
 # Debian's python3 first: a version manager's shim can take a second a call on a busy machine.
 hc_py=${PYTHON:-$(command -v /usr/bin/python3 || command -v python3)}
@@ -212,4 +217,29 @@ hc_table() {
   printf "$hc_fmt" run link level flow fps "p50 ms" "p99 ms" "max ms" final chg B/frame
   echo "|------------|-----------|-------|--------|-------|---------|---------|---------|-------|------|---------|"
   printf '%s\n' "${hc_rows[@]}"
+}
+
+hc_test_setup() {  # NAME, the default output folder, then the script's arguments
+  local name=$1
+  hc_out=$2
+  shift 2
+  local top
+  top=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+  hc_server_bin=$top/build/release/server/app/handcast-server
+  hc_view_bin=$top/build/release/clients/cli/handcast-view
+  while (($#)); do
+    case $1 in
+      --server) hc_server_bin=$2; shift 2 ;;
+      --view) hc_view_bin=$2; shift 2 ;;
+      --out) hc_out=$2; shift 2 ;;
+      *) echo "usage: $0 [--server BIN] [--view BIN] [--out DIR]" >&2; exit 2 ;;
+    esac
+  done
+  local b
+  for b in "$hc_server_bin" "$hc_view_bin"; do
+    [[ -x "$b" ]] || { echo "$name: $b is not built" >&2; exit 1; }
+  done
+  mkdir -p "$hc_out"
+  trap hc_cleanup EXIT
+  trap 'exit 130' INT TERM
 }

@@ -16,25 +16,9 @@
 # Defaults: build/release's programs, out/slow-consumer-test. About 40 s. No namespace needed.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-hc_server_bin=$root/build/release/server/app/handcast-server
-hc_view_bin=$root/build/release/clients/cli/handcast-view
-hc_out=$root/out/slow-consumer-test
-while (($#)); do
-  case $1 in
-    --server) hc_server_bin=$2; shift 2 ;;
-    --view) hc_view_bin=$2; shift 2 ;;
-    --out) hc_out=$2; shift 2 ;;
-    *) echo "usage: $0 [--server BIN] [--view BIN] [--out DIR]" >&2; exit 2 ;;
-  esac
-done
 # shellcheck source=tests/netns/lib.sh
 source "$root/tests/netns/lib.sh"
-for b in "$hc_server_bin" "$hc_view_bin"; do
-  [[ -x "$b" ]] || { echo "slow_consumer: $b is not built" >&2; exit 1; }
-done
-mkdir -p "$hc_out"
-trap hc_cleanup EXIT
-trap 'exit 130' INT TERM
+hc_test_setup slow_consumer "$root/out/slow-consumer-test" "$@"
 hc_server_start
 slow=(--decode-fps 5 --seconds 12 --warmup 3)
 

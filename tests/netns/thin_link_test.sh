@@ -24,25 +24,9 @@
 # link, so that estimate can make the figures lower by up to half the queueing delay).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-hc_server_bin=$root/build/release/server/app/handcast-server
-hc_view_bin=$root/build/release/clients/cli/handcast-view
-hc_out=$root/out/thin-link-test
-while (($#)); do
-  case $1 in
-    --server) hc_server_bin=$2; shift 2 ;;
-    --view) hc_view_bin=$2; shift 2 ;;
-    --out) hc_out=$2; shift 2 ;;
-    *) echo "usage: $0 [--server BIN] [--view BIN] [--out DIR]" >&2; exit 2 ;;
-  esac
-done
 # shellcheck source=tests/netns/lib.sh
 source "$root/tests/netns/lib.sh"
-for b in "$hc_server_bin" "$hc_view_bin"; do
-  [[ -x "$b" ]] || { echo "thin_link: $b is not built" >&2; exit 1; }
-done
-mkdir -p "$hc_out"
-trap hc_cleanup EXIT
-trap 'exit 130' INT TERM
+hc_test_setup thin_link "$root/out/thin-link-test" "$@"
 
 if ! hc_netns_up; then
   echo "thin_link: skipped: needs network namespaces and tc tbf (root): $hc_netns_error"
