@@ -203,6 +203,13 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     });
   }
 
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window) override {
+    asio::post(strand_, [self = this->shared_from_this(), stream_id, window] {
+      self->queue_.SetStreamWindow(stream_id, window);
+      self->MaybeWrite();
+    });
+  }
+
   void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
                    std::function<void()> refused) override {
     asio::post(strand_,

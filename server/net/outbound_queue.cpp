@@ -7,7 +7,7 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0});
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0});
   return slots_.back();
 }
 
@@ -63,7 +63,8 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     StreamSlot& slot = slots_[(next_slot_ + i) % slots_.size()];
     if (slot.frames.empty()) continue;
-    if (window_ > 0 && slot.in_flight.size() >= window_) continue;  // waits for an ack
+    const std::size_t window = slot.window > 0 ? std::min(slot.window, window_) : window_;
+    if (window_ > 0 && slot.in_flight.size() >= window) continue;  // waits for an ack
     next_slot_ = (next_slot_ + i + 1) % slots_.size();
     OutboundFrame f = std::move(slot.frames.front());
     slot.frames.pop_front();
@@ -105,9 +106,16 @@ bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence)
   return false;
 }
 
+void OutboundQueue::SetStreamWindow(std::uint32_t stream_id, std::size_t window) {
+  Slot(stream_id).window = window;
+}
+
 void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
   for (auto& s : slots_)
-    if (s.stream_id == stream_id) s.in_flight.clear();
+    if (s.stream_id == stream_id) {
+      s.in_flight.clear();
+      s.window = 0;
+    }
 }
 
 std::size_t OutboundQueue::in_flight(std::uint32_t stream_id) const {

@@ -76,14 +76,16 @@ class OutboundQueue {
 
   // Flow control: the window W (0: none). Frames already in flight stay counted.
   void SetFrameWindow(std::size_t window) { window_ = window; }
+  // A smaller window for one stream (1 ≤ window ≤ W; 0: W again), while a window is set.
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window);
   std::size_t frame_window() const { return window_; }
   // An acknowledgement of every written frame of `stream_id` up to `sequence` (one at or below
   // an earlier acknowledgement frees what it covers, such as a keyframe sent again with an old
   // sequence). False, and nothing changes, for a sequence above every frame of the stream
   // written so far.
   bool Acknowledge(std::uint32_t stream_id, std::uint64_t sequence);
-  // A new subscription to `stream_id` starts with an empty window (frames of an earlier one may
-  // never be acknowledged: a client drops what arrives after UNSUBSCRIBE).
+  // A new subscription to `stream_id` starts with an empty window of W (frames of an earlier one
+  // may never be acknowledged: a client drops what arrives after UNSUBSCRIBE).
   void ResetFrameWindow(std::uint32_t stream_id);
   std::size_t in_flight(std::uint32_t stream_id) const;
 
@@ -95,6 +97,7 @@ class OutboundQueue {
     bool keyframe_needed = false;
     std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
     std::uint64_t highest_written = 0;
+    std::size_t window = 0;  // SetStreamWindow's (0: the connection's)
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);

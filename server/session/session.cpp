@@ -190,6 +190,7 @@ void Session::ForgetStream(std::uint32_t stream_id) {
   for (auto& [id, client] : clients_) {
     std::erase(client.subscriptions, stream_id);
     client.auto_lod.erase(stream_id);
+    client.windows.erase(stream_id);
   }
 }
 
@@ -267,6 +268,8 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
   w.server_time_us = NowMicros();
   Send(c, w);
   Send(c, backend_.List());
+  // A first round trip at once (not at the next housekeeping PING): the frame window needs it.
+  if (hello.capabilities & protocol::kCapFrameAck) Send(c, protocol::Ping{NowMicros()});
 }
 
 void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
@@ -293,6 +296,10 @@ void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
   if (std::find(subs.begin(), subs.end(), r.stream_id) == subs.end()) {
     subs.push_back(r.stream_id);
     c->ResetFrameWindow(r.stream_id);  // a new subscription: nothing of it in flight
+    if (client.capabilities & protocol::kCapFrameAck)
+      it->second.windows.insert_or_assign(r.stream_id, FrameWindowPolicy(options_.frame_window));
+  } else if (auto w = it->second.windows.find(r.stream_id); w != it->second.windows.end()) {
+    w->second.Restart();  // another level: frames of another size
   }
   it->second.auto_lod.erase(r.stream_id);
   if (s.auto_lod && !vertex_counts.empty())
@@ -306,7 +313,9 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
   const auto now = std::chrono::steady_clock::now();
   frame_acks_.fetch_add(1, std::memory_order_relaxed);
   ClientView view;
+  const AckSample sample{now_us, ack.sequence, ack.lod, ack.bytes, ack.decode_us, ack.send_us};
   std::optional<LodChange> change;
+  std::optional<std::size_t> window;  // the subscription's new frame window
   protocol::Subscribe resubscribe;
   bool capable = false, subscribed = false, limited = false, tell = false;
   std::uint64_t dropped = 0;
@@ -336,12 +345,19 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
                            ack.stream_id) != client.subscriptions.end();
     if (capable && !limited && subscribed)
       if (auto a = client.auto_lod.find(ack.stream_id); a != client.auto_lod.end()) {
-        change = a->second.controller.OnAck(
-            {now_us, ack.sequence, ack.lod, ack.bytes, ack.decode_us, ack.send_us});
+        change = a->second.controller.OnAck(sample);
         if (change) {
           resubscribe = a->second.request;
           resubscribe.lod = static_cast<std::uint8_t>(change->lod);
         }
+      }
+    if (capable && !limited && subscribed)
+      if (auto w = client.windows.find(ack.stream_id); w != client.windows.end()) {
+        std::optional<std::uint64_t> rtt_us;
+        if (!client.clock.empty())
+          rtt_us = static_cast<std::uint64_t>(
+              std::max<std::int64_t>(0, protocol::BestClockSample(client.clock).rtt_us));
+        window = w->second.OnAck(sample, rtt_us);
       }
   }
   if (!capable)
@@ -360,6 +376,11 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         c, ErrorCode::kUnknownStream,
         "FRAME_ACK.stream_id: not subscribed to stream " + std::to_string(ack.stream_id), type,
         ack.stream_id);
+  if (window) {
+    (*window < options_.frame_window ? windows_narrowed_ : windows_widened_)
+        .fetch_add(1, std::memory_order_relaxed);
+    c->SetStreamWindow(ack.stream_id, *window < options_.frame_window ? *window : 0);
+  }
   c->Acknowledge(ack.stream_id, ack.sequence, [this, weak = std::weak_ptr<Connection>(c), ack] {
     if (auto conn = weak.lock())
       SendError(conn, ErrorCode::kInvalidArgument,
@@ -426,6 +447,7 @@ void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
       if (auto it = clients_.find(c->id()); it != clients_.end()) {
         std::erase(it->second.subscriptions, unsub->stream_id);
         it->second.auto_lod.erase(unsub->stream_id);
+        it->second.windows.erase(unsub->stream_id);
       }
     }
     c->DropStream(unsub->stream_id);
@@ -465,6 +487,10 @@ std::string Session::MetricsText() const {
            "Levels of detail changed for auto subscriptions.");
   w.Sample(lod_changes_up_.load(), {{"direction", "up"}});
   w.Sample(lod_changes_down_.load(), {{"direction", "down"}});
+  w.Family("handcast_frame_window_changes_total", MetricType::kCounter,
+           "Frame windows narrowed to one frame (the link limits) or widened back.");
+  w.Sample(windows_narrowed_.load(), {{"direction", "narrowed"}});
+  w.Sample(windows_widened_.load(), {{"direction", "widened"}});
   backend_.WriteMetrics(w);
   return w.Take();
 }

@@ -26,6 +26,7 @@
 #include "net/connection.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/message.h"
+#include "session/frame_window.h"
 #include "session/lod_controller.h"
 
 namespace handcast {
@@ -143,8 +144,9 @@ class Session {
     bool welcomed = false;
     ClientView view;
     std::vector<std::uint32_t> subscriptions;
-    std::vector<protocol::ClockSample> clock;   // the last PONGs' measurements
-    std::map<std::uint32_t, AutoLod> auto_lod;  // by stream id
+    std::vector<protocol::ClockSample> clock;            // the last PONGs' measurements
+    std::map<std::uint32_t, AutoLod> auto_lod;           // by stream id
+    std::map<std::uint32_t, FrameWindowPolicy> windows;  // flow-controlled subscriptions
     // FRAME_ACK rate limit: a token bucket; a flood is dropped and told once a second.
     double ack_tokens = 0.0;
     std::chrono::steady_clock::time_point ack_refill{}, last_ack_error{};
@@ -168,7 +170,7 @@ class Session {
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
   std::atomic<std::uint64_t> connections_total_{0}, frame_acks_{0}, lod_changes_up_{0},
-      lod_changes_down_{0};
+      lod_changes_down_{0}, windows_narrowed_{0}, windows_widened_{0};
   static constexpr std::size_t kErrorCodes = static_cast<std::size_t>(protocol::kLastErrorCode) + 1;
   std::array<std::atomic<std::uint64_t>, kErrorCodes> errors_by_code_{};
 };

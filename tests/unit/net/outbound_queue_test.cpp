@@ -152,6 +152,38 @@ TEST(OutboundQueue, AcknowledgementsOfFramesNeverWrittenAreRefused) {
   EXPECT_TRUE(q.Pop());
 }
 
+// One stream's window narrowed (the link limits it, session/frame_window.h): one frame in
+// flight for it, the connection's window for the others; a new subscription widens it again.
+TEST(OutboundQueue, AStreamWindowNarrowsOneStreamOnly) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2);
+  q.SetStreamWindow(7, 1);
+  for (std::uint8_t i = 1; i <= 2; ++i) {
+    q.PushFrame({7, false, Bytes(10, i), i});
+    q.PushFrame({8, false, Bytes(10, i), i});
+  }
+  int written7 = 0, written8 = 0;
+  while (auto item = q.Pop()) (item->stream_id == 7 ? written7 : written8)++;
+  EXPECT_EQ(written7, 1);
+  EXPECT_EQ(written8, 2);
+  EXPECT_TRUE(q.Acknowledge(7, 1));
+  auto next = q.Pop();
+  ASSERT_TRUE(next);
+  EXPECT_EQ(next->stream_id, 7u);
+  EXPECT_EQ(next->sequence, 2u);
+  // No wider than the connection's window, whatever is asked.
+  q.SetStreamWindow(8, 5);
+  for (std::uint8_t i = 3; i <= 4; ++i) q.PushFrame({8, false, Bytes(10, i), i});
+  EXPECT_FALSE(q.Pop());
+  // A new subscription: the connection's window again.
+  q.ResetFrameWindow(7);
+  q.PushFrame({7, false, Bytes(10, 3), 3});
+  q.PushFrame({7, false, Bytes(10, 4), 4});
+  ASSERT_TRUE(q.Pop());
+  ASSERT_TRUE(q.Pop());
+  EXPECT_EQ(q.in_flight(7), 2u);
+}
+
 TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
   OutboundQueue q(4, 2);
   q.SetFrameWindow(3);

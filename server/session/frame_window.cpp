@@ -1,0 +1,69 @@
+#include "session/frame_window.h"
+
+#include <algorithm>
+
+namespace handcast {
+namespace {
+
+constexpr double kLinkBound = 0.5;      // transfer ≥ P / 2: the link is what limits
+constexpr double kLinkFree = 1.0 / 3;   // transfer < P / 3: it no longer does
+constexpr double kPipelineGain = 1.25;  // one at a time may cost this much over pipelining
+constexpr double kHysteresis = 1.2;
+constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
+
+template <std::size_t N>
+double Median(std::array<double, N> v, std::size_t n) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(n / 2);
+  std::nth_element(v.begin(), mid, v.begin() + static_cast<std::ptrdiff_t>(n));
+  return *mid;
+}
+
+}  // namespace
+
+FrameWindowPolicy::FrameWindowPolicy(std::size_t most)
+    : most_(std::max<std::size_t>(most, 1)), window_(most_) {}
+
+std::optional<std::size_t> FrameWindowPolicy::OnAck(const AckSample& ack,
+                                                    std::optional<std::uint64_t> rtt_us) {
+  // An old frame (a keyframe sent again) or one without the send time: not a transfer sample.
+  if (ack.sequence <= highest_sequence_ || ack.send_us == 0 || ack.now_us < ack.send_us)
+    return std::nullopt;
+  highest_sequence_ = ack.sequence;
+  const double delay = static_cast<double>(ack.now_us - ack.send_us);
+  samples_[next_] = {ack.now_us, ack.sequence, std::max(0.0, delay - ack.decode_us),
+                     static_cast<double>(ack.decode_us)};
+  next_ = (next_ + 1) % kSamples;
+  count_ = std::min(count_ + 1, kSamples);
+  if (count_ < kSamples || !rtt_us || most_ == 1) return std::nullopt;
+
+  std::array<double, kSamples> transit{}, decode{};
+  std::uint64_t first_us = ~0ull, last_us = 0, first_seq = ~0ull, last_seq = 0;
+  for (std::size_t i = 0; i < kSamples; ++i) {
+    const Sample& s = samples_[i];
+    transit[i] = s.transit_us;
+    decode[i] = s.decode_us;
+    first_us = std::min(first_us, s.now_us);
+    last_us = std::max(last_us, s.now_us);
+    first_seq = std::min(first_seq, s.sequence);
+    last_seq = std::max(last_seq, s.sequence);
+  }
+  if (last_us - first_us < kMinSpanUs || last_seq == first_seq) return std::nullopt;
+  // The stream's frame period: sequences advance once per frame made, delivered or not.
+  const double period =
+      static_cast<double>(last_us - first_us) / static_cast<double>(last_seq - first_seq);
+  const double rtt = static_cast<double>(*rtt_us);
+  const double q = std::max(0.0, Median(transit, kSamples) - rtt);
+  const double d = Median(decode, kSamples);
+  const double transfer = (window_ > 1 && q > period) ? q / 2.0 : q;
+  const double cycle = transfer + rtt + d;  // one frame at a time
+  const double bound = kPipelineGain * std::max(transfer, d);
+  std::size_t want = window_;
+  if (window_ > 1 && transfer >= kLinkBound * period && cycle <= bound) want = 1;
+  if (window_ == 1 && (transfer < kLinkFree * period || cycle > kHysteresis * bound)) want = most_;
+  if (want == window_) return std::nullopt;
+  window_ = want;
+  count_ = 0;  // the next judgement from frames sent under the new window
+  return window_;
+}
+
+}  // namespace handcast

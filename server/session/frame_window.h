@@ -1,0 +1,57 @@
+// The frame window of one flow-controlled subscription (PROTOCOL.md section 7): how many FRAMEs
+// may be written and not yet acknowledged. At most W (SessionOptions::frame_window, 2), and 1
+// where the link is the bottleneck:
+//
+// A second frame in flight only hides the idle gap between a frame's end and the next frame's
+// start (the round trip and the viewer's decoding). Where the link itself is slow, frames queue
+// behind each other instead: on a 3 Mbit/s link a level-2 frame takes ~110 ms to cross, and
+// with two in flight each waits for the other, doubling the latency for ~5 % more frames.
+//
+// From the last acknowledgements (median over 8): q, the time a frame took beyond the base
+// round trip (ack time − send time − decode time − rtt); at window W a link-bound q counts the
+// wait behind the other frame too, so the frame's own transfer is taken as q / 2 there when q
+// exceeds a frame period P (the stream's, from the sequences); D the decoding. The window is 1
+// when the transfer takes a frame period or more (the link cannot carry the stream's rate, so
+// frames would queue) and one frame at a time costs at most 20 % of what pipelining could give
+// (the cycle transfer + rtt + D within 1.25 × the larger of transfer and D: a long round trip
+// keeps W); back to W when the transfer drops under 0.7 P or the cycle grows 20 % past that
+// bound. A link that carries the stream's rate keeps W: its frames do not queue. Without a
+// measured round trip (no PONG yet) the window stays W.
+//
+// A pure state machine over the acks it is given (no clock of its own), tested with made-up
+// acks; the session owns one per flow-controlled subscription.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+
+#include "session/ack_sample.h"
+
+namespace handcast {
+
+class FrameWindowPolicy {
+ public:
+  explicit FrameWindowPolicy(std::size_t most = 2);
+  std::size_t window() const { return window_; }
+  // The window to use from now on, when this ack changes it. `rtt_us`: the client's base round
+  // trip (the smallest of its recent PING/PONG samples), nullopt while none is measured.
+  std::optional<std::size_t> OnAck(const AckSample& ack, std::optional<std::uint64_t> rtt_us);
+  // Frames of another size follow (a change of level): the samples so far no longer apply.
+  void Restart() { count_ = 0; }
+
+ private:
+  struct Sample {
+    std::uint64_t now_us = 0, sequence = 0;
+    double transit_us = 0.0;  // ack time − send time − decode time
+    double decode_us = 0.0;
+  };
+  static constexpr std::size_t kSamples = 8;
+  std::size_t most_, window_;
+  std::array<Sample, kSamples> samples_{};
+  std::size_t count_ = 0, next_ = 0;
+  std::uint64_t highest_sequence_ = 0;
+};
+
+}  // namespace handcast

@@ -1,0 +1,126 @@
+// The frame window policy against made-up acknowledgements of a 60 Hz stream: a link that
+// takes longer than a frame period per frame narrows the window to one; a fast link, a long
+// round trip and a slow decoder keep W.
+#include "session/frame_window.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+namespace handcast {
+namespace {
+
+constexpr double kPeriodUs = 1e6 / 60.0;
+
+struct Path {
+  double transfer_us = 500;  // one frame's time on the link
+  double rtt_us = 200;
+  double decode_us = 2000;
+};
+
+// Acks of `frames` frames through `path` under the policy's own window: a frame is sent when the
+// window has room (newest wins), and with two in flight on a busy link the second waits behind
+// the first. Returns the window at the end and counts the changes.
+std::size_t Drive(FrameWindowPolicy& p, const Path& path, int frames, int* changes = nullptr,
+                  bool rtt_known = true) {
+  const std::optional<std::uint64_t> rtt =
+      rtt_known ? std::optional<std::uint64_t>(static_cast<std::uint64_t>(path.rtt_us))
+                : std::nullopt;
+  double link_free = 0.0, decoder_free = 0.0;
+  std::vector<std::pair<double, AckSample>> pending;
+  std::vector<double> in_flight_done;  // when the frames in flight are acknowledged
+  std::uint64_t sequence = 0;
+  for (int tick = 0; tick < frames; ++tick) {
+    const double t = tick * kPeriodUs;
+    ++sequence;
+    std::sort(pending.begin(), pending.end(),
+              [](const auto& a, const auto& b) { return a.first < b.first; });
+    while (!pending.empty() && pending.front().first <= t) {
+      AckSample a = pending.front().second;
+      a.now_us = static_cast<std::uint64_t>(pending.front().first);
+      pending.erase(pending.begin());
+      if (p.OnAck(a, rtt) && changes) ++*changes;
+    }
+    std::erase_if(in_flight_done, [&](double done) { return done <= t; });
+    if (in_flight_done.size() >= p.window()) continue;  // this tick's frame waits: skipped
+    const double start = std::max(t, link_free);
+    link_free = start + path.transfer_us;
+    const double arrive = link_free + path.rtt_us / 2;
+    const double decoded = std::max(arrive, decoder_free) + path.decode_us;
+    decoder_free = decoded;
+    const double acked = decoded + path.rtt_us / 2;
+    AckSample a;
+    a.sequence = sequence;
+    a.bytes = 40000;
+    a.decode_us = static_cast<std::uint32_t>(path.decode_us);
+    a.send_us = static_cast<std::uint64_t>(t) + 1;
+    pending.push_back({acked, a});
+    in_flight_done.push_back(acked);
+  }
+  return p.window();
+}
+
+TEST(FrameWindowPolicy, AThinLinkGetsOneFrameInFlight) {
+  FrameWindowPolicy p(2);
+  int changes = 0;
+  // 40 KB on 3 Mbit/s: 107 ms a frame.
+  EXPECT_EQ(Drive(p, {107'000, 200, 5000}, 600, &changes), 1u);
+  EXPECT_EQ(changes, 1);  // and stays there
+}
+
+TEST(FrameWindowPolicy, AFastLinkKeepsTheWindow) {
+  FrameWindowPolicy p(2);
+  int changes = 0;
+  EXPECT_EQ(Drive(p, {300, 100, 2000}, 600, &changes), 2u);
+  EXPECT_EQ(changes, 0);
+}
+
+TEST(FrameWindowPolicy, ALinkThatCarriesTheRateKeepsTheWindow) {
+  // 40 KB on 30 Mbit/s: 11 ms a frame, inside the 16.7 ms period: frames do not queue, and one
+  // at a time would leave too little room (11 + 5 ms of decoding a cycle).
+  FrameWindowPolicy p(2);
+  int changes = 0;
+  EXPECT_EQ(Drive(p, {11'000, 200, 5000}, 600, &changes), 2u);
+  EXPECT_EQ(changes, 0);
+}
+
+TEST(FrameWindowPolicy, ALongRoundTripKeepsTheWindow) {
+  // 10 ms of transfer, 60 ms round trip: one at a time would halve the frame rate.
+  FrameWindowPolicy p(2);
+  EXPECT_EQ(Drive(p, {10'000, 60'000, 3000}, 600), 2u);
+}
+
+TEST(FrameWindowPolicy, ASlowDecoderOnAFastLinkKeepsTheWindow) {
+  FrameWindowPolicy p(2);
+  EXPECT_EQ(Drive(p, {200, 100, 200'000}, 600), 2u);
+}
+
+TEST(FrameWindowPolicy, WidensAgainWhenTheLinkRecovers) {
+  FrameWindowPolicy p(2);
+  ASSERT_EQ(Drive(p, {107'000, 200, 5000}, 600), 1u);
+  EXPECT_EQ(Drive(p, {1'000, 200, 2000}, 600), 2u);
+}
+
+TEST(FrameWindowPolicy, NoRoundTripMeasuredNoChange) {
+  FrameWindowPolicy p(2);
+  EXPECT_EQ(Drive(p, {107'000, 200, 5000}, 600, nullptr, false), 2u);
+}
+
+TEST(FrameWindowPolicy, OldOrUntimedAcksAreNoSample) {
+  FrameWindowPolicy p(2);
+  AckSample a;
+  a.send_us = 0;  // not echoed
+  for (std::uint64_t s = 1; s <= 20; ++s) {
+    a.sequence = s;
+    a.now_us = s * 200'000;
+    EXPECT_FALSE(p.OnAck(a, 100));
+  }
+  a.send_us = 1;
+  a.sequence = 3;  // older than one seen
+  a.now_us = 10'000'000;
+  EXPECT_FALSE(p.OnAck(a, 100));
+  EXPECT_EQ(p.window(), 2u);
+}
+
+}  // namespace
+}  // namespace handcast
