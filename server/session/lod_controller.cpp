@@ -17,6 +17,11 @@ constexpr double kBytesPerVertexExponent = 0.9;
 constexpr std::uint64_t kMinFrames = 6;  // frames in a window before it is judged
 constexpr std::uint64_t kUndoneWithinUs = 3'000'000;
 constexpr std::uint64_t kStableUs = 30'000'000;
+constexpr std::uint64_t kCapacityMemoryUs = 5'000'000;  // largest frames kept this long
+constexpr int kLateRun = 3;                             // late acks in a row: judged at once
+
+// An ack later than this is late: four frame periods, and at least 100 ms.
+double LateBoundUs(double period_us) { return std::max(4.0 * period_us, 100'000.0); }
 
 double Median(std::vector<double>& v) {
   if (v.empty()) return 0.0;
@@ -55,7 +60,7 @@ double LodController::PredictBytes(double frame_bytes, int to) const {
   return frame_bytes * std::pow(Scale(level_, to), kBytesPerVertexExponent);
 }
 
-std::optional<LodChange> LodController::OnAck(const LodAck& ack) {
+std::optional<LodChange> LodController::OnAck(const AckSample& ack) {
   // A frame of the level before the last change, or a keyframe sent again (a new level's first
   // frame is its last interval keyframe, with an older sequence): not this level's delivery.
   if (ack.lod != level_ || ack.sequence < highest_sequence_) return std::nullopt;
@@ -76,13 +81,27 @@ std::optional<LodChange> LodController::OnAck(const LodAck& ack) {
   if (ack.send_us != 0 && ack.now_us > ack.send_us) {
     const double delay = static_cast<double>(ack.now_us - ack.send_us);
     w.ack_delay_us.push_back(delay);
-    const double transit = std::max(100.0, delay - ack.decode_us);
-    w.throughput_bps.push_back(ack.bytes * 8.0 * 1e6 / transit);
+    if (ack.bytes >= w.largest_bytes) {
+      const double transit = std::max(100.0, delay - ack.decode_us);
+      w.largest_bytes = ack.bytes;
+      w.largest_bps = ack.bytes * 8.0 * 1e6 / transit;
+    }
+    late_in_row_ = (period_us_ > 0.0 && delay > LateBoundUs(period_us_)) ? late_in_row_ + 1 : 0;
   }
-  if (ack.now_us - w.start_us < options_.window_us || w.frames < kMinFrames) return std::nullopt;
-  std::optional<LodChange> change = Decide(ack.now_us);
+  const bool late_run = late_in_row_ >= kLateRun && level_ > 0 && w.frames >= kLateRun;
+  if (!late_run && (ack.now_us - w.start_us < options_.window_us || w.frames < kMinFrames))
+    return std::nullopt;
+  std::optional<LodChange> change = Decide(ack.now_us, late_run);
   window_ = Window{};
+  late_in_row_ = 0;
   return change;
+}
+
+double LodController::CapacityBps(std::uint64_t now_us) const {
+  const Largest* best = nullptr;
+  for (const Largest& l : largest_)
+    if (now_us - l.at_us <= kCapacityMemoryUs && (!best || l.bytes > best->bytes)) best = &l;
+  return best ? best->bps : 0.0;
 }
 
 std::optional<LodChange> LodController::Switch(int lod, std::uint64_t now_us, std::string reason) {
@@ -99,22 +118,28 @@ std::optional<LodChange> LodController::Switch(int lod, std::uint64_t now_us, st
   return change;
 }
 
-std::optional<LodChange> LodController::Decide(std::uint64_t now_us) {
+std::optional<LodChange> LodController::Decide(std::uint64_t now_us, bool late_run) {
   Window& w = window_;
-  const double seconds = static_cast<double>(now_us - w.start_us) * 1e-6;
+  const double seconds = std::max(1e-3, static_cast<double>(now_us - w.start_us) * 1e-6);
   const double produced = static_cast<double>(w.last_sequence - w.first_sequence + 1);
   const double delivery = static_cast<double>(w.frames) / produced;
-  const double rate_hz = produced / seconds;  // frames the stream made per second
+  // Frames the stream made per second (a short run's span says little of it: the last window's).
+  const double rate_hz = late_run && period_us_ > 0.0 ? 1e6 / period_us_ : produced / seconds;
   const double period_us = 1e6 / rate_hz;
   const double delivered_bps = static_cast<double>(w.bytes) * 8.0 / seconds;
   const double ack_delay_us = Median(w.ack_delay_us);
   const double frame_bytes = Median(w.frame_bytes);
   const double decode_us = Median(w.decode_us);
-  const double throughput_bps = Median(w.throughput_bps);
+  period_us_ = period_us;
   seen_bytes_[static_cast<std::size_t>(level_)] = frame_bytes;
+  if (w.largest_bytes > 0.0) {
+    std::erase_if(largest_, [&](const Largest& l) { return now_us - l.at_us > kCapacityMemoryUs; });
+    largest_.push_back({now_us, w.largest_bytes, w.largest_bps});
+  }
+  const double capacity_bps = CapacityBps(now_us);
   if (last_down_us_ != 0 && now_us - last_down_us_ > kStableUs) hold_us_ = options_.min_hold_us;
 
-  const bool late = ack_delay_us > std::max(4.0 * period_us, 100'000.0);
+  const bool late = late_run || ack_delay_us > LateBoundUs(period_us);
   if ((delivery < kBehind || late) && level_ > 0) {
     // What the viewer took in, spent on a lower level's frames (scaled by vertex count).
     int target = 0;
@@ -135,10 +160,10 @@ std::optional<LodChange> LodController::Decide(std::uint64_t now_us) {
     const int next = level_ + 1;
     const double need_bps = PredictBytes(frame_bytes, next) * 8.0 * rate_hz * kUpHeadroom;
     const double need_decode = decode_us * Scale(level_, next) * rate_hz * kUpHeadroom;
-    if (throughput_bps >= need_bps && need_decode <= 1e6)
+    if (capacity_bps >= need_bps && need_decode <= 1e6)
       return Switch(next, now_us,
                     Format("keeping up: link %.1f Mbit/s, decode %.1f ms, level %.0f fits",
-                           throughput_bps * 1e-6, decode_us * 1e-3, next));
+                           capacity_bps * 1e-6, decode_us * 1e-3, next));
   }
   return std::nullopt;
 }

@@ -19,6 +19,7 @@ struct Viewer {
   double decode_us_per_vertex = 0.02;
   // When set, the time to send `bytes` starting at t (else bytes at link_bps(t)).
   std::function<double(double t_s, double bytes)> transmit_s = nullptr;
+  int keyframe_every = 0;  // when set, every n-th frame is a keyframe of 3× the bytes
 };
 
 struct SimRun {
@@ -35,7 +36,7 @@ SimRun Simulate(LodController& c, const Viewer& viewer, double seconds) {
   std::uint64_t sequence = 0;
   struct Pending {
     double at;
-    LodAck ack;
+    AckSample ack;
   };
   std::vector<Pending> pending;
   for (double t = 0.0; t < seconds; t += period) {
@@ -44,7 +45,7 @@ SimRun Simulate(LodController& c, const Viewer& viewer, double seconds) {
     std::sort(pending.begin(), pending.end(),
               [](const Pending& a, const Pending& b) { return a.at < b.at; });
     while (!pending.empty() && pending.front().at <= t) {
-      LodAck ack = pending.front().ack;
+      AckSample ack = pending.front().ack;
       ack.now_us = static_cast<std::uint64_t>(pending.front().at * 1e6);
       pending.erase(pending.begin());
       if (auto change = c.OnAck(ack)) {
@@ -54,15 +55,17 @@ SimRun Simulate(LodController& c, const Viewer& viewer, double seconds) {
     }
     if (link_free > t + period) continue;  // still sending: this tick's frame is skipped
     const int lod = c.level();
+    const bool keyframe = viewer.keyframe_every > 0 && sequence % viewer.keyframe_every == 0;
+    const std::uint32_t bytes = kBytes[lod] * (keyframe ? 3 : 1);
     const double send = std::max(t, link_free);
-    const double tx = viewer.transmit_s ? viewer.transmit_s(send, kBytes[lod])
-                                        : kBytes[lod] * 8.0 / viewer.link_bps(t);
+    const double tx =
+        viewer.transmit_s ? viewer.transmit_s(send, bytes) : bytes * 8.0 / viewer.link_bps(t);
     link_free = send + tx;
     const double decode_s = viewer.decode_us_per_vertex * kVertices[lod] * 1e-6;
-    LodAck ack;
+    AckSample ack;
     ack.sequence = sequence;
     ack.lod = lod;
-    ack.bytes = kBytes[lod];
+    ack.bytes = bytes;
     ack.decode_us = static_cast<std::uint32_t>(decode_s * 1e6);
     ack.send_us = static_cast<std::uint64_t>(send * 1e6) + 1;
     pending.push_back({send + tx + decode_s + 0.0002, ack});
@@ -155,9 +158,54 @@ TEST(LodController, AFailedProbeDoublesTheWait) {
   EXPECT_EQ(c.level(), 0);
 }
 
+// A token bucket (tc tbf) with the thin-link test's 4 KB burst: level 0's updates pass at the
+// line rate, but its keyframes (every 2 s, 14 KB) show the sustained 3 Mbit/s, which does not
+// carry level 1: no probe at all. On 30 Mbit/s the same keyframes show room: it climbs.
+Viewer TokenBucket(double rate_bps, double burst_bytes, double* tokens, double* last) {
+  *tokens = burst_bytes;
+  return {nullptr, 0.02,
+          [=](double t, double bytes) {
+            if (t > *last) *tokens = std::min(burst_bytes, *tokens + (t - *last) * rate_bps / 8);
+            const double from_bucket = std::min(*tokens, bytes);
+            const double wait = (bytes - from_bucket) * 8 / rate_bps;
+            *tokens -= from_bucket;
+            *last = t + wait;
+            return from_bucket * 8 / 1e9 + wait;
+          },
+          120};
+}
+
+TEST(LodController, KeyframesShowABurstyThinLinkForWhatItIs) {
+  double tokens = 0, last = 0;
+  LodController c(kVertices, 255);
+  const SimRun run = Simulate(c, TokenBucket(3e6, 4096, &tokens, &last), 40.0);
+  EXPECT_TRUE(run.changes.empty()) << run.changes.front().reason;
+  EXPECT_EQ(c.level(), 0);
+  double tokens30 = 0, last30 = 0;
+  LodController fast(kVertices, 255);
+  const SimRun climb = Simulate(fast, TokenBucket(30e6, 4096, &tokens30, &last30), 20.0);
+  EXPECT_EQ(fast.level(), 2);
+  ASSERT_FALSE(climb.change_times_s.empty());
+  EXPECT_LT(climb.change_times_s.back(), 10.0);
+}
+
+TEST(LodController, LateAcksInARowStepDownBeforeTheWindowEnds) {
+  // At level 2 on 30 Mbit/s, then 1 Mbit/s: level 2's frames take 330 ms each; three late acks
+  // are enough, well before a window of 0.5 s with six frames could fill.
+  LodController c(kVertices, 255);
+  const SimRun run = Simulate(c, {[](double t) { return t < 10.0 ? 30e6 : 1e6; }}, 14.0);
+  const auto down = std::find_if(run.changes.begin(), run.changes.end(),
+                                 [](const LodChange& ch) { return ch.lod < ch.previous; });
+  ASSERT_NE(down, run.changes.end());
+  const double at = run.change_times_s[static_cast<std::size_t>(down - run.changes.begin())];
+  EXPECT_LT(at, 11.5);
+  EXPECT_EQ(down->lod, 0);
+  EXPECT_NE(down->reason.find("acknowledged"), std::string::npos) << down->reason;
+}
+
 TEST(LodController, AcksOfAnotherLevelOrOlderFramesAreIgnored) {
   LodController c(kVertices, 255);
-  LodAck ack;
+  AckSample ack;
   ack.lod = 1;  // not the current level (0)
   for (int i = 1; i < 200; ++i) {
     ack.sequence = static_cast<std::uint64_t>(i);
