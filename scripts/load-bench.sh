@@ -11,7 +11,10 @@
 #   a ramp of 100 more viewers every 5 s up to 2000, threshold p99 20 ms (WebSocket and TCP);
 #   streams held at 60 Hz: one viewer on each of 4, 8, 12, 16 hands at level 1;
 #   server RSS with 50 stalled viewers (connected, never reading) against none, and the latency
-#   of 10 healthy viewers beside them against alone.
+#   of 10 healthy viewers beside them against alone;
+#   acks: 500 viewers of one stream at level 1 acknowledging frames (FRAME_ACK, the default)
+#   against the same without (--no-ack), alternated run by run, over TCP and WebSocket: the
+#   server's CPU per viewer, the frame rate and the latency of each, and their ratio.
 # Each run writes OUT_DIR/<name>.json and .html; the summary goes to OUT_DIR/summary.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -48,7 +51,7 @@ run() {  # name, then handcast-load arguments
   done
 }
 
-want() { [[ " ${SECTIONS:-viewers streams ramp memory} " == *" $1 "* ]]; }
+want() { [[ " ${SECTIONS:-viewers streams ramp memory acks} " == *" $1 "* ]]; }
 
 want viewers && for v in 1 10 100 500; do
   run "ws-$v" --url "$ws" --stream hand-0 --viewers "$v" --lod 1 --seconds 10
@@ -72,6 +75,18 @@ if want memory; then
   sleep 2
   RUN_REPS=1 run healthy-with-stalled --url "$ws" --stream hand-0 --viewers 10 --lod 2 --seconds 20
   wait $stall_pid || true
+fi
+
+if want acks; then
+  rm -f "$out"/acks-*
+  for r in $(seq "$reps"); do
+    for t in tcp ws; do
+      url=$tcp
+      [[ $t == ws ]] && url=$ws
+      RUN_REPS=1 run "acks-$t-on-$r" --url "$url" --stream hand-0 --viewers 500 --lod 1 --seconds 10
+      RUN_REPS=1 run "acks-$t-off-$r" --url "$url" --stream hand-0 --viewers 500 --lod 1 --seconds 10 --no-ack
+    done
+  done
 fi
 
 python3 - "$out" <<'EOF'
@@ -104,6 +119,30 @@ for t in ("ws", "tcp"):
                                f"{'' if s['held'] else ' (not held)'}" for s in steps))
 st = json.load(open(f"{out}/stalled.json"))["server_rss_mb"] if glob.glob(f"{out}/stalled.json") else None
 if st: lines.append(f"\nserver RSS with 50 stalled level-2 viewers: {st['start']:.1f} MB before, peak {st['peak']:.1f} MB, {st['end']:.1f} MB at the end")
+acks = {}
+for t in ("tcp", "ws"):
+    for mode in ("on", "off"):
+        js = [j for p in sorted(glob.glob(f"{out}/acks-{t}-{mode}-*.1.json")) for j in [json.load(open(p))]]
+        if js: acks[(t, mode)] = js
+if acks:
+    lines += ["", "500 viewers of hand-0 at level 1, with FRAME_ACK (on) and without (off), alternated run by run "
+              "(medians of the runs):", "",
+              "| transport | acks | runs | fps/viewer median (min) | latency p50 ms | p99 ms | server CPU % | server CPU µs per viewer-second | ratio on/off |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for t in ("tcp", "ws"):
+        per = {}
+        for mode in ("on", "off"):
+            js = acks.get((t, mode))
+            if not js: continue
+            per[mode] = med(js, lambda j: j['cpu_percent']['server'] * 1e4 / j['viewers'])
+        for mode in ("on", "off"):
+            js = acks.get((t, mode))
+            if not js: continue
+            ratio = f"{per['on'] / per['off']:.3f}" if mode == "on" and "off" in per and per["off"] > 0 else ""
+            lines.append(f"| {t} | {mode} | {len(js)} | {med(js, lambda j: j['fps_per_viewer']['median']):.1f} "
+                         f"({med(js, lambda j: j['fps_per_viewer']['min']):.1f}) | {med(js, lambda j: j['latency_ms']['p50']):.2f} | "
+                         f"{med(js, lambda j: j['latency_ms']['p99']):.2f} | {med(js, lambda j: j['cpu_percent']['server']):.0f} | "
+                         f"{per[mode]:.1f} | {ratio} |")
 text = "\n".join(lines) + "\n"
 open(f"{out}/summary.md", "w").write(text)
 print(text)
