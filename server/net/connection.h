@@ -48,8 +48,10 @@ class Connection {
   // Flow control (OutboundQueue): at most `window` frames of each stream written and not yet
   // acknowledged; 0 (the default) is no window.
   virtual void SetFrameWindow(std::size_t /*window*/) {}
-  // A smaller window for one stream (0: the connection's again); session/frame_window.h.
-  virtual void SetStreamWindow(std::uint32_t /*stream_id*/, std::size_t /*window*/) {}
+  // A smaller window for one stream (0: the connection's again), and the keyframe lead
+  // (OutboundQueue::SetStreamWindow); session/frame_window.h.
+  virtual void SetStreamWindow(std::uint32_t /*stream_id*/, std::size_t /*window*/,
+                               std::size_t /*lead*/) {}
   // FRAME_ACK: the frames of `stream_id` up to `sequence` are done with. `refused` runs (on the
   // connection's strand) when no such frame was ever written to this connection.
   virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/,

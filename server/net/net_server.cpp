@@ -203,9 +203,9 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     });
   }
 
-  void SetStreamWindow(std::uint32_t stream_id, std::size_t window) override {
-    asio::post(strand_, [self = this->shared_from_this(), stream_id, window] {
-      self->queue_.SetStreamWindow(stream_id, window);
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead) override {
+    asio::post(strand_, [self = this->shared_from_this(), stream_id, window, lead] {
+      self->queue_.SetStreamWindow(stream_id, window, lead);
       self->MaybeWrite();
     });
   }

@@ -7,7 +7,7 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0});
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0, 0});
   return slots_.back();
 }
 
@@ -31,6 +31,16 @@ void OutboundQueue::DropPending(StreamSlot& slot, std::size_t index) {
 OutboundQueue::PushResult OutboundQueue::PushFrame(OutboundFrame frame) {
   StreamSlot& slot = Slot(frame.stream_id);
   PushResult result = PushResult::kQueued;
+  // An update offered again that this connection already has (the stream re-offers its last
+  // one when the pose holds, for a subscription that held it back): nothing to do.
+  if (!frame.keyframe && frame.sequence > 0) {
+    if (slot.highest_written > 0 && frame.sequence <= slot.highest_written) return result;
+    for (auto& pending : slot.frames)
+      if (pending.sequence == frame.sequence) {  // waiting: it goes as offered now
+        pending.frames_to_keyframe = frame.frames_to_keyframe;
+        return result;
+      }
+  }
   if (frame.keyframe) {
     // A keyframe carries everything: the frames waiting before it are obsolete.
     while (!slot.frames.empty()) DropPending(slot, 0);
@@ -65,6 +75,10 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
     if (slot.frames.empty()) continue;
     const std::size_t window = slot.window > 0 ? std::min(slot.window, window_) : window_;
     if (window_ > 0 && slot.in_flight.size() >= window) continue;  // waits for an ack
+    if (window_ > 0 && slot.lead > 0 && !slot.frames.front().keyframe) {
+      const std::uint32_t to_keyframe = slot.frames.front().frames_to_keyframe;
+      if (to_keyframe > 0 && to_keyframe <= slot.lead) continue;  // the keyframe's turn is near
+    }
     next_slot_ = (next_slot_ + i + 1) % slots_.size();
     OutboundFrame f = std::move(slot.frames.front());
     slot.frames.pop_front();
@@ -106,8 +120,10 @@ bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence)
   return false;
 }
 
-void OutboundQueue::SetStreamWindow(std::uint32_t stream_id, std::size_t window) {
-  Slot(stream_id).window = window;
+void OutboundQueue::SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead) {
+  StreamSlot& slot = Slot(stream_id);
+  slot.window = window;
+  slot.lead = lead;
 }
 
 void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
@@ -115,6 +131,7 @@ void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
     if (s.stream_id == stream_id) {
       s.in_flight.clear();
       s.window = 0;
+      s.lead = 0;
     }
 }
 

@@ -11,7 +11,8 @@
 //     is kept: the updates after it need it) and counts it; a new keyframe supersedes every
 //     frame still waiting. The count is reported with the next frame of the stream that goes
 //     out (the viewer is told how many it skipped); a keyframe dropped all the same (only
-//     keyframes pending) is remembered so the stream layer can send a new one.
+//     keyframes pending) is remembered so the stream layer can send a new one. An update offered
+//     again (its sequence already written) is ignored.
 // Flow control (PROTOCOL.md section 7, FRAME_ACK): with a frame window W > 0 (a client that
 // acknowledges frames), at most W frames of a stream are written and not yet acknowledged; the
 // stream's next frames wait in its slot (newest wins, as above) until an acknowledgement frees
@@ -36,10 +37,13 @@ struct OutboundFrame {
   std::uint32_t stream_id = 0;
   bool keyframe = false;
   SharedBytes bytes;           // the whole encoded message (header + payload)
-  std::uint64_t sequence = 0;  // the FRAME's, for acknowledgements
+  std::uint64_t sequence = 0;  // the FRAME's, for acknowledgements (0: none given)
   // When given: observes capture_us → the time the frame is written to the socket, in seconds.
   std::shared_ptr<Histogram> latency = nullptr;
   std::uint64_t capture_us = 0;
+  // An update's distance to its stream's next interval keyframe, in frames (0: unknown or none):
+  // a link-bound subscription leaves the link free for the keyframe (SetStreamWindow's lead).
+  std::uint32_t frames_to_keyframe = 0;
 };
 
 struct OutboundItem {
@@ -76,8 +80,11 @@ class OutboundQueue {
 
   // Flow control: the window W (0: none). Frames already in flight stay counted.
   void SetFrameWindow(std::size_t window) { window_ = window; }
-  // A smaller window for one stream (1 ≤ window ≤ W; 0: W again), while a window is set.
-  void SetStreamWindow(std::uint32_t stream_id, std::size_t window);
+  // A smaller window for one stream (1 ≤ window ≤ W; 0: W again), while a window is set. With
+  // `lead` > 0, updates within `lead` frames of the next keyframe are not written but wait to be
+  // replaced (by the keyframe, or a newer frame): on a link that takes several frame periods
+  // per frame they would still be crossing it when the keyframe comes, and hold it back.
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead = 0);
   std::size_t frame_window() const { return window_; }
   // An acknowledgement of every written frame of `stream_id` up to `sequence` (one at or below
   // an earlier acknowledgement frees what it covers, such as a keyframe sent again with an old
@@ -98,6 +105,7 @@ class OutboundQueue {
     std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
     std::uint64_t highest_written = 0;
     std::size_t window = 0;  // SetStreamWindow's (0: the connection's)
+    std::size_t lead = 0;    // SetStreamWindow's
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);

@@ -1,6 +1,7 @@
 #include "session/frame_window.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace handcast {
 namespace {
@@ -9,6 +10,7 @@ constexpr double kLinkBound = 0.5;      // transfer ≥ P / 2: the link is what 
 constexpr double kLinkFree = 1.0 / 3;   // transfer < P / 3: it no longer does
 constexpr double kPipelineGain = 1.25;  // one at a time may cost this much over pipelining
 constexpr double kHysteresis = 1.2;
+constexpr double kMaxLead = 30.0;              // frames (half a second at 60 Hz)
 constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
 
 template <std::size_t N>
@@ -21,9 +23,9 @@ double Median(std::array<double, N> v, std::size_t n) {
 }  // namespace
 
 FrameWindowPolicy::FrameWindowPolicy(std::size_t most)
-    : most_(std::max<std::size_t>(most, 1)), window_(most_) {}
+    : most_(std::max<std::size_t>(most, 1)), current_{most_, 0} {}
 
-std::optional<std::size_t> FrameWindowPolicy::OnAck(const AckSample& ack,
+std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
                                                     std::optional<std::uint64_t> rtt_us) {
   // An old frame (a keyframe sent again) or one without the send time: not a transfer sample.
   if (ack.sequence <= highest_sequence_ || ack.send_us == 0 || ack.now_us < ack.send_us)
@@ -54,16 +56,22 @@ std::optional<std::size_t> FrameWindowPolicy::OnAck(const AckSample& ack,
   const double rtt = static_cast<double>(*rtt_us);
   const double q = std::max(0.0, Median(transit, kSamples) - rtt);
   const double d = Median(decode, kSamples);
-  const double transfer = (window_ > 1 && q > period) ? q / 2.0 : q;
+  const std::size_t window = current_.window;
+  const double transfer = (window > 1 && q > period) ? q / 2.0 : q;
   const double cycle = transfer + rtt + d;  // one frame at a time
   const double bound = kPipelineGain * std::max(transfer, d);
-  std::size_t want = window_;
-  if (window_ > 1 && transfer >= kLinkBound * period && cycle <= bound) want = 1;
-  if (window_ == 1 && (transfer < kLinkFree * period || cycle > kHysteresis * bound)) want = most_;
-  if (want == window_) return std::nullopt;
-  window_ = want;
-  count_ = 0;  // the next judgement from frames sent under the new window
-  return window_;
+  FrameWindow want = current_;
+  if (window > 1 && transfer >= kLinkBound * period && cycle <= bound) want.window = 1;
+  if (window == 1 && (transfer < kLinkFree * period || cycle > kHysteresis * bound))
+    want.window = most_;
+  want.lead =
+      want.window == 1
+          ? static_cast<std::size_t>(std::clamp(std::ceil(transfer / period), 1.0, kMaxLead))
+          : 0;
+  if (want == current_) return std::nullopt;
+  if (want.window != current_.window) count_ = 0;  // judge the new window by its own frames
+  current_ = want;
+  return current_;
 }
 
 }  // namespace handcast

@@ -18,6 +18,11 @@
 // bound. A link that carries the stream's rate keeps W: its frames do not queue. Without a
 // measured round trip (no PONG yet) the window stays W.
 //
+// At one frame in flight the keyframes (every two seconds) are what stand out: one that comes
+// while an update is still crossing waits for it. So a narrowed subscription also gets a lead,
+// the frames an update takes to cross (transfer / P, rounded up): updates that close to the next
+// keyframe are not sent, and the keyframe finds the link free.
+//
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
 #pragma once
@@ -31,13 +36,20 @@
 
 namespace handcast {
 
+struct FrameWindow {
+  std::size_t window = 2;
+  std::size_t lead = 0;  // frames before a keyframe in which no update is sent (0: none)
+  bool operator==(const FrameWindow&) const = default;
+};
+
 class FrameWindowPolicy {
  public:
   explicit FrameWindowPolicy(std::size_t most = 2);
-  std::size_t window() const { return window_; }
+  std::size_t window() const { return current_.window; }
+  std::size_t lead() const { return current_.lead; }
   // The window to use from now on, when this ack changes it. `rtt_us`: the client's base round
   // trip (the smallest of its recent PING/PONG samples), nullopt while none is measured.
-  std::optional<std::size_t> OnAck(const AckSample& ack, std::optional<std::uint64_t> rtt_us);
+  std::optional<FrameWindow> OnAck(const AckSample& ack, std::optional<std::uint64_t> rtt_us);
   // Frames of another size follow (a change of level): the samples so far no longer apply.
   void Restart() { count_ = 0; }
 
@@ -48,7 +60,8 @@ class FrameWindowPolicy {
     double decode_us = 0.0;
   };
   static constexpr std::size_t kSamples = 8;
-  std::size_t most_, window_;
+  std::size_t most_;
+  FrameWindow current_;
   std::array<Sample, kSamples> samples_{};
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;

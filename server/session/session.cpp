@@ -315,7 +315,8 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
   ClientView view;
   const AckSample sample{now_us, ack.sequence, ack.lod, ack.bytes, ack.decode_us, ack.send_us};
   std::optional<LodChange> change;
-  std::optional<std::size_t> window;  // the subscription's new frame window
+  std::optional<FrameWindow> window;  // the subscription's new frame window
+  std::size_t previous_window = 0;
   protocol::Subscribe resubscribe;
   bool capable = false, subscribed = false, limited = false, tell = false;
   std::uint64_t dropped = 0;
@@ -357,6 +358,7 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         if (!client.clock.empty())
           rtt_us = static_cast<std::uint64_t>(
               std::max<std::int64_t>(0, protocol::BestClockSample(client.clock).rtt_us));
+        previous_window = w->second.window();
         window = w->second.OnAck(sample, rtt_us);
       }
   }
@@ -377,9 +379,10 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         "FRAME_ACK.stream_id: not subscribed to stream " + std::to_string(ack.stream_id), type,
         ack.stream_id);
   if (window) {
-    (*window < options_.frame_window ? windows_narrowed_ : windows_widened_)
-        .fetch_add(1, std::memory_order_relaxed);
-    c->SetStreamWindow(ack.stream_id, *window < options_.frame_window ? *window : 0);
+    const bool narrowed = window->window < options_.frame_window;
+    if (window->window != previous_window)
+      (narrowed ? windows_narrowed_ : windows_widened_).fetch_add(1, std::memory_order_relaxed);
+    c->SetStreamWindow(ack.stream_id, narrowed ? window->window : 0, window->lead);
   }
   c->Acknowledge(ack.stream_id, ack.sequence, [this, weak = std::weak_ptr<Connection>(c), ack] {
     if (auto conn = weak.lock())

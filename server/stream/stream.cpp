@@ -315,8 +315,17 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         any_keyframe = any_keyframe || t.needs_keyframe;
       }
     if (!any) continue;
-    // A held pose with nobody new to serve: nothing to send.
-    if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) continue;
+    // A held pose with nobody new to serve: nothing to send, but the last update once more (a
+    // connection that has it ignores it).
+    if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) {
+      if (lod.last_update) {
+        for (const auto& t : targets)
+          if (t.lod == static_cast<int>(l))
+            t.connection->SendFrame({stream_id, false, lod.last_update, lod.last_update_sequence});
+        lod.last_update = nullptr;
+      }
+      continue;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     // 2. Pose → skin → subdivide → wrinkles → normals.
     const Status st = RunDeform(*lod.plan, *sample.sample, lod.frame);
@@ -392,6 +401,11 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     lod.timings.encode_seconds->Observe(static_cast<double>(encode_us) * 1e-6);
     counters_.frames_encoded.fetch_add(1, std::memory_order_relaxed);
     lod.ticks_since_keyframe = interval_keyframe ? 1 : lod.ticks_since_keyframe + 1;
+    lod.last_update = update;
+    lod.last_update_sequence = sequence;
+    const auto interval = static_cast<std::uint64_t>(settings_.keyframe_interval);
+    const auto to_keyframe = static_cast<std::uint32_t>(
+        interval > lod.ticks_since_keyframe ? interval - lod.ticks_since_keyframe : 1);
     // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
     // A held pose's frames are not this sample's latency (its capture time is old).
     const std::shared_ptr<Histogram> latency =
@@ -410,7 +424,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
       }
       if (!update) continue;
-      t.connection->SendFrame({stream_id, false, update, sequence, latency, sample.capture_us});
+      t.connection->SendFrame(
+          {stream_id, false, update, sequence, latency, sample.capture_us, to_keyframe});
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
   }

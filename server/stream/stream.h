@@ -120,6 +120,10 @@ class Stream {
     // one keyframe, the reference of the updates (no keyframe encoded on demand).
     SharedBytes last_keyframe;
     std::uint64_t last_keyframe_sequence = 0;
+    // The last update sent, offered once more when the pose holds: a link-bound viewer may have
+    // held it back for a keyframe that a held pose does not bring (OutboundQueue's lead).
+    SharedBytes last_update;
+    std::uint64_t last_update_sequence = 0;
     LodTimings timings;
   };
   struct Target {  // a subscriber as one tick sees it

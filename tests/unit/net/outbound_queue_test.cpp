@@ -184,6 +184,46 @@ TEST(OutboundQueue, AStreamWindowNarrowsOneStreamOnly) {
   EXPECT_EQ(q.in_flight(7), 2u);
 }
 
+// A narrowed stream with a lead of 3: updates within 3 frames of the next keyframe wait, and
+// the keyframe replaces them; an update offered again (the stream does so when the pose
+// holds) goes once the lead no longer holds it, and never twice.
+TEST(OutboundQueue, ALeadKeepsTheLinkFreeForTheKeyframe) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2);
+  q.SetStreamWindow(7, 1, 3);
+  OutboundFrame far{7, false, Bytes(10, 1), 1};
+  far.frames_to_keyframe = 5;
+  q.PushFrame(far);
+  auto first = q.Pop();
+  ASSERT_TRUE(first);
+  EXPECT_TRUE(q.Acknowledge(7, 1));
+  OutboundFrame near{7, false, Bytes(10, 2), 2};
+  near.frames_to_keyframe = 3;
+  q.PushFrame(near);
+  EXPECT_FALSE(q.Pop());  // held back for the keyframe
+  q.PushFrame({7, true, Bytes(20, 3), 5});
+  auto key = q.Pop();
+  ASSERT_TRUE(key);
+  EXPECT_TRUE(key->keyframe);
+  EXPECT_EQ(key->dropped_before, 1u);
+  EXPECT_TRUE(q.Acknowledge(7, 5));
+  // The pose holds: no keyframe comes, and the held-back update is offered again without a
+  // distance to a keyframe.
+  OutboundFrame held{7, false, Bytes(10, 6), 6};
+  held.frames_to_keyframe = 2;
+  q.PushFrame(held);
+  EXPECT_FALSE(q.Pop());
+  q.PushFrame({7, false, Bytes(10, 6), 6});  // the same update again, no keyframe in sight
+  auto again = q.Pop();
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->sequence, 6u);
+  EXPECT_FALSE(q.Pop());
+  EXPECT_TRUE(q.Acknowledge(7, 6));
+  q.PushFrame({7, false, Bytes(10, 6), 6});  // already written: ignored
+  EXPECT_FALSE(q.Pop());
+  EXPECT_TRUE(q.empty());
+}
+
 TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
   OutboundQueue q(4, 2);
   q.SetFrameWindow(3);

@@ -39,7 +39,8 @@ std::size_t Drive(FrameWindowPolicy& p, const Path& path, int frames, int* chang
       AckSample a = pending.front().second;
       a.now_us = static_cast<std::uint64_t>(pending.front().first);
       pending.erase(pending.begin());
-      if (p.OnAck(a, rtt) && changes) ++*changes;
+      const std::size_t before = p.window();
+      if (p.OnAck(a, rtt) && p.window() != before && changes) ++*changes;
     }
     std::erase_if(in_flight_done, [&](double done) { return done <= t; });
     if (in_flight_done.size() >= p.window()) continue;  // this tick's frame waits: skipped
@@ -66,6 +67,7 @@ TEST(FrameWindowPolicy, AThinLinkGetsOneFrameInFlight) {
   // 40 KB on 3 Mbit/s: 107 ms a frame.
   EXPECT_EQ(Drive(p, {107'000, 200, 5000}, 600, &changes), 1u);
   EXPECT_EQ(changes, 1);  // and stays there
+  EXPECT_EQ(p.lead(), 7u);  // 107 ms a frame: seven frame periods before a keyframe
 }
 
 TEST(FrameWindowPolicy, AFastLinkKeepsTheWindow) {
