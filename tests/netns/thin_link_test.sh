@@ -7,9 +7,10 @@
 # this order, on one server:
 #
 #   (a) level 2 (18514 vertices, ~40 kB a frame, ~18 Mbit/s at 60 Hz) over 3 Mbit/s, with acks:
-#       latency p99 ≤ 600 ms over 16 s after a 3 s warm-up (goal 300), and no growth: the last
-#       5 s's p99 ≤ 1.5 × the first 5 s's + 50 ms;
-#   (b) auto over 3 Mbit/s: after a 4 s warm-up, ≥ 54 fps and p99 ≤ 150 ms (goal 57 fps, 60 ms);
+#       latency p99 ≤ 450 ms over 16 s after a 3 s warm-up (goal 300), and no growth: the last
+#       5 s's p99 ≤ 1.5 × the first 5 s's + 50 ms; the server narrowed the subscription to one
+#       frame in flight (its /metrics: session/frame_window.h);
+#   (b) auto over 3 Mbit/s: after a 4 s warm-up, ≥ 54 fps and p99 ≤ 100 ms (goal 57 fps, 60 ms);
 #   (c) auto over 30 Mbit/s: at level 2 at the end of 12 s — after (a) and (b), so on a server
 #       that has served every level before, as one in use has;
 #   (d) for contrast, printed not asserted: level 2 over 3 Mbit/s without acks (--no-ack, a
@@ -39,21 +40,30 @@ hc_shape 3mbit
 hc_view lod2-3 --lod 2 --seconds 19 --warmup 3 || echo "  handcast-view: $(tail -1 "$hc_out/lod2-3.txt")"
 hc_row lod2-3 "3 Mbit/s" 2 acks
 eval "$(hc_eval "$hc_out/lod2-3.json" p99='j["latency_ms"]["p99"]' fps='j["fps"]' \
-  ok_p99='j["latency_ms"]["p99"] <= 600 and j["seconds"] - j["warmup_seconds"] >= 15' \
+  ok_p99='j["latency_ms"]["p99"] <= 450 and j["seconds"] - j["warmup_seconds"] >= 15' \
   first='series_p99(j, 3, 8)' last='series_p99(j, 14, 19)' \
   ok_growth='series_p99(j, 14, 19) <= 1.5 * series_p99(j, 3, 8) + 50' ok_fps='j["fps"] >= 5')"
-hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 600 ms over ≥ 15 s"
+hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 450 ms over ≥ 15 s"
 hc_ok "$ok_growth" "no growth: p99 of t = 14-19 s $last ms ≤ 1.5 × p99 of t = 3-8 s $first ms + 50 ms"
 hc_ok "$ok_fps" "frames keep coming: $fps fps ≥ 5 (the link carries ~9)"
+narrowed=$(hc_in_view "$hc_py" - "http://${hc_ws_url#ws://}/metrics" <<'EOF'
+import re, sys, urllib.request
+text = urllib.request.urlopen(sys.argv[1], timeout=10).read().decode()
+m = re.search(r'^handcast_frame_window_changes_total\{direction="narrowed"\} (\d+)', text, re.M)
+print(m.group(1) if m else "none")
+EOF
+) || narrowed="unreadable"
+[[ "$narrowed" =~ ^[0-9]+$ && "$narrowed" -ge 1 ]] && ok_narrow=True || ok_narrow=False
+hc_ok "$ok_narrow" "the window was narrowed to one frame (handcast_frame_window_changes_total narrowed: $narrowed)"
 
 echo "(b) auto over 3 Mbit/s: full rate at a level the link carries, low latency"
 hc_view auto-3 --lod auto --seconds 14 --warmup 4 || echo "  handcast-view: $(tail -1 "$hc_out/auto-3.txt")"
 hc_row auto-3 "3 Mbit/s" auto acks
 eval "$(hc_eval "$hc_out/auto-3.json" p99='j["latency_ms"]["p99"]' fps='j["fps"]' \
-  ok_fps='j["fps"] >= 54' ok_p99='j["latency_ms"]["p99"] <= 150' \
+  ok_fps='j["fps"] >= 54' ok_p99='j["latency_ms"]["p99"] <= 100' \
   levels='"/".join(str(s["lod"]) for s in j["seconds_series"])')"
 hc_ok "$ok_fps" "$fps fps ≥ 54 after 4 s"
-hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 150 ms after 4 s (level each second: $levels)"
+hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 100 ms after 4 s (level each second: $levels)"
 
 # After (a) and (b) the server has served every level, as a server in use has: a level's
 # cached keyframe may then be older than the viewer's last frames (PROTOCOL.md section 5,
