@@ -6,10 +6,12 @@
 namespace handcast {
 namespace {
 
-constexpr double kLinkBound = 0.5;      // transfer ≥ P / 2: the link is what limits
-constexpr double kLinkFree = 1.0 / 3;   // transfer < P / 3: it no longer does
+constexpr double kBound = 1.0;  // transfer or decoding ≥ P: the viewer cannot keep the rate
+constexpr double kFree = 0.7;   // both < 0.7 P: it can again, with room
 constexpr double kPipelineGain = 1.25;  // one at a time may cost this much over pipelining
 constexpr double kHysteresis = 1.2;
+constexpr double kKeptRate = 0.8;  // a narrowing that keeps less of the frame rate is undone
+constexpr std::uint64_t kMaxBackoffUs = 80'000'000;
 constexpr double kMaxLead = 30.0;              // frames (half a second at 60 Hz)
 constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
 
@@ -57,17 +59,37 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   const double q = std::max(0.0, Median(transit, kSamples) - rtt);
   const double d = Median(decode, kSamples);
   const std::size_t window = current_.window;
-  const double transfer = (window > 1 && q > period) ? q / 2.0 : q;
+  // The frame's own transfer. At W a frame may also have waited behind the other one in flight:
+  // on the link (then q is about twice the transfer) or in a decoder slower than the stream
+  // (then up to one decoding).
+  double transfer = q;
+  if (window > 1 && d >= period)
+    transfer = std::max(0.0, q - d);
+  else if (window > 1 && q > period)
+    transfer = q / 2.0;
+  const double slowest = std::max(transfer, d);
   const double cycle = transfer + rtt + d;  // one frame at a time
-  const double bound = kPipelineGain * std::max(transfer, d);
+  const double bound = kPipelineGain * slowest;
+  // Frames acknowledged per second, to check a narrowing by what it did.
+  const double fps =
+      static_cast<double>(kSamples - 1) * 1e6 / static_cast<double>(last_us - first_us);
   FrameWindow want = current_;
-  if (window > 1 && transfer >= kLinkBound * period && cycle <= bound) want.window = 1;
-  if (window == 1 && (transfer < kLinkFree * period || cycle > kHysteresis * bound))
+  if (window > 1 && slowest >= kBound * period && cycle <= bound &&
+      ack.now_us >= narrow_after_us_) {
+    want.window = 1;
+    fps_before_ = fps;
+  }
+  if (window == 1 && (slowest < kFree * period || cycle > kHysteresis * bound)) want.window = most_;
+  if (window == 1 && fps < kKeptRate * fps_before_) {
+    // One at a time cost more frames than it should: a delay that pipelining hides (a viewer
+    // that reads in bursts, a busy host), not a slow link or decoder. Back, and not again soon.
     want.window = most_;
-  want.lead =
-      want.window == 1
-          ? static_cast<std::size_t>(std::clamp(std::ceil(transfer / period), 1.0, kMaxLead))
-          : 0;
+    narrow_after_us_ = ack.now_us + backoff_us_;
+    backoff_us_ = std::min(backoff_us_ * 2, kMaxBackoffUs);
+  }
+  want.lead = want.window == 1
+                  ? static_cast<std::size_t>(std::clamp(std::ceil(slowest / period), 1.0, kMaxLead))
+                  : 0;
   if (want == current_) return std::nullopt;
   if (want.window != current_.window) count_ = 0;  // judge the new window by its own frames
   current_ = want;

@@ -3,25 +3,30 @@
 // where the link is the bottleneck:
 //
 // A second frame in flight only hides the idle gap between a frame's end and the next frame's
-// start (the round trip and the viewer's decoding). Where the link itself is slow, frames queue
-// behind each other instead: on a 3 Mbit/s link a level-2 frame takes ~110 ms to cross, and
-// with two in flight each waits for the other, doubling the latency for ~5 % more frames.
+// start (the round trip and the viewer's decoding). Where the link or the viewer's decoder is
+// slower than the stream, frames queue behind each other instead: on a 3 Mbit/s link a level-2
+// frame takes ~110 ms to cross, a slow device takes 200 ms to decode one, and with two in
+// flight each waits for the other, doubling the latency for a few per cent more frames.
 //
 // From the last acknowledgements (median over 8): q, the time a frame took beyond the base
-// round trip (ack time − send time − decode time − rtt); at window W a link-bound q counts the
-// wait behind the other frame too, so the frame's own transfer is taken as q / 2 there when q
-// exceeds a frame period P (the stream's, from the sequences); D the decoding. The window is 1
-// when the transfer takes a frame period or more (the link cannot carry the stream's rate, so
-// frames would queue) and one frame at a time costs at most 20 % of what pipelining could give
-// (the cycle transfer + rtt + D within 1.25 × the larger of transfer and D: a long round trip
-// keeps W); back to W when the transfer drops under 0.7 P or the cycle grows 20 % past that
-// bound. A link that carries the stream's rate keeps W: its frames do not queue. Without a
-// measured round trip (no PONG yet) the window stays W.
+// round trip (ack time − send time − decode time − rtt); D the decoding; P the stream's frame
+// period (from the sequences). At window W, q also counts the wait behind the other frame in
+// flight, so the frame's own transfer is taken as q − D where the decoder is the slower (D ≥ P)
+// and as q / 2 where q exceeds P. The window is 1 when the transfer or the decoding takes a
+// frame period or more (the viewer cannot keep the stream's rate, so frames would queue) and
+// one frame at a time costs at most 20 % of what pipelining could give (the cycle transfer +
+// rtt + D within 1.25 × the larger of transfer and D: a long round trip keeps W); back to W
+// when both drop under 0.7 P or the cycle grows 20 % past that bound. A viewer that keeps the
+// stream's rate keeps W: its frames do not queue. A narrowing is checked by what it does: if
+// the frames acknowledged per second fall below 80 % of the rate before it, the delay was one
+// that pipelining hides (a viewer that reads in bursts, a busy host), and the window goes back
+// to W and is not narrowed again for 10 s (doubling, up to 80 s). Without a measured round trip
+// (no PONG yet) the window stays W.
 //
 // At one frame in flight the keyframes (every two seconds) are what stand out: one that comes
 // while an update is still crossing waits for it. So a narrowed subscription also gets a lead,
-// the frames an update takes to cross (transfer / P, rounded up): updates that close to the next
-// keyframe are not sent, and the keyframe finds the link free.
+// the frames an update takes to cross or decode (the larger, / P, rounded up): updates that close
+// to the next keyframe are not sent, and the keyframe finds the link free.
 //
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
@@ -65,6 +70,9 @@ class FrameWindowPolicy {
   std::array<Sample, kSamples> samples_{};
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;
+  double fps_before_ = 0.0;            // frames acknowledged per second when last narrowed
+  std::uint64_t narrow_after_us_ = 0;  // no narrowing before (after one that was undone)
+  std::uint64_t backoff_us_ = 10'000'000;
 };
 
 }  // namespace handcast

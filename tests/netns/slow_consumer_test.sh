@@ -3,7 +3,7 @@
 # A slow device on a fast link: handcast-view decoding at most 5 frames a second
 # (--decode-fps 5) from the real server on loopback, 12 s each, the first 3 s left out.
 #
-#   (a) level 2 with acks: latency p99 ≤ 1000 ms (without flow control the socket buffers fill
+#   (a) level 2 with acks: latency p99 ≤ 600 ms (one frame in flight: about one decoding; without flow control the socket buffers fill
 #       at the stream's 60 Hz and latency grows by seconds over the run);
 #   (b) auto: the device takes 200 ms a frame at every level, so no level keeps up at 60 Hz and
 #       a higher one would only cost more: the server must stay at level 0 (it starts there and
@@ -26,18 +26,18 @@ echo "(a) level 2, 5 frames/s decoded, with acks: bounded latency"
 hc_view slow-lod2 --lod 2 "${slow[@]}" || echo "  handcast-view: $(tail -1 "$hc_out/slow-lod2.txt")"
 hc_row slow-lod2 loopback 2 acks
 eval "$(hc_eval "$hc_out/slow-lod2.json" p99='j["latency_ms"]["p99"]' fps='j["fps"]' \
-  ok_p99='j["latency_ms"]["p99"] <= 1000' ok_fps='j["fps"] >= 3')"
-hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 1000 ms"
+  ok_p99='j["latency_ms"]["p99"] <= 600' ok_fps='j["fps"] >= 3')"
+hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 600 ms"
 hc_ok "$ok_fps" "it decodes what it can: $fps fps ≥ 3 (at most 5)"
 
 echo "(b) auto, 5 frames/s decoded: stays at level 0"
 hc_view slow-auto --lod auto "${slow[@]}" || echo "  handcast-view: $(tail -1 "$hc_out/slow-auto.txt")"
 hc_row slow-auto loopback auto acks
 eval "$(hc_eval "$hc_out/slow-auto.json" p99='j["latency_ms"]["p99"]' lod='j["lod_final"]' \
-  ok_lod='j["lod_final"] == 0 and j["lod_switches"] == 0' ok_p99='j["latency_ms"]["p99"] <= 1000' \
+  ok_lod='j["lod_final"] == 0 and j["lod_switches"] == 0' ok_p99='j["latency_ms"]["p99"] <= 600' \
   levels='"/".join(str(s["lod"]) for s in j["seconds_series"])')"
 hc_ok "$ok_lod" "lod_final $lod, never changed (level each second: $levels)"
-hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 1000 ms"
+hc_ok "$ok_p99" "latency p99 $p99 ms ≤ 600 ms"
 
 echo "(c) for contrast, not asserted: level 2, 5 frames/s decoded, without acks"
 hc_view slow-noack --lod 2 --no-ack "${slow[@]}" || echo "  handcast-view: $(tail -1 "$hc_out/slow-noack.txt")"

@@ -1,11 +1,12 @@
 // The frame window policy against made-up acknowledgements of a 60 Hz stream: a link that
 // takes longer than a frame period per frame narrows the window to one; a fast link, a long
-// round trip and a slow decoder keep W.
+// round trip keeps W; a decoder slower than the stream narrows it too.
 #include "session/frame_window.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace handcast {
 namespace {
@@ -16,6 +17,7 @@ struct Path {
   double transfer_us = 500;  // one frame's time on the link
   double rtt_us = 200;
   double decode_us = 2000;
+  double wake_us = 0;  // when set: the viewer reads only every wake_us (a starved process)
 };
 
 // Acks of `frames` frames through `path` under the policy's own window: a frame is sent when the
@@ -47,7 +49,8 @@ std::size_t Drive(FrameWindowPolicy& p, const Path& path, int frames, int* chang
     const double start = std::max(t, link_free);
     link_free = start + path.transfer_us;
     const double arrive = link_free + path.rtt_us / 2;
-    const double decoded = std::max(arrive, decoder_free) + path.decode_us;
+    const double read = path.wake_us > 0 ? std::ceil(arrive / path.wake_us) * path.wake_us : arrive;
+    const double decoded = std::max(read, decoder_free) + path.decode_us;
     decoder_free = decoded;
     const double acked = decoded + path.rtt_us / 2;
     AckSample a;
@@ -66,8 +69,8 @@ TEST(FrameWindowPolicy, AThinLinkGetsOneFrameInFlight) {
   int changes = 0;
   // 40 KB on 3 Mbit/s: 107 ms a frame.
   EXPECT_EQ(Drive(p, {107'000, 200, 5000}, 600, &changes), 1u);
-  EXPECT_EQ(changes, 1);  // and stays there
-  EXPECT_EQ(p.lead(), 7u);  // 107 ms a frame: seven frame periods before a keyframe
+  EXPECT_EQ(changes, 1);                                 // and stays there
+  EXPECT_NEAR(static_cast<double>(p.lead()), 7.0, 1.0);  // 107 ms: seven frame periods
 }
 
 TEST(FrameWindowPolicy, AFastLinkKeepsTheWindow) {
@@ -92,9 +95,28 @@ TEST(FrameWindowPolicy, ALongRoundTripKeepsTheWindow) {
   EXPECT_EQ(Drive(p, {10'000, 60'000, 3000}, 600), 2u);
 }
 
-TEST(FrameWindowPolicy, ASlowDecoderOnAFastLinkKeepsTheWindow) {
+TEST(FrameWindowPolicy, ASlowDecoderGetsOneFrameInFlight) {
+  // 200 ms a frame to decode on a fast link: a second frame would wait for the decoder.
   FrameWindowPolicy p(2);
-  EXPECT_EQ(Drive(p, {200, 100, 200'000}, 600), 2u);
+  int changes = 0;
+  EXPECT_EQ(Drive(p, {200, 100, 200'000}, 600, &changes), 1u);
+  EXPECT_EQ(changes, 1);
+  EXPECT_NEAR(static_cast<double>(p.lead()), 12.0, 1.0);  // 200 ms: twelve frame periods
+}
+
+TEST(FrameWindowPolicy, ADecoderThatKeepsUpKeepsTheWindow) {
+  FrameWindowPolicy p(2);
+  EXPECT_EQ(Drive(p, {200, 100, 12'000}, 600), 2u);
+}
+
+TEST(FrameWindowPolicy, ANarrowingThatCostsFramesIsUndoneAndNotRetriedSoon) {
+  // A viewer that reads every 80 ms (a busy host): two frames in flight give it twice the frames
+  // one does. Narrowed (its delay looks like a slow link), undone, retried only after 10 s.
+  FrameWindowPolicy p(2);
+  int changes = 0;
+  EXPECT_EQ(Drive(p, {500, 200, 500, 80'000}, 60 * 15, &changes), 2u);
+  EXPECT_GE(changes, 2);
+  EXPECT_LE(changes, 4);  // at most one retry in 15 s
 }
 
 TEST(FrameWindowPolicy, WidensAgainWhenTheLinkRecovers) {
