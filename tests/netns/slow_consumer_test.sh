@@ -3,8 +3,9 @@
 # A slow device on a fast link: handcast-view decoding at most 5 frames a second
 # (--decode-fps 5) from the real server on loopback, 12 s each, the first 3 s left out.
 #
-#   (a) level 2 with acks: latency p99 ≤ 600 ms (one frame in flight: about one decoding; without flow control the socket buffers fill
-#       at the stream's 60 Hz and latency grows by seconds over the run);
+#   (a) level 2 with acks: latency p99 ≤ 600 ms (the server keeps one frame in flight: about
+#       one decoding; without flow control the socket buffers fill at the stream's 60 Hz and
+#       latency grows by seconds over the run);
 #   (b) auto: the device takes 200 ms a frame at every level, so no level keeps up at 60 Hz and
 #       a higher one would only cost more: the server must stay at level 0 (it starts there and
 #       climbs only while the viewer acknowledges ≥ 95 % of the frames): lod_final 0, no change;
