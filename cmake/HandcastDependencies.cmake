@@ -7,6 +7,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TinyGLTF REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(spdlog REQUIRED)
+# TLS on both ports and in the clients (Debian libssl-dev), through Boost.Asio's ssl streams.
+find_package(OpenSSL 1.1.1 REQUIRED)
 find_package(CLI11 QUIET)
 if(NOT TARGET CLI11::CLI11)
   find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp REQUIRED)

@@ -21,6 +21,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libnats-dev nats-server curl
+  libssl-dev openssl
   ccache
 )
 if [[ "${1:-}" == "--tests" ]]; then

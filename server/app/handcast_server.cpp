@@ -11,6 +11,10 @@
 // recording from npm leapjs-plugins (finger-tap) in a loop as stream "hand", and the builtin
 // finger curling as stream "finger", on 127.0.0.1:8080 (TCP 8081). SIGINT/SIGTERM close every
 // client with a close frame and exit 0.
+//
+// With --tls-cert/--tls-key (or "tls" in the config) both ports speak TLS only; SIGHUP reads the
+// certificate and key again without dropping a connection. Listening beyond loopback without
+// TLS is refused unless --allow-insecure.
 #include <pthread.h>
 #include <signal.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -37,6 +41,8 @@ int main(int argc, char** argv) {
                                                                                 role = "all";
   double publisher_timeout_s = -1.0;
   std::string configs_dir = HANDCAST_DEFAULT_CONFIGS_DIR;
+  std::string tls_cert, tls_key;
+  bool allow_insecure = false;
   int port = -1, tcp_port = -1, threads = 0;
   app.add_option("--config", config_path,
                  "server config JSON (configs/*.json); default: the embedded demo");
@@ -45,6 +51,12 @@ int main(int argc, char** argv) {
   app.add_option("--tcp-port", tcp_port, "raw TCP port (0: any free port)")
       ->check(CLI::Range(0, 65535));
   app.add_option("--bind", bind, "address to listen on (default 127.0.0.1)");
+  app.add_option("--tls-cert", tls_cert,
+                 "PEM certificate chain: both ports then speak TLS only (https/wss, tls://); "
+                 "SIGHUP reloads it");
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
+  app.add_flag("--allow-insecure", allow_insecure,
+               "listen on a non-loopback address without TLS (e.g. behind a TLS proxy)");
   app.add_option("--token", token,
                  "token publishers and controllers must present (or $HANDCAST_TOKEN)");
   app.add_option("--static-root", static_root, "folder served at / (the web viewer)");
@@ -119,6 +131,17 @@ int main(int argc, char** argv) {
   if (port >= 0) config.net.http_port = static_cast<std::uint16_t>(port);
   if (tcp_port >= 0) config.net.tcp_port = static_cast<std::uint16_t>(tcp_port);
   if (!bind.empty()) config.net.bind_address = bind;
+  if (!tls_cert.empty() || !tls_key.empty()) {
+    if (tls_cert.empty() || tls_key.empty()) {
+      std::fprintf(stderr, "handcast-server: --tls-cert and --tls-key go together\n");
+      return 2;
+    }
+    config.net.tls = {tls_cert, tls_key};
+  }
+  if (Status exposed = CheckExposure(config.net, allow_insecure); !exposed.ok()) {
+    std::fprintf(stderr, "handcast-server: %s\n", exposed.message().c_str());
+    return 2;
+  }
   config.net.allowed_origins.insert(config.net.allowed_origins.end(), allow_origins.begin(),
                                     allow_origins.end());
   if (const char* env = std::getenv("HANDCAST_TOKEN"); env && token.empty()) token = env;
@@ -134,17 +157,34 @@ int main(int argc, char** argv) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   signal(SIGPIPE, SIG_IGN);
 
   const std::string host =
       config.net.bind_address == "0.0.0.0" ? "127.0.0.1" : config.net.bind_address;
   auto print_urls = [&](const NetServer& server) {
+    const bool tls = server.tls();
     std::printf(
-        "handcast-server: viewer at http://%s:%u/  (WebSocket ws://%s:%u/ws, TCP tcp://%s:%u)\n",
-        host.c_str(), server.http_port(), host.c_str(), server.http_port(), host.c_str(),
-        server.tcp_port());
+        "handcast-server: viewer at %s://%s:%u/  (WebSocket %s://%s:%u/ws, TCP %s://%s:%u)\n",
+        tls ? "https" : "http", host.c_str(), server.http_port(), tls ? "wss" : "ws", host.c_str(),
+        server.http_port(), tls ? "tls" : "tcp", host.c_str(), server.tcp_port());
     std::fflush(stdout);
+  };
+  // Until SIGINT or SIGTERM; SIGHUP reloads the TLS certificate (a renewal) on the way.
+  auto wait_for_stop = [&](NetServer& server) {
+    int sig = 0;
+    for (;;) {
+      sigwait(&signals, &sig);
+      if (sig != SIGHUP) return sig;
+      if (!server.tls()) {
+        spdlog::info("SIGHUP: not serving TLS, nothing to reload");
+        continue;
+      }
+      if (Status reloaded = server.ReloadTls(); !reloaded.ok())
+        spdlog::error("SIGHUP: TLS reload failed, the old certificate stays: {}",
+                      reloaded.message());
+    }
   };
 
   if (role == "edge") {  // viewers only: no streams, no rigs to prepare
@@ -162,8 +202,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     print_urls(**server);
-    int sig = 0;
-    sigwait(&signals, &sig);
+    const int sig = wait_for_stop(**server);
     spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM",
                  (*server)->connection_count());
     (*server)->Stop();
@@ -209,8 +248,7 @@ int main(int argc, char** argv) {
   hub.Start();
   print_urls(**server);
 
-  int sig = 0;
-  sigwait(&signals, &sig);
+  const int sig = wait_for_stop(**server);
   spdlog::info("{}: closing {} connections", sig == SIGINT ? "SIGINT" : "SIGTERM",
                (*server)->connection_count());
   if (compute) compute->Stop();  // edges are told the streams are gone (no waiting for a timeout)

@@ -111,6 +111,16 @@ ServerConfig DefaultServerConfig(const std::string& configs_dir) {
   return c;
 }
 
+Status CheckExposure(const NetOptions& net, bool allow_insecure) {
+  if (net.tls.enabled() || allow_insecure) return Status::Ok();
+  if (IsLoopbackAddress(net.bind_address)) return Status::Ok();
+  return InvalidArgument(
+      "refusing to listen on " + net.bind_address +
+      " without TLS: tokens and streams would cross the network in plain text. Give a "
+      "certificate (--tls-cert FILE --tls-key FILE, or \"tls\" in the config), bind a loopback "
+      "address (127.0.0.1), or pass --allow-insecure (e.g. behind a TLS-terminating proxy)");
+}
+
 StatusOr<ServerConfig> LoadServerConfig(const std::string& path) {
   HANDCAST_ASSIGN_OR_RETURN(std::string text, ReadFileToString(path, 4u << 20));
   return ParseServerConfig(text, path);
@@ -123,10 +133,10 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
   if (!doc.contains("format") || doc["format"] != "handcast-server")
     return r.Fail("format", "\"handcast-server\"");
   if (!doc.contains("version") || doc["version"] != 1) return r.Fail("version", "1");
-  HANDCAST_RETURN_IF_ERROR(
-      r.Only(doc, "(top level)",
-             {"format", "version", "listen", "security", "static_root", "cache_dir", "streams",
-              "tick_threads", "clamp_to_limits", "recordings_dir", "publisher_timeout_s"}));
+  HANDCAST_RETURN_IF_ERROR(r.Only(
+      doc, "(top level)",
+      {"format", "version", "listen", "tls", "security", "static_root", "cache_dir", "streams",
+       "tick_threads", "clamp_to_limits", "recordings_dir", "publisher_timeout_s"}));
   const std::string base = std::filesystem::path(path).parent_path().string();
   ServerConfig c;
   c.path = path;
@@ -142,6 +152,22 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     if (tcp < 0 || tcp > 65535) return r.Fail("listen.tcp_port", "0..65535");
     c.net.http_port = static_cast<std::uint16_t>(port);
     c.net.tcp_port = static_cast<std::uint16_t>(tcp);
+  }
+  if (doc.contains("tls")) {
+    const auto& t = doc["tls"];
+    if (!t.is_object()) return r.Fail("tls", "an object {\"cert\": FILE, \"key\": FILE}");
+    HANDCAST_RETURN_IF_ERROR(r.Only(t, "tls", {"cert", "key", "handshake_timeout_s"}));
+    HANDCAST_RETURN_IF_ERROR(r.Get(t, "cert", "tls", c.net.tls.cert_file));
+    HANDCAST_RETURN_IF_ERROR(r.Get(t, "key", "tls", c.net.tls.key_file));
+    if (c.net.tls.cert_file.empty() || c.net.tls.key_file.empty())
+      return r.Fail("tls", "both \"cert\" and \"key\" (PEM files)");
+    c.net.tls.cert_file = Resolve(base, c.net.tls.cert_file);
+    c.net.tls.key_file = Resolve(base, c.net.tls.key_file);
+    double timeout_s = static_cast<double>(c.net.handshake_timeout.count()) / 1000.0;
+    HANDCAST_RETURN_IF_ERROR(r.Get(t, "handshake_timeout_s", "tls", timeout_s));
+    if (!(timeout_s >= 0.1 && timeout_s <= 60.0))
+      return r.Fail("tls.handshake_timeout_s", "0.1 .. 60 seconds");
+    c.net.handshake_timeout = std::chrono::milliseconds(static_cast<int>(timeout_s * 1000.0));
   }
   if (doc.contains("security")) {
     const auto& s = doc["security"];

@@ -4,6 +4,8 @@
 //
 //   {"format": "handcast-server", "version": 1,
 //    "listen": {"address": "127.0.0.1", "port": 8080, "tcp_port": 8081},
+//    "tls": {"cert": "server.crt", "key": "server.key", "handshake_timeout_s": 5}
+//           (PEM; both ports then speak TLS only: https/wss and tls://),
 //    "security": {"token": "", "token_env": "HANDCAST_TOKEN", "token_for_viewing": false,
 //                 "allowed_origins": [] (browser origins allowed besides the server's own),
 //                 "max_connections_per_address": 256},
@@ -55,6 +57,11 @@ struct ServerConfig {
 ServerConfig DefaultServerConfig(const std::string& configs_dir);
 StatusOr<ServerConfig> LoadServerConfig(const std::string& path);
 StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::string& path);
+
+// A server that listens beyond this machine without TLS sends tokens and viewers' traffic in
+// plain text: refused, unless `allow_insecure` (--allow-insecure). Loopback addresses
+// (127.0.0.0/8, ::1) need no TLS.
+Status CheckExposure(const NetOptions& net, bool allow_insecure);
 
 // Loads each stream's source (Leap conversion, log, generated cycle) and creates the streams.
 StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig& config);

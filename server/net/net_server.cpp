@@ -6,14 +6,18 @@
 
 #include <array>
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <deque>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <optional>
+#include <type_traits>
 #include <unordered_map>
 
 namespace handcast {
@@ -41,7 +45,7 @@ bool IsNormalClose(const beast::error_code& ec) {
   return ec == asio::error::operation_aborted || ec == websocket::error::closed ||
          ec == asio::error::eof || ec == asio::error::connection_reset ||
          ec == asio::error::broken_pipe || ec == beast::error::timeout ||
-         ec == http::error::end_of_stream;
+         ec == http::error::end_of_stream || ec == asio::ssl::error::stream_truncated;
 }
 
 void Fail(const beast::error_code& ec, const char* what, std::uint64_t id) {
@@ -71,6 +75,12 @@ constexpr const char* kPlaceholderPage =
     "<a href=/metrics>/metrics</a>, <a href=/healthz>/healthz</a> answer here.</p>";
 
 }  // namespace
+
+bool IsLoopbackAddress(const std::string& address) {
+  beast::error_code ec;
+  const auto a = asio::ip::make_address(address, ec);
+  return !ec && a.is_loopback();
+}
 
 std::string ResolveStaticPath(const std::string& root, const std::string& target) {
   if (root.empty() || target.empty() || target[0] != '/') return "";
@@ -110,6 +120,9 @@ struct NetServer::Impl {
   // Plain HTTP sessions (not Connections): how Stop() cancels each one.
   std::unordered_map<std::uint64_t, std::function<void()>> http_cancels;
   std::size_t open_sockets = 0;
+  // TLS: the context new connections are accepted with (null: plain text). Swapped by
+  // ReloadTls(); each connection holds its own reference.
+  std::shared_ptr<asio::ssl::context> tls;
 
   bool Admit(const std::string& address) {
     std::lock_guard lock(mu);
@@ -129,6 +142,10 @@ struct NetServer::Impl {
   void Register(const ConnectionPtr& c) {
     std::lock_guard lock(mu);
     connections[c->id()] = c;
+  }
+  std::shared_ptr<asio::ssl::context> CurrentTls() const {
+    std::lock_guard lock(mu);
+    return tls;
   }
   void Unregister(std::uint64_t id) {
     std::lock_guard lock(mu);
@@ -366,54 +383,102 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
   std::string close_reason_;
 };
 
-class WsSession : public QueuedSession<WsSession> {
+// The two kinds of byte stream under every session: plain TCP, or TLS over it. Both are Beast
+// tcp_streams at the bottom (the handshake timeouts are theirs).
+using PlainStream = beast::tcp_stream;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+template <class Stream>
+constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
+
+template <class Stream>
+tcp::socket& SocketOf(Stream& stream) {
+  return beast::get_lowest_layer(stream).socket();
+}
+
+// The server's side of a TLS handshake on a fresh connection, within `timeout`: the first bytes
+// must be a TLS ClientHello. `plain` runs when they are not (the caller tells the peer in plain
+// text, then closes), `done` with the handshake's result. The caller's handlers hold the
+// session, which owns `stream` and `buffer`.
+template <class Plain, class Done>
+void AsyncTlsAccept(TlsStream& stream, beast::flat_buffer& buffer,
+                    std::chrono::milliseconds timeout, Plain plain, Done done) {
+  beast::get_lowest_layer(stream).expires_after(timeout);
+  beast::async_detect_ssl(beast::get_lowest_layer(stream), buffer,
+                          [&stream, &buffer, plain = std::move(plain), done = std::move(done)](
+                              beast::error_code ec, bool is_tls) mutable {
+                            if (ec) return done(ec);
+                            if (!is_tls) return plain();
+                            stream.async_handshake(
+                                asio::ssl::stream_base::server, buffer.data(),
+                                [&stream, &buffer, done = std::move(done)](
+                                    beast::error_code e, std::size_t used) mutable {
+                                  if (!e) {
+                                    buffer.consume(used);
+                                    beast::get_lowest_layer(stream).expires_never();
+                                  }
+                                  done(e);
+                                });
+                          });
+}
+
+constexpr const char* kTlsOnlyHttp =
+    "this port speaks TLS only: use https:// (wss:// for the WebSocket)\n";
+constexpr const char* kTlsOnlyTcp = "this port speaks TLS only: connect with tls://host:port";
+
+template <class Stream>
+class WsSession : public QueuedSession<WsSession<Stream>> {
+  using Base = QueuedSession<WsSession<Stream>>;
+
  public:
-  WsSession(ImplPtr impl, tcp::socket socket, std::uint64_t id,
-            std::unique_ptr<AdmissionTicket> ticket)
-      : QueuedSession(impl, asio::make_strand(impl->ioc), id, std::move(ticket),
-                      Transport::kWebSocket),
-        ws_(std::move(socket)) {}
+  using Base::shared_from_this;
+
+  WsSession(ImplPtr impl, Stream stream, std::uint64_t id, std::unique_ptr<AdmissionTicket> ticket,
+            std::shared_ptr<asio::ssl::context> tls)
+      : Base(impl, asio::make_strand(impl->ioc), id, std::move(ticket), Transport::kWebSocket),
+        tls_(std::move(tls)),
+        ws_(std::move(stream)) {}
 
   void Run(http::request<http::string_body> req) {
     // The socket came from the HTTP session on the io_context; move it onto our strand.
-    asio::dispatch(strand_, [self = shared_from_this(), r = std::move(req)]() mutable {
+    asio::dispatch(this->strand_, [self = shared_from_this(), r = std::move(req)]() mutable {
       self->Accept(std::move(r));
     });
   }
 
   void StartWrite(const std::array<asio::const_buffer, 2>& buffers) {
-    ws_.async_write(buffers, asio::bind_executor(strand_, [self = shared_from_this()](
-                                                              beast::error_code ec, std::size_t n) {
+    ws_.async_write(buffers,
+                    asio::bind_executor(this->strand_, [self = shared_from_this()](
+                                                           beast::error_code ec, std::size_t n) {
                       self->Wrote(ec, n);
                     }));
   }
 
   void CloseSocket() {
     beast::error_code ignored;
-    ws_.next_layer().shutdown(tcp::socket::shutdown_both, ignored);
-    ws_.next_layer().close(ignored);
+    SocketOf(ws_).shutdown(tcp::socket::shutdown_both, ignored);
+    SocketOf(ws_).close(ignored);
   }
 
   void Shutdown() {
     if (shut_) return;
     shut_ = true;
     if (!ws_.is_open()) {
-      Finished("closed");
+      this->Finished("closed");
       return;
     }
-    websocket::close_reason cr(closing_ ? websocket::close_code::normal
-                                        : websocket::close_code::policy_error);
-    cr.reason = close_reason_.substr(0, 120);
-    ws_.async_close(cr,
-                    asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code) {
-                      self->Finished("closed");
-                    }));
+    websocket::close_reason cr(this->closing_ ? websocket::close_code::normal
+                                              : websocket::close_code::policy_error);
+    cr.reason = this->close_reason_.substr(0, 120);
+    ws_.async_close(
+        cr, asio::bind_executor(this->strand_, [self = shared_from_this()](beast::error_code) {
+          self->Finished("closed");
+        }));
     // A peer that never answers the close handshake: the idle timeout ends it.
   }
 
  private:
   void Accept(http::request<http::string_body> req) {
-    const auto& o = impl_->options;
+    const auto& o = this->impl_->options;
     websocket::stream_base::timeout t;
     t.handshake_timeout = o.handshake_timeout;
     t.idle_timeout = o.idle_timeout;
@@ -427,7 +492,7 @@ class WsSession : public QueuedSession<WsSession> {
       res.set(http::field::sec_websocket_protocol, kSubprotocol);
     }));
     ws_.async_accept(
-        req, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec) {
+        req, asio::bind_executor(this->strand_, [self = shared_from_this()](beast::error_code ec) {
           if (ec) {
             Fail(ec, "accept", self->id());
             self->Finished("handshake failed");
@@ -440,8 +505,8 @@ class WsSession : public QueuedSession<WsSession> {
 
   void Read() {
     ws_.async_read(
-        buffer_, asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
-                                                                          std::size_t) {
+        buffer_, asio::bind_executor(this->strand_, [self = shared_from_this()](
+                                                        beast::error_code ec, std::size_t) {
           if (ec) {
             if (ec == websocket::error::message_too_big) {
               self->Abort("message too large (limit " +
@@ -464,56 +529,104 @@ class WsSession : public QueuedSession<WsSession> {
         }));
   }
 
-  websocket::stream<tcp::socket> ws_;
+  std::shared_ptr<asio::ssl::context> tls_;  // outlives ws_ (declared first): its SSL uses it
+  websocket::stream<Stream> ws_;
   beast::flat_buffer buffer_;
   bool shut_ = false;
 };
 
-class TcpSession : public QueuedSession<TcpSession> {
+template <class Stream>
+class TcpSession : public QueuedSession<TcpSession<Stream>> {
+  using Base = QueuedSession<TcpSession<Stream>>;
+
  public:
-  TcpSession(ImplPtr impl, tcp::socket socket, std::uint64_t id,
-             std::unique_ptr<AdmissionTicket> ticket)
-      : QueuedSession(impl, asio::make_strand(impl->ioc), id, std::move(ticket), Transport::kTcp),
-        socket_(std::move(socket)) {}
+  using Base::shared_from_this;
+
+  TcpSession(ImplPtr impl, Stream stream, std::uint64_t id, std::unique_ptr<AdmissionTicket> ticket,
+             std::shared_ptr<asio::ssl::context> tls)
+      : Base(impl, asio::make_strand(impl->ioc), id, std::move(ticket), Transport::kTcp),
+        tls_(std::move(tls)),
+        stream_(std::move(stream)) {}
 
   void Run() {
-    asio::dispatch(strand_, [self = shared_from_this()] {
-      self->Opened();
-      self->Read();
+    asio::dispatch(this->strand_, [self = shared_from_this()] {
+      if constexpr (kIsTls<Stream>) {
+        // The handshake's handlers run on the stream's executor: back onto the strand, where
+        // everything after Opened() runs.
+        AsyncTlsAccept(
+            self->stream_, self->buffer_, self->impl_->options.handshake_timeout,
+            [self] { asio::dispatch(self->strand_, [self] { self->RefusePlain(); }); },
+            [self](beast::error_code ec) {
+              asio::dispatch(self->strand_, [self, ec] {
+                if (ec) {
+                  Fail(ec, "tls handshake", self->id());
+                  self->CloseSocket();
+                  return;
+                }
+                self->Opened();
+                self->Drain();  // bytes that came with the handshake, if any
+              });
+            });
+      } else {
+        self->Opened();
+        self->Read();
+      }
     });
   }
 
   void StartWrite(const std::array<asio::const_buffer, 2>& buffers) {
-    asio::async_write(socket_, buffers,
-                      asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
-                                                                               std::size_t n) {
-                        self->Wrote(ec, n);
-                      }));
+    auto done = asio::bind_executor(
+        this->strand_,
+        [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->Wrote(ec, n); });
+    if constexpr (kIsTls<Stream>) {
+      // Never a sequence that starts with an empty buffer: Beast's TLS stream writes nothing for
+      // one when the message is too long to coalesce, which ends the write early. (Asio's
+      // async_write hands a two-buffer std::array on whole, its first buffer emptied once
+      // written; a general sequence moves past it.)
+      if (buffers[0].size() == 0) return asio::async_write(stream_, buffers[1], std::move(done));
+      asio::async_write(stream_, beast::buffers_cat(buffers[0], buffers[1]), std::move(done));
+    } else {
+      asio::async_write(stream_, buffers, std::move(done));
+    }
   }
 
   void CloseSocket() {
     beast::error_code ignored;
-    socket_.shutdown(tcp::socket::shutdown_both, ignored);
-    socket_.close(ignored);
+    SocketOf(stream_).shutdown(tcp::socket::shutdown_both, ignored);
+    SocketOf(stream_).close(ignored);
   }
 
   void Shutdown() {
     CloseSocket();
-    Finished("closed");
+    this->Finished("closed");
   }
 
  private:
+  // Plain bytes on the TLS port: one protocol ERROR in plain text (what a tcp:// client can
+  // read), then the close.
+  void RefusePlain() {
+    SharedBytes bytes;
+    if (this->impl_->hooks.error_message)
+      bytes = this->impl_->hooks.error_message(Unsupported(kTlsOnlyTcp));
+    if (!bytes) return CloseSocket();
+    asio::async_write(beast::get_lowest_layer(stream_), asio::buffer(*bytes),
+                      asio::bind_executor(this->strand_, [self = shared_from_this(), bytes](
+                                                             beast::error_code, std::size_t) {
+                        self->CloseSocket();
+                      }));
+  }
+
   void Read() {
-    const std::size_t limit = impl_->options.max_inbound_message_bytes + 64;
+    const std::size_t limit = this->impl_->options.max_inbound_message_bytes + 64;
     if (buffer_.size() >= limit) {
-      Abort("message too large (limit " + std::to_string(impl_->options.max_inbound_message_bytes) +
-            " bytes)");
+      this->Abort("message too large (limit " +
+                  std::to_string(this->impl_->options.max_inbound_message_bytes) + " bytes)");
       return;
     }
-    socket_.async_read_some(
+    stream_.async_read_some(
         buffer_.prepare(std::min<std::size_t>(16384, limit - buffer_.size())),
-        asio::bind_executor(strand_, [self = shared_from_this()](beast::error_code ec,
-                                                                 std::size_t n) {
+        asio::bind_executor(this->strand_, [self = shared_from_this()](beast::error_code ec,
+                                                                       std::size_t n) {
           if (ec) {
             Fail(ec, "read", self->id());
             self->close_reason_ = self->close_reason_.empty() ? "peer closed" : self->close_reason_;
@@ -527,38 +640,44 @@ class TcpSession : public QueuedSession<TcpSession> {
 
   // Hands every whole message in the buffer to the protocol layer.
   void Drain() {
-    while (!closed_ && !closing_) {
+    while (!this->closed_ && !this->closing_) {
       const auto data = buffer_.cdata();
       std::span<const std::uint8_t> bytes(static_cast<const std::uint8_t*>(data.data()),
                                           data.size());
       if (bytes.empty()) break;
-      auto length = impl_->hooks.tcp_message_length(bytes);
+      auto length = this->impl_->hooks.tcp_message_length(bytes);
       if (!length.ok()) {
-        Abort(length.status().message());
+        this->Abort(length.status().message());
         return;
       }
       if (*length == 0) break;
-      if (*length > impl_->options.max_inbound_message_bytes) {
-        Abort("message too large (limit " +
-              std::to_string(impl_->options.max_inbound_message_bytes) + " bytes)");
+      if (*length > this->impl_->options.max_inbound_message_bytes) {
+        this->Abort("message too large (limit " +
+                    std::to_string(this->impl_->options.max_inbound_message_bytes) + " bytes)");
         return;
       }
-      Received(bytes.first(*length));
+      this->Received(bytes.first(*length));
       buffer_.consume(*length);
     }
-    if (!closed_ && !closing_) Read();
+    if (!this->closed_ && !this->closing_) Read();
   }
 
-  tcp::socket socket_;
+  std::shared_ptr<asio::ssl::context> tls_;  // outlives stream_ (declared first)
+  Stream stream_;
   beast::flat_buffer buffer_;
 };
 
 // Plain HTTP on the WebSocket port: the viewer's files, /healthz, /metrics, /api/*.
-class HttpSession : public std::enable_shared_from_this<HttpSession> {
+template <class Stream>
+class HttpSession : public std::enable_shared_from_this<HttpSession<Stream>> {
  public:
-  HttpSession(ImplPtr impl, tcp::socket socket, std::unique_ptr<AdmissionTicket> ticket)
+  using std::enable_shared_from_this<HttpSession<Stream>>::shared_from_this;
+
+  HttpSession(ImplPtr impl, Stream stream, std::unique_ptr<AdmissionTicket> ticket,
+              std::shared_ptr<asio::ssl::context> tls)
       : impl_(impl),
-        stream_(std::move(socket)),
+        tls_(std::move(tls)),
+        stream_(std::move(stream)),
         ticket_(std::move(ticket)),
         remote_(ticket_->address),
         id_(impl->next_id++) {}
@@ -566,29 +685,66 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
   void Run() {
     std::weak_ptr<HttpSession> weak = shared_from_this();
-    impl_->RegisterHttp(id_, [weak] {
+    const auto executor = stream_.get_executor();
+    impl_->RegisterHttp(id_, [weak, executor] {
       if (auto self = weak.lock())
-        asio::post(self->stream_.get_executor(), [self] {
+        asio::post(executor, [self] {
+          if (self->upgraded_) return;  // the WebSocket session owns the stream now
           beast::error_code ignored;
-          self->stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
-          self->stream_.close();
+          SocketOf(self->stream_).shutdown(tcp::socket::shutdown_both, ignored);
+          SocketOf(self->stream_).close(ignored);
         });
     });
-    asio::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->Read(); });
+    asio::dispatch(executor, [self = shared_from_this()] {
+      if constexpr (kIsTls<Stream>) {
+        AsyncTlsAccept(
+            self->stream_, self->buffer_, self->impl_->options.handshake_timeout,
+            [self] { self->RefusePlain(); },
+            [self](beast::error_code ec) {
+              if (ec) {
+                Fail(ec, "tls handshake", 0);
+                self->CloseSend();
+                return;
+              }
+              self->Read();
+            });
+      } else {
+        self->Read();
+      }
+    });
   }
 
  private:
+  void CloseSend() {
+    beast::error_code ignored;
+    SocketOf(stream_).shutdown(tcp::socket::shutdown_send, ignored);
+  }
+
+  // A plain HTTP request on the TLS port: answered in plain text, then closed (nginx does the
+  // same), so that an http:// or ws:// client reads why.
+  void RefusePlain() {
+    auto res = std::make_shared<http::response<http::string_body>>(http::status::bad_request, 11);
+    res->set(http::field::server, "handcast");
+    res->set(http::field::content_type, "text/plain; charset=utf-8");
+    res->keep_alive(false);
+    res->body() = kTlsOnlyHttp;
+    res->prepare_payload();
+    http::async_write(
+        beast::get_lowest_layer(stream_), *res,
+        [self = shared_from_this(), res](beast::error_code, std::size_t) { self->CloseSend(); });
+  }
+
   void Read() {
     parser_.emplace();
     parser_->header_limit(8 * 1024);
     parser_->body_limit(16 * 1024);
-    stream_.expires_after(impl_->options.http_timeout);  // slowloris: the whole request in time
+    // slowloris: the whole request in time
+    beast::get_lowest_layer(stream_).expires_after(impl_->options.http_timeout);
     http::async_read(stream_, buffer_, *parser_,
                      [self = shared_from_this()](beast::error_code ec, std::size_t) {
                        if (ec) {
                          Fail(ec, "http read", 0);
-                         beast::error_code ignored;
-                         self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                         self->CloseSend();
                          return;
                        }
                        self->Handle(self->parser_->release());
@@ -602,9 +758,17 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     // This server's own pages, and the origins it was told of (e.g. the other edges of a cluster).
     const auto& allowed = impl_->options.allowed_origins;
     if (std::find(allowed.begin(), allowed.end(), o) != allowed.end()) return true;
-    const std::string port = std::to_string(impl_->options.http_port);
-    return o == "http://localhost:" + port || o == "http://127.0.0.1:" + port ||
-           o == "http://[::1]:" + port;
+    const std::string scheme = kIsTls<Stream> ? "https://" : "http://";
+    const std::string port = ":" + std::to_string(impl_->options.http_port);
+    return o == scheme + "localhost" + port || o == scheme + "127.0.0.1" + port ||
+           o == scheme + "[::1]" + port || (kIsTls<Stream> && SameHost(req, o));
+  }
+
+  // Over TLS the page's origin is the name in the server's certificate, which the Host header
+  // carries too: a page served by this very server (https://NAME:PORT) may open its WebSocket.
+  static bool SameHost(const http::request<http::string_body>& req, const std::string& origin) {
+    const auto host = req[http::field::host];
+    return !host.empty() && origin == "https://" + std::string(host);
   }
 
   void Handle(http::request<http::string_body> req) {
@@ -616,10 +780,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         return Reply(
             req, http::status::bad_request, "text/plain",
             "unsupported protocol version: request the WebSocket subprotocol handcast.v1\n");
-      stream_.expires_never();
-      // The upgraded connection takes over this socket's admission slot.
-      auto ws = std::make_shared<WsSession>(impl_, stream_.release_socket(), impl_->next_id++,
-                                            std::move(ticket_));
+      beast::get_lowest_layer(stream_).expires_never();
+      // The upgraded connection takes over this stream and its admission slot.
+      upgraded_ = true;
+      auto ws = std::make_shared<WsSession<Stream>>(impl_, std::move(stream_), impl_->next_id++,
+                                                    std::move(ticket_), tls_);
       ws->Run(std::move(req));
       return;
     }
@@ -655,8 +820,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     http::async_write(stream_, *res,
                       [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
                         if (ec || !res->keep_alive()) {
-                          beast::error_code ignored;
-                          self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                          self->CloseSend();
                           return;
                         }
                         self->Read();
@@ -664,12 +828,14 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   ImplPtr impl_;
-  beast::tcp_stream stream_;
+  std::shared_ptr<asio::ssl::context> tls_;  // outlives stream_ (declared first)
+  Stream stream_;
   std::unique_ptr<AdmissionTicket> ticket_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::string remote_;
   std::uint64_t id_;
+  bool upgraded_ = false;
 };
 
 template <class Accept>
@@ -731,6 +897,10 @@ StatusOr<std::unique_ptr<NetServer>> NetServer::Start(const NetOptions& options,
         impl->options.tcp_port,
         Listen(impl->ioc, impl->tcp_acceptor, options.bind_address, options.tcp_port, "tcp"));
   }
+  if (options.tls.enabled()) {
+    HANDCAST_ASSIGN_OR_RETURN(impl->tls, MakeServerTlsContext(options.tls));
+    spdlog::info("tls: {}", DescribeServerCertificate(*impl->tls));
+  }
   Impl* raw = impl.get();
   std::weak_ptr<Impl> weak = impl;
   // Over the limits, a socket is closed as it goes out of scope; an admitted one carries its
@@ -739,15 +909,29 @@ StatusOr<std::unique_ptr<NetServer>> NetServer::Start(const NetOptions& options,
     ImplPtr self = weak.lock();
     if (!self || !self->Admit(remote)) return;
     auto ticket = std::make_unique<AdmissionTicket>(self, std::move(remote));
-    std::make_shared<HttpSession>(self, std::move(socket), std::move(ticket))->Run();
+    if (auto tls = self->CurrentTls())
+      std::make_shared<HttpSession<TlsStream>>(
+          self, TlsStream(PlainStream(std::move(socket)), *tls), std::move(ticket), tls)
+          ->Run();
+    else
+      std::make_shared<HttpSession<PlainStream>>(self, PlainStream(std::move(socket)),
+                                                 std::move(ticket), nullptr)
+          ->Run();
   });
   if (raw->tcp_acceptor) {
     AcceptLoop(raw, *raw->tcp_acceptor, [weak](tcp::socket socket, std::string remote) {
       ImplPtr self = weak.lock();
       if (!self || !self->Admit(remote)) return;
       auto ticket = std::make_unique<AdmissionTicket>(self, std::move(remote));
-      std::make_shared<TcpSession>(self, std::move(socket), self->next_id++, std::move(ticket))
-          ->Run();
+      if (auto tls = self->CurrentTls())
+        std::make_shared<TcpSession<TlsStream>>(self,
+                                                TlsStream(PlainStream(std::move(socket)), *tls),
+                                                self->next_id++, std::move(ticket), tls)
+            ->Run();
+      else
+        std::make_shared<TcpSession<PlainStream>>(self, PlainStream(std::move(socket)),
+                                                  self->next_id++, std::move(ticket), nullptr)
+            ->Run();
     });
   }
   const int threads = std::max(1, options.io_threads);
@@ -757,6 +941,18 @@ StatusOr<std::unique_ptr<NetServer>> NetServer::Start(const NetOptions& options,
 
 std::uint16_t NetServer::http_port() const { return impl_->options.http_port; }
 std::uint16_t NetServer::tcp_port() const { return impl_->options.tcp_port; }
+
+bool NetServer::tls() const { return impl_->options.tls.enabled(); }
+
+Status NetServer::ReloadTls() {
+  if (!impl_->options.tls.enabled())
+    return InvalidArgument("tls: not serving TLS, nothing to reload");
+  HANDCAST_ASSIGN_OR_RETURN(auto context, MakeServerTlsContext(impl_->options.tls));
+  spdlog::info("tls: reloaded: {}", DescribeServerCertificate(*context));
+  std::lock_guard lock(impl_->mu);
+  impl_->tls = std::move(context);
+  return Status::Ok();
+}
 
 std::size_t NetServer::connection_count() const {
   std::lock_guard lock(impl_->mu);

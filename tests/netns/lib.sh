@@ -116,6 +116,8 @@ hc_server_start() {
   # A simple command in the background, not a function: $! is then the server itself (ip netns
   # exec and nice exec it), which hc_server_stop stops; a function's subshell would leave it.
   local args=(--bind "$bind" --port 0 --tcp-port 0 --log-level info)
+  # A private network namespace, not the internet: plain text is what these tests measure.
+  [[ -z "$hc_ns_server" ]] || args+=(--allow-insecure)
   if [[ -n "$hc_ns_server" ]]; then
     ip netns exec "$hc_ns_server" nice -n "$hc_nice" "$hc_server_bin" "${args[@]}" >"$log" 2>&1 &
   else

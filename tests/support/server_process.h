@@ -1,5 +1,6 @@
 // Test support: a real handcast-server process on ephemeral ports (it prints "viewer at
-// http://127.0.0.1:<port>/ ... tcp://127.0.0.1:<port>"), killed at the end of the test.
+// http://127.0.0.1:<port>/ ... tcp://127.0.0.1:<port>", https and tls:// when it serves TLS),
+// killed at the end of the test.
 // Header-only; HANDCAST_SERVER_BIN names the binary.
 #pragma once
 
@@ -35,13 +36,15 @@ class ServerProcess {
       _exit(127);
     }
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    const std::regex re("viewer at http://127\\.0\\.0\\.1:(\\d+)/.*tcp://127\\.0\\.0\\.1:(\\d+)");
+    const std::regex re(
+        "viewer at http(s?)://127\\.0\\.0\\.1:(\\d+)/.*(?:tcp|tls)://127\\.0\\.0\\.1:(\\d+)");
     while (std::chrono::steady_clock::now() < deadline) {
       const std::string text = ReadText(out_path_);
       std::smatch m;
       if (std::regex_search(text, m, re)) {
-        http_port = m[1];
-        tcp_port = m[2];
+        tls = m[1] == "s";
+        http_port = m[2];
+        tcp_port = m[3];
         return;
       }
       int status;
@@ -63,8 +66,8 @@ class ServerProcess {
   }
   bool up() const { return !http_port.empty(); }
   pid_t pid() const { return pid_; }
-  std::string ws() const { return "ws://127.0.0.1:" + http_port; }
-  std::string tcp() const { return "tcp://127.0.0.1:" + tcp_port; }
+  std::string ws() const { return (tls ? "wss://127.0.0.1:" : "ws://127.0.0.1:") + http_port; }
+  std::string tcp() const { return (tls ? "tls://127.0.0.1:" : "tcp://127.0.0.1:") + tcp_port; }
   // SIGKILL (a crash, a lost machine), reaped.
   void Kill() {
     if (pid_ <= 0) return;
@@ -90,6 +93,7 @@ class ServerProcess {
   std::string Output() const { return ReadText(out_path_); }
 
   std::string http_port, tcp_port, output;
+  bool tls = false;
 
  private:
   static inline int counter_ = 0;
