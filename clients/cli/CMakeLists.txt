@@ -1,7 +1,7 @@
 # Command-line clients: handcast-view (subscribe, decode, report) and handcast-send (publish).
 add_library(handcast_client_transport STATIC client_transport.cpp)
 target_include_directories(handcast_client_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(handcast_client_transport PUBLIC handcast_protocol Threads::Threads PRIVATE handcast_warnings)
+target_link_libraries(handcast_client_transport PUBLIC handcast_protocol Threads::Threads PRIVATE OpenSSL::SSL handcast_warnings)
 
 # Samples a client publishes from a file (the load tester's publishers).
 add_library(handcast_client_samples STATIC publish_samples.cpp)

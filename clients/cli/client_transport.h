@@ -1,7 +1,11 @@
 // The command-line clients' side of the wire: one connection to handcast-server over
 // WebSocket (ws://host:port, path /ws, subprotocol handcast.v1) or raw TCP (tcp://host:port),
-// asynchronous on one io_context, whole protocol messages in and out. Beast and Asio are used
-// here and in server/net/ only.
+// either in TLS (wss://, tls://) or plain, asynchronous on one io_context, whole protocol
+// messages in and out. Beast and Asio are used here and in server/net/ only.
+//
+// TLS: 1.2 or later; the server's chain is checked against `ca_file` (--ca FILE, PEM) or, by
+// default, the system's certificate store, and its name against the URL's host (a DNS name, or
+// an IP address in the certificate's subjectAltName).
 #pragma once
 
 #include <boost/asio/io_context.hpp>
@@ -20,8 +24,10 @@ namespace handcast {
 
 struct ClientUrl {
   bool websocket = true;
+  bool tls = false;  // wss:// or tls://
   std::string host;
   std::string port;
+  std::string ca_file;  // not from the URL: --ca FILE ("" : the system's certificate store)
 };
 StatusOr<ClientUrl> ParseClientUrl(const std::string& url);
 

@@ -37,6 +37,7 @@ std::vector<std::uint8_t> Encode(const protocol::Message& m) { return EncodeClie
 
 struct Args {
   std::string url, stream, log, leap, token, rig, format = "json";
+  std::string ca;  // --ca: the CA file a wss:// or tls:// server is checked against
   bool from_stdin = false, loop = false;
   double rate = 1.0;
 };
@@ -47,6 +48,7 @@ int Run(const Args& a) {
     std::fprintf(stderr, "handcast-send: %s\n", url.status().message().c_str());
     return 2;
   }
+  url->ca_file = a.ca;
   // The samples, as PUBLISH_SAMPLE bodies with their times.
   std::vector<std::pair<double, protocol::SampleBody>> samples;
   auto fail = [](const Status& st) {
@@ -226,7 +228,10 @@ int main(int argc, char** argv) {
   handcast::Args a;
   a.rig = std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json";
   CLI::App app{"handcast-send: publish joint samples to a live handcast stream"};
-  app.add_option("--url", a.url, "ws://host:port or tcp://host:port")->required();
+  app.add_option("--url", a.url, "ws://, wss://, tcp:// or tls://host:port")->required();
+  app.add_option("--ca", a.ca,
+                 "PEM file of the CA(s) a wss:// or tls:// server's certificate must chain to "
+                 "(default: the system's certificate store)");
   app.add_option("--stream", a.stream, "live stream name")->required();
   auto* g = app.add_option_group("source");
   g->add_option("--log", a.log, "a handcast log (JSON Lines)");

@@ -48,6 +48,7 @@ double Percentile(std::vector<double> v, double p) {
 
 struct Args {
   std::string url, stream, dump, json, token;
+  std::string ca;  // --ca: the CA file a wss:// or tls:// server is checked against
   long frames = 0;
   double seconds = 0.0;
   double warmup = 0.0;  // the first seconds are left out of the figures
@@ -63,6 +64,7 @@ int Run(const Args& a) {
     std::fprintf(stderr, "handcast-view: %s\n", url.status().message().c_str());
     return 2;
   }
+  url->ca_file = a.ca;
   boost::asio::io_context io;
   auto transport = ClientTransport::Connect(io, *url, std::chrono::seconds(5));
   if (!transport.ok()) {
@@ -309,7 +311,10 @@ int Run(const Args& a) {
 int main(int argc, char** argv) {
   handcast::Args a;
   CLI::App app{"handcast-view: subscribe to a handcast stream, decode its frames, report latency"};
-  app.add_option("--url", a.url, "ws://host:port or tcp://host:port")->required();
+  app.add_option("--url", a.url, "ws://, wss://, tcp:// or tls://host:port")->required();
+  app.add_option("--ca", a.ca,
+                 "PEM file of the CA(s) a wss:// or tls:// server's certificate must chain to "
+                 "(default: the system's certificate store)");
   app.add_option("--stream", a.stream, "stream name")->required();
   app.add_option("--frames", a.frames, "stop after N decoded frames");
   app.add_option("--seconds", a.seconds, "stop after S seconds");

@@ -35,7 +35,10 @@ int main(int argc, char** argv) {
                   "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
   o.publish_rig = std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json";
   CLI::App app{"handcast-load: load and latency tester for handcast-server"};
-  app.add_option("--url", o.url, "ws://host:port or tcp://host:port")->required();
+  app.add_option("--url", o.url, "ws://, wss://, tcp:// or tls://host:port")->required();
+  app.add_option("--ca", o.ca_file,
+                 "PEM file of the CA(s) a wss:// or tls:// server's certificate must chain to "
+                 "(default: the system's certificate store)");
   app.add_option("--stream", streams,
                  "stream name(s), comma-separated: viewers are spread over them")
       ->required();

@@ -69,6 +69,7 @@ nlohmann::json LoadResultsJson(const LoadResults& r) {
       {"latency_decoded_ms", Latency(Summarise(r.latency_decoded))},
       {"server_receipt_to_send_ms", Latency(Summarise(r.server))},
       {"connection_setup_ms", Latency(Summarise(r.setup))},
+      {"transport_open_ms", Latency(Summarise(r.open))},
       {"fps_per_viewer", {{"min", r.fps_min}, {"median", r.fps_median}, {"max", r.fps_max}}},
       {"bytes_per_second", r.bytes_per_second},
       {"bytes_per_frame",
@@ -222,7 +223,7 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
   }
 
   const LatencySummary dec = Summarise(r.latency_decoded), srv = Summarise(r.server),
-                       setup = Summarise(r.setup);
+                       setup = Summarise(r.setup), open = Summarise(r.open);
   std::ostringstream html;
   html << "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>handcast-load "
           "report</title>\n"
@@ -249,6 +250,7 @@ Status WriteLoadReport(const LoadResults& r, const std::string& path) {
   row("capture → decoded", dec);
   row("server receipt → send", srv);
   row("connection setup", setup);
+  row("transport open (TCP, TLS, upgrade)", open);
   html << "</table>\n<table><tr><th>figure</th><th>value</th></tr>\n"
        << "<tr><td>frames received</td><td>" << r.frames_received << "</td></tr>\n"
        << "<tr><td>frames dropped (server skipped)</td><td>" << r.frames_dropped << "</td></tr>\n"

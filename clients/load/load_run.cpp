@@ -205,6 +205,9 @@ class LoadRun {
             return;
           }
           if (!t.ok()) return ViewerFailed(*v, "connect", t.status().message());
+          results_.open.Record(static_cast<std::uint64_t>(
+              std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - v->started)
+                  .count()));
           v->transport = *t;
           v->state = ViewerState::kWelcoming;
           v->transport->Start(
@@ -691,6 +694,7 @@ StatusOr<LoadResults> RunLoad(const LoadOptions& options) {
   if (options.viewers < 1) return InvalidArgument("--viewers: at least 1");
   if (options.seconds <= 0 && options.ramp <= 0) return InvalidArgument("--seconds: more than 0");
   HANDCAST_ASSIGN_OR_RETURN(ClientUrl url, ParseClientUrl(options.url));
+  url.ca_file = options.ca_file;
   LoadRun run(options, url);
   return run.Go();
 }

@@ -15,7 +15,8 @@
 namespace handcast {
 
 struct LoadOptions {
-  std::string url;                   // ws://host:port or tcp://host:port
+  std::string url;                   // ws://, wss://, tcp:// or tls://host:port
+  std::string ca_file;               // --ca for wss:// and tls:// ("" : the system's store)
   std::vector<std::string> streams;  // viewers are spread over these, round robin
   int viewers = 1;
   int lod = 1;                   // the level, or with auto_lod the highest (255: any)
@@ -80,6 +81,7 @@ struct LoadResults {
   LatencyHistogram latency_decoded;  // capture → decoded (decoding viewers)
   LatencyHistogram server;           // server receipt → send (FRAME header), µs
   LatencyHistogram setup;            // connect → WELCOME, µs, every viewer
+  LatencyHistogram open;  // connect → transport open (TCP, TLS handshake, upgrade), µs
   double fps_min = 0, fps_median = 0, fps_max = 0;
   double bytes_per_second = 0;
   double cpu_tester_percent = 0, cpu_server_percent = -1,

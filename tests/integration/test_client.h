@@ -32,14 +32,17 @@ struct ReceivedFrame {
 class TestClient {
  public:
   // Connects, sends HELLO and waits for WELCOME and STREAM_LIST (nullptr and *why on failure).
+  // `ca`: the CA file a wss:// or tls:// server is checked against (--ca).
   static std::unique_ptr<TestClient> Connect(const std::string& url, std::uint8_t roles,
-                                             std::string* why, const std::string& token = "") {
+                                             std::string* why, const std::string& token = "",
+                                             const std::string& ca = "") {
     auto c = std::unique_ptr<TestClient>(new TestClient());
     auto parsed = ParseClientUrl(url);
     if (!parsed.ok()) {
       *why = parsed.status().message();
       return nullptr;
     }
+    parsed->ca_file = ca;
     auto t = ClientTransport::Connect(c->io_, *parsed, std::chrono::seconds(5));
     if (!t.ok()) {
       *why = t.status().message();
