@@ -170,8 +170,12 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME web_viewer_edge
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/edge.test.mjs --server $<TARGET_FILE:handcast-server>)
   set_tests_properties(web_viewer_edge PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL TRUE)
+  # The page served over https chooses wss:// by itself (tests/web/https.test.mjs).
+  add_test(NAME web_viewer_https
+    COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/https.test.mjs --server $<TARGET_FILE:handcast-server>)
+  set_tests_properties(web_viewer_https PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
 elseif(HANDCAST_BUILD_TESTS)
-  foreach(t web_viewer web_viewer_edge)
+  foreach(t web_viewer web_viewer_edge web_viewer_https)
     handcast_unavailable_test(${t} "node is not installed (scripts/setup.sh installs it)")
     set_tests_properties(${t} PROPERTIES LABELS web)
   endforeach()

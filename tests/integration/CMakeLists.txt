@@ -22,6 +22,21 @@ target_compile_definitions(test_integration PRIVATE
 add_dependencies(test_integration handcast-server handcast-view handcast-send)
 handcast_discover_tests(test_integration LABELS integration tsan PROPERTIES TIMEOUT 120)
 
+# TLS on both ports (certificates made by openssl in the test): every client, the refusals,
+# SIGHUP reload. Its own executable: it runs handcast-load too, which is not built with TSan.
+add_executable(test_tls_integration tls_test.cpp)
+target_link_libraries(test_tls_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads
+                      handcast_warnings handcast_client_transport handcast_codec)
+target_include_directories(test_tls_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(test_tls_integration PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
+  HANDCAST_VIEW_BIN="$<TARGET_FILE:handcast-view>"
+  HANDCAST_SEND_BIN="$<TARGET_FILE:handcast-send>"
+  HANDCAST_LOAD_BIN="$<TARGET_FILE:handcast-load>")
+add_dependencies(test_tls_integration handcast-server handcast-view handcast-send handcast-load)
+handcast_discover_tests(test_tls_integration LABELS integration PROPERTIES TIMEOUT 120)
+
 # handcast-load against the real server (its own executable: not run under ThreadSanitizer).
 add_executable(test_load_integration load_test.cpp)
 target_link_libraries(test_load_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads
@@ -44,6 +59,7 @@ target_link_libraries(test_cluster_integration PRIVATE GTest::gtest_main Threads
                       handcast_client_transport handcast_codec)
 target_include_directories(test_cluster_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_cluster_integration PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_SERVER_BIN="$<TARGET_FILE:handcast-server>"
   HANDCAST_NATS_SERVER_BIN="${HANDCAST_NATS_SERVER}")
 add_dependencies(test_cluster_integration handcast-server)
