@@ -11,7 +11,9 @@
 #   c2   --role compute, configs/cluster/compute-b.json: hand-b, finger-b
 #   e1-3 --role edge, viewers on http://127.0.0.1:BASE_PORT+0..2/ (TCP on BASE_PORT+3..5)
 # Every handcast node is given all three NATS URLs (the NATS client picks one at random), so it fails over
-# to another NATS node when its own goes away.
+# to another NATS node when its own goes away. NATS wants a user (configs/cluster/accounts.conf):
+# compute nodes connect as "compute", edges as "edge", each allowed only its role's subjects; the
+# passwords are random per run unless set (HANDCAST_NATS_COMPUTE_PASSWORD, HANDCAST_NATS_EDGE_PASSWORD).
 #
 # Environment:
 #   BUILD_DIR   a build with server/app/handcast-server to use as it is (default: the release
@@ -124,9 +126,16 @@ wait_for() {  # what, seconds, pid, command...: retries the command every 0.1 s
   die "$what not ready after ${secs} s; its log: $log_dir/$what.log"
 }
 
-# NATS: the configs as they are, or with their ports moved by NATS_PORT.
-urls=()
-for i in 0 1 2; do urls+=("nats://127.0.0.1:${nats_client[i]}"); done
+# NATS: the configs as they are, or with their ports moved by NATS_PORT. accounts.conf reads the
+# passwords from the environment.
+export HANDCAST_NATS_COMPUTE_PASSWORD=${HANDCAST_NATS_COMPUTE_PASSWORD:-pw$(openssl rand -hex 16)}
+export HANDCAST_NATS_EDGE_PASSWORD=${HANDCAST_NATS_EDGE_PASSWORD:-pw$(openssl rand -hex 16)}
+urls=() compute_urls=() edge_urls=()
+for i in 0 1 2; do
+  urls+=("nats://127.0.0.1:${nats_client[i]}")
+  compute_urls+=("nats://compute:$HANDCAST_NATS_COMPUTE_PASSWORD@127.0.0.1:${nats_client[i]}")
+  edge_urls+=("nats://edge:$HANDCAST_NATS_EDGE_PASSWORD@127.0.0.1:${nats_client[i]}")
+done
 for i in 0 1 2; do
   args=(-c "$conf/nats-$((i + 1)).conf")
   if [[ $nats_port != 4222 ]]; then
@@ -146,7 +155,7 @@ for i in 0 1 2; do
     "curl -fsS http://127.0.0.1:${nats_http[i]}/routez | python3 -c 'import json,sys; sys.exit(json.load(sys.stdin)[\"num_routes\"] < 2)'"
 done
 
-all_urls=$(IFS=,; echo "${urls[*]}")
+all_urls=$(IFS=,; echo "${compute_urls[*]}")
 timeout_args=()
 [[ -n ${NODE_TIMEOUT:-} ]] && timeout_args=(--node-timeout "$NODE_TIMEOUT")
 start c1 "$server_bin" --role compute --nats "$all_urls" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
@@ -154,8 +163,8 @@ start c2 "$server_bin" --role compute --nats "$all_urls" --node-name c2 --config
   --port "${compute_http[1]}" --tcp-port "${compute_tcp[1]}"
 for i in 0 1 2; do
   # Each edge lists its own NATS node first (the NATS client shuffles the list all the same).
-  mine=("${urls[i]}")
-  for j in 0 1 2; do [[ $j != "$i" ]] && mine+=("${urls[j]}"); done
+  mine=("${edge_urls[i]}")
+  for j in 0 1 2; do [[ $j != "$i" ]] && mine+=("${edge_urls[j]}"); done
   # A page served by one edge may open its WebSocket on another (a viewer given every edge).
   origins=()
   for j in 0 1 2; do [[ $j != "$i" ]] && origins+=(--allow-origin "http://127.0.0.1:${edge_http[j]}"); done
@@ -206,6 +215,39 @@ if [[ $check == 1 ]]; then
       fi
     done
   done
+  # NATS refuses a client without a user, and an edge posing as a compute node (an announcement).
+  nats_says() {  # USER PASSWORD: what the first NATS node answers a CONNECT and a PUB to handcast.announce
+    python3 - "${nats_client[0]}" "$1" "$2" <<'PY'
+import json, socket, sys
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=3)
+s.recv(4096)  # INFO
+auth = {"user": sys.argv[2], "pass": sys.argv[3]} if sys.argv[2] else {}
+s.sendall(("CONNECT %s\r\nPUB handcast.announce 0\r\n\r\nPING\r\n" % json.dumps(dict(verbose=False, **auth))).encode())
+got = b""
+try:
+    while b"PONG" not in got and b"-ERR" not in got:
+        chunk = s.recv(4096)
+        if not chunk: break
+        got += chunk
+except socket.timeout:
+    pass
+print(got.decode(errors="replace").strip().splitlines()[0] if got else "(closed)")
+PY
+  }
+  anonymous=$(nats_says "" "")
+  if [[ $anonymous == *"Authorization Violation"* ]]; then
+    echo "cluster.sh: NATS refuses a client without a user: $anonymous"
+  else
+    echo "cluster.sh: FAIL: NATS let a client without a user in: $anonymous"
+    fail=1
+  fi
+  posing=$(nats_says edge "$HANDCAST_NATS_EDGE_PASSWORD")
+  if [[ $posing == *"Permissions Violation"* ]]; then
+    echo "cluster.sh: NATS refuses an edge announcing streams: $posing"
+  else
+    echo "cluster.sh: FAIL: an edge may announce streams: $posing"
+    fail=1
+  fi
   if [[ $fail == 0 ]]; then echo "cluster.sh: PASS"; else echo "cluster.sh: FAIL (logs in $log_dir)"; fi
   exit $fail
 fi

@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
                  "where the embedded default finds rigs and recordings");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
-  std::string nats, node_name;
+  std::string nats, node_name, cluster_creds, cluster_ca;
   std::vector<std::string> allow_origins;
   app.add_option("--allow-origin", allow_origins,
                  "a browser page origin allowed to open the WebSocket besides this server's own, "
@@ -86,6 +86,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"all", "compute", "edge"}));
   app.add_option("--nats", nats,
                  "NATS servers for --role compute|edge: nats://host:port[,nats://host:port...]");
+  app.add_option("--nats-creds", cluster_creds,
+                 "NATS credentials file (.creds: user JWT and NKey seed) for --role compute|edge; "
+                 "a user and password go in the URL instead: nats://user:password@host:port");
+  app.add_option("--nats-ca", cluster_ca,
+                 "PEM CA file of the NATS servers: TLS to them (tls://host:port URLs need it "
+                 "unless the system's store trusts their certificates)");
   app.add_option("--node-name", node_name,
                  "this node's name in the cluster (A-Z a-z 0-9 _ -; default: role-pid)");
   app.add_option(
@@ -110,6 +116,8 @@ int main(int argc, char** argv) {
       return 2;
     }
     cluster.nats = std::move(servers).value();
+    cluster.nats_creds = cluster_creds;
+    cluster.nats_ca = cluster_ca;
     cluster.node = node_name.empty() ? role + "-" + std::to_string(getpid()) : node_name;
     cluster.node_timeout = std::chrono::milliseconds(static_cast<int>(node_timeout_s * 1000));
   } else if (!nats.empty()) {

@@ -11,7 +11,9 @@
 namespace handcast {
 
 struct ClusterOptions {
-  std::vector<std::string> nats;  // nats://host:port
+  std::vector<std::string> nats;  // nats://[user:password@]host:port or tls://...
+  std::string nats_creds;         // --nats-creds: a NATS .creds file ("" : none)
+  std::string nats_ca;            // --nats-ca: PEM CA of the NATS servers; TLS to them
   std::string node;               // this node's name (unique in the cluster)
   std::chrono::milliseconds announce_period{500};
   // Edges re-send their interest every second; a level nobody asked for in this long stops.

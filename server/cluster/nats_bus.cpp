@@ -4,14 +4,25 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <fstream>
 #include <sstream>
 
 namespace handcast {
 
 namespace {
 
-Status NatsError(const char* what, natsStatus s) {
+Status NatsError(const std::string& what, natsStatus s) {
   return IoError(std::string(what) + ": " + natsStatus_GetText(s));
+}
+
+// The status, and what the server said when it closed the connection (a wrong password:
+// "Authorization Violation"), which the status alone does not tell.
+Status NatsError(const std::string& what, natsStatus s, natsConnection* connection) {
+  const char* said = nullptr;
+  if (connection && natsConnection_GetLastError(connection, &said) != NATS_OK && said && *said &&
+      std::string_view(said) != natsStatus_GetText(s))
+    return IoError(what + ": " + natsStatus_GetText(s) + " (" + said + ")");
+  return NatsError(what, s);
 }
 
 }  // namespace
@@ -27,18 +38,23 @@ StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list) {
     item.erase(item.find_last_not_of(" \t") + 1);
     if (!item.empty()) {
       if (item.find("://") == std::string::npos) item = "nats://" + item;
-      if (item.rfind("nats://", 0) != 0)
-        return InvalidArgument("--nats: '" + item + "' is not a nats:// URL");
-      const std::string hostport = item.substr(7);
+      const std::string shown = RedactNatsUrl(item);
+      if (item.rfind("nats://", 0) != 0 && item.rfind("tls://", 0) != 0)
+        return InvalidArgument("--nats: '" + shown + "' is not a nats:// or tls:// URL");
+      std::string hostport = item.substr(item.find("://") + 3);
+      if (const auto at = hostport.rfind('@'); at != std::string::npos) {
+        if (at == 0) return InvalidArgument("--nats: '" + shown + "' has empty credentials");
+        hostport = hostport.substr(at + 1);
+      }
       const auto colon = hostport.rfind(':');
       if (hostport.empty() || colon == 0 || hostport.find('/') != std::string::npos)
-        return InvalidArgument("--nats: '" + item + "' is not nats://host[:port]");
+        return InvalidArgument("--nats: '" + shown + "' is not nats://[user:password@]host[:port]");
       if (colon != std::string::npos) {
         const std::string port = hostport.substr(colon + 1);
         if (port.empty() || port.size() > 5 ||
             !std::all_of(port.begin(), port.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
             std::stoi(port) == 0 || std::stoi(port) > 65535)
-          return InvalidArgument("--nats: '" + item + "' has a bad port");
+          return InvalidArgument("--nats: '" + shown + "' has a bad port");
       }
       out.push_back(std::move(item));
     }
@@ -47,6 +63,14 @@ StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list) {
   if (out.empty())
     return InvalidArgument("--nats: no server given (nats://host:port[,nats://host:port...])");
   return out;
+}
+
+std::string RedactNatsUrl(std::string_view url) {
+  const auto scheme = url.find("://");
+  const auto start = scheme == std::string_view::npos ? 0 : scheme + 3;
+  const auto at = url.rfind('@');
+  if (at == std::string_view::npos || at < start) return std::string(url);
+  return std::string(url.substr(0, start)) + "***" + std::string(url.substr(at));
 }
 
 void WriteNatsMetrics(const NatsStats& n, MetricsWriter& w) {
@@ -103,6 +127,11 @@ struct NatsCallbacks {
     bus->disconnects_.fetch_add(1, std::memory_order_relaxed);
     bus->SetConnected(false);
   }
+  static void Closed(natsConnection* connection, void*) {
+    const char* said = nullptr;
+    if (natsConnection_GetLastError(connection, &said) != NATS_OK && said && *said)
+      spdlog::error("nats: connection closed: {}", said);
+  }
   static void Connected(natsConnection*, void* self) {
     static_cast<NatsBus*>(self)->SetConnected(true);
   }
@@ -156,17 +185,44 @@ StatusOr<std::unique_ptr<NatsBus>> NatsBus::Connect(const NatsOptions& options) 
   if (s == NATS_OK) s = natsOptions_SetReconnectBufSize(o, 32 << 20);
   if (s == NATS_OK) s = natsOptions_SetMaxPendingMsgs(o, options.pending_messages);
   if (s == NATS_OK) s = natsOptions_SetNoEcho(o, false);
+  if (s == NATS_OK && !options.creds_file.empty()) {
+    if (!std::ifstream(options.creds_file))
+      return IoError("--nats-creds: cannot read '" + options.creds_file + "'");
+    s = natsOptions_SetUserCredentialsFromFiles(o, options.creds_file.c_str(), nullptr);
+    if (s != NATS_OK) return NatsError("--nats-creds '" + options.creds_file + "'", s);
+  }
+  if (s == NATS_OK && !options.ca_file.empty()) {
+    if (!std::ifstream(options.ca_file))
+      return IoError("--nats-ca: cannot read '" + options.ca_file + "'");
+    s = natsOptions_SetSecure(o, true);
+    if (s == NATS_OK) s = natsOptions_LoadCATrustedCertificates(o, options.ca_file.c_str());
+    if (s != NATS_OK) return NatsError("--nats-ca '" + options.ca_file + "'", s);
+  }
   // Write each publish at once instead of leaving it for the client's flusher thread: a frame
   // is a whole message every 16 ms, and the edge hop's latency is the point (docs/cluster.md).
   if (s == NATS_OK) s = natsOptions_SetSendAsap(o, true);
   if (s == NATS_OK) s = natsOptions_SetDisconnectedCB(o, &NatsCallbacks::Disconnected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetReconnectedCB(o, &NatsCallbacks::Connected, bus.get());
   if (s == NATS_OK) s = natsOptions_SetErrorHandler(o, &NatsCallbacks::Error, bus.get());
-  // No server answering yet: keep trying in the background (the connected callback says when).
-  if (s == NATS_OK)
-    s = natsOptions_SetRetryOnFailedConnect(o, true, &NatsCallbacks::Connected, bus.get());
+  if (s == NATS_OK) s = natsOptions_SetClosedCB(o, &NatsCallbacks::Closed, bus.get());
   if (s != NATS_OK) return NatsError("NATS options", s);
-  s = natsConnection_Connect(&bus->connection_, o);
+  // Once without retrying: a server that answers and refuses the credentials or the TLS is a
+  // configuration error to report now (in the background it would only close the connection);
+  // only "no server answers" is worth waiting for.
+  s = natsOptions_SetRetryOnFailedConnect(o, false, nullptr, nullptr);
+  if (s == NATS_OK) s = natsConnection_Connect(&bus->connection_, o);
+  if (s != NATS_OK && s != NATS_NO_SERVER) {
+    std::string said = nats_GetLastError(nullptr) ? nats_GetLastError(nullptr) : "";
+    if (const auto at = said.find("): "); said.rfind('(', 0) == 0 && at != std::string::npos)
+      said = said.substr(at + 3);  // "(conn.c:1905): Authorization Violation"
+    return IoError(std::string("NATS connect: ") + natsStatus_GetText(s) +
+                   (said.empty() ? "" : ": " + said));
+  }
+  // No server answering yet: keep trying in the background (the connected callback says when).
+  if (s == NATS_NO_SERVER) {
+    s = natsOptions_SetRetryOnFailedConnect(o, true, &NatsCallbacks::Connected, bus.get());
+    if (s == NATS_OK) s = natsConnection_Connect(&bus->connection_, o);
+  }
   if (s == NATS_OK) {
     bus->SetConnected(true);
   } else if (s == NATS_NOT_YET_CONNECTED) {
@@ -193,7 +249,7 @@ void NatsBus::SetConnected(bool up) {
   if (up && connection_) {
     char url[256] = {};
     natsConnection_GetConnectedUrl(connection_, url, sizeof url);
-    spdlog::info("nats: connected to {}", url);
+    spdlog::info("nats: connected to {}", RedactNatsUrl(url));
   } else if (!up && !closing_.load()) {
     spdlog::warn("nats: disconnected; reconnecting");
   }
@@ -239,7 +295,7 @@ StatusOr<std::unique_ptr<NatsBus::Subscription>> NatsBus::Subscribe(const std::s
   natsSubscription* sub = nullptr;
   natsStatus s = natsConnection_Subscribe(&sub, connection_, subject.c_str(),
                                           &NatsCallbacks::Message, closure.get());
-  if (s != NATS_OK) return NatsError(("NATS subscribe " + subject).c_str(), s);
+  if (s != NATS_OK) return NatsError("NATS subscribe " + subject, s, connection_);
   natsSubscription_SetPendingLimits(sub, pending_messages_, pending_bytes_);
   auto* keep = new std::shared_ptr<Subscription::Closure>(closure);
   if (natsSubscription_SetOnCompleteCB(sub, &NatsCallbacks::Complete, keep) != NATS_OK)
@@ -269,7 +325,7 @@ Status NatsBus::Publish(const std::string& subject, std::span<const std::uint8_t
   }
   if (s != NATS_OK) {
     publish_errors_.fetch_add(1, std::memory_order_relaxed);
-    return NatsError(("NATS publish " + subject).c_str(), s);
+    return NatsError("NATS publish " + subject, s, connection_);
   }
   return Status::Ok();
 }
@@ -299,7 +355,8 @@ NatsStats NatsBus::Stats() const {
   }
   if (out.connected) {
     char url[256] = {};
-    if (natsConnection_GetConnectedUrl(connection_, url, sizeof url) == NATS_OK) out.server = url;
+    if (natsConnection_GetConnectedUrl(connection_, url, sizeof url) == NATS_OK)
+      out.server = RedactNatsUrl(url);
   }
   out.disconnects = disconnects_.load();
   out.slow_consumer_events = slow_consumer_events_.load();

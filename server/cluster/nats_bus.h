@@ -35,8 +35,12 @@ namespace handcast {
 struct NatsCallbacks;
 
 struct NatsOptions {
-  std::vector<std::string> servers;  // nats://host:port
-  std::string name;                  // shown in the NATS server's connection list
+  // nats://host:port or tls://host:port, with the credentials in the URL if the server wants
+  // them (nats://user:password@host:port, nats://token@host:port).
+  std::vector<std::string> servers;
+  std::string creds_file;  // a NATS .creds file (user JWT and NKey seed): --nats-creds
+  std::string ca_file;     // PEM: the servers' CA; TLS to every server (--nats-ca)
+  std::string name;        // shown in the NATS server's connection list
   std::chrono::milliseconds reconnect_wait{100};
   std::chrono::milliseconds ping_interval{1000};  // a silent server is noticed after 2 of these
   // Per subscription, what may wait for the handler before the client drops (slow consumer).
@@ -44,8 +48,11 @@ struct NatsOptions {
   int pending_bytes = 64 << 20;
 };
 
-// Parses "nats://a:4222,nats://b:4223" (a bare host:port gets nats://).
+// Parses "nats://a:4222,nats://b:4223" (a bare host:port gets nats://; tls:// and
+// credentials in the URL, nats://user:password@host:port, are kept).
 StatusOr<std::vector<std::string>> ParseNatsServers(std::string_view list);
+// The URL with its credentials hidden (nats://***@host:port), for logs, errors and /metrics.
+std::string RedactNatsUrl(std::string_view url);
 
 struct NatsStats {
   bool connected = false;

@@ -10,6 +10,9 @@
 #include <sys/socket.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <regex>
 
 #include "integration/test_client.h"
@@ -456,7 +459,10 @@ namespace {
 TEST_F(Cluster, BadClusterFlagsAreRefusedWithTheReason) {
   for (const auto& [args, says] : std::vector<std::pair<std::string, std::string>>{
            {"--role edge", "--role edge needs --nats"},
-           {"--role compute --nats http://x:1", "is not a nats:// URL"},
+           {"--role compute --nats http://x:1", "is not a nats:// or tls:// URL"},
+           {"--role compute --nats nats://@x:1", "has empty credentials"},
+           {"--role edge --nats nats://edge:hunter2@h:99999",
+            "'nats://***@h:99999' has a bad port"},
            {"--role edge --nats nats://h:99999", "bad port"},
            {"--nats nats://127.0.0.1:4222", "--nats needs --role compute or edge"},
            {"--role edge --nats nats://127.0.0.1:4222 --node-name a.b", "--node-name"},
@@ -465,6 +471,95 @@ TEST_F(Cluster, BadClusterFlagsAreRefusedWithTheReason) {
     EXPECT_NE(r.exit_code, 0) << args;
     EXPECT_NE(r.output.find(says), std::string::npos) << args << "\n" << r.output;
   }
+}
+
+// What NATS answers a client that connects (as `user`, or as nobody) and publishes on
+// `subject`: its first line after INFO ("PONG" when it took it, else the -ERR).
+std::string NatsSays(int port, const std::string& user, const std::string& password,
+                     const std::string& subject) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  timeval tv{3, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    close(fd);
+    return "(cannot connect)";
+  }
+  auto read_some = [fd] {
+    char buf[4096];
+    const ssize_t n = recv(fd, buf, sizeof buf, 0);
+    return n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : std::string();
+  };
+  std::string got = read_some();  // INFO
+  const std::string auth =
+      user.empty() ? "" : ",\"user\":\"" + user + "\",\"pass\":\"" + password + "\"";
+  const std::string out =
+      "CONNECT {\"verbose\":false" + auth + "}\r\nPUB " + subject + " 5\r\nforge\r\nPING\r\n";
+  (void)send(fd, out.data(), out.size(), MSG_NOSIGNAL);
+  got.clear();
+  while (got.find("PONG") == std::string::npos && got.find("-ERR") == std::string::npos) {
+    const std::string more = read_some();
+    if (more.empty()) break;
+    got += more;
+  }
+  close(fd);
+  const auto err = got.find("-ERR");
+  return err != std::string::npos ? got.substr(err, got.find('\r', err) - err)
+                                  : (got.empty() ? "(closed)" : got);
+}
+
+// NATS with the example cluster's accounts (configs/cluster/accounts.conf): each role connects
+// with its user (in the URL), a wrong password is refused and said so, and an edge cannot pose
+// as a compute node: its announcements and frames are refused by NATS, and viewers go on.
+TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
+  const std::string dir = TempPath("nats-auth");
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(std::string(HANDCAST_SOURCE_DIR) + "/configs/cluster/accounts.conf",
+                             dir + "/accounts.conf",
+                             std::filesystem::copy_options::overwrite_existing);
+  std::ofstream(dir + "/nats.conf") << "include ./accounts.conf\n";
+  setenv("HANDCAST_NATS_COMPUTE_PASSWORD", "computesecret", 1);
+  setenv("HANDCAST_NATS_EDGE_PASSWORD", "edgesecret", 1);
+  const int port = FreePort();
+  NatsProcess nats(port, 0, {}, "-c " + dir + "/nats.conf");
+  ASSERT_TRUE(nats.up()) << nats.Log();
+  const std::string hostport = "127.0.0.1:" + std::to_string(port);
+  ServerProcess compute(Node("compute", "c1", "nats://compute:computesecret@" + hostport));
+  ASSERT_TRUE(compute.up()) << compute.output;
+  ServerProcess edge(Node("edge", "e1", "nats://edge:edgesecret@" + hostport));
+  ASSERT_TRUE(edge.up()) << edge.output;
+  auto v = Viewer(edge);
+  ASSERT_TRUE(v && WaitForStream(*v, "hand")) << edge.Output();
+  v->Subscribe(v->StreamId("hand"), 0);
+  ASSERT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 5; }, std::chrono::seconds(10)));
+  // The password never shows: not in the log, not in /metrics.
+  EXPECT_EQ(edge.Output().find("edgesecret"), std::string::npos) << edge.Output();
+  EXPECT_EQ(Http(edge.http_port, "/metrics").find("edgesecret"), std::string::npos);
+
+  // A wrong password: the node ends at start saying why (only "no server answers" is retried).
+  const auto wrong = Shell(std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " +
+                           Node("edge", "e2", "nats://edge:guess@" + hostport));
+  EXPECT_EQ(wrong.exit_code, 2);
+  EXPECT_NE(wrong.output.find("NATS connect: Authentication Violation: Authorization Violation"),
+            std::string::npos)
+      << wrong.output;
+  EXPECT_EQ(wrong.output.find("guess"), std::string::npos) << wrong.output;
+
+  // No user, or the edge's user posing as c1: refused by NATS.
+  EXPECT_NE(NatsSays(port, "", "", "handcast.announce").find("Authorization Violation"),
+            std::string::npos);
+  for (const std::string& subject :
+       {std::string("handcast.announce"), std::string("handcast.c1.hand.0.frame"),
+        std::string("handcast.c1.hand.state")})
+    EXPECT_NE(NatsSays(port, "edge", "edgesecret", subject).find("Permissions Violation"),
+              std::string::npos)
+        << subject;
+  const std::size_t before = v->frames.size();
+  EXPECT_TRUE(v->WaitFor([&] { return DecodedSince(*v, before) > 20; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(v->errors.empty());
 }
 
 TEST_F(Cluster, NodesStartBeforeNatsAndConnectWhenItComes) {
