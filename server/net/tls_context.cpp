@@ -4,6 +4,7 @@
 #include <openssl/ssl.h>
 #include <openssl/x509.h>
 
+#include <boost/asio/ssl/context.hpp>
 #include <fstream>
 
 namespace handcast {
@@ -52,12 +53,19 @@ StatusOr<std::shared_ptr<ssl::context>> MakeServerTlsContext(const TlsFiles& fil
   boost::system::error_code ec;
   context->use_certificate_chain_file(files.cert_file, ec);
   if (ec) return InvalidArgument("tls.cert '" + files.cert_file + "': " + OpenSslReason(ec));
-  context->use_private_key_file(files.key_file, ssl::context::pem, ec);
-  if (ec) return InvalidArgument("tls.key '" + files.key_file + "': " + OpenSslReason(ec));
-  if (SSL_CTX_check_private_key(native) != 1) {
-    ERR_clear_error();
+  const auto not_its_key = [&] {
     return InvalidArgument("tls.key '" + files.key_file + "' is not the key of the certificate '" +
                            files.cert_file + "'");
+  };
+  context->use_private_key_file(files.key_file, ssl::context::pem, ec);
+  if (ec) {
+    const std::string why = OpenSslReason(ec);
+    if (why == "key values mismatch") return not_its_key();
+    return InvalidArgument("tls.key '" + files.key_file + "': " + why);
+  }
+  if (SSL_CTX_check_private_key(native) != 1) {
+    ERR_clear_error();
+    return not_its_key();
   }
   const X509* cert = SSL_CTX_get0_certificate(native);
   if (X509_cmp_current_time(X509_get0_notAfter(cert)) <= 0)

@@ -4,11 +4,15 @@
 // connections accepted after it while the older ones go on undisturbed.
 #pragma once
 
-#include <boost/asio/ssl/context.hpp>
 #include <memory>
 #include <string>
 
 #include "core/status.h"
+
+// Declared only: net_server.h includes this header, and its includers need no OpenSSL.
+namespace boost::asio::ssl {
+class context;
+}  // namespace boost::asio::ssl
 
 namespace handcast {
 

@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "support/server_process.h"
@@ -348,6 +349,21 @@ TEST(Tls, ListeningBeyondLoopbackWithoutTlsIsRefused) {
                     Pem("server.crt") + " --config " + plain);
   EXPECT_EQ(half.exit_code, 2);
   EXPECT_TRUE(Contains(half.output, "--tls-cert and --tls-key go together")) << half.output;
+}
+
+TEST(Tls, BadTlsSettingsFailAtStartNamingTheFile) {
+  const std::string server = std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 --config ";
+  for (const auto& [cert, key, says] :
+       std::vector<std::tuple<std::string, std::string, std::string>>{
+           {Pem("server.crt"), Pem("elsewhere.key"),
+            "elsewhere.key' is not the key of the certificate"},
+           {"/nonexistent.crt", Pem("server.key"), "tls.cert: cannot read '/nonexistent.crt'"},
+           {Pem("server.key"), Pem("server.key"), "tls.cert '" + Pem("server.key") + "'"},
+           {Pem("server.crt"), "", "both \"cert\" and \"key\""}}) {
+    const auto r = Shell(server + Config("bad-tls", cert, key));
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_TRUE(Contains(r.output, says)) << says << "\n" << r.output;
+  }
 }
 
 TEST(Tls, SighupLoadsARenewedCertificateWithoutDroppingConnections) {

@@ -80,5 +80,22 @@ TEST(ClusterNats, ServerListsAreParsedOrRefusedWithTheReason) {
   }
 }
 
+TEST(NatsServers, CredentialsAndTlsAreKeptAndNeverShown) {
+  auto ok = ParseNatsServers("nats://edge:pw1@127.0.0.1:4222,tls://token@h:4443, tls://h");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  EXPECT_EQ(*ok, (std::vector<std::string>{"nats://edge:pw1@127.0.0.1:4222", "tls://token@h:4443",
+                                           "tls://h"}));
+  for (const char* bad :
+       {"nats://@h:1", "nats://u:secret@h:99999", "nats://u:secret@:4222", "http://u:secret@h:1"}) {
+    auto r = ParseNatsServers(bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_EQ(r.status().message().find("secret"), std::string::npos) << r.status().message();
+  }
+  EXPECT_EQ(RedactNatsUrl("nats://edge:pw1@127.0.0.1:4222"), "nats://***@127.0.0.1:4222");
+  EXPECT_EQ(RedactNatsUrl("tls://token@h"), "tls://***@h");
+  EXPECT_EQ(RedactNatsUrl("nats://127.0.0.1:4222"), "nats://127.0.0.1:4222");
+  EXPECT_EQ(RedactNatsUrl("u:p@h:1"), "***@h:1");
+}
+
 }  // namespace
 }  // namespace handcast::cluster
