@@ -562,6 +562,42 @@ TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
   EXPECT_TRUE(v->errors.empty());
 }
 
+// NATS in TLS (certificates made by openssl, tests/integration/make_test_certificates.sh): nodes
+// given --nats-ca connect and serve; a node without the CA, or with another, ends at start
+// naming the certificate it could not verify.
+TEST_F(Cluster, NatsOverTlsWithTheCaGiven) {
+  const std::string dir = TempPath("nats-tls");
+  std::filesystem::create_directories(dir);
+  const auto made = Shell(std::string(HANDCAST_SOURCE_DIR) +
+                          "/tests/integration/make_test_certificates.sh " + dir);
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  std::ofstream(dir + "/nats.conf")
+      << "tls {\n  cert_file: \"" << dir << "/server.crt\"\n  key_file: \"" << dir
+      << "/server.key\"\n}\n";
+  const int port = FreePort();
+  NatsProcess nats(port, 0, {}, "-c " + dir + "/nats.conf");
+  ASSERT_TRUE(nats.up()) << nats.Log();
+  const std::string url = "tls://127.0.0.1:" + std::to_string(port);
+  const std::string ca = " --nats-ca " + dir + "/ca.crt";
+  ServerProcess compute(Node("compute", "c1", url, ca));
+  ASSERT_TRUE(compute.up()) << compute.output;
+  ServerProcess edge(Node("edge", "e1", url, ca));
+  ASSERT_TRUE(edge.up()) << edge.output;
+  auto v = Viewer(edge);
+  ASSERT_TRUE(v && WaitForStream(*v, "hand")) << edge.Output();
+  v->Subscribe(v->StreamId("hand"), 0);
+  EXPECT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 5; }, std::chrono::seconds(10)));
+  EXPECT_NE(ConnectedNats(edge).find("tls://127.0.0.1:"), std::string::npos);
+  for (const std::string& other : {std::string(), " --nats-ca " + dir + "/selfsigned.crt"}) {
+    const auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --port 0 --tcp-port 0 " +
+                         Node("edge", "e2", url, other));
+    EXPECT_EQ(r.exit_code, 2) << other;
+    EXPECT_NE(r.output.find("NATS connect: SSL Error"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("unable to get local issuer certificate"), std::string::npos)
+        << r.output;
+  }
+}
+
 TEST_F(Cluster, NodesStartBeforeNatsAndConnectWhenItComes) {
   const int port = FreePort();
   const std::string url = "nats://127.0.0.1:" + std::to_string(port);
