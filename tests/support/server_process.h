@@ -27,6 +27,9 @@ class ServerProcess {
   explicit ServerProcess(const std::string& args, bool ephemeral_ports = true) {
     out_path_ =
         TempPath("server-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) + ".out");
+    // A file left by an earlier process of the same pid would be read before the child's shell
+    // truncates it (its old ports taken for the new server's).
+    std::filesystem::remove(out_path_);
     pid_ = fork();
     if (pid_ == 0) {
       const std::string cmd = std::string(HANDCAST_SERVER_BIN) +
