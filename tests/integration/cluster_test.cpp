@@ -557,9 +557,15 @@ TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
     EXPECT_NE(NatsSays(port, "edge", "edgesecret", subject).find("Permissions Violation"),
               std::string::npos)
         << subject;
+  // A compute user's frames for a node that never announced the stream (NATS lets them
+  // through): the edge is not subscribed to them and its viewer never sees them.
+  EXPECT_NE(NatsSays(port, "compute", "computesecret", "handcast.ghost.hand.0.frame").find("PONG"),
+            std::string::npos);
   const std::size_t before = v->frames.size();
   EXPECT_TRUE(v->WaitFor([&] { return DecodedSince(*v, before) > 20; }, std::chrono::seconds(5)));
+  EXPECT_EQ(DecodedSince(*v, before), v->frames.size() - before);  // every frame decodes
   EXPECT_TRUE(v->errors.empty());
+  EXPECT_EQ(Http(edge.http_port, "/api/streams").find("ghost"), std::string::npos);
 }
 
 // NATS in TLS (certificates made by openssl, tests/integration/make_test_certificates.sh): nodes
