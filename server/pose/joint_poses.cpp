@@ -31,6 +31,47 @@ bool Finite(const glm::vec3& v) {
   return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
 }
 
+// The WebXR hierarchy by index: parent (-1 for the wrist) and the child the joint's bone runs to
+// (-1 for the wrist, whose children fan out, and the tips).
+int WebXrParent(int i) {
+  if (i == 0) return -1;
+  if (i == 1 || i == 5 || i == 10 || i == 15 || i == 20) return 0;
+  return i - 1;
+}
+int WebXrChild(int i) {
+  if (i == 0 || i == 4 || i == 9 || i == 14 || i == 19 || i == 24) return -1;
+  return i + 1;
+}
+std::string JointName(int i) { return std::string(WebXrJointNames()[static_cast<std::size_t>(i)]); }
+
+// Points that stay rigid with the wrist in any hand pose (the metacarpals' bases, and nearly the
+// knuckles): their signed volume tells a hand from its mirror image.
+constexpr int kChiralityPoints[4] = {0, 6, 21, 1};  // wrist, index and pinky knuckles, thumb base
+// The palm's normal from positions: (index knuckle - wrist) x (pinky knuckle - wrist).
+constexpr int kPalmJoints[5] = {0, 5, 10, 15, 20};  // frames that turn little with the palm
+
+template <typename P>
+double SignedVolume(const P& p) {
+  const glm::dvec3 o = p(kChiralityPoints[0]);
+  const glm::dvec3 a = p(kChiralityPoints[1]) - o, b = p(kChiralityPoints[2]) - o,
+                   c = p(kChiralityPoints[3]) - o;
+  const double scale = glm::length(a) * glm::length(b) * glm::length(c);
+  return scale > 0.0 ? glm::dot(glm::cross(a, b), c) / scale : 0.0;
+}
+template <typename P>
+glm::dvec3 PalmNormal(const P& p) {
+  const glm::dvec3 n = glm::cross(p(6) - p(0), p(21) - p(0));
+  const double l = glm::length(n);
+  return l > 0.0 ? n / l : glm::dvec3(0.0);
+}
+
+std::string Mm(double m) {
+  return std::to_string(static_cast<int>(std::lround(m * 1000.0))) + " mm";
+}
+std::string Deg(double rad) {
+  return std::to_string(static_cast<int>(std::lround(rad * 180.0 / kPi))) + " degrees";
+}
+
 }  // namespace
 
 glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta,
@@ -95,7 +136,8 @@ glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta,
           ClampAngleToLimit(best.twist * twist_sign, limits.min.z, limits.max.z, clamped)};
 }
 
-StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig) {
+StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig,
+                                                        const JointPoseChecks& checks) {
   const Skeleton& sk = rig.skeleton;
   const int n = sk.joint_count();
   if (sk.eval_order.size() != static_cast<std::size_t>(n) ||
@@ -126,6 +168,47 @@ StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig) {
         glm::normalize(glm::dquat(sk.bind_local_rotation[static_cast<std::size_t>(j)])));
   c.bind_wrist_rotation_ = RotationOf(sk.bind_world[static_cast<std::size_t>(wrist)]);
   c.bind_wrist_position_m_ = glm::dvec3(sk.bind_world[static_cast<std::size_t>(wrist)][3]);
+  c.checks_ = checks;
+  for (int i = 0; i < kWebXrJointCount; ++i) {
+    const int j = c.rig_joint_of_webxr_[static_cast<std::size_t>(i)];
+    const auto iu = static_cast<std::size_t>(i);
+    c.present_[iu] = j >= 0;
+    if (j < 0) continue;
+    c.bind_position_[iu] = glm::dvec3(sk.bind_world[static_cast<std::size_t>(j)][3]);
+    c.bind_rotation_[iu] = RotationOf(sk.bind_world[static_cast<std::size_t>(j)]);
+  }
+  for (int i = 0; i < kWebXrJointCount; ++i) {
+    const auto iu = static_cast<std::size_t>(i);
+    const int pa = WebXrParent(i), ch = WebXrChild(i);
+    if (c.present_[iu] && pa >= 0 && c.present_[static_cast<std::size_t>(pa)])
+      c.bone_length_[iu] =
+          glm::distance(c.bind_position_[iu], c.bind_position_[static_cast<std::size_t>(pa)]);
+    c.bone_angle_[iu] = -1.0;
+    if (c.present_[iu] && ch >= 0 && c.present_[static_cast<std::size_t>(ch)]) {
+      const glm::dvec3 bone = c.bind_position_[static_cast<std::size_t>(ch)] - c.bind_position_[iu];
+      const glm::dvec3 minus_z = c.bind_rotation_[iu] * glm::dvec3(0.0, 0.0, -1.0);
+      if (glm::length(bone) > 1e-6) {
+        c.bone_angle_[iu] =
+            std::acos(std::clamp(glm::dot(glm::normalize(bone), minus_z), -1.0, 1.0));
+        c.bone_local_[iu] = glm::normalize(glm::conjugate(c.bind_rotation_[iu]) * bone);
+      }
+    }
+  }
+  bool all = true;
+  for (int i : {0, 1, 2, 5, 6, 10, 15, 20, 21})
+    all = all && c.present_[static_cast<std::size_t>(i)];
+  c.semantic_ready_ = all;
+  if (all) {
+    auto bind = [&](int i) { return c.bind_position_[static_cast<std::size_t>(i)]; };
+    c.chirality_ = SignedVolume(bind);
+    const glm::dvec3 palm = PalmNormal(bind);
+    for (int i : kPalmJoints)
+      c.palm_local_[static_cast<std::size_t>(i)] =
+          glm::conjugate(c.bind_rotation_[static_cast<std::size_t>(i)]) * palm;
+    // Right or left: the thumb's proximal joint on the wrist's -X side (as leap_to_angles.h).
+    const glm::dvec3 thumb = glm::conjugate(c.bind_rotation_[0]) * (bind(2) - bind(0));
+    c.right_handed_ = thumb.x < 0.0;
+  }
   return c;
 }
 
@@ -161,6 +244,7 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
   }
   if (slot[0] < 0)
     return InvalidArgument("joints: the wrist (index 0) is required: it places the hand");
+  if (checks_.semantic) HANDCAST_RETURN_IF_ERROR(CheckSemantics(joints, slot));
 
   JointSample& s = *out;
   s.angles_rad.assign(n, glm::vec3(0.0f));
@@ -185,12 +269,136 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
       posed[ju] = rest;
       continue;
     }
-    const glm::dquat q =
-        glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given)].orientation));
+    glm::dquat q = glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given)].orientation));
+    if (checks_.bone_directions_from_positions) {
+      // The bone along the input's, from this joint's position to its child's (least rotation).
+      const int child = WebXrChild(w);
+      const int child_given = child >= 0 ? slot[static_cast<std::size_t>(child)] : -1;
+      const glm::dvec3 local = bone_local_[static_cast<std::size_t>(w)];
+      if (child_given >= 0 && glm::length(local) > 0.5) {
+        const glm::dvec3 to = glm::dvec3(joints[static_cast<std::size_t>(child_given)].position_m) -
+                              glm::dvec3(joints[static_cast<std::size_t>(given)].position_m);
+        if (glm::length(to) > 1e-5) {
+          const glm::dvec3 from = q * local, want = glm::normalize(to);
+          const double c = glm::dot(from, want);
+          const double angle = std::acos(std::clamp(c, -1.0, 1.0));
+          // Below ~0.02 degrees the orientation is finer than float positions can say (1e-7 m
+          // at 1 m over a 1 cm bone is 1e-5 rad): the swing fades in from 0.01 to 0.02 degrees.
+          constexpr double kFadeFrom = 0.01 * kDegToRad, kFadeTo = 0.02 * kDegToRad;
+          if (c > -0.999 && angle > kFadeFrom) {  // (-0.999: the frames check refuses those)
+            const glm::dvec3 axis = glm::cross(from, want);
+            const glm::dquat swing = glm::normalize(glm::dquat(1.0 + c, axis.x, axis.y, axis.z));
+            const double f = std::min(1.0, (angle - kFadeFrom) / (kFadeTo - kFadeFrom));
+            q = glm::normalize(glm::slerp(glm::dquat(1.0, 0.0, 0.0, 0.0), swing, f) * q);
+          }
+        }
+      }
+    }
     const glm::dquat delta = glm::conjugate(rest) * q;
     const JointLimitsDeg limits = ju < rig.limits.size() ? rig.limits[ju] : JointLimitsDeg{};
     s.angles_rad[ju] = AnglesFromDelta(rig.axes, delta, limits, clamped);
     posed[ju] = rest * glm::dquat(JointDelta(rig.axes, s.angles_rad[ju]));
+  }
+  return Status::Ok();
+}
+
+Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints,
+                                          const std::array<int, kWebXrJointCount>& slot) const {
+  const std::string order_hint =
+      " (WebXR XRHand order: wrist 0, thumb-metacarpal 1 .. thumb-tip 4, index-finger-metacarpal "
+      "5 .. pinky-finger-tip 24)";
+  auto given = [&](int i) { return slot[static_cast<std::size_t>(i)]; };
+  auto at = [&](int i) {
+    return glm::dvec3(joints[static_cast<std::size_t>(given(i))].position_m);
+  };
+  auto field = [&](int i) {
+    return "joints[" + std::to_string(given(i)) + "] (" + JointName(i) + ")";
+  };
+  // Bound.
+  for (std::size_t k = 0; k < joints.size(); ++k) {
+    const glm::vec3& p = joints[k].position_m;
+    if (std::fabs(p.x) > checks_.bound_m || std::fabs(p.y) > checks_.bound_m ||
+        std::fabs(p.z) > checks_.bound_m)
+      return InvalidArgument("joints[" + std::to_string(k) + "].position_m: (" +
+                             std::to_string(p.x) + ", " + std::to_string(p.y) + ", " +
+                             std::to_string(p.z) + ") m is beyond the stream's bound of +-" +
+                             std::to_string(checks_.bound_m) +
+                             " m per axis about the publisher's origin (bound_m)");
+  }
+  // Size, then each bone against the rig's times the hand's scale.
+  std::vector<double> ratios;
+  for (int i = 1; i < kWebXrJointCount; ++i) {
+    const double rig_len = bone_length_[static_cast<std::size_t>(i)];
+    const int pa = WebXrParent(i);
+    if (rig_len < 1e-4 || given(i) < 0 || given(pa) < 0) continue;
+    ratios.push_back(glm::distance(at(i), at(pa)) / rig_len);
+  }
+  if (ratios.size() >= 3) {
+    std::nth_element(ratios.begin(), ratios.begin() + static_cast<long>(ratios.size() / 2),
+                     ratios.end());
+    const double scale = ratios[ratios.size() / 2];
+    if (!(scale >= 0.5 && scale <= 2.0))
+      return InvalidArgument("joints: the bone lengths give a hand " + std::to_string(scale) +
+                             " times the rig's (expected 0.5..2): joint order or identity wrong, "
+                             "or positions not in metres" +
+                             order_hint);
+    for (int i = 1; i < kWebXrJointCount; ++i) {
+      const double rig_len = bone_length_[static_cast<std::size_t>(i)];
+      const int pa = WebXrParent(i);
+      if (rig_len < 1e-4 || given(i) < 0 || given(pa) < 0) continue;
+      const double len = glm::distance(at(i), at(pa)), want = rig_len * scale;
+      if (std::fabs(len - want) > std::max(0.5 * want, 0.010))
+        return InvalidArgument(field(i) + ": " + Mm(len) + " from its parent " + JointName(pa) +
+                               " (joints[" + std::to_string(given(pa)) + "]); the rig's bone is " +
+                               Mm(rig_len) + " (the hand is " + std::to_string(scale) +
+                               " times the rig): joint order or identity wrong" + order_hint);
+    }
+  }
+  if (!semantic_ready_) return Status::Ok();
+  bool all = true;
+  for (int i : {0, 1, 6, 21}) all = all && given(i) >= 0;
+  if (all) {
+    // Handedness: positions only (a mirror flips the volume's sign, no motion does).
+    const double v = SignedVolume(at);
+    if (std::fabs(v) > 0.25 * std::fabs(chirality_) && (v > 0) != (chirality_ > 0))
+      return InvalidArgument(std::string("joints: a ") + (right_handed_ ? "left" : "right") +
+                             " hand (the thumb's side of the palm, from the positions) on a "
+                             "stream whose rig '" +
+                             rig_->name + "' is a " + (right_handed_ ? "right" : "left") + " hand");
+  }
+  // Frames: bones along -Z.
+  for (int i = 0; i < kWebXrJointCount; ++i) {
+    const int ch = WebXrChild(i);
+    const double rig_angle = bone_angle_[static_cast<std::size_t>(i)];
+    if (ch < 0 || rig_angle < 0.0 || given(i) < 0 || given(ch) < 0) continue;
+    const glm::dvec3 bone = at(ch) - at(i);
+    if (glm::length(bone) < 1e-5) continue;
+    const glm::dquat q =
+        glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given(i))].orientation));
+    const double angle = std::acos(
+        std::clamp(glm::dot(glm::normalize(bone), q * glm::dvec3(0.0, 0.0, -1.0)), -1.0, 1.0));
+    if (angle > rig_angle + 40.0 * kDegToRad)
+      return InvalidArgument(field(i) + ".orientation: its -Z axis is " + Deg(angle) +
+                             " from the bone to " + JointName(ch) +
+                             "; WebXR joint frames run along the bone (-Z), +Y out of the back "
+                             "of the hand");
+  }
+  // Frames: +Y out of the back of the hand (the palm's normal from the positions).
+  if (all && given(6) >= 0 && given(21) >= 0) {
+    const glm::dvec3 n = PalmNormal(at);
+    for (int i : kPalmJoints) {
+      if (given(i) < 0) continue;
+      const glm::dquat q =
+          glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given(i))].orientation));
+      const double c = glm::dot(glm::conjugate(q) * n, palm_local_[static_cast<std::size_t>(i)]);
+      if (c < -0.3)
+        return InvalidArgument(field(i) +
+                               ".orientation: its +Y axis faces the palm (the palm's "
+                               "normal from the positions is " +
+                               Deg(std::acos(std::clamp(c, -1.0, 1.0))) +
+                               " from where the frame puts it); WebXR joint frames have +Y out of "
+                               "the back of the hand");
+    }
   }
   return Status::Ok();
 }

@@ -19,7 +19,10 @@
 //
 // Root: the wrist's pose places the hand: root_rotation = Q_wrist * bind_wrist^-1 and
 // root_position = p_wrist - root_rotation * bind_position_wrist; the wrist's own angles stay 0.
-// Positions of the other joints are not used (the rig keeps its bone lengths). The publisher's
+// Positions of the other joints give the bones' directions (JointPoseChecks::
+// bone_directions_from_positions): each observed orientation is first turned by the least
+// rotation that puts its bone (the rig's, in the joint's frame) along the input's bone, from the
+// joint's position to its child's; the rig keeps its bone lengths. The publisher's
 // space is taken as the rig's model space (metres, right-handed, +Y up: WebXR's and glTF's
 // convention); the rig's joint frames are WebXR's (bones along -Z, +Y out of the back of the
 // hand), as the WebXR hand rigs of configs/rigs are.
@@ -28,8 +31,24 @@
 // twice, finite numbers, unit quaternions (|norm - 1| <= 1e-3; the orientation is then
 // normalised), the wrist present. Joints the rig does not have are ignored; rig joints not in
 // the sample keep their bind angles.
+//
+// Semantic checks (issue 15: a real headset's stream wrong in ways the wire cannot see), on the
+// joints present, against the rig's own bind pose (so the same code serves both hands), in this
+// order, each refusing the sample with what is wrong:
+//   bound       every position within ±bound_m of the publisher's origin (per axis);
+//   size        the hand's scale, the median over the bones of length / the rig's, in 0.5..2
+//               (not metres, or not a hand);
+//   order       each bone (a joint and its WebXR parent) within ±50 % of the rig's bone times
+//               that scale, or 10 mm: joint indices reversed, shuffled or renumbered;
+//   handedness  the thumb's side of the palm: the sign of the volume spanned, from the wrist,
+//               by the rigid points thumb-metacarpal, index and pinky metacarpals and knuckles
+//               (positions only; a mirror flips it, no motion does) against the rig's;
+//   frames      bones along each joint's -Z (within 40° more than the rig's own frames), and
+//               the palm's normal from the positions against the wrist's and metacarpals' +Y
+//               (out of the back of the hand): frames flipped so that +Y faces the palm.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
@@ -57,10 +76,20 @@ struct JointPoseInput {
 glm::vec3 AnglesFromDelta(const JointAxes& axes, const glm::dquat& delta,
                           const JointLimitsDeg& limits, int* clamped = nullptr);
 
+struct JointPoseChecks {
+  bool semantic = true;   // the semantic checks above (off: the wire checks only)
+  float bound_m = 10.0f;  // positions beyond ±bound_m per axis are refused
+  // Retarget by positions as well as orientations: each joint's bone is turned (the least
+  // rotation) onto the direction from its position to its child's, keeping the orientation's
+  // twist about the bone. Headsets' metacarpal frames point 14-21 degrees away from their own
+  // bones; the positions are what the fingertips and contacts follow.
+  bool bone_directions_from_positions = true;
+};
+
 class JointPoseConverter {
  public:
   // Needs a rig with the WebXR wrist and perpendicular axes.
-  static StatusOr<JointPoseConverter> Create(const Rig& rig);
+  static StatusOr<JointPoseConverter> Create(const Rig& rig, const JointPoseChecks& checks = {});
 
   // One sample from the poses; `out` reuses its storage. t_s is left as it is.
   Status Convert(std::span<const JointPoseInput> joints, JointSample* out,
@@ -68,9 +97,23 @@ class JointPoseConverter {
 
  private:
   JointPoseConverter() = default;
+  Status CheckSemantics(std::span<const JointPoseInput> joints,
+                        const std::array<int, kWebXrJointCount>& slot) const;
   const Rig* rig_ = nullptr;
-  std::vector<int> rig_joint_of_webxr_;  // -1: the rig has no such joint
-  std::vector<int> webxr_of_rig_joint_;  // -1: not a WebXR joint
+  JointPoseChecks checks_;
+  bool right_handed_ = true;     // the rig: thumb on the wrist's -X side
+  bool semantic_ready_ = false;  // the rig has the joints the handedness and palm checks use
+  // The rig's bind pose per WebXR joint (present_: the rig has it).
+  std::array<bool, kWebXrJointCount> present_{};
+  std::array<glm::dvec3, kWebXrJointCount> bind_position_{};
+  std::array<glm::dquat, kWebXrJointCount> bind_rotation_{};
+  std::array<double, kWebXrJointCount> bone_length_{};     // to the WebXR parent; 0: none
+  std::array<double, kWebXrJointCount> bone_angle_{};      // rig: -Z from the bone to the child
+  std::array<glm::dvec3, kWebXrJointCount> bone_local_{};  // rig: unit bone to the child, local
+  double chirality_ = 0.0;                                 // rig: signed, normalised volume
+  std::array<glm::dvec3, kWebXrJointCount> palm_local_{};  // rig: palm normal in joint frames
+  std::vector<int> rig_joint_of_webxr_;                    // -1: the rig has no such joint
+  std::vector<int> webxr_of_rig_joint_;                    // -1: not a WebXR joint
   std::vector<glm::dquat> bind_local_rotation_;
   glm::dquat bind_wrist_rotation_{1.0, 0.0, 0.0, 0.0};
   glm::dvec3 bind_wrist_position_m_{0.0};

@@ -123,14 +123,15 @@ ReplayState ReplaySource::State(double now_s) const {
   return cursor_.State(now_s);
 }
 
-SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options)
+SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options,
+                             const JointPoseChecks& pose_checks)
     : rig_(&rig), options_(options) {
   auto leap = LeapToAngles::Create(rig);
   if (leap.ok())
     leap_.emplace(std::move(leap).value());
   else
     no_leap_ = leap.status().message();
-  auto poses = JointPoseConverter::Create(rig);
+  auto poses = JointPoseConverter::Create(rig, pose_checks);
   if (poses.ok())
     poses_.emplace(std::move(poses).value());
   else

@@ -78,7 +78,8 @@ struct DecodeResult {
 
 class SampleDecoder {
  public:
-  explicit SampleDecoder(const Rig& rig, SampleParseOptions options = {});
+  explicit SampleDecoder(const Rig& rig, SampleParseOptions options = {},
+                         const JointPoseChecks& pose_checks = {});
   // Errors are the text of a bad_sample ERROR, naming the field.
   StatusOr<DecodeResult> Decode(const protocol::SampleBody& body, JointSample* out) const;
   std::uint32_t capabilities() const;  // the samples_* bits this rig takes

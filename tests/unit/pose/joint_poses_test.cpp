@@ -142,7 +142,11 @@ TEST(JointPoses, FlexionAtNinetyDegreesKeepsTheRotation) {
 TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
   const Rig* rig = WebXrRig();
   HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
-  auto conv = JointPoseConverter::Create(*rig);
+  // Orientations alone (the bent DIP's child keeps its place: retargeting by positions would
+  // straighten the bone again; the test below bends both).
+  JointPoseChecks orientations_only;
+  orientations_only.bone_directions_from_positions = false;
+  auto conv = JointPoseConverter::Create(*rig, orientations_only);
   ASSERT_TRUE(conv.ok());
   // A DIP bent sideways by 30 degrees (its abduction range is +-5) is clamped to 5.
   const auto dip = static_cast<std::size_t>(rig->skeleton.Find("ring-finger-phalanx-distal"));
@@ -152,6 +156,25 @@ TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
   const glm::quat extra = glm::angleAxis(glm::radians(30.0f), glm::vec3(0, 1, 0));
   for (auto& p : *poses)
     if (p.index == 18) p.orientation = p.orientation * extra;  // ring-finger-phalanx-distal
+  JointSample back;
+  int clamped = 0;
+  ASSERT_TRUE(conv->Convert(*poses, &back, &clamped).ok());
+  EXPECT_GE(clamped, 1);
+  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), 5.0f, 1e-3f);
+}
+
+// The same DIP bent sideways by 30 degrees, positions and orientations alike (as a headset reports
+// it), retargeted by positions: clamped to 5 degrees and counted.
+TEST(JointPoses, OutOfRangeBonesAreClampedAndCountedWithPositions) {
+  const Rig* rig = WebXrRig();
+  HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
+  auto conv = JointPoseConverter::Create(*rig);
+  ASSERT_TRUE(conv.ok());
+  const auto dip = static_cast<std::size_t>(rig->skeleton.Find("ring-finger-phalanx-distal"));
+  JointSample wide = JointSample::Bind(rig->skeleton.joint_count());
+  wide.angles_rad[dip].y = glm::radians(30.0f);
+  auto poses = WebXrJointPosesOf(*rig, wide);
+  ASSERT_TRUE(poses.ok());
   JointSample back;
   int clamped = 0;
   ASSERT_TRUE(conv->Convert(*poses, &back, &clamped).ok());
