@@ -131,7 +131,7 @@ int Run(const Args& a) {
             if (lod_now >= 0) ++lod_switches;
             lod_now = fv->header.lod;
           }
-          auto kind = decoder.Decode(fv->payload);
+          auto kind = decoder.DecodeFramePayload(fv->payload, fv->header.root);
           if (a.decode_fps > 0) {  // a slow device: this frame takes at least 1/F s
             const auto now = std::chrono::steady_clock::now();
             slow_until = std::max(slow_until, now) +
@@ -186,9 +186,11 @@ int Run(const Args& a) {
             if (!a.dump.empty()) {
               const std::string p =
                   a.dump + "/keyframe-" + std::to_string(fv->header.sequence) + ".drc";
+              // The Draco bytes (after a root frame's transform: DecodedFrame is local there).
+              const auto draco =
+                  fv->header.root ? fv->payload.subspan(kFrameRootBytes) : fv->payload;
               (void)WriteFileAtomically(
-                  p, std::string_view(reinterpret_cast<const char*>(fv->payload.data()),
-                                      fv->payload.size()));
+                  p, std::string_view(reinterpret_cast<const char*>(draco.data()), draco.size()));
             }
           }
           if (!a.dump.empty() && frames == 1) write_ply(fv->header.sequence);
@@ -236,7 +238,8 @@ int Run(const Args& a) {
 
   protocol::Hello hello;
   hello.roles = protocol::kRoleViewer;
-  hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+  hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch |
+                       protocol::kCapRootFrames;
   if (a.ack) hello.capabilities |= protocol::kCapFrameAck;
   hello.token = a.token;
   hello.client_name = "handcast-view";

@@ -214,8 +214,8 @@ class LoadRun {
               });
           protocol::Hello hello;
           hello.roles = protocol::kRoleViewer;
-          hello.capabilities =
-              protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+          hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals |
+                               protocol::kCapStretch | protocol::kCapRootFrames;
           if (o_.ack) hello.capabilities |= protocol::kCapFrameAck;
           hello.token = o_.token;
           hello.client_name = "handcast-load";
@@ -369,7 +369,7 @@ class LoadRun {
     }
     if (!v.decoder) return Ack(v, f, message_bytes, now);
     if (f.header.dropped_since_last > 0) v.decoder->NoteFrameLost();
-    auto kind = v.decoder->Decode(f.payload);
+    auto kind = v.decoder->DecodeFramePayload(f.payload, f.header.root);
     Ack(v, f, message_bytes, now);
     if (!kind.ok()) {
       if (measuring_) ++results_.decode_failures;

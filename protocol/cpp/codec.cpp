@@ -23,7 +23,7 @@ std::uint8_t DefinedFlags(MessageType type) {
     case MessageType::kSubscribe:
       return 0x07;
     case MessageType::kFrame:
-      return 0x07;
+      return 0x0F;
     case MessageType::kPlaybackState:
       return 0x03;
     case MessageType::kPublishSample:
@@ -35,11 +35,12 @@ std::uint8_t DefinedFlags(MessageType type) {
 
 constexpr std::uint8_t kFlagErrorClosing = 0x01;
 constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02, kFlagAutoLod = 0x04;
-constexpr std::uint8_t kFlagKeyframe = 0x01, kFlagStretch = 0x02, kFlagNormals = 0x04;
+constexpr std::uint8_t kFlagKeyframe = 0x01, kFlagStretch = 0x02, kFlagNormals = 0x04,
+                       kFlagRoot = 0x08;
 constexpr std::uint8_t kFlagPlaying = 0x01, kFlagLoop = 0x02;
 constexpr std::uint8_t kFlagHasRoot = 0x01;
 constexpr std::uint8_t kRecordHasStretch = 0x01, kRecordPublisherPresent = 0x02,
-                       kRecordRecording = 0x04;
+                       kRecordRecording = 0x04, kRecordRootFrames = 0x08;
 
 // Wire sizes used to bound counts before anything is reserved.
 constexpr std::size_t kGridBytes = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -246,9 +247,10 @@ StreamInfo ReadStreamInfo(Reader& r) {
   StreamInfo s;
   s.stream_id = r.StreamId("stream_id");
   const std::uint8_t flags = r.U8("flags");
-  if (!r.failed() && (flags & ~0x07) != 0)
-    r.Fail("flags", Hex8(flags) + " has bits other than 0x07");
+  if (!r.failed() && (flags & ~0x0F) != 0)
+    r.Fail("flags", Hex8(flags) + " has bits other than 0x0f");
   s.has_stretch = (flags & kRecordHasStretch) != 0;
+  s.root_frames = (flags & kRecordRootFrames) != 0;
   s.publisher_present = (flags & kRecordPublisherPresent) != 0;
   s.recording = (flags & kRecordRecording) != 0;
   s.kind = ReadEnum(r, "kind", StreamKindName);
@@ -289,6 +291,7 @@ FrameHeader ReadFrameHeader(Reader& r, std::uint8_t flags) {
   h.keyframe = (flags & kFlagKeyframe) != 0;
   h.stretch = (flags & kFlagStretch) != 0;
   h.normals = (flags & kFlagNormals) != 0;
+  h.root = (flags & kFlagRoot) != 0;
   h.stream_id = r.StreamId("stream_id");
   h.sequence = r.U64("sequence");
   h.lod = r.U8("lod");
@@ -298,6 +301,25 @@ FrameHeader ReadFrameHeader(Reader& r, std::uint8_t flags) {
   h.dropped_since_last = r.U32("dropped_since_last");
   h.send_us = r.U64("send_us");
   return h;
+}
+
+// FRAME flag root: the payload starts with 7 finite f32 (PROTOCOL.md section 5, FRAME).
+void CheckFrameRoot(Reader& r, const FrameHeader& h, std::span<const std::uint8_t> payload) {
+  if (r.failed() || !h.root) return;
+  if (payload.size() < kFrameRootBytes) {
+    r.Fail("root", "flag root with a payload of " + std::to_string(payload.size()) +
+                       " bytes; the root transform alone is " + std::to_string(kFrameRootBytes));
+    return;
+  }
+  for (std::size_t i = 0; i < 7; ++i) {
+    const float v = LoadLe<float>(payload.data() + 4 * i);
+    if (!std::isfinite(v)) {
+      r.Fail(i < 3 ? "root.position_m[" + std::to_string(i) + "]"
+                   : "root.rotation[" + std::to_string(i - 3) + "]",
+             "not a finite number");
+      return;
+    }
+  }
 }
 
 constexpr std::size_t kNoJoint = static_cast<std::size_t>(-1);
@@ -463,6 +485,7 @@ Message ReadPayload(Reader& r, MessageType type, std::uint8_t flags) {
       Frame m;
       m.header = ReadFrameHeader(r, flags);
       const auto payload = r.Rest();
+      CheckFrameRoot(r, m.header, payload);
       m.payload.assign(payload.begin(), payload.end());
       return m;
     }
@@ -615,7 +638,7 @@ std::uint8_t Bit(bool on, T bit) {
 void WriteStreamInfo(Writer& w, const StreamInfo& s) {
   w.U32(s.stream_id);
   w.U8(Bit(s.has_stretch, kRecordHasStretch) | Bit(s.publisher_present, kRecordPublisherPresent) |
-       Bit(s.recording, kRecordRecording));
+       Bit(s.recording, kRecordRecording) | Bit(s.root_frames, kRecordRootFrames));
   w.U8(static_cast<std::uint8_t>(s.kind));
   w.U8(static_cast<std::uint8_t>(s.state));
   w.Str(s.name);
@@ -643,7 +666,7 @@ void WriteFrameFields(Writer& w, const FrameHeader& h) {
 
 std::uint8_t FrameFlags(const FrameHeader& h) {
   return Bit(h.keyframe, kFlagKeyframe) | Bit(h.stretch, kFlagStretch) |
-         Bit(h.normals, kFlagNormals);
+         Bit(h.normals, kFlagNormals) | Bit(h.root, kFlagRoot);
 }
 
 template <typename Joints, typename WriteJoint>
@@ -830,6 +853,7 @@ StatusOr<FrameView> DecodeFrameView(std::span<const std::uint8_t> bytes, ErrorCo
   FrameView view;
   view.header = ReadFrameHeader(r, header.flags);
   view.payload = r.Rest();
+  CheckFrameRoot(r, view.header, view.payload);
   if (r.failed()) return Fail(r.code(), r.message(), error);
   if (error != nullptr) *error = ErrorCode::kNone;
   return view;

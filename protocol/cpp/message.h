@@ -111,6 +111,12 @@ inline constexpr std::uint32_t kCapPlaybackControl = 1u << 8;
 inline constexpr std::uint32_t kCapRecording = 1u << 9;
 inline constexpr std::uint32_t kCapFrameAck = 1u << 10;  // FRAME_ACK flow control (section 7)
 inline constexpr std::uint32_t kCapAutoLod = 1u << 11;   // SUBSCRIBE.auto_lod (section 7)
+// FRAMEs with flag `root`: the payload starts with the hand's root transform (section 5, FRAME).
+inline constexpr std::uint32_t kCapRootFrames = 1u << 12;
+
+// FRAME flag `root`: the first kFrameRootBytes of the payload are f32 x3 position_m, f32 x4
+// rotation (x, y, z, w); the Draco bytes follow, positions and normals in the root's frame.
+inline constexpr std::size_t kFrameRootBytes = 7 * 4;
 
 enum class StreamKind : std::uint8_t { kLive = 1, kReplay = 2 };
 enum class StreamState : std::uint8_t {
@@ -195,6 +201,7 @@ struct StreamInfo {             // the stream record of STREAM_LIST and STREAM_A
   std::uint8_t position_bits = 14;                       // kMinPositionBits..kMaxPositionBits
   std::uint8_t compression_bits = 8;                     // kMinCompressionBits..kMaxCompressionBits
   DeltaFormat delta_format = DeltaFormat::kPositions;
+  bool root_frames = false;  // flags bit 3: every FRAME has flag `root` (kCapRootFrames needed)
   bool operator==(const StreamInfo&) const = default;
 };
 
@@ -249,6 +256,9 @@ struct FrameHeader {
   // Per viewer (the last 12 header bytes):
   std::uint32_t dropped_since_last = 0;
   std::uint64_t send_us = 0;
+  // Flag bit 3 (after the fields above so that their aggregate order stays): the payload starts
+  // with the root transform (kFrameRootBytes).
+  bool root = false;
   bool operator==(const FrameHeader&) const = default;
 };
 

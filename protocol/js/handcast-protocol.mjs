@@ -66,8 +66,11 @@ export const Capability = Object.freeze({
   delta_frames: 1 << 0, stretch: 1 << 1, normals: 1 << 2, status: 1 << 3,
   samples_json: 1 << 4, samples_angles: 1 << 5, samples_joint_poses: 1 << 6,
   samples_leap: 1 << 7, playback_control: 1 << 8, recording: 1 << 9,
-  frame_ack: 1 << 10, auto_lod: 1 << 11,
+  frame_ack: 1 << 10, auto_lod: 1 << 11, root_frames: 1 << 12,
 });
+
+/** FRAME flag root: the payload's first 28 bytes are the root transform (section 5, FRAME). */
+export const FRAME_ROOT_BYTES = 28;
 
 const TYPE_NAMES = Object.fromEntries(Object.entries(MessageType).map(([k, v]) => [v, k]));
 const ERROR_NAMES = Object.fromEntries(Object.entries(ErrorCode).map(([k, v]) => [v, k]));
@@ -80,7 +83,7 @@ const DELTA_FORMATS = ['positions', 'from_previous', 'from_keyframe'];
 
 // Flag bits each type defines (section 4).
 const DEFINED_FLAGS = {
-  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x07,
+  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x0f,
   [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01,
 };
 const GRID_BYTES = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -242,10 +245,11 @@ function readStreamRecord(r) {
   const s = {};
   s.stream_id = r.streamId('stream_id');
   const flags = r.u8('flags');
-  if (flags & ~0x07) r.fail('flags', `${hex2(flags)} has bits other than 0x07`);
+  if (flags & ~0x0f) r.fail('flags', `${hex2(flags)} has bits other than 0x0f`);
   s.has_stretch = (flags & 0x01) !== 0;
   s.publisher_present = (flags & 0x02) !== 0;
   s.recording = (flags & 0x04) !== 0;
+  s.root_frames = (flags & 0x08) !== 0;
   s.kind = r.enumValue('kind', KINDS);
   s.state = r.enumValue('state', STATES);
   s.name = r.str('name', MAX_NAME_BYTES, true);
@@ -277,6 +281,7 @@ function readFrameFields(r, flags, m) {
   m.keyframe = (flags & 0x01) !== 0;
   m.stretch = (flags & 0x02) !== 0;
   m.normals = (flags & 0x04) !== 0;
+  m.root = (flags & 0x08) !== 0;
   m.stream_id = r.streamId('stream_id');
   m.sequence = r.u64('sequence');
   m.lod = r.u8('lod');
@@ -286,6 +291,28 @@ function readFrameFields(r, flags, m) {
   m.dropped_since_last = r.u32('dropped_since_last');
   m.send_us = r.u64('send_us');
   return m;
+}
+
+function checkFrameRoot(r, payload) {
+  if (payload.length < FRAME_ROOT_BYTES)
+    r.fail('root', `flag root with a payload of ${payload.length} bytes; the root transform alone is ${FRAME_ROOT_BYTES}`);
+  const view = new DataView(payload.buffer, payload.byteOffset, FRAME_ROOT_BYTES);
+  for (let i = 0; i < 7; i++)
+    if (!Number.isFinite(view.getFloat32(4 * i, true)))
+      r.fail(i < 3 ? `root.position_m[${i}]` : `root.rotation[${i - 3}]`, 'not a finite number');
+}
+
+/**
+ * A FRAME payload split (section 5, FRAME flag root): {root: {position_m: [x, y, z], rotation:
+ * [x, y, z, w]} | null, draco: Uint8Array view}. Without the flag the whole payload is Draco. A
+ * client shows world = rotation · p + position_m for each decoded position p (normals rotated).
+ */
+export function splitFramePayload(frame) {
+  const p = frame.payload;
+  if (!frame.root) return { root: null, draco: p };
+  const v = new DataView(p.buffer, p.byteOffset, FRAME_ROOT_BYTES);
+  const f = (i) => v.getFloat32(4 * i, true);
+  return { root: { position_m: [f(0), f(1), f(2)], rotation: [f(3), f(4), f(5), f(6)] }, draco: p.subarray(FRAME_ROOT_BYTES) };
 }
 
 const DECODERS = {
@@ -336,6 +363,7 @@ const DECODERS = {
   FRAME: (r, flags) => {
     const m = readFrameFields(r, flags, {});
     m.payload = r.rest();
+    if (m.root) checkFrameRoot(r, m.payload);
     return m;
   },
   FRAME_ACK: (r) => {
@@ -478,7 +506,7 @@ const bit = (on, b) => (on ? b : 0);
 
 function writeStreamRecord(w, s) {
   w.u32(s.stream_id, 'stream_id');
-  w.u8(bit(s.has_stretch, 1) | bit(s.publisher_present, 2) | bit(s.recording, 4), 'flags');
+  w.u8(bit(s.has_stretch, 1) | bit(s.publisher_present, 2) | bit(s.recording, 4) | bit(s.root_frames, 8), 'flags');
   w.u8(enumCode(s.kind, KINDS, 'kind'), 'kind');
   w.u8(enumCode(s.state, STATES, 'state'), 'state');
   w.str(s.name, 'name');
@@ -505,7 +533,7 @@ function writeFrameFields(w, m) {
   w.u32(m.dropped_since_last, 'dropped_since_last');
   w.u64(m.send_us, 'send_us');
 }
-const frameFlags = (m) => bit(m.keyframe, 1) | bit(m.stretch, 2) | bit(m.normals, 4);
+const frameFlags = (m) => bit(m.keyframe, 1) | bit(m.stretch, 2) | bit(m.normals, 4) | bit(m.root, 8);
 
 function writeJoints(w, joints, writeJoint) {
   const list = joints.slice(0, 0xffff);

@@ -42,7 +42,7 @@ const DELTA_FORMAT = { positions: 1, from_previous: 2, from_keyframe: 3 };
 const bits = (...flags) => flags.reduce((acc, f, i) => acc | (f ? 1 << i : 0), 0);
 
 function streamRecord(w, s) {
-  w.u32(s.stream_id).u8(bits(s.has_stretch, s.publisher_present, s.recording))
+  w.u32(s.stream_id).u8(bits(s.has_stretch, s.publisher_present, s.recording, s.root_frames))
     .u8(KIND[s.kind]).u8(STATE[s.state]).str(s.name).str(s.rig).u8(s.vertex_counts.length);
   for (const n of s.vertex_counts) w.u32(n);
   for (const v of s.grid_origin_m) w.f32(v);
@@ -65,7 +65,7 @@ function payload(m) {
     case 'STREAM_REMOVED': case 'UNSUBSCRIBE': case 'KEYFRAME_REQUEST': w.u32(m.stream_id); break;
     case 'SUBSCRIBE': flags = bits(m.want_stretch, m.want_normals, m.auto_lod); w.u32(m.stream_id).str(m.stream_name).u8(m.lod); break;
     case 'FRAME':
-      flags = bits(m.keyframe, m.stretch, m.normals);
+      flags = bits(m.keyframe, m.stretch, m.normals, m.root);
       w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u64(m.capture_us).u64(m.receipt_us)
         .u64(m.encode_done_us).u32(m.dropped_since_last).u64(m.send_us).hex(m.payload_hex);
       break;
@@ -98,24 +98,26 @@ function message(m, { version = 1, magic = 0xc8, type = TYPES[m.type], flags, le
 }
 const hex = (bytes) => Buffer.from(bytes).toString('hex');
 
+const hexOf = (bytes) => Buffer.from(bytes).toString('hex');
+
 // --- valid vectors -----------------------------------------------------------------------
 const T0 = 1700000000000000n;  // 2023-11-14T22:13:20Z in µs
 const t = (d) => String(T0 + BigInt(d));
 const handRecord = {
   stream_id: 1, name: 'hand', rig: 'webxr-right', kind: 'replay', state: 'playing',
-  has_stretch: true, publisher_present: false, recording: false, vertex_counts: [1360, 4630, 18514],
+  has_stretch: true, publisher_present: false, recording: false, root_frames: false, vertex_counts: [1360, 4630, 18514],
   grid_origin_m: [-0.1875, 0.875, -0.25], grid_range_m: 0.375, position_bits: 14, compression_bits: 8,
   delta_format: 'from_keyframe',
 };
 const liveRecord = {
   stream_id: 7, name: 'left hand ✋', rig: 'webxr-left', kind: 'live', state: 'publisher_gone',
-  has_stretch: false, publisher_present: false, recording: true, vertex_counts: [1360],
+  has_stretch: false, publisher_present: false, recording: true, root_frames: false, vertex_counts: [1360],
   grid_origin_m: [0, 0, 0], grid_range_m: 1, position_bits: 8, compression_bits: 4,
   delta_format: 'positions',
 };
 const fingerRecord = {
   stream_id: 2, name: 'finger', rig: 'builtin:finger', kind: 'live', state: 'playing',
-  has_stretch: true, publisher_present: true, recording: false,
+  has_stretch: true, publisher_present: true, recording: false, root_frames: false,
   vertex_counts: [1394, 5570, 22274, 89090, 356354],
   grid_origin_m: [-0.0625, -0.0625, -0.0078125], grid_range_m: 0.125, position_bits: 24, compression_bits: 16,
   delta_format: 'from_previous',
@@ -146,6 +148,8 @@ const valid = [
     ...handRecord, stream_id: 12, name: 'webxr', has_stretch: false, vertex_counts: [4630],
     grid_origin_m: [Math.fround(-0.141235), Math.fround(1.208765), Math.fround(-0.441235)],
     grid_range_m: Math.fround(0.28247), position_bits: 14, compression_bits: 8, delta_format: 'from_keyframe' } }],
+  // Issue 15: a live stream of root frames (record flag bit 3).
+  ['stream-advertise-root-frames', { type: 'STREAM_ADVERTISE', stream: { ...liveRecord, stream_id: 13, name: 'live', publisher_present: true, recording: false, root_frames: true, state: 'playing', delta_format: 'from_keyframe' } }],
   ['stream-removed', { type: 'STREAM_REMOVED', stream_id: 7 }],
   ['subscribe-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false, auto_lod: false }],
   ['subscribe-by-id-normals', { type: 'SUBSCRIBE', stream_id: 2, stream_name: '', lod: 0, want_stretch: false, want_normals: true, auto_lod: false }],
@@ -155,19 +159,26 @@ const valid = [
   ['unsubscribe', { type: 'UNSUBSCRIBE', stream_id: 2 }],
   ['keyframe-request', { type: 'KEYFRAME_REQUEST', stream_id: 1 }],
   ['frame-delta-lod1', {
-    type: 'FRAME', keyframe: false, stretch: false, normals: true, stream_id: 7, sequence: '1000', lod: 1,
+    type: 'FRAME', keyframe: false, stretch: false, normals: true, root: false, stream_id: 7, sequence: '1000', lod: 1,
     capture_us: t(0), receipt_us: t(1500), encode_done_us: t(2250), dropped_since_last: 3, send_us: t(2400),
     payload_hex: '01020304',
   }],
   ['frame-keyframe-stretch', {
-    type: 'FRAME', keyframe: true, stretch: true, normals: false, stream_id: 1, sequence: '18446744073709551615', lod: 2,
+    type: 'FRAME', keyframe: true, stretch: true, normals: false, root: false, stream_id: 1, sequence: '18446744073709551615', lod: 2,
     capture_us: t(-5), receipt_us: t(0), encode_done_us: t(900), dropped_since_last: 0, send_us: t(950),
     payload_hex: '445241434f02020101000000',  // "DRACO" and a few header bytes
   }],
   ['frame-empty-payload-all-flags', {
-    type: 'FRAME', keyframe: true, stretch: true, normals: true, stream_id: 4294967295, sequence: '0', lod: 255,
+    type: 'FRAME', keyframe: true, stretch: true, normals: true, root: false, stream_id: 4294967295, sequence: '0', lod: 255,
     capture_us: '0', receipt_us: '0', encode_done_us: '0', dropped_since_last: 4294967295, send_us: '18446744073709551615',
     payload_hex: '',
+  }],
+  // A root frame (issue 15): the payload starts with the root, f32 position_m (0.15, 1.25, -0.35)
+  // and rotation (x, y, z, w) = (0, 0.6, 0, 0.8), then the Draco bytes.
+  ['frame-root-keyframe', {
+    type: 'FRAME', keyframe: true, stretch: true, normals: true, root: true, stream_id: 13, sequence: '1', lod: 0,
+    capture_us: t(0), receipt_us: t(700), encode_done_us: t(1900), dropped_since_last: 0, send_us: t(2000),
+    payload_hex: hexOf(new Bytes().f32(0.15).f32(1.25).f32(-0.35).f32(0).f32(0.6).f32(0).f32(0.8).hex('445241434f02020101000000').b),
   }],
   // The ack of frame-delta-lod1: 61 bytes as received (57 + 4), decoded 850 µs after it arrived.
   ['frame-ack', { type: 'FRAME_ACK', stream_id: 7, sequence: '1000', lod: 1, bytes: 61, decode_us: 850, send_us: t(2400) }],
@@ -232,7 +243,10 @@ const invalid = [
   ['unknown-type', [...header(0x7f, 0, 0)], 'malformed', 'type 0x7f'],
   ['type-zero', [...header(0x00, 0, 0)], 'malformed', 'type 0x00'],
   ['ping-flags', message(M.ping, { flags: 1 }), 'malformed', 'PING defines no flags'],
-  ['frame-flag-bit3', message(M['frame-delta-lod1'], { flags: 0x08 }), 'malformed', 'FRAME bit 3 undefined'],
+  ['frame-flag-bit3', message(M['frame-delta-lod1'], { flags: 0x08 }), 'malformed', 'FRAME flag root (bit 3) with a 4-byte payload: the root alone is 28 (bit 3 was undefined before issue 15)'],
+  ['frame-flag-bit4', message(M['frame-delta-lod1'], { flags: 0x14 }), 'malformed', 'FRAME bit 4 undefined'],
+  ['frame-root-nan', (() => { const b = message(M['frame-root-keyframe']); return withBytes(b, 57 + 4, [0x00, 0x00, 0xc0, 0x7f]); })(), 'malformed', 'root.position_m[1] NaN'],
+  ['frame-root-short', message({ ...M['frame-root-keyframe'], payload_hex: '0000000000000000000000000000000000000000000000000000' }), 'malformed', 'flag root, 26 payload bytes'],
   ['subscribe-flag-bit3', message(M['subscribe-by-name'], { flags: 0x09 }), 'malformed', 'SUBSCRIBE bit 3 undefined (bit 2 is auto_lod)'],
   ['hello-roles-zero', withBytes(message(M['hello-viewer']), 10, [0]), 'malformed', 'HELLO.roles 0'],
   ['hello-roles-unknown-bit', withBytes(message(M['hello-viewer']), 10, [0x09]), 'malformed', 'HELLO.roles bit 3'],
@@ -250,7 +264,7 @@ const invalid = [
   ['stream-list-count-past-end', [...header(0x10, 0, 2), 0x01, 0x00], 'malformed', 'one record announced, none present'],
   ['stream-list-huge-count', [...header(0x10, 0, 2), 0xff, 0xff], 'malformed', '65535 records announced in 2 bytes: refused before anything is reserved'],
   ['stream-record-id-zero', message({ type: 'STREAM_ADVERTISE', stream: { ...handRecord, stream_id: 0 } }), 'malformed', 'stream_id 0'],
-  ['stream-record-flag-bit3', withBytes(message(M['stream-advertise-live-recording']), 12, [0x0c]), 'malformed', 'record flags bit 3'],
+  ['stream-record-flag-bit4', withBytes(message(M['stream-advertise-live-recording']), 12, [0x14]), 'malformed', 'record flags bit 4 (bit 3 is root_frames since issue 15)'],
   ['stream-record-kind-3', withBytes(message(M['stream-advertise-live-recording']), 13, [3]), 'malformed', 'kind 3'],
   ['stream-record-state-0', withBytes(message(M['stream-advertise-live-recording']), 14, [0]), 'malformed', 'state 0'],
   ['stream-record-state-6', withBytes(message(M['stream-advertise-live-recording']), 14, [6]), 'malformed', 'state 6'],

@@ -186,10 +186,10 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     const auto& s = doc["streams"][i];
     const std::string f = "streams[" + std::to_string(i) + "]";
     if (!s.is_object()) return r.Fail(f, "an object");
-    HANDCAST_RETURN_IF_ERROR(
-        r.Only(s, f,
-               {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch",
-                "keyframe_interval", "position_bits", "delta_format", "record"}));
+    HANDCAST_RETURN_IF_ERROR(r.Only(s, f,
+                                    {"name", "rig", "source", "loop", "speed", "rate_hz", "lods",
+                                     "wrinkles", "stretch", "keyframe_interval", "position_bits",
+                                     "delta_format", "record", "codec", "bound_m", "pose_checks"}));
     StreamConfig sc;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "name", f, sc.settings.name));
     if (sc.settings.name.empty() || sc.settings.name.size() > 128)
@@ -255,6 +255,41 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
       sc.settings.codec.delta_format = DeltaFormat::kFromKeyframe;
     else if (!delta_format.empty())
       return r.Fail(f + ".delta_format", "\"from_keyframe\", \"positions\" or \"from_previous\"");
+    // "codec": {"root_frames": true, "box": {"origin_m": [x, y, z], "range_m": r}}: root frames
+    // (the mesh about the hand's root, the root in each FRAME; the box about the root), or
+    // absolute frames quantised on the box (a bounded region of the publisher's space).
+    if (s.contains("codec")) {
+      const auto& cj = s["codec"];
+      const std::string cf = f + ".codec";
+      if (!cj.is_object()) return r.Fail(cf, "an object");
+      HANDCAST_RETURN_IF_ERROR(r.Only(cj, cf, {"root_frames", "box"}));
+      HANDCAST_RETURN_IF_ERROR(r.Get(cj, "root_frames", cf, sc.settings.codec.root_frames));
+      if (cj.contains("box")) {
+        const auto& b = cj["box"];
+        const std::string bf = cf + ".box";
+        if (!b.is_object())
+          return r.Fail(bf, "an object {\"origin_m\": [x, y, z], \"range_m\": r}");
+        HANDCAST_RETURN_IF_ERROR(r.Only(b, bf, {"origin_m", "range_m"}));
+        if (!b.contains("origin_m") || !b["origin_m"].is_array() || b["origin_m"].size() != 3)
+          return r.Fail(bf + ".origin_m", "3 numbers (metres)");
+        for (int k = 0; k < 3; ++k) {
+          const auto& v = b["origin_m"][static_cast<std::size_t>(k)];
+          if (!v.is_number() || !std::isfinite(v.get<double>()) || std::fabs(v.get<double>()) > 1e5)
+            return r.Fail(bf + ".origin_m", "3 finite numbers within 100 km");
+          sc.settings.codec.box.origin_m[k] = v.get<float>();
+        }
+        double range = 0.0;
+        HANDCAST_RETURN_IF_ERROR(r.Get(b, "range_m", bf, range));
+        if (!(range >= 1e-3 && range <= 1e4)) return r.Fail(bf + ".range_m", "0.001..10000 metres");
+        sc.settings.codec.box.range_m = static_cast<float>(range);
+      }
+    }
+    // Joint poses: positions beyond +-bound_m per axis are refused; "pose_checks": false turns
+    // the semantic checks (handedness, joint order, frames, bound) off.
+    HANDCAST_RETURN_IF_ERROR(r.Get(s, "bound_m", f, sc.settings.pose_checks.bound_m));
+    if (!(sc.settings.pose_checks.bound_m >= 0.5f && sc.settings.pose_checks.bound_m <= 1e5f))
+      return r.Fail(f + ".bound_m", "0.5..100000 metres");
+    HANDCAST_RETURN_IF_ERROR(r.Get(s, "pose_checks", f, sc.settings.pose_checks.semantic));
     sc.settings.live = sc.source_type == "live";
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "record", f, sc.settings.record_path));
     if (!sc.settings.record_path.empty() && !sc.settings.live)

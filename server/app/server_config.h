@@ -19,6 +19,12 @@
 //                 "wrinkles": true, "stretch": true, "keyframe_interval": 120,
 //                 "position_bits": 14,
 //                 "delta_format": "from_keyframe" | "positions" | "from_previous",
+//                 "codec": {"root_frames": true (the mesh about the hand's root, the root in
+//                                          each FRAME: a hand anywhere; false: absolute),
+//                           "box": {"origin_m": [x, y, z], "range_m": r} (the quantisation
+//                                  cube; default: the rig's reach about its root)},
+//                 "bound_m": 10 (joint poses beyond +-bound_m per axis are refused),
+//                 "pose_checks": true (joint poses' handedness, order, frames; false: off),
 //                 "record": "recordings/live.jsonl" (live streams)}]}
 //
 // A stream's name is 1..128 bytes, unique, without control characters (bytes < 0x20, 0x7f);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <glm/common.hpp>
 #include <string>
 
@@ -67,6 +68,39 @@ StatusOr<QuantizationBox> QuantizationBoxForReach(const glm::vec3& centre_m, flo
   box.origin_m = centre_m - glm::vec3(radius_m + 1e-6f);
   box.range_m = 2.0f * radius_m + 2e-6f;
   return box.RoundedForDraco();
+}
+
+void AppendFrameRoot(const FrameRoot& root, std::vector<std::uint8_t>& out) {
+  const float v[7] = {root.position_m.x, root.position_m.y, root.position_m.z, root.rotation.x,
+                      root.rotation.y,   root.rotation.z,   root.rotation.w};
+  for (float f : v) {
+    std::uint32_t bits = 0;
+    std::memcpy(&bits, &f, 4);
+    for (int b = 0; b < 4; ++b) out.push_back(static_cast<std::uint8_t>(bits >> (8 * b)));
+  }
+}
+
+StatusOr<FrameRoot> ReadFrameRoot(std::span<const std::uint8_t> payload) {
+  if (payload.size() < kFrameRootBytes)
+    return ParseError("frame root: " + std::to_string(payload.size()) + " bytes, needs " +
+                      std::to_string(kFrameRootBytes));
+  float v[7];
+  for (int i = 0; i < 7; ++i) {
+    std::uint32_t bits = 0;
+    for (int b = 0; b < 4; ++b)
+      bits |= static_cast<std::uint32_t>(payload[static_cast<std::size_t>(4 * i + b)]) << (8 * b);
+    std::memcpy(&v[i], &bits, 4);
+    if (!std::isfinite(v[i]))
+      return ParseError("frame root: value " + std::to_string(i) + " is not a finite number");
+  }
+  FrameRoot root;
+  root.position_m = {v[0], v[1], v[2]};
+  root.rotation = glm::quat(v[6], v[3], v[4], v[5]);
+  const float n = glm::length(root.rotation);
+  if (!(std::fabs(n - 1.0f) <= 1e-3f))
+    return ParseError("frame root: rotation norm " + std::to_string(n) + ", expected 1");
+  root.rotation = root.rotation / n;
+  return root;
 }
 
 Status ValidateFrameCodecOptions(const FrameCodecOptions& o) {

@@ -35,8 +35,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 #include <span>
+#include <vector>
 
 #include "core/status.h"
 
@@ -80,10 +82,30 @@ enum class PayloadKind { kKeyframe, kDelta };
 
 enum class DeltaFormat { kPositions, kFromPrevious, kFromKeyframe };
 
+// Root frames (PROTOCOL.md section 5, FRAME flag `root`): the mesh is encoded in the frame of
+// the hand's root (the rig's model space before the sample's root motion), so the stream's box
+// only has to hold the hand about its wrist, wherever the hand is; the payload starts with the
+// root transform, and a client shows  world = rotation · p + position_m  for every decoded
+// position p (normals: rotation · n). 28 bytes, little-endian: f32 x3 position_m, f32 x4
+// rotation (x, y, z, w).
+struct FrameRoot {
+  glm::vec3 position_m{0.0f};
+  glm::quat rotation{1.0f, 0.0f, 0.0f, 0.0f};
+  glm::vec3 Apply(const glm::vec3& p) const { return rotation * p + position_m; }
+};
+inline constexpr std::size_t kFrameRootBytes = 28;
+void AppendFrameRoot(const FrameRoot& root, std::vector<std::uint8_t>& out);
+// ParseError for fewer than 28 bytes, a non-finite number or a rotation whose norm is not 1
+// within 1e-3 (it is then normalised).
+StatusOr<FrameRoot> ReadFrameRoot(std::span<const std::uint8_t> payload);
+
 // Per-stream settings (issue 4: bits, speed, keyframe interval and level of detail are stream
 // settings; the interval and level live with the stream, the rest here).
 struct FrameCodecOptions {
-  QuantizationBox box;       // required (range_m ≥ 0.1 mm); fixed for the encoder's life
+  QuantizationBox box;  // required (range_m ≥ 0.1 mm); fixed for the encoder's life
+  // The stream's FRAMEs are root frames (above): the box is about the rig's root, in its frame.
+  // Not the encoder's business (it encodes what it is given); the stream and its record use it.
+  bool root_frames = true;
   int position_bits = 14;    // 8..24
   bool normals = true;       // keyframes carry NORMAL
   int normal_bits = 10;      // 6..16, octahedral

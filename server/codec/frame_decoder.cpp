@@ -158,6 +158,12 @@ Status DecodeDelta(std::span<const std::uint8_t> bytes, std::span<glm::vec3> pos
 }
 
 StatusOr<PayloadKind> FrameDecoder::Decode(std::span<const std::uint8_t> bytes) {
+  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind, DecodeDraco(bytes));
+  rooted_ = false;
+  return kind;
+}
+
+StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> bytes) {
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
@@ -233,6 +239,24 @@ StatusOr<PayloadKind> FrameDecoder::Decode(std::span<const std::uint8_t> bytes) 
   if (has_compression && !frame_.compression.empty())
     std::swap(frame_.compression, delta_compression_);
   return PayloadKind::kDelta;
+}
+
+StatusOr<PayloadKind> FrameDecoder::DecodeFramePayload(std::span<const std::uint8_t> payload,
+                                                       bool root) {
+  if (!root) return Decode(payload);
+  HANDCAST_ASSIGN_OR_RETURN(const FrameRoot r, ReadFrameRoot(payload));
+  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind, DecodeDraco(payload.subspan(kFrameRootBytes)));
+  rooted_ = true;
+  root_ = r;
+  world_.indices = frame_.indices;
+  world_.compression = frame_.compression;
+  world_.positions_m.resize(frame_.positions_m.size());
+  for (std::size_t v = 0; v < frame_.positions_m.size(); ++v)
+    world_.positions_m[v] = r.Apply(frame_.positions_m[v]);
+  world_.normals.resize(frame_.normals.size());
+  for (std::size_t v = 0; v < frame_.normals.size(); ++v)
+    world_.normals[v] = r.rotation * frame_.normals[v];
+  return kind;
 }
 
 }  // namespace handcast

@@ -69,6 +69,10 @@ class FrameDecoder {
   // frame without the stream's quantisation. A failed decode leaves frame() as it was; after a
   // failed kFromPrevious delta the chain is broken and a keyframe is needed (needs_keyframe()).
   StatusOr<PayloadKind> Decode(std::span<const std::uint8_t> bytes);
+  // A FRAME's payload: with `root` (the FRAME's flag), the root transform (frame_codec.h) and
+  // then the Draco bytes; frame() is then the mesh where the root puts it (positions and
+  // normals), local_frame() as decoded. Without, the same as Decode().
+  StatusOr<PayloadKind> DecodeFramePayload(std::span<const std::uint8_t> payload, bool root);
 
   // The transport saw a gap in sequence numbers (a payload carries none): kFromPrevious deltas
   // are refused until the next keyframe.
@@ -76,15 +80,21 @@ class FrameDecoder {
 
   bool has_keyframe() const { return has_keyframe_; }
   bool needs_keyframe() const { return !has_keyframe_ || chain_broken_; }
-  const DecodedFrame& frame() const { return frame_; }
+  const DecodedFrame& frame() const { return rooted_ ? world_ : frame_; }
+  const DecodedFrame& local_frame() const { return frame_; }
+  const FrameRoot& root() const { return root_; }
 
  private:
+  StatusOr<PayloadKind> DecodeDraco(std::span<const std::uint8_t> bytes);  // frame_ (local)
   DecodeLimits limits_;
   FrameCodecOptions stream_;
   bool has_stream_ = false;
   bool has_keyframe_ = false;
   bool chain_broken_ = false;
   DecodedFrame frame_;
+  bool rooted_ = false;
+  FrameRoot root_;
+  DecodedFrame world_;    // frame_ placed by root_
   DecodedFrame scratch_;  // a keyframe decodes here first, so an error keeps frame_
   std::vector<glm::vec3> delta_positions_;
   std::vector<float> delta_compression_;

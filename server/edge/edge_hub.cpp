@@ -64,7 +64,7 @@ void EdgeHub::Stop() {
 
 std::uint32_t EdgeHub::Capabilities() const {
   // What an edge serves beyond frames: playback control (publishing goes to a compute node).
-  return protocol::kCapPlaybackControl;
+  return protocol::kCapPlaybackControl | protocol::kCapRootFrames;
 }
 
 std::optional<std::string> EdgeHub::Unhealthy() const {
@@ -155,7 +155,7 @@ Refusal EdgeHub::Publish(const ConnectionPtr&, const ClientView&, const protocol
                 MessageType::kPublishSample);
 }
 
-EdgeHub::Subscribed EdgeHub::Subscribe(const ConnectionPtr& c, const ClientView&,
+EdgeHub::Subscribed EdgeHub::Subscribe(const ConnectionPtr& c, const ClientView& client,
                                        const protocol::Subscribe& sub) {
   const MessageType type = MessageType::kSubscribe;
   Retired retired;
@@ -167,6 +167,8 @@ EdgeHub::Subscribed EdgeHub::Subscribe(const ConnectionPtr& c, const ClientView&
                                                     : "'" + sub.stream_name + "'"),
                       type)};
   const protocol::StreamInfo info = s->Info();
+  if (info.root_frames && !(client.capabilities & protocol::kCapRootFrames))
+    return {0, Refuse(ErrorCode::kInvalidArgument, RootFramesRefusal(info.name), type, s->id)};
   if (sub.lod >= info.vertex_counts.size())
     return {0, Refuse(ErrorCode::kInvalidArgument,
                       "stream '" + info.name + "' has levels of detail 0.." +

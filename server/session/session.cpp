@@ -27,6 +27,12 @@ SharedBytes EncodeShared(const protocol::Message& m) {
   return bytes;
 }
 
+std::string RootFramesRefusal(const std::string& stream_name) {
+  return "stream '" + stream_name +
+         "' sends root frames (the mesh relative to the hand's root, the root in each FRAME); "
+         "SUBSCRIBE needs capability root_frames (0x1000)";
+}
+
 Refusal Refuse(ErrorCode code, std::string text, MessageType related, std::uint32_t stream_id) {
   protocol::Error e;
   e.code = code;
@@ -262,7 +268,8 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
   w.roles = hello.roles;
   w.session_id = RandomSessionId();
   w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals |
-                   protocol::kCapFrameAck | protocol::kCapAutoLod | backend_.Capabilities();
+                   protocol::kCapStatus | protocol::kCapFrameAck | protocol::kCapAutoLod |
+                   backend_.Capabilities();
   if (hello.capabilities & protocol::kCapFrameAck) c->SetFrameWindow(options_.frame_window);
   w.server_time_us = NowMicros();
   Send(c, w);

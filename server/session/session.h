@@ -39,6 +39,10 @@ NetHooks ProtocolFramingHooks();
 std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const std::string& token,
                                           bool token_for_viewing);
 
+// The text of the refusal of a SUBSCRIBE to a stream with root frames (PROTOCOL.md section 5) from
+// a client without capability root_frames: it would show the hand at its root's bind place.
+std::string RootFramesRefusal(const std::string& stream_name);
+
 // An ERROR to answer a request with (the session sends and counts it).
 using Refusal = std::optional<protocol::Error>;
 Refusal Refuse(protocol::ErrorCode code, std::string text, protocol::MessageType related,

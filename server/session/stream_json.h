@@ -15,7 +15,8 @@ inline nlohmann::json StreamRecordJson(const protocol::StreamInfo& info) {
           {"kind", info.kind == protocol::StreamKind::kLive ? "live" : "replay"},
           {"publisher_present", info.publisher_present},
           {"state", static_cast<int>(info.state)},
-          {"vertex_counts", info.vertex_counts}};
+          {"vertex_counts", info.vertex_counts},
+          {"root_frames", info.root_frames}};
 }
 
 }  // namespace handcast

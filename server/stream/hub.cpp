@@ -25,7 +25,8 @@ Hub::~Hub() { Stop(); }
 void Hub::AddStream(std::unique_ptr<Stream> stream) {
   SampleParseOptions parse;
   parse.clamp_to_limits = options_.clamp_to_limits;
-  decoders_[stream.get()] = std::make_unique<SampleDecoder>(stream->rig(), parse);
+  decoders_[stream.get()] =
+      std::make_unique<SampleDecoder>(stream->rig(), parse, stream->settings().pose_checks);
   if (stream->id() >= next_stream_id_) next_stream_id_ = stream->id() + 1;
   streams_.push_back(std::move(stream));
 }
@@ -153,13 +154,13 @@ std::vector<Stream*> Hub::streams() const {
 std::uint32_t Hub::Capabilities() const {
   std::uint32_t caps = protocol::kCapSamplesJson | protocol::kCapSamplesAngles |
                        protocol::kCapSamplesJointPoses | protocol::kCapSamplesLeap |
-                       protocol::kCapPlaybackControl;
+                       protocol::kCapPlaybackControl | protocol::kCapRootFrames;
   for (const auto& [stream, decoder] : decoders_) caps |= decoder->capabilities();
   if (!options_.recordings_dir.empty()) caps |= protocol::kCapRecording;
   return caps;
 }
 
-Hub::Subscribed Hub::Subscribe(const ConnectionPtr& c, const ClientView&,
+Hub::Subscribed Hub::Subscribe(const ConnectionPtr& c, const ClientView& client,
                                const protocol::Subscribe& sub) {
   const MessageType type = MessageType::kSubscribe;
   Stream* s = Find(sub.stream_id, sub.stream_name);
@@ -168,6 +169,8 @@ Hub::Subscribed Hub::Subscribe(const ConnectionPtr& c, const ClientView&,
                       "no stream " + (sub.stream_id ? std::to_string(sub.stream_id)
                                                     : "'" + sub.stream_name + "'"),
                       type)};
+  if (s->settings().codec.root_frames && !(client.capabilities & protocol::kCapRootFrames))
+    return {0, Refuse(ErrorCode::kInvalidArgument, RootFramesRefusal(s->name()), type, s->id())};
   const Status st = s->Subscribe(c, sub.lod);
   if (!st.ok()) return {0, Refuse(ErrorCode::kInvalidArgument, st.message(), type, s->id())};
   if (auto p = s->Playback(NowSeconds())) session_.Send(c, *p);
@@ -367,6 +370,7 @@ Refusal Hub::Publish(const ConnectionPtr& c, const ClientView& client,
   }
   if (limited) {
     samples_rate_limited_.fetch_add(1, std::memory_order_relaxed);
+    if (s) WarnPublisher(c, client, s, 0, "", true);
     if (!tell) return std::nullopt;
     return Refuse(ErrorCode::kRateLimited,
                   "more than " + std::to_string(static_cast<int>(options_.max_samples_per_second)) +
@@ -389,8 +393,12 @@ Refusal Hub::Publish(const ConnectionPtr& c, const ClientView& client,
   if (newly_publishing) session_.Broadcast(protocol::StreamAdvertise{s->Info()});
   JointSample sample;
   const auto decoded = decoders_.at(s)->Decode(p.body, &sample);
-  if (!decoded.ok())
+  if (!decoded.ok()) {
+    samples_refused_.fetch_add(1, std::memory_order_relaxed);
+    WarnPublisher(c, client, s, 0, decoded.status().message(), false);
     return Refuse(ErrorCode::kBadSample, decoded.status().message(), type, s->id());
+  }
+  WarnPublisher(c, client, s, static_cast<std::uint64_t>(decoded->clamped), "", false);
   samples_received_.fetch_add(1, std::memory_order_relaxed);
   if (decoded->clamped > 0) samples_clamped_.fetch_add(1, std::memory_order_relaxed);
   if (!decoded->has_sample) {
@@ -407,6 +415,70 @@ Refusal Hub::Publish(const ConnectionPtr& c, const ClientView& client,
   sample.t_s = static_cast<double>(capture) * 1e-6;
   s->live_source()->Publish(std::move(sample), capture, receipt);
   return std::nullopt;
+}
+
+void Hub::WarnPublisher(const ConnectionPtr& c, const ClientView& client, Stream* s,
+                        std::uint64_t clamped_angles, const std::string& refusal, bool dropped) {
+  const auto now = std::chrono::steady_clock::now();
+  const std::uint64_t vertices = s->counters().clamped_vertices.load(std::memory_order_relaxed);
+  const std::uint64_t frames = s->counters().clamped_frames.load(std::memory_order_relaxed);
+  nlohmann::json status;
+  {
+    std::lock_guard lock(publishers_mu_);
+    auto it = publishers_.find(c->id());
+    if (it == publishers_.end()) return;
+    Publisher& pub = it->second;
+    auto [wit, fresh] = pub.warnings.try_emplace(s->id());
+    Publisher::Warnings& w = wit->second;
+    if (fresh) {  // only what happens from now on is this publisher's
+      w.vertices_clamped_seen = vertices;
+      w.frames_clamped_seen = frames;
+    }
+    if (clamped_angles > 0) {
+      ++w.samples_clamped;
+      w.angles_clamped += clamped_angles;
+    }
+    if (!refusal.empty()) {
+      ++w.samples_refused;
+      w.last_refusal = refusal;
+    }
+    if (dropped) ++w.samples_dropped;
+    const bool clamped_mesh = frames > w.frames_clamped_seen;
+    if (!(client.capabilities & protocol::kCapStatus) || !(w.any() || clamped_mesh) ||
+        now - pub.last_status < std::chrono::seconds(1))
+      return;
+    pub.last_status = now;
+    status = {{"type", "publisher"},
+              {"stream_id", s->id()},
+              {"stream", s->name()},
+              {"period_s", 1.0},
+              {"samples_clamped", w.samples_clamped},
+              {"angles_clamped", w.angles_clamped},
+              {"samples_refused", w.samples_refused},
+              {"samples_dropped", w.samples_dropped},
+              {"vertices_clamped", vertices - w.vertices_clamped_seen},
+              {"frames_clamped", frames - w.frames_clamped_seen}};
+    std::vector<std::string> warnings;
+    if (w.samples_clamped > 0)
+      warnings.push_back(std::to_string(w.angles_clamped) + " joint angles of " +
+                         std::to_string(w.samples_clamped) +
+                         " samples clamped to the rig's limits");
+    if (w.samples_refused > 0)
+      warnings.push_back(std::to_string(w.samples_refused) +
+                         " samples refused (bad_sample), the last: " + w.last_refusal);
+    if (w.samples_dropped > 0)
+      warnings.push_back(std::to_string(w.samples_dropped) + " samples dropped (rate_limited)");
+    if (clamped_mesh)
+      warnings.push_back(std::to_string(vertices - w.vertices_clamped_seen) +
+                         " mesh vertices clamped into the stream's quantisation box in " +
+                         std::to_string(frames - w.frames_clamped_seen) + " frames");
+    status["warnings"] = warnings;
+    if (!w.last_refusal.empty()) status["last_refusal"] = w.last_refusal;
+    w = Publisher::Warnings{};
+    w.vertices_clamped_seen = vertices;
+    w.frames_clamped_seen = frames;
+  }
+  session_.Send(c, protocol::StatusReport{status.dump()});
 }
 
 std::string Hub::StreamsJson() const {
@@ -434,6 +506,9 @@ void Hub::WriteMetrics(MetricsWriter& w) const {
            "Samples accepted from publishers.", samples_received_.load());
   w.Single("handcast_samples_rate_limited_total", MetricType::kCounter,
            "Samples dropped by the per-publisher rate limit.", samples_rate_limited_.load());
+  w.Single("handcast_samples_refused_total", MetricType::kCounter,
+           "Samples refused with bad_sample (malformed or failing the semantic checks).",
+           samples_refused_.load());
   w.Single("handcast_samples_clamped_total", MetricType::kCounter,
            "Samples with angles clamped to the rig's limits.", samples_clamped_.load());
   w.Single("handcast_samples_without_hand_total", MetricType::kCounter,
@@ -450,6 +525,12 @@ void Hub::WriteMetrics(MetricsWriter& w) const {
              [](const Stream& s) { return static_cast<U>(s.publisher_present() ? 1 : 0); });
   per_stream("handcast_frames_encoded_total", MetricType::kCounter, "Frames encoded (all levels).",
              [](const Stream& s) { return s.counters().frames_encoded.load(); });
+  per_stream("handcast_stream_clamped_vertices_total", MetricType::kCounter,
+             "Vertices the encoder clamped into the stream's quantisation box (every level).",
+             [](const Stream& s) { return s.counters().clamped_vertices.load(); });
+  per_stream("handcast_stream_clamped_frames_total", MetricType::kCounter,
+             "Encoded frames with a vertex clamped into the quantisation box.",
+             [](const Stream& s) { return s.counters().clamped_frames.load(); });
   per_stream("handcast_keyframes_total", MetricType::kCounter, "Keyframes encoded.",
              [](const Stream& s) { return s.counters().keyframes.load(); });
   per_stream("handcast_frames_sent_total", MetricType::kCounter,

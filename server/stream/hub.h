@@ -86,7 +86,22 @@ class Hub final : public SessionBackend {
     std::chrono::steady_clock::time_point refill{};
     std::chrono::steady_clock::time_point last_rate_error{};  // one rate_limited a second
     std::uint64_t rate_dropped = 0;
+    // STATUS warnings (PROTOCOL.md section 5, STATUS): what went wrong since the last one, sent
+    // at most once a second to a publisher with capability status.
+    struct Warnings {
+      std::uint64_t samples_clamped = 0, angles_clamped = 0, samples_refused = 0,
+                    samples_dropped = 0;
+      std::string last_refusal;
+      std::uint64_t vertices_clamped_seen = 0, frames_clamped_seen = 0;  // the stream's, as told
+      bool any() const { return samples_clamped + samples_refused + samples_dropped > 0; }
+    };
+    std::map<std::uint32_t, Warnings> warnings;  // by stream id
+    std::chrono::steady_clock::time_point last_status{};
   };
+  // Adds to the publisher's warnings and sends a STATUS when one is due (the caller holds no
+  // lock).
+  void WarnPublisher(const ConnectionPtr& c, const ClientView& client, Stream* s,
+                     std::uint64_t clamped_angles, const std::string& refusal, bool dropped);
   Stream* Find(std::uint32_t id, const std::string& name) const;
   void TickLoop(int thread_index, int thread_count);
   // Housekeeping on tick thread 0: publishers gone too long, PLAYBACK_STATE once a second, the
@@ -106,8 +121,8 @@ class Hub final : public SessionBackend {
   std::chrono::steady_clock::time_point next_playback_report_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
   // Counters for /metrics.
-  std::atomic<std::uint64_t> samples_received_{0}, samples_clamped_{0}, samples_without_hand_{0},
-      samples_rate_limited_{0}, streams_expired_{0};
+  std::atomic<std::uint64_t> samples_received_{0}, samples_clamped_{0}, samples_refused_{0},
+      samples_without_hand_{0}, samples_rate_limited_{0}, streams_expired_{0};
 };
 
 }  // namespace handcast

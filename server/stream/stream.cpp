@@ -157,8 +157,11 @@ void Stream::Reassign(std::uint32_t new_id) {
     std::lock_guard lock(subscribers_mu_);
     subscribers_.clear();
   }
-  const Status st = CloseRecording();
-  if (!st.ok()) spdlog::error("stream {}: {}", name(), st.ToString());
+  // A recording goes on across the publisher's gap (issue 15): the next publisher's samples are
+  // appended to the same log, their times showing the gap (a replay holds the pose through it).
+  if (const std::string path = recording_path(); !path.empty())
+    spdlog::info("stream {}: recording to {} goes on; the publisher's next samples follow the gap",
+                 name(), path);
   if (live_) live_->Reset();
   publisher_.store(0);
   id_.store(new_id, std::memory_order_release);
@@ -177,6 +180,7 @@ protocol::StreamInfo Stream::Info() const {
   info.has_stretch = settings_.stretch;
   info.publisher_present = publisher_present();
   info.recording = recording_.load();
+  info.root_frames = settings_.codec.root_frames;
   for (const auto& lod : lods_)
     info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
   // The grid every level's encoder quantises on (the box as Draco rounds it; one per stream).
@@ -265,13 +269,32 @@ void Stream::ReleasePublisherSlot(std::uint64_t connection_id) {
   publisher_.compare_exchange_strong(expected, 0);
 }
 
-SharedBytes Stream::FrameMessage(const protocol::FrameHeader& header,
-                                 std::span<const std::uint8_t> payload) const {
+SharedBytes Stream::FrameMessage(protocol::FrameHeader header,
+                                 std::span<const std::uint8_t> payload,
+                                 const FrameRoot* root) const {
   auto bytes = std::make_shared<std::vector<std::uint8_t>>();
-  bytes->reserve(protocol::kFrameHeaderBytes + payload.size());
-  protocol::EncodeFrameHeader(header, payload.size(), *bytes);
+  const std::size_t root_bytes = root != nullptr ? kFrameRootBytes : 0;
+  bytes->reserve(protocol::kFrameHeaderBytes + root_bytes + payload.size());
+  header.root = root != nullptr;
+  protocol::EncodeFrameHeader(header, root_bytes + payload.size(), *bytes);
+  if (root != nullptr) AppendFrameRoot(*root, *bytes);
   bytes->insert(bytes->end(), payload.begin(), payload.end());
   return bytes;
+}
+
+void Stream::NoteClamped(std::size_t clamped, std::size_t lod) {
+  if (clamped == 0) return;
+  counters_.clamped_vertices.fetch_add(clamped, std::memory_order_relaxed);
+  counters_.clamped_frames.fetch_add(1, std::memory_order_relaxed);
+  if (clamp_logged_) return;
+  clamp_logged_ = true;
+  const QuantizationBox& b = lods_[lod].encoder->options().box;
+  spdlog::warn(
+      "stream {}: {} vertices of a frame (level {}) clamped into the quantisation box (origin "
+      "({}, {}, {}) m, side {} m{}); counted in handcast_stream_clamped_vertices_total, logged "
+      "once per stream",
+      name(), clamped, lod, b.origin_m.x, b.origin_m.y, b.origin_m.z, b.range_m,
+      settings_.codec.root_frames ? ", about the hand's root" : ", absolute: codec.box");
 }
 
 void Stream::Tick(double now_s, std::uint64_t now_us) {
@@ -291,7 +314,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
   }
   // 1. Sample (recorded as rendered, so replaying the recording gives the same meshes).
   const SourceSample sample = live_ ? live_->Take() : replay_->Take(now_s, now_us);
-  if (sample.fresh) {
+  // The bind pose of a stream offered anew (Reassign; capture time 0) is no publisher's sample.
+  if (sample.fresh && sample.capture_us != 0) {
     std::lock_guard lock(recorder_mu_);
     if (recorder_) {
       record_scratch_ = *sample.sample;
@@ -304,6 +328,22 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       }
     }
   }
+  // Root frames: the mesh is deformed and encoded without the sample's root motion, in the
+  // root's frame (the box about the rig's root holds it wherever the hand is), and each FRAME
+  // carries the root (frame_codec.h). Exact: skinning, wrinkles and stretch do not depend on a
+  // rigid motion of the whole rig.
+  const bool root_frames = settings_.codec.root_frames;
+  FrameRoot root;
+  const JointSample* pose = sample.sample;
+  if (root_frames) {
+    local_scratch_ = *sample.sample;
+    root.position_m = local_scratch_.root_position_m;
+    root.rotation = local_scratch_.root_rotation;
+    local_scratch_.root_position_m = glm::vec3(0.0f);
+    local_scratch_.root_rotation = glm::quat(1.0f, 0.0f, 0.0f, 0.0f);
+    pose = &local_scratch_;
+  }
+  const FrameRoot* frame_root = root_frames ? &root : nullptr;
   const std::uint64_t sequence = ++sequence_;
   const std::uint32_t stream_id = id();
   for (std::size_t l = 0; l < lods_.size(); ++l) {
@@ -319,7 +359,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) continue;
     const auto t0 = std::chrono::steady_clock::now();
     // 2. Pose → skin → subdivide → wrinkles → normals.
-    const Status st = RunDeform(*lod.plan, *sample.sample, lod.frame);
+    const Status st = RunDeform(*lod.plan, *pose, lod.frame);
     if (!st.ok()) {
       spdlog::error("stream {}: {}", name(), st.ToString());
       continue;
@@ -360,7 +400,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       header.keyframe = true;
       header.normals = lod.encoder->options().normals;
       header.encode_done_us = NowMicros();
-      keyframe = FrameMessage(header, lod.payload);
+      NoteClamped(lod.encoder->last_clamped_count(), l);
+      keyframe = FrameMessage(header, lod.payload, frame_root);
       if (interval_keyframe) {
         lod.last_keyframe = keyframe;
         lod.last_keyframe_sequence = sequence;
@@ -383,7 +424,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         header.keyframe = false;
         header.normals = false;
         header.encode_done_us = NowMicros();
-        update = FrameMessage(header, lod.payload);
+        NoteClamped(lod.encoder->last_clamped_count(), l);
+        update = FrameMessage(header, lod.payload, frame_root);
         counters_.bytes_encoded.fetch_add(update->size(), std::memory_order_relaxed);
       }
     }

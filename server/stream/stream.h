@@ -41,6 +41,8 @@ struct StreamSettings {
   // floats; docs/performance.md): the stream record carries the grid a client needs for them
   // (PROTOCOL.md section 5). Config key "delta_format" picks another format.
   FrameCodecOptions codec;
+  // Live streams' joint_poses samples: the semantic checks and the bound (pose/joint_poses.h).
+  JointPoseChecks pose_checks;
   // Source: exactly one of live, replay samples.
   bool live = false;
   std::shared_ptr<const std::vector<JointSample>> replay_samples;
@@ -62,6 +64,10 @@ struct LodTimings {
 struct StreamCounters {
   std::atomic<std::uint64_t> ticks{0}, frames_encoded{0}, keyframes{0}, bytes_encoded{0};
   std::atomic<std::uint64_t> frames_sent{0}, pipeline_us_total{0}, encode_us_total{0};
+  // Vertices the encoder clamped into the box (summed over the frames encoded, every level),
+  // and the frames with any: a hand the box does not hold (never silent: /metrics, the log
+  // once per stream, STATUS to the publisher).
+  std::atomic<std::uint64_t> clamped_vertices{0}, clamped_frames{0};
 };
 
 class Stream {
@@ -100,8 +106,9 @@ class Stream {
   std::string recording_path() const;  // "" when not recording
   Status CloseRecording();
   // The stream as at start under a new id (PROTOCOL.md: ids are not reused): subscribers dropped,
-  // the pose back to bind (on the next tick), no samples received (state waiting), recording
-  // closed. For a live stream whose publisher did not come back in time. Thread-safe.
+  // the pose back to bind (on the next tick), no samples received (state waiting). A recording
+  // goes on: the next publisher's samples are appended after the gap. For a live stream whose
+  // publisher did not come back in time. Thread-safe.
   void Reassign(std::uint32_t new_id);
 
   // The frame pipeline for one tick (called by the scheduler's thread for this stream only).
@@ -134,8 +141,10 @@ class Stream {
     bool needs_keyframe = true;
   };
   Stream() = default;
-  SharedBytes FrameMessage(const protocol::FrameHeader& header,
-                           std::span<const std::uint8_t> payload) const;
+  void NoteClamped(std::size_t clamped, std::size_t lod);  // the tick's
+  // `root`: a root frame (the payload after the root transform).
+  SharedBytes FrameMessage(protocol::FrameHeader header, std::span<const std::uint8_t> payload,
+                           const FrameRoot* root) const;
 
   std::atomic<std::uint32_t> id_{0};
   StreamSettings settings_;
@@ -156,6 +165,8 @@ class Stream {
   // and syncs the log): Info() runs on network threads.
   std::atomic<bool> recording_{false};
   JointSample record_scratch_;
+  JointSample local_scratch_;  // root frames: the sample without its root motion
+  bool clamp_logged_ = false;  // the tick thread's
   StreamCounters counters_;
 };
 

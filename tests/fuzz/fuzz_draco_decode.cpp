@@ -3,7 +3,7 @@
 //
 // Each input is tried as a keyframe (DecodeKeyframe), as a kPositions delta (DecodeDelta), and
 // as the next frame of a FrameDecoder that already holds a keyframe of a small grid mesh, in
-// each delta format. Seeds (tests/fuzz/seeds/draco_decode/) are a keyframe and one delta of
+// each delta format, also as a root frame's payload (DecodeFramePayload). Seeds (tests/fuzz/seeds/draco_decode/) are a keyframe and one delta of
 // each format of that grid; rebuild them with -DHANDCAST_FUZZ_WRITE_SEEDS (see the end).
 #include <cstdint>
 #include <cstdio>
@@ -103,6 +103,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (!decoder.Decode(ref.keyframe[f]).ok()) __builtin_trap();
     const std::size_t n = decoder.frame().vertex_count();
     (void)decoder.Decode(bytes);
+    CheckFrame(decoder.frame());
+    // As a root frame's payload (the root transform, then Draco): the placed frame too.
+    (void)decoder.DecodeFramePayload(bytes, true);
     CheckFrame(decoder.frame());
     // The real delta still decodes after any input that left a frame of the grid's shape
     // (an input that was itself a keyframe may have replaced it), unless the input broke a

@@ -446,6 +446,17 @@ try {
     if (caps & protocol.Capability.samples_joint_poses) {
       check(await waitFor(page3, 'the live stream to get its publisher', () => window.handcast.streams.some((s) => s.name === 'live' && s.publisher_present)),
         'the server takes the joint poses: "live" has a publisher');
+      // local-floor poses (the hand ~1 m up, in front): root frames put the mesh where the hand
+      // is, no sample refused by the semantic checks, no vertex clamped (issue 15).
+      check(await waitFor(page3, 'a root frame of the published hand', () => window.handcast.root && window.handcast.framesDecoded > 5),
+        'the mesh of the published hand arrives with its root', JSON.stringify((await hc(page3)).root));
+      const placed = await hc(page3);
+      check(placed.xr.referenceSpace === 'local-floor' && placed.root.position_m[1] > 0.5,
+        'publish my hand in local-floor: the hand is shown where the headset has it (root above the floor)', JSON.stringify(placed.root.position_m));
+      check(placed.xr.refused === 0, 'the emulated headset\'s joint poses pass the server\'s checks', `${placed.xr.refused} refused`);
+      const metrics = await (await fetch(`${base}/metrics`)).text();
+      check(/handcast_stream_clamped_vertices_total\{stream="live"\} 0\b/.test(metrics),
+        'no vertex of the published hand clamped (/metrics)', (metrics.match(/handcast_stream_clamped_vertices_total\{stream="live"\} \S+/) ?? ['none'])[0]);
     } else {
       check(await waitFor(page3, 'the refusal of joint_poses', () => window.handcast.xr.refused > 0 && /refused/.test(document.getElementById('xr-note').textContent)),
         'this server does not take joint_poses yet (no samples_joint_poses capability): the refusal is shown', await page3.textContent('#xr-note'));

@@ -19,7 +19,7 @@ const CLOCK_SAMPLES = 8;           // PROTOCOL.md section 8: the smallest rtt of
 const RECONNECT_MIN_MS = 250;
 const RECONNECT_MAX_MS = 4000;
 const HELLO_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
-  Capability.status | Capability.frame_ack;
+  Capability.status | Capability.frame_ack | Capability.root_frames;
 
 export class Connection {
   /**

@@ -57,6 +57,21 @@ export class HandMesh {
     if (colour) this.updateColours();
   }
 
+  /**
+   * A root frame's root ({position_m, rotation} of splitFramePayload; null: none): the mesh's
+   * own transform, so the decoded positions and normals (about the root) are shown where the
+   * hand is.
+   */
+  setRoot(root) {
+    if (root) {
+      this.mesh.position.fromArray(root.position_m);
+      this.mesh.quaternion.fromArray(root.rotation);
+    } else {
+      this.mesh.position.set(0, 0, 0);
+      this.mesh.quaternion.identity();
+    }
+  }
+
   /** A keyframe (frame-decode.js decodeKeyframe): connectivity, positions, normals, stretch. */
   applyKeyframe(kf) {
     const n = kf.vertexCount;

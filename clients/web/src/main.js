@@ -29,7 +29,7 @@ import {
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
-import { FRAME_HEADER_BYTES, MessageType, Role, errorCodeName, nowUs } from '../../../protocol/js/handcast-protocol.mjs';
+import { FRAME_HEADER_BYTES, MessageType, Role, errorCodeName, nowUs, splitFramePayload } from '../../../protocol/js/handcast-protocol.mjs';
 import { Connection, defaultUrl } from './connection.js';
 import { decodeDelta, decodeKeyframe } from './frame-decode.js';
 import { HandMesh } from './hand-mesh.js';
@@ -134,8 +134,10 @@ function resize() {
 }
 
 function frameTheHand() {
-  const s = hand.geometry.boundingSphere;
-  if (!s || !(s.radius > 0)) return;
+  const local = hand.geometry.boundingSphere;
+  if (!local || !(local.radius > 0)) return;
+  hand.mesh.updateMatrixWorld();
+  const s = local.clone().applyMatrix4(hand.mesh.matrixWorld);  // where the root puts the hand
   const distance = s.radius / Math.sin((camera.fov * Math.PI) / 360) * 1.15;
   const dir = new Vector3(0.25, 0.2, 1).normalize();
   controls.target.copy(s.center);
@@ -240,9 +242,13 @@ function pump() {
   if (!m.keyframe && (!s.keyframe || s.keyframeLod !== m.lod)) return pump();
   decoding = true;
   const stream = streamsById.get(s.stream_id);
-  const work = m.keyframe ? decodeKeyframe(loader, m.payload, stream) : decodeDelta(loader, m.payload, s.keyframe, stream);
+  // A root frame (PROTOCOL.md section 5): the mesh is about the hand's root; the root places it.
+  const { root, draco } = splitFramePayload(m);
+  const work = m.keyframe ? decodeKeyframe(loader, draco, stream) : decodeDelta(loader, draco, s.keyframe, stream);
   work.then((result) => {
     if (!sub || sub.generation !== gen) return;
+    hand.setRoot(root);
+    hc.root = root;  // where the server's root frame puts the hand (null: absolute frames)
     if (m.keyframe) {
       s.keyframe = result;  // what later delta frames decode against
       s.keyframeLod = m.lod;
@@ -568,7 +574,7 @@ const conn = new Connection({
     },
   },
 });
-const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName, mesh: hand.mesh });
+const publishing = setUpXrPublishing({ renderer, conn, hc, recordError, streamByName });
 
 // STATUS: JSON for a person, except {"type": "lod", ...}: the server changed the level of an auto
 // subscription (PROTOCOL.md section 7, adaptive level of detail).

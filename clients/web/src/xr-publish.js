@@ -14,7 +14,7 @@ function rigSide(rig) {
   return null;
 }
 
-export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByName, mesh }) {
+export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByName }) {
   const section = document.getElementById('xr');
   const button = document.getElementById('publish');
   const note = document.getElementById('xr-note');
@@ -59,18 +59,18 @@ export function setUpXrPublishing({ renderer, conn, hc, recordError, streamByNam
     target = selected;
     minIntervalMs = 1000 / 60;
     renderer.xr.enabled = true;
-    renderer.xr.setReferenceSpaceType('local');
+    // local-floor: the poses are about the floor under the user, the hand ~1.2 m up; the
+    // server's root frames (PROTOCOL.md section 5) show the mesh where the hand is, so in the
+    // headset the mesh is on the publisher's own hand.
+    renderer.xr.setReferenceSpaceType('local-floor');
     await renderer.xr.setSession(session);
     hc.xr.publishing = true;
-    // In the headset the mesh floats half a metre in front of where the session started.
-    const c = mesh.geometry.boundingSphere?.center;
-    if (c) mesh.position.set(-c.x, -c.y - 0.15, -c.z - 0.5);
+    hc.xr.referenceSpace = 'local-floor';
     session.addEventListener('end', () => {
       session = null;
       target = null;
       renderer.xr.enabled = false;
       hc.xr.publishing = false;
-      mesh.position.set(0, 0, 0);
       update(streamByName(hc.selected));
     });
     update(selected);

@@ -7,7 +7,7 @@ import { readFileSync } from 'node:fs';
 import {
   decodeMessage, encodeMessage, encodeFrameHeader, setFrameViewerFields, decodeHeader, clockSample, nowUs, ProtocolError,
   ErrorCode, FRAME_HEADER_BYTES, MAX_FRAME_PAYLOAD_BYTES, MAX_FRAME_MESSAGE_BYTES, MAX_ERROR_TEXT_BYTES,
-  MAX_CONTROL_MESSAGE_BYTES, MAX_LODS, MessageType, Capability,
+  MAX_CONTROL_MESSAGE_BYTES, MAX_LODS, MessageType, Capability, FRAME_ROOT_BYTES, splitFramePayload,
 } from '../handcast-protocol.mjs';
 import { toHex } from './vectors.mjs';
 
@@ -163,13 +163,36 @@ test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire
   assert.throws(() => decodeMessage(bit3), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined' });
 });
 
-test('capability bits: frame_ack 0x400 and auto_lod 0x800, all distinct', () => {
+test('capability bits: frame_ack 0x400, auto_lod 0x800 and root_frames 0x1000, all distinct', () => {
   assert.equal(Capability.frame_ack, 0x0400);
   assert.equal(Capability.auto_lod, 0x0800);
+  assert.equal(Capability.root_frames, 0x1000);
   const bits = Object.values(Capability);
-  assert.equal(bits.reduce((a, b) => a | b, 0), 0x0fff);
+  assert.equal(bits.reduce((a, b) => a | b, 0), 0x1fff);
   assert.equal(new Set(bits).size, bits.length);
   const hello = encodeMessage({ type: 'HELLO', protocol_version: 1, roles: 1,
     capabilities: Capability.delta_frames | Capability.frame_ack | Capability.auto_lod, token: '', client_name: 'v' });
   assert.equal(decodeMessage(hello).capabilities, 0x0c01);
+});
+
+test('a root frame: the root is split from the Draco bytes, and a short or non-finite root is malformed', () => {
+  const root = new Uint8Array(FRAME_ROOT_BYTES + 3);
+  const v = new DataView(root.buffer);
+  [0.15, 1.25, -0.35, 0, 0.6, 0, 0.8].forEach((x, i) => v.setFloat32(4 * i, x, true));
+  root.set([1, 2, 3], FRAME_ROOT_BYTES);
+  const frame = { type: 'FRAME', keyframe: true, stretch: false, normals: false, root: true, stream_id: 3, sequence: 1n, lod: 0,
+    capture_us: 1n, receipt_us: 2n, encode_done_us: 3n, dropped_since_last: 0, send_us: 4n, payload: root };
+  const bytes = encodeMessage(frame);
+  assert.equal(bytes[3], 0x09);
+  const m = decodeMessage(bytes);
+  assert.equal(m.root, true);
+  const { root: r, draco } = splitFramePayload(m);
+  assert.deepEqual(r.position_m, [0.15, 1.25, -0.35].map(Math.fround));
+  assert.deepEqual(r.rotation, [0, 0.6, 0, 0.8].map(Math.fround));
+  assert.deepEqual([...draco], [1, 2, 3]);
+  assert.equal(splitFramePayload({ ...m, root: false }).draco.length, FRAME_ROOT_BYTES + 3);
+  assert.throws(() => decodeMessage(encodeMessage({ ...frame, payload: root.subarray(0, 27) })), { code: ErrorCode.malformed, message: /FRAME.root: flag root with a payload of 27 bytes/ });
+  const nan = root.slice();
+  new DataView(nan.buffer).setFloat32(16, NaN, true);
+  assert.throws(() => decodeMessage(encodeMessage({ ...frame, payload: nan })), { code: ErrorCode.malformed, message: /FRAME.root.rotation\[1\]: not a finite number/ });
 });

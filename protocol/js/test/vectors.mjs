@@ -35,7 +35,7 @@ export function expectedMessage(description) {
   for (const j of m.joints ?? []) {
     for (const k of ['angles_rad', 'position_m', 'orientation']) if (j[k]) j[k] = f32(j[k]);
   }
-  if (m.root) m.root = { position_m: f32(m.root.position_m), rotation: f32(m.root.rotation) };
+  if (m.type === 'PUBLISH_SAMPLE' && m.root) m.root = { position_m: f32(m.root.position_m), rotation: f32(m.root.rotation) };
   for (const s of [...(m.streams ?? []), ...(m.stream ? [m.stream] : [])]) {
     s.grid_origin_m = f32(s.grid_origin_m);
     s.grid_range_m = Math.fround(s.grid_range_m);

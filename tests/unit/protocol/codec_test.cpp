@@ -393,16 +393,18 @@ TEST(ProtocolCapabilities, BitsAreTheDocumentedOnes) {
   EXPECT_EQ(kCapRecording, 0x0200u);
   EXPECT_EQ(kCapFrameAck, 0x0400u);
   EXPECT_EQ(kCapAutoLod, 0x0800u);
+  EXPECT_EQ(kCapRootFrames, 0x1000u);
   const std::uint32_t all[] = {
       kCapDeltaFrames,     kCapStretch,       kCapNormals,           kCapStatus,
       kCapSamplesJson,     kCapSamplesAngles, kCapSamplesJointPoses, kCapSamplesLeap,
-      kCapPlaybackControl, kCapRecording,     kCapFrameAck,          kCapAutoLod};
+      kCapPlaybackControl, kCapRecording,     kCapFrameAck,          kCapAutoLod,
+      kCapRootFrames};
   std::uint32_t seen = 0;
   for (std::uint32_t bit : all) {
     EXPECT_EQ(seen & bit, 0u);
     seen |= bit;
   }
-  EXPECT_EQ(seen, 0x0FFFu);
+  EXPECT_EQ(seen, 0x1FFFu);
   // Capabilities travel as they are, the new bits too.
   const Hello hello{1, kRoleViewer, kCapDeltaFrames | kCapFrameAck | kCapAutoLod, "", "v"};
   auto decoded = DecodeMessage(Encode(hello));

@@ -77,6 +77,7 @@ StreamInfo StreamInfoFromJson(const json& d) {
   s.has_stretch = d.at("has_stretch");
   s.publisher_present = d.at("publisher_present");
   s.recording = d.at("recording");
+  s.root_frames = d.at("root_frames");
   s.vertex_counts = d.at("vertex_counts").get<std::vector<std::uint32_t>>();
   s.grid_origin_m = Floats<3>(d.at("grid_origin_m"));
   s.grid_range_m = static_cast<float>(d.at("grid_range_m").get<double>());
@@ -122,6 +123,7 @@ Message MessageFromJson(const json& d) {
     h.keyframe = d.at("keyframe");
     h.stretch = d.at("stretch");
     h.normals = d.at("normals");
+    h.root = d.at("root");
     h.capture_us = U64(d.at("capture_us"));
     h.receipt_us = U64(d.at("receipt_us"));
     h.encode_done_us = U64(d.at("encode_done_us"));

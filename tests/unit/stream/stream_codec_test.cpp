@@ -45,7 +45,7 @@ std::vector<PayloadKind> DecodeNew(const FakeViewer& v, std::size_t& from, Frame
     EXPECT_TRUE(view.ok()) << view.status().ToString();
     if (!view.ok()) return kinds;
     EXPECT_EQ(view->header.keyframe, v.frames[from].keyframe);
-    auto kind = dec.Decode(view->payload);
+    auto kind = dec.DecodeFramePayload(view->payload, view->header.root);
     EXPECT_TRUE(kind.ok()) << kind.status().ToString();
     if (kind.ok()) kinds.push_back(*kind);
   }
