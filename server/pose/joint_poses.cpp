@@ -16,6 +16,7 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kDegToRad = kPi / 180.0;
+constexpr double kBoneFactor = 2.5;  // a bone against the rig's times the hand's scale
 
 double Wrap(double a) { return std::remainder(a, 2.0 * kPi); }
 
@@ -347,7 +348,10 @@ Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints
       const int pa = WebXrParent(i);
       if (rig_len < 1e-4 || given(i) < 0 || given(pa) < 0) continue;
       const double len = glm::distance(at(i), at(pa)), want = rig_len * scale;
-      if (std::fabs(len - want) > std::max(0.5 * want, 0.010))
+      // Real hands (and headsets' joint placements, e.g. the fingertip joint) differ from the
+      // rig bone by bone by up to ~2x (npm iwer's index tip bone: 22 mm, the rig's 12 mm);
+      // joint mix-ups are 3x and more (or the hand's scale above).
+      if (len > kBoneFactor * want + 0.010 || len < want / kBoneFactor - 0.010)
         return InvalidArgument(field(i) + ": " + Mm(len) + " from its parent " + JointName(pa) +
                                " (joints[" + std::to_string(given(pa)) + "]); the rig's bone is " +
                                Mm(rig_len) + " (the hand is " + std::to_string(scale) +

@@ -38,8 +38,9 @@
 //   bound       every position within ±bound_m of the publisher's origin (per axis);
 //   size        the hand's scale, the median over the bones of length / the rig's, in 0.5..2
 //               (not metres, or not a hand);
-//   order       each bone (a joint and its WebXR parent) within ±50 % of the rig's bone times
-//               that scale, or 10 mm: joint indices reversed, shuffled or renumbered;
+//   order       each bone (a joint and its WebXR parent) within 1/2.5..2.5 times the rig's
+//               bone times that scale (± 10 mm): joint indices reversed, shuffled or
+//               renumbered (real hands differ from the rig by up to ~2x bone by bone);
 //   handedness  the thumb's side of the palm: the sign of the volume spanned, from the wrist,
 //               by the rigid points thumb-metacarpal, index and pinky metacarpals and knuckles
 //               (positions only; a mirror flips it, no motion does) against the rig's;
