@@ -12,6 +12,13 @@
 // angles (the compact binary form, joint indices of --rig), joint_poses (the WebXR joint poses of
 // --rig in each sample's pose, as a headset would send them), leap (--leap or --stdin only: the
 // recording's frames as Leap v6 JSON, as the Leap service sends them; the server converts them).
+// --stdin --format joint_poses: one headset sample per line, as JSON
+//   {"t": s, "joints": [{"index": 0..24, "position_m": [x, y, z], "orientation": [x, y, z, w]},
+//   ...]}
+// (the WebXR XRHand order and reference space, as XRFrame.fillPoses gives them).
+// At the end it asks the server for a PONG (the session answers in order, so every refusal of a
+// sample comes before it): a refused or dropped sample prints the server's error and the exit
+// status is 1. The server's STATUS warnings (clamped angles, clamped vertices) go to stderr.
 #include <CLI/CLI.hpp>
 #include <boost/asio.hpp>
 #include <chrono>
@@ -35,6 +42,39 @@ namespace {
 std::uint64_t Now() { return ClientNowMicros(); }
 std::vector<std::uint8_t> Encode(const protocol::Message& m) { return EncodeClientMessage(m); }
 
+// One --stdin line of --format joint_poses: {"t", "joints": [{"index", "position_m",
+// "orientation"}]} (the server checks the values; this checks the shape, naming the field).
+StatusOr<protocol::SampleJointPoses> JointPosesLine(const std::string& line) {
+  const auto j = nlohmann::json::parse(line, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return InvalidArgument("not a JSON object");
+  if (!j.contains("joints") || !j["joints"].is_array())
+    return InvalidArgument("joints: expected an array of {index, position_m, orientation}");
+  protocol::SampleJointPoses body;
+  for (std::size_t i = 0; i < j["joints"].size(); ++i) {
+    const auto& e = j["joints"][i];
+    const std::string f = "joints[" + std::to_string(i) + "]";
+    if (!e.is_object() || !e.contains("index") || !e["index"].is_number_unsigned() ||
+        e["index"].get<std::uint64_t>() > 0xFFFF)
+      return InvalidArgument(f + ".index: expected an integer 0..24");
+    protocol::JointPose p;
+    p.index = static_cast<std::uint16_t>(e["index"].get<std::uint64_t>());
+    auto numbers = [&](const char* key, std::size_t n, float* out) -> Status {
+      if (!e.contains(key) || !e[key].is_array() || e[key].size() != n)
+        return InvalidArgument(f + "." + key + ": expected " + std::to_string(n) + " numbers");
+      for (std::size_t k = 0; k < n; ++k) {
+        if (!e[key][k].is_number())
+          return InvalidArgument(f + "." + key + "[" + std::to_string(k) + "]: not a number");
+        out[k] = e[key][k].get<float>();
+      }
+      return Status::Ok();
+    };
+    HANDCAST_RETURN_IF_ERROR(numbers("position_m", 3, p.position_m.data()));
+    HANDCAST_RETURN_IF_ERROR(numbers("orientation", 4, p.orientation.data()));
+    body.joints.push_back(p);
+  }
+  return body;
+}
+
 struct Args {
   std::string url, stream, log, leap, token, rig, format = "json";
   bool from_stdin = false, loop = false;
@@ -55,8 +95,8 @@ int Run(const Args& a) {
   };
   if (a.format == "leap" && !a.log.empty())
     return fail(InvalidArgument("--format leap needs --leap or --stdin"));
-  if (a.format != "json" && a.format != "leap" && a.from_stdin)
-    return fail(InvalidArgument("--stdin sends json or leap lines"));
+  if (a.format == "angles" && a.from_stdin)
+    return fail(InvalidArgument("--stdin sends json, joint_poses or leap lines"));
   if (a.format == "leap" && !a.leap.empty()) {
     auto frames = LoadLeapFrameObjects(a.leap);
     if (!frames.ok()) return fail(frames.status());
@@ -113,8 +153,11 @@ int Run(const Args& a) {
     return 1;
   }
   auto t = *transport;
-  std::string failure;
+  std::string failure, last_refusal;
   bool welcomed = false, closed = false;
+  long refused = 0;
+  std::uint64_t ping_sent_us = 0;
+  bool ponged = false;
   std::uint32_t stream_id = 0;
   t->Start(
       [&](std::span<const std::uint8_t> bytes) {
@@ -126,8 +169,23 @@ int Run(const Args& a) {
         if (!m.ok()) return;
         if (auto* ping = std::get_if<protocol::Ping>(&*m)) {
           t->Send(EncodePongFor(*ping));
+        } else if (auto* pong = std::get_if<protocol::Pong>(&*m)) {
+          if (ping_sent_us != 0 && pong->ping_send_us == ping_sent_us) ponged = true;
+        } else if (auto* st = std::get_if<protocol::StatusReport>(&*m)) {
+          auto j = nlohmann::json::parse(st->text, nullptr, false);
+          if (j.is_object() && j.value("type", "") == "publisher" && j.contains("warnings"))
+            for (const auto& w : j["warnings"])
+              if (w.is_string())
+                std::fprintf(stderr, "handcast-send: server warns: %s\n",
+                             w.get<std::string>().c_str());
         } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
           std::fprintf(stderr, "handcast-send: server: %s\n", e->text.c_str());
+          if (e->code == protocol::ErrorCode::kBadSample ||
+              e->code == protocol::ErrorCode::kRateLimited ||
+              e->code == protocol::ErrorCode::kInvalidArgument) {
+            ++refused;
+            last_refusal = std::string(protocol::ErrorCodeName(e->code)) + ": " + e->text;
+          }
           if (e->closing || e->code == protocol::ErrorCode::kPublisherExists ||
               e->code == protocol::ErrorCode::kUnknownStream ||
               e->code == protocol::ErrorCode::kForbidden) {
@@ -152,7 +210,7 @@ int Run(const Args& a) {
       });
   protocol::Hello hello;
   hello.roles = protocol::kRolePublisher;
-  hello.capabilities = 0;
+  hello.capabilities = protocol::kCapStatus;
   hello.token = a.token;
   hello.client_name = "handcast-send";
   t->Send(Encode(hello));
@@ -174,14 +232,24 @@ int Run(const Args& a) {
     p.body = body;
     t->Send(Encode(p));
   };
-  long sent = 0;
+  long sent = 0, line_number = 0;
   if (a.from_stdin) {
     for (std::string line; std::getline(std::cin, line) && failure.empty();) {
+      ++line_number;
       if (line.empty()) continue;
-      if (a.format == "leap")
+      if (a.format == "leap") {
         publish(protocol::SampleLeap{line});
-      else
+      } else if (a.format == "joint_poses") {
+        auto body = JointPosesLine(line);
+        if (!body.ok()) {
+          std::fprintf(stderr, "handcast-send: stdin line %ld: %s\n", line_number,
+                       body.status().message().c_str());
+          return 2;
+        }
+        publish(*body);
+      } else {
         publish(protocol::SampleJson{line});
+      }
       ++sent;
       io.restart();
       io.poll();
@@ -203,17 +271,33 @@ int Run(const Args& a) {
       }
     } while (a.loop && failure.empty());
   }
-  // Let the last writes go out.
-  for (int i = 0; i < 100 && t->pending_writes() > 0 && failure.empty(); ++i) {
-    io.restart();
-    io.run_for(std::chrono::milliseconds(10));
+  // The server's answer: a PONG after every sample (the session answers in order), so every
+  // refusal has arrived by then.
+  if (failure.empty()) {
+    ping_sent_us = Now();
+    t->Send(Encode(protocol::Ping{ping_sent_us}));
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!ponged && failure.empty() && std::chrono::steady_clock::now() < until) {
+      io.restart();
+      io.run_for(std::chrono::milliseconds(10));
+    }
   }
   t->Close();
   io.restart();
   io.run_for(std::chrono::milliseconds(100));
-  std::printf("handcast-send: %ld samples sent to '%s'\n", sent, a.stream.c_str());
+  std::printf("handcast-send: %ld samples sent to '%s', %ld refused\n", sent, a.stream.c_str(),
+              refused);
   if (!failure.empty() && !closed) {
     std::fprintf(stderr, "handcast-send: %s\n", failure.c_str());
+    return 1;
+  }
+  if (refused > 0) {
+    std::fprintf(stderr, "handcast-send: the server refused %ld of %ld samples; the last: %s\n",
+                 refused, sent, last_refusal.c_str());
+    return 1;
+  }
+  if (!ponged && failure.empty()) {
+    std::fprintf(stderr, "handcast-send: no answer from the server within 10 s\n");
     return 1;
   }
   return 0;
@@ -231,7 +315,10 @@ int main(int argc, char** argv) {
   auto* g = app.add_option_group("source");
   g->add_option("--log", a.log, "a handcast log (JSON Lines)");
   g->add_option("--leap", a.leap, "a LeapJS Playback recording (.json.lz)");
-  g->add_flag("--stdin", a.from_stdin, "canonical samples, one per line, from standard input");
+  g->add_flag("--stdin", a.from_stdin,
+              "one sample per line from standard input: canonical JSON, or with --format "
+              "joint_poses {\"t\", \"joints\": [{\"index\", \"position_m\", \"orientation\"}]}, "
+              "or a Leap v6 frame with --format leap");
   g->require_option(1);
   app.add_option("--rate", a.rate, "timing scale (2: twice as fast)")
       ->check(CLI::Range(0.01, 100.0));

@@ -3,8 +3,9 @@
 //
 // Each input is tried as a keyframe (DecodeKeyframe), as a kPositions delta (DecodeDelta), and
 // as the next frame of a FrameDecoder that already holds a keyframe of a small grid mesh, in
-// each delta format, also as a root frame's payload (DecodeFramePayload). Seeds (tests/fuzz/seeds/draco_decode/) are a keyframe and one delta of
-// each format of that grid; rebuild them with -DHANDCAST_FUZZ_WRITE_SEEDS (see the end).
+// each delta format, also as a root frame's payload (DecodeFramePayload). Seeds
+// (tests/fuzz/seeds/draco_decode/) are a keyframe and one delta of each format of that grid;
+// rebuild them with -DHANDCAST_FUZZ_WRITE_SEEDS (see the end).
 #include <cstdint>
 #include <cstdio>
 #include <span>

@@ -11,7 +11,7 @@ find_program(HANDCAST_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(HANDCAST_PYTHON3 python3)
 add_executable(test_integration server_test.cpp)
 target_link_libraries(test_integration PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json Threads::Threads handcast_warnings
-                      handcast_client_transport handcast_codec)
+                      handcast_client_transport handcast_codec handcast_pose handcast_rig)
 target_include_directories(test_integration PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_integration PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"

@@ -22,6 +22,8 @@
 #include <utility>
 #include <vector>
 
+#include "pose/joint_poses.h"
+#include "rig/rig_config.h"
 #include "support/assets.h"
 #include "support/server_process.h"
 #include "test_client.h"
@@ -381,6 +383,192 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   EXPECT_TRUE(pub->closed().empty());
 }
 
+// Hands anywhere (issue 15): joint poses of both hands at room-scale positions in a local-floor
+// space arrive where the hand is (every fingertip within 15 mm of the tip joint sent), nothing
+// clamped (/metrics says 0); a viewer without capability root_frames is refused by name.
+TEST(Server, JointPosesAnywhereInTheRoomArriveWhereTheHandIs) {
+  auto right = handcast::LoadRig(kSource + "/configs/rigs/webxr-right.json");
+  auto left = handcast::LoadRig(kSource + "/configs/rigs/webxr-left.json");
+  HANDCAST_REQUIRE_ASSET(right.ok() && left.ok(), "WebXR hand not installed (scripts/setup.sh)");
+  const std::string path = Temp("anywhere.json");
+  std::ofstream(path)
+      << R"({"format": "handcast-server", "version": 1, "streams": [)"
+      << R"({"name": "right", "rig": ")" << kSource
+      << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0]},)"
+      << R"({"name": "left", "rig": ")" << kSource
+      << R"(/configs/rigs/webxr-left.json", "source": {"type": "live"}, "lods": [0]}]})";
+  Server server("--config " + path);
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  const glm::vec3 places[] = {
+      {0.15f, 1.25f, -0.35f}, {0.3f, 1.1f, -0.5f}, {2.5f, 1.4f, -3.0f}, {-9.0f, 0.9f, 9.0f}};
+  std::uint64_t capture = 1;
+  for (const auto& [name, loaded] : {std::pair{"right", &*right}, {"left", &*left}}) {
+    const handcast::Rig& rig = loaded->rig;
+    const std::uint32_t id = viewer->StreamId(name);
+    ASSERT_NE(id, 0u);
+    ASSERT_TRUE(viewer->Stream(name)->root_frames);
+    viewer->Subscribe(id);
+    for (const glm::vec3& at : places) {
+      SCOPED_TRACE(std::string(name) + " hand at (" + std::to_string(at.x) + ", " +
+                   std::to_string(at.y) + ", " + std::to_string(at.z) + ")");
+      handcast::JointSample pose = handcast::JointSample::Bind(rig.skeleton.joint_count());
+      for (std::size_t j = 1; j < pose.angles_rad.size(); ++j)
+        pose.angles_rad[j].x = glm::radians(10.0f + 3.0f * static_cast<float>(j % 7));
+      pose.root_position_m = at;
+      pose.root_rotation = glm::angleAxis(0.7f + at.x, glm::normalize(glm::vec3(0.3f, 1.0f, 0.2f)));
+      auto joints = handcast::WebXrJointPosesOf(rig, pose);
+      ASSERT_TRUE(joints.ok()) << joints.status().ToString();
+      protocol::PublishSample p;
+      p.stream_id = id;
+      p.capture_us = ++capture;
+      protocol::SampleJointPoses body;
+      for (const auto& j : *joints)
+        body.joints.push_back(
+            {static_cast<std::uint16_t>(j.index),
+             {j.position_m.x, j.position_m.y, j.position_m.z},
+             {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
+      p.body = body;
+      const std::size_t seen = viewer->frames.size();
+      pub->Send(p);
+      pub->Pump(std::chrono::milliseconds(50));  // the publisher's writes go out as its io runs
+      // The worst fingertip of the newest frame: its distance to the nearest vertex.
+      auto worst_tip = [&](const handcast::test::ReceivedFrame& f) {
+        float worst = 0.0f;
+        for (const auto& j : *joints) {
+          if (j.index % 5 != 4) continue;  // the five tips: 4, 9, 14, 19, 24
+          float nearest = 1e9f;
+          for (const glm::vec3& v : f.positions_m)
+            nearest = std::min(nearest, glm::distance(v, j.position_m));
+          worst = std::max(worst, nearest);
+        }
+        return worst;
+      };
+      const handcast::test::ReceivedFrame* got = nullptr;
+      viewer->WaitFor(
+          [&] {
+            for (std::size_t i = seen; i < viewer->frames.size(); ++i)
+              if (viewer->frames[i].header.stream_id == id && viewer->frames[i].decoded)
+                got = &viewer->frames[i];
+            return got != nullptr && worst_tip(*got) <= 0.015f;
+          },
+          std::chrono::seconds(5));
+      ASSERT_NE(got, nullptr) << "no frame; " << viewer->frames.size() - seen << " frames since, "
+                              << (pub->errors.empty() ? "" : pub->errors.back().text);
+      EXPECT_TRUE(got->header.root);
+      EXPECT_LE(worst_tip(*got), 0.015f);
+    }
+  }
+  pub->Pump(std::chrono::milliseconds(100));
+  EXPECT_TRUE(pub->errors.empty()) << pub->errors.front().text;
+  auto metrics = Shell("curl -sf --max-time 5 http://127.0.0.1:" + server.http_port + "/metrics");
+  ASSERT_EQ(metrics.exit_code, 0) << metrics.output;
+  EXPECT_NE(metrics.output.find("handcast_stream_clamped_vertices_total{stream=\"right\"} 0"),
+            std::string::npos)
+      << metrics.output;
+  EXPECT_NE(metrics.output.find("handcast_stream_clamped_vertices_total{stream=\"left\"} 0"),
+            std::string::npos);
+  // A viewer that cannot place root frames is told so, not shown a hand at the wrong place.
+  auto old = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why, "",
+                                 protocol::kCapDeltaFrames | protocol::kCapNormals);
+  ASSERT_TRUE(old) << why;
+  old->Subscribe(old->StreamId("right"));
+  EXPECT_NE(old->WaitForError(protocol::ErrorCode::kInvalidArgument).find("root_frames"),
+            std::string::npos);
+}
+
+// A headset's joint poses as JSON lines on handcast-send's stdin; a refused sample makes it
+// print the server's error and exit 1. A publisher with capability status is told of clamped
+// angles and refused samples, at most once a second.
+TEST(Server, HandcastSendPublishesJointPoseLinesAndFailsOnARefusal) {
+  auto right = handcast::LoadRig(kSource + "/configs/rigs/webxr-right.json");
+  auto left = handcast::LoadRig(kSource + "/configs/rigs/webxr-left.json");
+  HANDCAST_REQUIRE_ASSET(right.ok() && left.ok(), "WebXR hand not installed (scripts/setup.sh)");
+  Server server("--config " + LiveHandConfig("send-poses.json", {"hand"}));
+  ASSERT_TRUE(server.up()) << server.output;
+  auto line_of = [](const handcast::Rig& rig, float flex_deg, float dip_abd_deg) {
+    handcast::JointSample pose = handcast::JointSample::Bind(rig.skeleton.joint_count());
+    for (std::size_t j = 1; j < pose.angles_rad.size(); ++j)
+      pose.angles_rad[j].x = glm::radians(flex_deg);
+    pose.root_position_m = {0.15f, 1.25f, -0.35f};
+    // The ring finger's distal joint bent sideways: clamped to the rig's +-5 degrees.
+    pose.angles_rad[static_cast<std::size_t>(rig.skeleton.Find("ring-finger-phalanx-distal"))].y =
+        glm::radians(dip_abd_deg);
+    auto joints = handcast::WebXrJointPosesOf(rig, pose);
+    nlohmann::json j = {{"t", 0.0}, {"joints", nlohmann::json::array()}};
+    for (const auto& jp : *joints) {
+      j["joints"].push_back(
+          {{"index", jp.index},
+           {"position_m", {jp.position_m.x, jp.position_m.y, jp.position_m.z}},
+           {"orientation",
+            {jp.orientation.x, jp.orientation.y, jp.orientation.z, jp.orientation.w}}});
+    }
+    return j.dump();
+  };
+  const std::string good = Temp("poses-good.jsonl"), bad = Temp("poses-bad.jsonl");
+  {
+    std::ofstream g(good);
+    for (int i = 0; i < 20; ++i) g << line_of(right->rig, 2.0f * i, 0.0f) << "\n";
+    std::ofstream b(bad);
+    b << line_of(right->rig, 10.0f, 0.0f) << "\n" << line_of(left->rig, 10.0f, 0.0f) << "\n";
+  }
+  auto ok =
+      Shell(Send("--url " + server.ws() + " --stream hand --stdin --format joint_poses < " + good));
+  EXPECT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_NE(ok.output.find("20 samples sent to 'hand', 0 refused"), std::string::npos) << ok.output;
+  auto no =
+      Shell(Send("--url " + server.tcp() + " --stream hand --stdin --format joint_poses < " + bad));
+  EXPECT_EQ(no.exit_code, 1) << no.output;
+  EXPECT_NE(no.output.find("a left hand (the thumb's side of the palm"), std::string::npos)
+      << no.output;
+  EXPECT_NE(no.output.find("refused 1 of 2 samples"), std::string::npos) << no.output;
+  // Not JSON of joint poses: refused by handcast-send itself, naming the line.
+  auto junk = Shell("echo '{\"joints\": [{\"index\": 0}]}' | " +
+                    Send("--url " + server.ws() + " --stream hand --stdin --format joint_poses"));
+  EXPECT_EQ(junk.exit_code, 2) << junk.output;
+  EXPECT_NE(junk.output.find("stdin line 1: joints[0].position_m"), std::string::npos)
+      << junk.output;
+  // STATUS: clamped angles and a refused sample, told to a publisher that asked for STATUS.
+  std::string why;
+  auto pub =
+      TestClient::Connect(server.ws(), protocol::kRolePublisher, &why, "", protocol::kCapStatus);
+  ASSERT_TRUE(pub) << why;
+  auto sample_of = [&](const std::string& line) {
+    const auto j = nlohmann::json::parse(line);
+    protocol::SampleJointPoses body;
+    for (const auto& e : j["joints"])
+      body.joints.push_back(
+          {e["index"].get<std::uint16_t>(),
+           {e["position_m"][0], e["position_m"][1], e["position_m"][2]},
+           {e["orientation"][0], e["orientation"][1], e["orientation"][2], e["orientation"][3]}});
+    protocol::PublishSample p;
+    p.stream_name = "hand";
+    p.body = body;
+    return p;
+  };
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < 30; ++i) {  // 1.5 s of samples, a clamped DIP in each, one refused
+    pub->Send(
+        sample_of(i == 3 ? line_of(left->rig, 5.0f, 0.0f) : line_of(right->rig, 5.0f, 30.0f)));
+    pub->Pump(std::chrono::milliseconds(50));
+  }
+  pub->WaitFor([&] { return pub->statuses.size() >= 2; }, std::chrono::seconds(3));
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_GE(pub->statuses.size(), 1u);
+  EXPECT_LE(pub->statuses.size(), static_cast<std::size_t>(seconds) + 1) << "at most 1/s";
+  std::string all;
+  for (const auto& st : pub->statuses) all += st + "\n";
+  EXPECT_NE(all.find(R"("type":"publisher")"), std::string::npos) << all;
+  EXPECT_NE(all.find("joint angles of"), std::string::npos) << all;
+  EXPECT_NE(all.find("samples refused (bad_sample)"), std::string::npos) << all;
+  std::printf("%s", all.c_str());
+}
+
 std::string FingerConfig(const std::string& file, const std::string& stream_json,
                          const std::string& top = "") {
   const std::string path = Temp(file);
@@ -556,6 +744,57 @@ TEST(Server, PublisherGoneHoldsThenTimesOut) {
   ASSERT_TRUE(pub) << why;
   pub->Send(FingerSample("live", 10.0));
   ASSERT_TRUE(state_is(protocol::StreamState::kPlaying, again));
+}
+
+// A configured recording survives a publisher gap past the timeout (issue 15): the stream is
+// offered again under a new id, and the next publisher's samples follow in the same log.
+TEST(Server, RecordingGoesOnAcrossAPublisherGap) {
+  const std::string log = Temp("gap-recording.jsonl");
+  std::filesystem::remove(log);
+  Server server("--publisher-timeout 1 --config " +
+                FingerConfig("gap.json", R"({"name": "live", "rig": ")" + kSource +
+                                             R"(/configs/rigs/finger.json", "source": {"type": )"
+                                             R"("live"}, "lods": [0], "record": ")" +
+                                             log + R"("})"));
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const std::uint32_t id = viewer->StreamId("live");
+  {
+    auto pub = TestClient::Connect(server.tcp(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    for (int i = 0; i < 3; ++i) {
+      pub->Send(FingerSample("live", 20.0 + i));
+      pub->Pump(std::chrono::milliseconds(50));
+    }
+    pub->Close();
+  }
+  ASSERT_TRUE(viewer->WaitFor([&] { return !viewer->removed.empty(); }, std::chrono::seconds(10)));
+  ASSERT_TRUE(
+      viewer->WaitFor([&] { return viewer->StreamId("live") != 0; }, std::chrono::seconds(2)));
+  EXPECT_NE(viewer->StreamId("live"), id);
+  EXPECT_TRUE(viewer->Stream("live")->recording) << "the recording goes on under the new id";
+  {
+    auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+    ASSERT_TRUE(pub) << why;
+    for (int i = 0; i < 3; ++i) {
+      pub->Send(FingerSample("live", 60.0 + i));
+      pub->Pump(std::chrono::milliseconds(50));
+    }
+    pub->Pump(std::chrono::milliseconds(300));
+  }
+  std::ifstream in(log);
+  std::vector<double> times;
+  std::vector<double> pip;
+  for (std::string line; std::getline(in, line);) {
+    const auto j = nlohmann::json::parse(line, nullptr, false);
+    if (!j.is_object() || !j.contains("t")) continue;
+    times.push_back(j["t"].get<double>());
+  }
+  ASSERT_EQ(times.size(), 6u) << "3 samples before the gap, 3 after, in one log";
+  for (std::size_t i = 1; i < times.size(); ++i) EXPECT_GT(times[i], times[i - 1]);
+  EXPECT_GE(times[3] - times[2], 1.0) << "the gap is in the times";
 }
 
 // A second publisher is refused while the first is connected; a flood is rate-limited; the

@@ -32,8 +32,13 @@ struct ReceivedFrame {
 class TestClient {
  public:
   // Connects, sends HELLO and waits for WELCOME and STREAM_LIST (nullptr and *why on failure).
+  // `capabilities`: HELLO's (the default: what handcast-view asks for, root frames included).
+  static constexpr std::uint32_t kViewerCapabilities =
+      protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch |
+      protocol::kCapRootFrames;
   static std::unique_ptr<TestClient> Connect(const std::string& url, std::uint8_t roles,
-                                             std::string* why, const std::string& token = "") {
+                                             std::string* why, const std::string& token = "",
+                                             std::uint32_t capabilities = kViewerCapabilities) {
     auto c = std::unique_ptr<TestClient>(new TestClient());
     auto parsed = ParseClientUrl(url);
     if (!parsed.ok()) {
@@ -52,7 +57,7 @@ class TestClient {
         [self](const std::string& w) { self->closed_ = w.empty() ? "closed" : w; });
     protocol::Hello hello;
     hello.roles = roles;
-    hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch;
+    hello.capabilities = capabilities;
     hello.token = token;
     hello.client_name = "integration-test";
     c->Send(hello);
@@ -125,6 +130,7 @@ class TestClient {
   std::vector<std::uint32_t> removed;              // every STREAM_REMOVED id
   std::vector<protocol::Error> errors;
   std::vector<protocol::PlaybackState> playback;
+  std::vector<std::string> statuses;  // STATUS texts (with capability status)
   std::vector<std::chrono::steady_clock::time_point> playback_at;
   std::vector<ReceivedFrame> frames;
   bool keep_positions = true;
@@ -151,7 +157,7 @@ class TestClient {
                  .first;
       }
       FrameDecoder& d = it->second;
-      auto kind = d.Decode(fv->payload);
+      auto kind = d.DecodeFramePayload(fv->payload, fv->header.root);
       f.decoded = kind.ok();
       if (f.decoded && keep_positions) f.positions_m = d.frame().positions_m;
       frames.push_back(std::move(f));
@@ -176,6 +182,8 @@ class TestClient {
                     [&](const protocol::StreamInfo& s) { return s.stream_id == r->stream_id; });
     } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
       errors.push_back(*e);
+    } else if (auto* st = std::get_if<protocol::StatusReport>(&*m)) {
+      statuses.push_back(st->text);
     } else if (auto* p = std::get_if<protocol::PlaybackState>(&*m)) {
       playback.push_back(*p);
       playback_at.push_back(std::chrono::steady_clock::now());
