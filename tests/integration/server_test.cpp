@@ -1098,6 +1098,75 @@ TEST(Server, InvalidConfigFailsAtStartNamingFileAndField) {
   EXPECT_NE(h.output.find("--tcp-port"), std::string::npos);
 }
 
+// A bounded region (issue 15): "codec": {"root_frames": false, "box": ...} quantises absolute
+// frames on the configured box. A hand inside it arrives unclamped, with no root; one outside
+// is clamped and counted; a bad box or bound fails at start naming the field.
+TEST(Server, ConfiguredBoxIsTheBoundedRegionOfAbsoluteFrames) {
+  auto right = handcast::LoadRig(kSource + "/configs/rigs/webxr-right.json");
+  HANDCAST_REQUIRE_ASSET(right.ok(), "WebXR hand not installed (scripts/setup.sh)");
+  const std::string path = Temp("box.json");
+  std::ofstream(path)
+      << R"({"format": "handcast-server", "version": 1, "streams": [)"
+      << R"({"name": "desk", "rig": ")" << kSource
+      << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0],)"
+      << R"( "codec": {"root_frames": false,)"
+      << R"( "box": {"origin_m": [-0.5, 0.8, -1.0], "range_m": 1.0}}}]})";
+  Server server("--config " + path);
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const protocol::StreamInfo* info = viewer->Stream("desk");
+  ASSERT_NE(info, nullptr);
+  EXPECT_FALSE(info->root_frames);
+  EXPECT_FLOAT_EQ(info->grid_range_m, 1.0f);
+  EXPECT_FLOAT_EQ(info->grid_origin_m[1], 0.8f);
+  viewer->Subscribe(info->stream_id);
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  auto send_at = [&](const glm::vec3& at) {
+    handcast::JointSample pose = handcast::JointSample::Bind(right->rig.skeleton.joint_count());
+    pose.root_position_m = at;
+    auto joints = handcast::WebXrJointPosesOf(right->rig, pose);
+    protocol::PublishSample p;
+    p.stream_name = "desk";
+    protocol::SampleJointPoses body;
+    for (const auto& j : *joints)
+      body.joints.push_back({static_cast<std::uint16_t>(j.index),
+                             {j.position_m.x, j.position_m.y, j.position_m.z},
+                             {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
+    p.body = body;
+    pub->Send(p);
+    pub->Pump(std::chrono::milliseconds(50));
+    viewer->Pump(std::chrono::milliseconds(300));
+  };
+  auto clamped = [&] {
+    auto m = Shell("curl -sf --max-time 5 http://127.0.0.1:" + server.http_port + "/metrics");
+    std::smatch match;
+    const std::regex re(R"(handcast_stream_clamped_vertices_total\{stream="desk"\} (\d+))");
+    return std::regex_search(m.output, match, re) ? std::stoll(match[1]) : -1;
+  };
+  send_at({0.0f, 1.2f, -0.5f});  // inside the box
+  ASSERT_FALSE(viewer->frames.empty());
+  EXPECT_FALSE(viewer->frames.back().header.root);
+  EXPECT_EQ(clamped(), 0);
+  send_at({2.0f, 1.2f, -0.5f});  // outside: clamped and counted
+  EXPECT_GT(clamped(), 1000);
+  for (const auto& [stream, fault] :
+       {std::pair{R"("codec": {"box": {"origin_m": [0, 0], "range_m": 1}})", "codec.box.origin_m"},
+        {R"("codec": {"box": {"origin_m": [0, 0, 0], "range_m": 0}})", "codec.box.range_m"},
+        {R"("codec": {"root_frame": true})", "root_frame"},
+        {R"("bound_m": 0.1)", "bound_m"}}) {
+    const std::string bad = Temp("bad-box.json");
+    std::ofstream(bad) << R"({"format": "handcast-server", "version": 1, "streams": [)"
+                       << R"({"name": "x", "rig": "builtin:finger", "source": {"type": "live"}, )"
+                       << stream << "}]}";
+    auto r = Shell(std::string(HANDCAST_SERVER_BIN) + " --config " + bad);
+    EXPECT_EQ(r.exit_code, 2) << r.output;
+    EXPECT_NE(r.output.find(fault), std::string::npos) << r.output;
+  }
+}
+
 // Stream names go into logs and /metrics labels: a control character is refused at start,
 // naming the stream's field and the byte. Quotes and backslashes stay allowed (the metrics
 // writer escapes them): such a stream starts and is viewed by its name.
