@@ -1114,16 +1114,11 @@ TEST(Server, ConfiguredBoxIsTheBoundedRegionOfAbsoluteFrames) {
   Server server("--config " + path);
   ASSERT_TRUE(server.up()) << server.output;
   std::string why;
-  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
-  ASSERT_TRUE(viewer) << why;
-  const protocol::StreamInfo* info = viewer->Stream("desk");
-  ASSERT_NE(info, nullptr);
-  EXPECT_FALSE(info->root_frames);
-  EXPECT_FLOAT_EQ(info->grid_range_m, 1.0f);
-  EXPECT_FLOAT_EQ(info->grid_origin_m[1], 0.8f);
-  viewer->Subscribe(info->stream_id);
+  // The publisher first: a stream with no sample yet shows the bind pose at the origin, outside
+  // this box, and a viewer subscribed before the first sample could get that frame.
   auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
   ASSERT_TRUE(pub) << why;
+  std::unique_ptr<TestClient> viewer;
   auto send_at = [&](const glm::vec3& at) {
     handcast::JointSample pose = handcast::JointSample::Bind(right->rig.skeleton.joint_count());
     pose.root_position_m = at;
@@ -1138,8 +1133,17 @@ TEST(Server, ConfiguredBoxIsTheBoundedRegionOfAbsoluteFrames) {
     p.body = body;
     pub->Send(p);
     pub->Pump(std::chrono::milliseconds(50));
-    viewer->Pump(std::chrono::milliseconds(300));
+    if (viewer) viewer->Pump(std::chrono::milliseconds(300));
   };
+  send_at({0.0f, 1.2f, -0.5f});  // inside the box, before anyone watches
+  viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  const protocol::StreamInfo* info = viewer->Stream("desk");
+  ASSERT_NE(info, nullptr);
+  EXPECT_FALSE(info->root_frames);
+  EXPECT_FLOAT_EQ(info->grid_range_m, 1.0f);
+  EXPECT_FLOAT_EQ(info->grid_origin_m[1], 0.8f);
+  viewer->Subscribe(info->stream_id);
   auto clamped = [&] {
     auto m = Shell("curl -sf --max-time 5 http://127.0.0.1:" + server.http_port + "/metrics");
     std::smatch match;
