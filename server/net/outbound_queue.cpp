@@ -7,7 +7,7 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0, 0});
+  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0, 0, 0});
   return slots_.back();
 }
 
@@ -90,7 +90,15 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
     item.stream_id = f.stream_id;
     item.keyframe = f.keyframe;
     item.sequence = f.sequence;
-    if (window_ > 0) slot.in_flight.push_back(f.sequence);
+    if (window_ > 0) {
+      // A keyframe sent again (older than frames already written: a new level's, a keyframe
+      // request's) comes with the update after it, whose ack covers both; a viewer may not ack
+      // the old sequence at all. So one such keyframe at a time takes no place in the window.
+      if (f.keyframe && f.sequence < slot.highest_written && slot.resent_keyframe == 0)
+        slot.resent_keyframe = f.sequence;
+      else
+        slot.in_flight.push_back(f.sequence);
+    }
     slot.highest_written = std::max(slot.highest_written, f.sequence);
     item.latency = std::move(f.latency);
     item.capture_us = f.capture_us;
@@ -115,6 +123,7 @@ bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence)
     if (s.stream_id != stream_id) continue;
     if (sequence > s.highest_written) return false;  // never written on this connection
     std::erase_if(s.in_flight, [&](std::uint64_t written) { return written <= sequence; });
+    if (s.resent_keyframe != 0 && s.resent_keyframe <= sequence) s.resent_keyframe = 0;
     return true;
   }
   return false;
@@ -130,6 +139,7 @@ void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) {
       s.in_flight.clear();
+      s.resent_keyframe = 0;
       s.window = 0;
       s.lead = 0;
     }
@@ -137,7 +147,7 @@ void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
 
 std::size_t OutboundQueue::in_flight(std::uint32_t stream_id) const {
   for (const auto& s : slots_)
-    if (s.stream_id == stream_id) return s.in_flight.size();
+    if (s.stream_id == stream_id) return s.in_flight.size() + (s.resent_keyframe != 0 ? 1 : 0);
   return 0;
 }
 

@@ -16,9 +16,9 @@
 // Flow control (PROTOCOL.md section 7, FRAME_ACK): with a frame window W > 0 (a client that
 // acknowledges frames), at most W frames of a stream are written and not yet acknowledged; the
 // stream's next frames wait in its slot (newest wins, as above) until an acknowledgement frees
-// the window. Without a window (W = 0, clients that do not acknowledge) frames go as soon as the
-// socket takes them.
-// Buffers are shared, immutable, one per encoded frame for every viewer (shared_ptr<const>).
+// the window; one keyframe sent again with an older sequence (a new level's) goes outside it.
+// Without a window (W = 0, clients that do not acknowledge) frames go as soon as the socket takes
+// them. Buffers are shared, immutable, one per encoded frame for every viewer (shared_ptr<const>).
 // Not thread-safe: each connection touches its queue from its own strand only.
 #pragma once
 
@@ -104,8 +104,9 @@ class OutboundQueue {
     bool keyframe_needed = false;
     std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
     std::uint64_t highest_written = 0;
-    std::size_t window = 0;  // SetStreamWindow's (0: the connection's)
-    std::size_t lead = 0;    // SetStreamWindow's
+    std::size_t window = 0;             // SetStreamWindow's (0: the connection's)
+    std::size_t lead = 0;               // SetStreamWindow's
+    std::uint64_t resent_keyframe = 0;  // a keyframe sent again, in flight outside the window
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);

@@ -305,8 +305,15 @@ void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
     c->ResetFrameWindow(r.stream_id);  // a new subscription: nothing of it in flight
     if (client.capabilities & protocol::kCapFrameAck)
       it->second.windows.insert_or_assign(r.stream_id, FrameWindowPolicy(options_.frame_window));
-  } else if (auto w = it->second.windows.find(r.stream_id); w != it->second.windows.end()) {
-    w->second.Restart();  // another level: frames of another size
+  } else {
+    // SUBSCRIBE again (another level): the viewer drops what still arrives of the old one, so
+    // nothing of it may hold the window; the window's width stays.
+    c->ResetFrameWindow(r.stream_id);
+    if (auto w = it->second.windows.find(r.stream_id); w != it->second.windows.end()) {
+      w->second.Restart();  // frames of another size
+      if (w->second.window() < options_.frame_window)
+        c->SetStreamWindow(r.stream_id, w->second.window(), w->second.lead());
+    }
   }
   it->second.auto_lod.erase(r.stream_id);
   if (s.auto_lod && !vertex_counts.empty())

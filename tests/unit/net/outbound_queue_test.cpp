@@ -224,6 +224,33 @@ TEST(OutboundQueue, ALeadKeepsTheLinkFreeForTheKeyframe) {
   EXPECT_TRUE(q.empty());
 }
 
+// A new level's keyframe is the level's last interval keyframe, older than frames already
+// written; a viewer may ack only the update after it. At one frame in flight that keyframe
+// must not block the update: one such keyframe goes outside the window.
+TEST(OutboundQueue, AKeyframeSentAgainDoesNotBlockANarrowWindow) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2);
+  q.SetStreamWindow(7, 1);
+  q.PushFrame({7, false, Bytes(10, 1), 100});
+  ASSERT_TRUE(q.Pop());
+  EXPECT_TRUE(q.Acknowledge(7, 100));
+  q.PushFrame({7, true, Bytes(20, 2), 60});  // the cached keyframe of another level
+  q.PushFrame({7, false, Bytes(10, 3), 101});
+  auto key = q.Pop();
+  ASSERT_TRUE(key);
+  EXPECT_TRUE(key->keyframe);
+  auto update = q.Pop();  // not held by the keyframe
+  ASSERT_TRUE(update);
+  EXPECT_EQ(update->sequence, 101u);
+  EXPECT_EQ(q.in_flight(7), 2u);
+  q.PushFrame({7, true, Bytes(20, 2), 60});  // a second one while the first is out: counted
+  EXPECT_FALSE(q.Pop());
+  EXPECT_TRUE(q.Acknowledge(7, 101));  // covers the keyframe too
+  EXPECT_EQ(q.in_flight(7), 0u);
+  ASSERT_TRUE(q.Pop());
+  EXPECT_EQ(q.in_flight(7), 1u);
+}
+
 TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
   OutboundQueue q(4, 2);
   q.SetFrameWindow(3);
