@@ -86,8 +86,8 @@ bool Contains(const std::string& text, const std::string& part) {
 
 // A TLS viewer of the finger at level 0, receiving.
 std::unique_ptr<TestClient> Viewer(const std::string& url, std::string* why) {
-  auto c = TestClient::Connect(url, protocol::kRoleViewer, why, "",
-                               TestClient::kViewerCapabilities, Ca());
+  auto c = TestClient::Connect(url, protocol::kRoleViewer, why, "", TestClient::kViewerCapabilities,
+                               Ca());
   if (!c) return nullptr;
   for (const auto& s : c->streams)
     if (s.name == "finger") c->Subscribe(s.stream_id, 0);
