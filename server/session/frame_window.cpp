@@ -78,9 +78,14 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
       ack.now_us >= narrow_after_us_) {
     want.window = 1;
     fps_before_ = fps;
+    checking_ = true;
   }
   if (window == 1 && (slowest < kFree * period || cycle > kHysteresis * bound)) want.window = most_;
-  if (window == 1 && fps < kKeptRate * fps_before_) {
+  // The first judgement after a narrowing checks it (later changes of the rate are the
+  // stream's: its frames grow and shrink with the motion).
+  const bool check = window == 1 && checking_;
+  if (window == 1) checking_ = false;
+  if (check && fps < kKeptRate * fps_before_) {
     // One at a time cost more frames than it should: a delay that pipelining hides (a viewer
     // that reads in bursts, a busy host), not a slow link or decoder. Back, and not again soon.
     want.window = most_;

@@ -18,10 +18,10 @@
 // rtt + D within 1.25 × the larger of transfer and D: a long round trip keeps W); back to W
 // when both drop under 0.7 P or the cycle grows 20 % past that bound. A viewer that keeps the
 // stream's rate keeps W: its frames do not queue. A narrowing is checked by what it does: if
-// the frames acknowledged per second fall below 80 % of the rate before it, the delay was one
-// that pipelining hides (a viewer that reads in bursts, a busy host), and the window goes back
-// to W and is not narrowed again for 10 s (doubling, up to 80 s). Without a measured round trip
-// (no PONG yet) the window stays W.
+// at its first judgement (eight acks on) the frames acknowledged per second are below 80 % of
+// the rate before it, the delay was one that pipelining hides (a viewer that reads in bursts,
+// a busy host), and the window goes back to W and is not narrowed again for 10 s (doubling,
+// up to 80 s). Without a measured round trip (no PONG yet) the window stays W.
 //
 // At one frame in flight the keyframes (every two seconds) are what stand out: one that comes
 // while an update is still crossing waits for it. So a narrowed subscription also gets a lead,
@@ -71,6 +71,7 @@ class FrameWindowPolicy {
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;
   double fps_before_ = 0.0;            // frames acknowledged per second when last narrowed
+  bool checking_ = false;              // the narrowing's first judgement is still to come
   std::uint64_t narrow_after_us_ = 0;  // no narrowing before (after one that was undone)
   std::uint64_t backoff_us_ = 10'000'000;
 };

@@ -107,6 +107,7 @@ double LodController::CapacityBps(std::uint64_t now_us) const {
 std::optional<LodChange> LodController::Switch(int lod, std::uint64_t now_us, std::string reason) {
   LodChange change{lod, level_, std::move(reason)};
   if (lod < level_) {
+    largest_.clear();  // measured before the link fell: no measure of it now
     if (last_up_us_ != 0 && now_us - last_up_us_ < kUndoneWithinUs)
       hold_us_ = std::min(hold_us_ * 2, options_.max_hold_us);  // the probe failed
     last_down_us_ = now_us;

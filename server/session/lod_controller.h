@@ -9,7 +9,8 @@
 //     in the last few seconds (a keyframe, every two seconds). Small frames are no measure of a
 //     link: a token bucket or a router's burst lets them through at line rate, so every small
 //     frame reads as a fast link; the largest frames are the nearest to the link's sustained
-//     rate that a viewer which is keeping up shows.
+//     rate that a viewer which is keeping up shows. A step down forgets them (they were
+//     measured before the link fell).
 //   - Down when the viewer falls behind (delivery < 0.85, or acks come back later than four
 //     frame periods and 100 ms): to the highest lower level whose frames, scaled from this
 //     level's by vertex count, fit in what was delivered, with 25 % headroom (else level 0).
