@@ -150,6 +150,18 @@ TEST(OutboundQueue, AcknowledgementsOfFramesNeverWrittenAreRefused) {
   q.ResetFrameWindow(7);
   EXPECT_EQ(q.in_flight(7), 0u);
   EXPECT_TRUE(q.Pop());
+  // A sequence dropped before it was written (newest wins): an ack of it frees only what was
+  // written at or below it, and the future is still refused.
+  q.PushFrame({7, false, Bytes(10, 1), 15});
+  q.PushFrame({7, false, Bytes(10, 1), 16});
+  q.PushFrame({7, false, Bytes(10, 1), 17});  // 15 dropped: 16 and 17 wait
+  ASSERT_TRUE(q.Pop());                       // 16
+  EXPECT_EQ(q.in_flight(7), 2u);              // 14 and 16
+  EXPECT_TRUE(q.Acknowledge(7, 15));          // frees 14 only
+  EXPECT_EQ(q.in_flight(7), 1u);
+  EXPECT_FALSE(q.Acknowledge(7, 17));  // queued, not written
+  EXPECT_TRUE(q.Acknowledge(7, 16));
+  EXPECT_EQ(q.in_flight(7), 0u);
 }
 
 // One stream's window narrowed (the link limits it, session/frame_window.h): one frame in
