@@ -23,10 +23,12 @@ std::uint8_t DefinedFlags(MessageType type) {
     case MessageType::kSubscribe:
       return 0x07;
     case MessageType::kFrame:
-      return 0x0F;
+      return 0x1F;
     case MessageType::kPlaybackState:
       return 0x03;
     case MessageType::kPublishSample:
+      return 0x01;
+    case MessageType::kFrameAck:
       return 0x01;
     default:
       return 0x00;
@@ -36,9 +38,10 @@ std::uint8_t DefinedFlags(MessageType type) {
 constexpr std::uint8_t kFlagErrorClosing = 0x01;
 constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02, kFlagAutoLod = 0x04;
 constexpr std::uint8_t kFlagKeyframe = 0x01, kFlagStretch = 0x02, kFlagNormals = 0x04,
-                       kFlagRoot = 0x08;
+                       kFlagRoot = 0x08, kFlagAck = 0x10;
 constexpr std::uint8_t kFlagPlaying = 0x01, kFlagLoop = 0x02;
 constexpr std::uint8_t kFlagHasRoot = 0x01;
+constexpr std::uint8_t kFlagCounted = 0x01;
 constexpr std::uint8_t kRecordHasStretch = 0x01, kRecordPublisherPresent = 0x02,
                        kRecordRecording = 0x04, kRecordRootFrames = 0x08;
 
@@ -292,6 +295,7 @@ FrameHeader ReadFrameHeader(Reader& r, std::uint8_t flags) {
   h.stretch = (flags & kFlagStretch) != 0;
   h.normals = (flags & kFlagNormals) != 0;
   h.root = (flags & kFlagRoot) != 0;
+  h.ack = (flags & kFlagAck) != 0;
   h.stream_id = r.StreamId("stream_id");
   h.sequence = r.U64("sequence");
   h.lod = r.U8("lod");
@@ -500,6 +504,11 @@ Message ReadPayload(Reader& r, MessageType type, std::uint8_t flags) {
       m.bytes = r.U32("bytes");
       m.decode_us = r.U32("decode_us");
       m.send_us = r.U64("send_us");
+      if (flags & kFlagCounted) {
+        m.frames = r.U16("frames");
+        if (!r.failed() && m.frames == 0)
+          r.Fail("frames", "0; a counted FRAME_ACK covers at least the FRAME it names");
+      }
       return m;
     }
     case MessageType::kPlaybackControl: {
@@ -666,7 +675,7 @@ void WriteFrameFields(Writer& w, const FrameHeader& h) {
 
 std::uint8_t FrameFlags(const FrameHeader& h) {
   return Bit(h.keyframe, kFlagKeyframe) | Bit(h.stretch, kFlagStretch) |
-         Bit(h.normals, kFlagNormals) | Bit(h.root, kFlagRoot);
+         Bit(h.normals, kFlagNormals) | Bit(h.root, kFlagRoot) | Bit(h.ack, kFlagAck);
 }
 
 template <typename Joints, typename WriteJoint>
@@ -758,7 +767,9 @@ std::uint8_t WritePayload(Writer& w, const Message& message) {
       w.U32(m.bytes);
       w.U32(m.decode_us);
       w.U64(m.send_us);
-      return 0;
+      if (m.frames == 0) return 0;
+      w.U16(m.frames);
+      return kFlagCounted;
     }
     std::uint8_t operator()(const PlaybackControl& m) {
       w.U32(m.stream_id);
@@ -883,11 +894,12 @@ void EncodeFrameHeader(const FrameHeader& header, std::size_t payload_size,
   StoreLe(header.capture_us, p + 21);
   StoreLe(header.receipt_us, p + 29);
   StoreLe(header.encode_done_us, p + 37);
-  SetFrameViewerFields(out, header.dropped_since_last, header.send_us);
+  SetFrameViewerFields(out, header.dropped_since_last, header.send_us, header.ack);
 }
 
 void SetFrameViewerFields(std::span<std::uint8_t, kFrameHeaderBytes> header,
-                          std::uint32_t dropped_since_last, std::uint64_t send_us) {
+                          std::uint32_t dropped_since_last, std::uint64_t send_us, bool ack) {
+  header[3] = static_cast<std::uint8_t>(ack ? header[3] | kFlagAck : header[3] & ~kFlagAck);
   StoreLe(dropped_since_last, header.data() + kFrameDroppedOffset);
   StoreLe(send_us, header.data() + kFrameSendOffset);
 }

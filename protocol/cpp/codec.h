@@ -76,8 +76,9 @@ void EncodeFrameHeader(const FrameHeader& header, std::size_t payload_size,
 void EncodeFrameHeader(const FrameHeader& header, std::size_t payload_size,
                        std::span<std::uint8_t, kFrameHeaderBytes> out);
 // Sets the per-viewer fields of an encoded FRAME header (a session's copy of the shared one):
-// the alternative to encoding the whole header per viewer.
+// the alternative to encoding the whole header per viewer. `ack`: flag bit 4 (FrameHeader::ack).
 void SetFrameViewerFields(std::span<std::uint8_t, kFrameHeaderBytes> header,
-                          std::uint32_t dropped_since_last, std::uint64_t send_us);
+                          std::uint32_t dropped_since_last, std::uint64_t send_us,
+                          bool ack = false);
 
 }  // namespace handcast::protocol

@@ -113,6 +113,9 @@ inline constexpr std::uint32_t kCapFrameAck = 1u << 10;  // FRAME_ACK flow contr
 inline constexpr std::uint32_t kCapAutoLod = 1u << 11;   // SUBSCRIBE.auto_lod (section 7)
 // FRAMEs with flag `root`: the payload starts with the hand's root transform (section 5, FRAME).
 inline constexpr std::uint32_t kCapRootFrames = 1u << 12;
+// Sparse acknowledgements (section 7, flow control): the client acknowledges the FRAMEs with flag
+// `ack` (and may others), with FRAME_ACK flag `counted`.
+inline constexpr std::uint32_t kCapSparseAcks = 1u << 13;
 
 // FRAME flag `root`: the first kFrameRootBytes of the payload are f32 x3 position_m, f32 x4
 // rotation (x, y, z, w); the Draco bytes follow, positions and normals in the root's frame.
@@ -259,6 +262,9 @@ struct FrameHeader {
   // Flag bit 3 (after the fields above so that their aggregate order stays): the payload starts
   // with the root transform (kFrameRootBytes).
   bool root = false;
+  // Flag bit 4, per viewer (set at send time, only to clients granted kCapSparseAcks): the server
+  // asks for a FRAME_ACK of this FRAME (section 7, flow control).
+  bool ack = false;
   bool operator==(const FrameHeader&) const = default;
 };
 
@@ -269,7 +275,8 @@ struct Frame {
 };
 
 // FRAME_ACK (client -> server, with kCapFrameAck): the viewer has finished with the FRAME of
-// this stream with this sequence (and so with every earlier one). 29 payload bytes.
+// this stream with this sequence (and so with every earlier one). 29 payload bytes; 31 with flag
+// `counted` (frames != 0), from a client granted kCapSparseAcks.
 struct FrameAck {
   std::uint32_t stream_id = 0;  // != 0
   std::uint64_t sequence = 0;   // != 0
@@ -277,6 +284,9 @@ struct FrameAck {
   std::uint32_t bytes = 0;      // that FRAME message's size as received (header included)
   std::uint32_t decode_us = 0;  // from the FRAME's arrival to its mesh decoded; 0: not measured
   std::uint64_t send_us = 0;    // the FRAME's send_us, echoed (server clock); 0: unknown
+  // Flag `counted`: the FRAMEs of this stream received since the previous FRAME_ACK of the
+  // subscription, this one included (>= 1). 0: not given (no flag; one frame).
+  std::uint16_t frames = 0;
   bool operator==(const FrameAck&) const = default;
 };
 

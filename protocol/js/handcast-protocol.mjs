@@ -66,7 +66,7 @@ export const Capability = Object.freeze({
   delta_frames: 1 << 0, stretch: 1 << 1, normals: 1 << 2, status: 1 << 3,
   samples_json: 1 << 4, samples_angles: 1 << 5, samples_joint_poses: 1 << 6,
   samples_leap: 1 << 7, playback_control: 1 << 8, recording: 1 << 9,
-  frame_ack: 1 << 10, auto_lod: 1 << 11, root_frames: 1 << 12,
+  frame_ack: 1 << 10, auto_lod: 1 << 11, root_frames: 1 << 12, sparse_acks: 1 << 13,
 });
 
 /** FRAME flag root: the payload's first 28 bytes are the root transform (section 5, FRAME). */
@@ -83,8 +83,8 @@ const DELTA_FORMATS = ['positions', 'from_previous', 'from_keyframe'];
 
 // Flag bits each type defines (section 4).
 const DEFINED_FLAGS = {
-  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x0f,
-  [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01,
+  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x1f,
+  [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01, [MessageType.FRAME_ACK]: 0x01,
 };
 const GRID_BYTES = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
 const MIN_STREAM_RECORD_BYTES = 4 + 1 + 1 + 1 + (2 + 1) + 2 + 1 + 4 + GRID_BYTES;
@@ -282,6 +282,7 @@ function readFrameFields(r, flags, m) {
   m.stretch = (flags & 0x02) !== 0;
   m.normals = (flags & 0x04) !== 0;
   m.root = (flags & 0x08) !== 0;
+  m.ack = (flags & 0x10) !== 0;  // per viewer: the server asks for this FRAME's FRAME_ACK
   m.stream_id = r.streamId('stream_id');
   m.sequence = r.u64('sequence');
   m.lod = r.u8('lod');
@@ -366,7 +367,7 @@ const DECODERS = {
     if (m.root) checkFrameRoot(r, m.payload);
     return m;
   },
-  FRAME_ACK: (r) => {
+  FRAME_ACK: (r, flags) => {
     const m = { stream_id: r.streamId('stream_id'), sequence: r.u64('sequence') };
     if (m.sequence === 0n) r.fail('sequence', '0; FRAME sequences start at 1');
     m.lod = r.u8('lod');
@@ -374,6 +375,11 @@ const DECODERS = {
     m.bytes = r.u32('bytes');
     m.decode_us = r.u32('decode_us');
     m.send_us = r.u64('send_us');
+    m.frames = 0;  // flag counted: the FRAMEs received since the previous FRAME_ACK (0: not given)
+    if (flags & 0x01) {
+      m.frames = r.u16('frames');
+      if (m.frames === 0) r.fail('frames', '0; a counted FRAME_ACK covers at least the FRAME it names');
+    }
     return m;
   },
   PLAYBACK_CONTROL: (r) => ({
@@ -533,7 +539,7 @@ function writeFrameFields(w, m) {
   w.u32(m.dropped_since_last, 'dropped_since_last');
   w.u64(m.send_us, 'send_us');
 }
-const frameFlags = (m) => bit(m.keyframe, 1) | bit(m.stretch, 2) | bit(m.normals, 4) | bit(m.root, 8);
+const frameFlags = (m) => bit(m.keyframe, 1) | bit(m.stretch, 2) | bit(m.normals, 4) | bit(m.root, 8) | bit(m.ack, 16);
 
 function writeJoints(w, joints, writeJoint) {
   const list = joints.slice(0, 0xffff);
@@ -582,7 +588,9 @@ const ENCODERS = {
   FRAME_ACK: (w, m) => {
     w.u32(m.stream_id, 'stream_id'); w.u64(m.sequence, 'sequence'); w.u8(m.lod, 'lod');
     w.u32(m.bytes, 'bytes'); w.u32(m.decode_us, 'decode_us'); w.u64(m.send_us, 'send_us');
-    return 0;
+    if (!m.frames) return 0;
+    w.u16(m.frames, 'frames');
+    return 0x01;
   },
   PLAYBACK_CONTROL: (w, m) => {
     w.u32(m.stream_id, 'stream_id'); w.u8(enumCode(m.action, ACTIONS, 'action'), 'action'); w.f64(m.value, 'value');

@@ -65,11 +65,14 @@ function payload(m) {
     case 'STREAM_REMOVED': case 'UNSUBSCRIBE': case 'KEYFRAME_REQUEST': w.u32(m.stream_id); break;
     case 'SUBSCRIBE': flags = bits(m.want_stretch, m.want_normals, m.auto_lod); w.u32(m.stream_id).str(m.stream_name).u8(m.lod); break;
     case 'FRAME':
-      flags = bits(m.keyframe, m.stretch, m.normals, m.root);
+      flags = bits(m.keyframe, m.stretch, m.normals, m.root, m.ack);
       w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u64(m.capture_us).u64(m.receipt_us)
         .u64(m.encode_done_us).u32(m.dropped_since_last).u64(m.send_us).hex(m.payload_hex);
       break;
-    case 'FRAME_ACK': w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u32(m.bytes).u32(m.decode_us).u64(m.send_us); break;
+    case 'FRAME_ACK':
+      w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u32(m.bytes).u32(m.decode_us).u64(m.send_us);
+      if (m.frames) { flags = bits(true); w.u16(m.frames); }
+      break;
     case 'PLAYBACK_CONTROL': w.u32(m.stream_id).u8(ACTION[m.action]).f64(m.value); break;
     case 'PLAYBACK_STATE': flags = bits(m.playing, m.loop); w.u32(m.stream_id).f64(m.speed).f64(m.position_s).f64(m.duration_s); break;
     case 'RECORD_CONTROL': w.u32(m.stream_id).u8(RECORD[m.action]).str(m.name); break;
@@ -183,6 +186,14 @@ const valid = [
   // The ack of frame-delta-lod1: 61 bytes as received (57 + 4), decoded 850 µs after it arrived.
   ['frame-ack', { type: 'FRAME_ACK', stream_id: 7, sequence: '1000', lod: 1, bytes: 61, decode_us: 850, send_us: t(2400) }],
   ['frame-ack-extremes', { type: 'FRAME_ACK', stream_id: 4294967295, sequence: '18446744073709551615', lod: 7, bytes: 4294967295, decode_us: 0, send_us: '0' }],
+  ['frame-ack-counted', { type: 'FRAME_ACK', stream_id: 7, sequence: '1004', lod: 1, bytes: 61, decode_us: 850, send_us: t(2466), frames: 4 }],
+  // Sparse acknowledgements (issue 10): frame-delta-lod1 as a viewer granted sparse_acks gets it
+  // when the server asks for its FRAME_ACK (flag bit 4, per viewer like send_us).
+  ['frame-delta-ack', {
+    type: 'FRAME', keyframe: false, stretch: false, normals: true, root: false, ack: true, stream_id: 7, sequence: '1000', lod: 1,
+    capture_us: t(0), receipt_us: t(1500), encode_done_us: t(2250), dropped_since_last: 3, send_us: t(2400),
+    payload_hex: '01020304',
+  }],
   ['playback-control-play', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'play', value: 0 }],
   ['playback-control-pause', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'pause', value: 0 }],
   ['playback-control-seek', { type: 'PLAYBACK_CONTROL', stream_id: 1, action: 'seek', value: 1.25 }],
@@ -244,7 +255,7 @@ const invalid = [
   ['type-zero', [...header(0x00, 0, 0)], 'malformed', 'type 0x00'],
   ['ping-flags', message(M.ping, { flags: 1 }), 'malformed', 'PING defines no flags'],
   ['frame-flag-bit3', message(M['frame-delta-lod1'], { flags: 0x08 }), 'malformed', 'FRAME flag root (bit 3) with a 4-byte payload: the root alone is 28 (bit 3 was undefined before issue 15)'],
-  ['frame-flag-bit4', message(M['frame-delta-lod1'], { flags: 0x14 }), 'malformed', 'FRAME bit 4 undefined'],
+  ['frame-flag-bit5', message(M['frame-delta-lod1'], { flags: 0x24 }), 'malformed', 'FRAME bit 5 undefined (bit 4 is ack since issue 10)'],
   ['frame-root-nan', (() => { const b = message(M['frame-root-keyframe']); return withBytes(b, 57 + 4, [0x00, 0x00, 0xc0, 0x7f]); })(), 'malformed', 'root.position_m[1] NaN'],
   ['frame-root-short', message({ ...M['frame-root-keyframe'], payload_hex: '0000000000000000000000000000000000000000000000000000' }), 'malformed', 'flag root, 26 payload bytes'],
   ['subscribe-flag-bit3', message(M['subscribe-by-name'], { flags: 0x09 }), 'malformed', 'SUBSCRIBE bit 3 undefined (bit 2 is auto_lod)'],
@@ -291,12 +302,14 @@ const invalid = [
   ['unsubscribe-id-zero', message({ type: 'UNSUBSCRIBE', stream_id: 0 }), 'malformed', 'stream_id 0'],
   ['keyframe-request-short', [...header(0x22, 0, 3), 1, 0, 0], 'malformed', 'three bytes of stream_id'],
   ['frame-id-zero', message({ ...M['frame-delta-lod1'], stream_id: 0 }), 'malformed', 'stream_id 0'],
-  ['frame-ack-flag-bit0', message(M['frame-ack'], { flags: 0x01 }), 'malformed', 'FRAME_ACK defines no flags'],
+  ['frame-ack-flag-bit0', message(M['frame-ack'], { flags: 0x01 }), 'malformed', 'FRAME_ACK flag counted without its frames field'],
   ['frame-ack-stream-id-zero', message({ ...M['frame-ack'], stream_id: 0 }), 'malformed', 'stream_id 0'],
   ['frame-ack-sequence-zero', message({ ...M['frame-ack'], sequence: '0' }), 'malformed', 'sequence 0'],
   ['frame-ack-lod-8', message({ ...M['frame-ack'], lod: 8 }), 'malformed', 'lod 8; a stream has at most 8 levels (0..7)'],
   ['frame-ack-trailing-byte', (() => { const m = message(M['frame-ack']); return [...withBytes(m, 4, [30]), 0]; })(), 'malformed', 'FRAME_ACK with 30 payload bytes'],
   ['frame-ack-truncated', (() => { const m = message(M['frame-ack']); return withBytes(m.slice(0, -1), 4, [28]); })(), 'malformed', 'FRAME_ACK one byte short'],
+  ['frame-ack-counted-zero', (() => { const m = message(M['frame-ack-counted']); return withBytes(m, m.length - 2, [0, 0]); })(), 'malformed', 'FRAME_ACK counted, frames 0'],
+  ['frame-ack-flag-bit1', message(M['frame-ack'], { flags: 0x02 }), 'malformed', 'FRAME_ACK defines flag bit 0 only'],
   ['frame-header-truncated', [...header(0x23, 0, 48), ...message(M['frame-delta-lod1']).slice(8, 56)], 'malformed', 'frame header one byte short'],
   ['playback-control-action-0', withBytes(message(M['playback-control-seek']), 12, [0]), 'malformed', 'action 0'],
   ['playback-control-action-6', withBytes(message(M['playback-control-seek']), 12, [6]), 'malformed', 'action 6'],

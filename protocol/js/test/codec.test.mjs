@@ -119,8 +119,8 @@ test('the module has no imports (browser and node alike)', () => {
   assert.doesNotMatch(source, /\brequire\(/);
 });
 
-test('FRAME_ACK: 37 bytes at the documented offsets, no flags, fields checked', () => {
-  const ack = { type: 'FRAME_ACK', stream_id: 7, sequence: 1000n, lod: 1, bytes: 61, decode_us: 850, send_us: T0 + 2400n };
+test('FRAME_ACK: 37 bytes at the documented offsets, 39 with flag counted, fields checked', () => {
+  const ack = { type: 'FRAME_ACK', stream_id: 7, sequence: 1000n, lod: 1, bytes: 61, decode_us: 850, send_us: T0 + 2400n, frames: 0 };
   const bytes = encodeMessage(ack);
   assert.equal(bytes.length, 37);
   assert.equal(toHex(bytes.subarray(0, 8)), 'c80124001d000000');
@@ -140,14 +140,39 @@ test('FRAME_ACK: 37 bytes at the documented offsets, no flags, fields checked', 
   refused({ ...ack, sequence: 0n }, 'FRAME_ACK.sequence: 0; FRAME sequences start at 1');
   refused({ ...ack, lod: MAX_LODS }, 'FRAME_ACK.lod: 8, expected 0..7');
   assert.equal(decodeMessage(encodeMessage({ ...ack, lod: MAX_LODS - 1 })).lod, 7);
+  // Flag counted (bit 0): a u16 `frames` after send_us.
+  const counted = encodeMessage({ ...ack, frames: 4 });
+  assert.equal(counted.length, 39);
+  assert.equal(counted[3], 0x01);
+  assert.equal(new DataView(counted.buffer).getUint16(37, true), 4);
+  assert.deepStrictEqual(decodeMessage(counted), { ...ack, frames: 4 });
   const flagged = bytes.slice();
   flagged[3] = 1;
-  assert.throws(() => decodeMessage(flagged), { code: ErrorCode.malformed, message: 'FRAME_ACK.flags: 0x01: bits 0x01 are not defined' });
+  assert.throws(() => decodeMessage(flagged), { code: ErrorCode.malformed, message: /FRAME_ACK\.frames: truncated/ });
+  const zero = counted.slice();
+  zero[37] = 0;
+  assert.throws(() => decodeMessage(zero), { code: ErrorCode.malformed, message: 'FRAME_ACK.frames: 0; a counted FRAME_ACK covers at least the FRAME it names' });
+  const bit1 = bytes.slice();
+  bit1[3] = 2;
+  assert.throws(() => decodeMessage(bit1), { code: ErrorCode.malformed, message: 'FRAME_ACK.flags: 0x02: bits 0x02 are not defined' });
   const longer = new Uint8Array(38);
   longer.set(bytes);
   longer[4] = 30;
   assert.throws(() => decodeMessage(longer), { code: ErrorCode.malformed, message: 'FRAME_ACK.payload: 1 bytes after the last field' });
   assert.throws(() => encodeMessage({ ...ack, bytes: 2 ** 32 }), RangeError);
+});
+
+test('FRAME flag ack is bit 4, decoded as ack; bit 5 is undefined', () => {
+  const frame = { type: 'FRAME', keyframe: false, stretch: false, normals: false, root: false, ack: true, stream_id: 7,
+    sequence: 9n, lod: 1, capture_us: 1n, receipt_us: 2n, encode_done_us: 3n, dropped_since_last: 0, send_us: 4n,
+    payload: new Uint8Array([1, 2, 3]) };
+  const bytes = encodeMessage(frame);
+  assert.equal(bytes[3], 0x10);
+  assert.deepStrictEqual(decodeMessage(bytes), frame);
+  assert.equal(decodeMessage(encodeMessage({ ...frame, ack: false })).ack, false);
+  const bit5 = bytes.slice();
+  bit5[3] = 0x30;
+  assert.throws(() => decodeMessage(bit5), { code: ErrorCode.malformed, message: 'FRAME.flags: 0x30: bits 0x20 are not defined' });
 });
 
 test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire', () => {
@@ -163,12 +188,13 @@ test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire
   assert.throws(() => decodeMessage(bit3), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined' });
 });
 
-test('capability bits: frame_ack 0x400, auto_lod 0x800 and root_frames 0x1000, all distinct', () => {
+test('capability bits: frame_ack 0x400, auto_lod 0x800, root_frames 0x1000 and sparse_acks 0x2000, all distinct', () => {
   assert.equal(Capability.frame_ack, 0x0400);
   assert.equal(Capability.auto_lod, 0x0800);
   assert.equal(Capability.root_frames, 0x1000);
+  assert.equal(Capability.sparse_acks, 0x2000);
   const bits = Object.values(Capability);
-  assert.equal(bits.reduce((a, b) => a | b, 0), 0x1fff);
+  assert.equal(bits.reduce((a, b) => a | b, 0), 0x3fff);
   assert.equal(new Set(bits).size, bits.length);
   const hello = encodeMessage({ type: 'HELLO', protocol_version: 1, roles: 1,
     capabilities: Capability.delta_frames | Capability.frame_ack | Capability.auto_lod, token: '', client_name: 'v' });

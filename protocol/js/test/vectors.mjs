@@ -27,6 +27,8 @@ const U64_FIELDS = new Set(['session_id', 'server_time_us', 'send_us', 'ping_sen
 export function expectedMessage(description) {
   const m = structuredClone(description);
   for (const key of Object.keys(m)) if (U64_FIELDS.has(key)) m[key] = BigInt(m[key]);
+  if (m.type === 'FRAME_ACK') m.frames ??= 0;
+  if (m.type === 'FRAME') m.ack ??= false;
   if (m.type === 'FRAME') {
     m.payload = fromHex(m.payload_hex);
     delete m.payload_hex;

@@ -81,6 +81,17 @@ TEST(ProtocolFrame, ACopyOfTheSharedHeaderTakesTheViewerFields) {
   SetFrameViewerFields(copy, viewer.dropped_since_last, viewer.send_us);
   EncodeFrameHeader(viewer, 500, expected);
   EXPECT_EQ(copy, expected);
+  // Flag ack (bit 4) is per viewer too: set and cleared on the copy, the other flags kept.
+  shared.keyframe = true;
+  viewer.keyframe = true;
+  viewer.ack = true;
+  EncodeFrameHeader(shared, 500, copy);
+  SetFrameViewerFields(copy, viewer.dropped_since_last, viewer.send_us, true);
+  EncodeFrameHeader(viewer, 500, expected);
+  EXPECT_EQ(copy, expected);
+  EXPECT_EQ(copy[3], 0x15);  // keyframe, normals (the sample header's), ack
+  SetFrameViewerFields(copy, viewer.dropped_since_last, viewer.send_us, false);
+  EXPECT_EQ(copy[3], 0x05);
 }
 
 TEST(ProtocolFrame, FrameViewPointsIntoTheInput) {
@@ -346,7 +357,7 @@ TEST(ProtocolFrameAck, FieldsAreAtTheDocumentedOffsets) {
   EXPECT_STREQ(MessageTypeName(MessageType::kFrameAck), "FRAME_ACK");
   EXPECT_TRUE(IsKnownMessageType(0x24));
   EXPECT_FALSE(IsKnownMessageType(0x25));
-  // The highest lod decodes; the flags byte must stay zero; exactly 29 bytes.
+  // The highest lod decodes; flag bit 0 (counted) needs its field; exactly 29 bytes without.
   EXPECT_TRUE(
       DecodeMessage(Encode(FrameAck{1, 1, static_cast<std::uint8_t>(kMaxLods - 1), 0, 0, 0})).ok());
   ErrorCode code = ErrorCode::kNone;
@@ -355,7 +366,11 @@ TEST(ProtocolFrameAck, FieldsAreAtTheDocumentedOffsets) {
   auto refused = DecodeMessage(flagged, &code);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(code, ErrorCode::kMalformed);
-  EXPECT_EQ(refused.status().message(), "FRAME_ACK.flags: 0x01: bits 0x01 are not defined");
+  EXPECT_EQ(refused.status().message(), "FRAME_ACK.frames: truncated: needs 2 bytes, 0 left");
+  flagged[3] = 0x02;
+  refused = DecodeMessage(flagged, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().message(), "FRAME_ACK.flags: 0x02: bits 0x02 are not defined");
   Bytes longer = bytes;
   longer.push_back(0);
   longer[4] = 30;
@@ -367,6 +382,29 @@ TEST(ProtocolFrameAck, FieldsAreAtTheDocumentedOffsets) {
   refused = DecodeMessage(shorter, &code);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().message(), "FRAME_ACK.send_us: truncated: needs 8 bytes, 7 left");
+}
+
+// Flag counted: a u16 `frames` after send_us (31 payload bytes), at least 1.
+TEST(ProtocolFrameAck, CountedAckCarriesTheFramesItCovers) {
+  FrameAck ack{7, 1004, 1, 61, 850, 1700000000002466ull};
+  ack.frames = 4;
+  const Bytes bytes = Encode(ack);
+  ASSERT_EQ(bytes.size(), 39u);
+  EXPECT_EQ(bytes[3], 0x01);
+  EXPECT_EQ(bytes[4], 31);
+  EXPECT_EQ(bytes[8 + 29], 4);
+  EXPECT_EQ(bytes[8 + 30], 0);
+  auto decoded = DecodeMessage(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(std::get<FrameAck>(*decoded), ack);
+  Bytes zero = bytes;
+  zero[8 + 29] = 0;
+  ErrorCode code = ErrorCode::kNone;
+  auto refused = DecodeMessage(zero, &code);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(code, ErrorCode::kMalformed);
+  EXPECT_EQ(refused.status().message(),
+            "FRAME_ACK.frames: 0; a counted FRAME_ACK covers at least the FRAME it names");
 }
 
 TEST(ProtocolSubscribe, AutoLodIsFlagBitTwoAndTakesAnyLod) {
@@ -394,17 +432,18 @@ TEST(ProtocolCapabilities, BitsAreTheDocumentedOnes) {
   EXPECT_EQ(kCapFrameAck, 0x0400u);
   EXPECT_EQ(kCapAutoLod, 0x0800u);
   EXPECT_EQ(kCapRootFrames, 0x1000u);
+  EXPECT_EQ(kCapSparseAcks, 0x2000u);
   const std::uint32_t all[] = {
       kCapDeltaFrames,     kCapStretch,       kCapNormals,           kCapStatus,
       kCapSamplesJson,     kCapSamplesAngles, kCapSamplesJointPoses, kCapSamplesLeap,
       kCapPlaybackControl, kCapRecording,     kCapFrameAck,          kCapAutoLod,
-      kCapRootFrames};
+      kCapRootFrames,      kCapSparseAcks};
   std::uint32_t seen = 0;
   for (std::uint32_t bit : all) {
     EXPECT_EQ(seen & bit, 0u);
     seen |= bit;
   }
-  EXPECT_EQ(seen, 0x1FFFu);
+  EXPECT_EQ(seen, 0x3FFFu);
   // Capabilities travel as they are, the new bits too.
   const Hello hello{1, kRoleViewer, kCapDeltaFrames | kCapFrameAck | kCapAutoLod, "", "v"};
   auto decoded = DecodeMessage(Encode(hello));

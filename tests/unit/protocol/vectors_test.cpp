@@ -124,6 +124,7 @@ Message MessageFromJson(const json& d) {
     h.stretch = d.at("stretch");
     h.normals = d.at("normals");
     h.root = d.at("root");
+    h.ack = d.value("ack", false);
     h.capture_us = U64(d.at("capture_us"));
     h.receipt_us = U64(d.at("receipt_us"));
     h.encode_done_us = U64(d.at("encode_done_us"));
@@ -133,8 +134,13 @@ Message MessageFromJson(const json& d) {
     return m;
   }
   if (type == "FRAME_ACK")
-    return FrameAck{d.at("stream_id"), U64(d.at("sequence")), d.at("lod"),
-                    d.at("bytes"),     d.at("decode_us"),     U64(d.at("send_us"))};
+    return FrameAck{d.at("stream_id"),
+                    U64(d.at("sequence")),
+                    d.at("lod"),
+                    d.at("bytes"),
+                    d.at("decode_us"),
+                    U64(d.at("send_us")),
+                    d.value<std::uint16_t>("frames", 0)};
   if (type == "PLAYBACK_CONTROL")
     return PlaybackControl{d.at("stream_id"),
                            EnumNamed(d.at("action").get<std::string>(), PlaybackActionName),
