@@ -47,11 +47,12 @@ class Connection {
   virtual void Terminate() = 0;
   // Flow control (OutboundQueue): at most `window` frames of each stream written and not yet
   // acknowledged; 0 (the default) is no window.
-  virtual void SetFrameWindow(std::size_t /*window*/) {}
-  // A smaller window for one stream (0: the connection's again), and the keyframe lead
-  // (OutboundQueue::SetStreamWindow); session/frame_window.h.
+  // `sparse`: the client acknowledges only the frames asked for (OutboundQueue).
+  virtual void SetFrameWindow(std::size_t /*window*/, bool /*sparse*/) {}
+  // Another window for one stream (0: the connection's again), the keyframe lead and which
+  // acks are asked for (OutboundQueue::SetStreamWindow); session/frame_window.h.
   virtual void SetStreamWindow(std::uint32_t /*stream_id*/, std::size_t /*window*/,
-                               std::size_t /*lead*/) {}
+                               std::size_t /*lead*/, bool /*ack_every_frame*/) {}
   // FRAME_ACK: the frames of `stream_id` up to `sequence` are done with. `refused` runs (on the
   // connection's strand) when no such frame was ever written to this connection.
   virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/,

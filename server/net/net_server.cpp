@@ -213,18 +213,20 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
     });
   }
 
-  void SetFrameWindow(std::size_t window) override {
-    asio::post(strand_, [self = this->shared_from_this(), window] {
-      self->queue_.SetFrameWindow(window);
+  void SetFrameWindow(std::size_t window, bool sparse) override {
+    asio::post(strand_, [self = this->shared_from_this(), window, sparse] {
+      self->queue_.SetFrameWindow(window, sparse);
       self->MaybeWrite();
     });
   }
 
-  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead) override {
-    asio::post(strand_, [self = this->shared_from_this(), stream_id, window, lead] {
-      self->queue_.SetStreamWindow(stream_id, window, lead);
-      self->MaybeWrite();
-    });
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead,
+                       bool ack_every_frame) override {
+    asio::post(strand_,
+               [self = this->shared_from_this(), stream_id, window, lead, ack_every_frame] {
+                 self->queue_.SetStreamWindow(stream_id, window, lead, ack_every_frame);
+                 self->MaybeWrite();
+               });
   }
 
   void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,

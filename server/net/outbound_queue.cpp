@@ -7,7 +7,8 @@ namespace handcast {
 OutboundQueue::StreamSlot& OutboundQueue::Slot(std::uint32_t stream_id) {
   for (auto& s : slots_)
     if (s.stream_id == stream_id) return s;
-  slots_.push_back(StreamSlot{stream_id, {}, 0, false, {}, 0, 0, 0, 0});
+  slots_.push_back(StreamSlot{});
+  slots_.back().stream_id = stream_id;
   return slots_.back();
 }
 
@@ -73,8 +74,11 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
   for (std::size_t i = 0; i < slots_.size(); ++i) {
     StreamSlot& slot = slots_[(next_slot_ + i) % slots_.size()];
     if (slot.frames.empty()) continue;
-    const std::size_t window = slot.window > 0 ? std::min(slot.window, window_) : window_;
-    if (window_ > 0 && slot.in_flight.size() >= window) continue;  // waits for an ack
+    const std::size_t window = slot.window > 0 ? slot.window : window_;
+    // Waits for an ack. With sparse acks a viewer acks only the frames asked for: if none of
+    // those is in flight (the window shrank under frames written unasked), one more goes, asked.
+    const bool full = window_ > 0 && slot.in_flight.size() >= window;
+    if (full && !(sparse_ && slot.ack_wanted == 0)) continue;
     if (window_ > 0 && slot.lead > 0 && !slot.frames.front().keyframe) {
       const std::uint32_t to_keyframe = slot.frames.front().frames_to_keyframe;
       if (to_keyframe > 0 && to_keyframe <= slot.lead) continue;  // the keyframe's turn is near
@@ -98,6 +102,12 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
         slot.resent_keyframe = f.sequence;
       else
         slot.in_flight.push_back(f.sequence);
+      // Sparse acks: ask for this frame's ack when it is a keyframe (the level's measure of the
+      // link), when every frame's is wanted, or when it fills the window (or goes past it).
+      if (sparse_ && (f.keyframe || slot.ack_every_frame || slot.in_flight.size() >= window)) {
+        item.ack_requested = true;
+        slot.ack_wanted = std::max(slot.ack_wanted, f.sequence);
+      }
     }
     slot.highest_written = std::max(slot.highest_written, f.sequence);
     item.latency = std::move(f.latency);
@@ -124,15 +134,18 @@ bool OutboundQueue::Acknowledge(std::uint32_t stream_id, std::uint64_t sequence)
     if (sequence > s.highest_written) return false;  // never written on this connection
     std::erase_if(s.in_flight, [&](std::uint64_t written) { return written <= sequence; });
     if (s.resent_keyframe != 0 && s.resent_keyframe <= sequence) s.resent_keyframe = 0;
+    if (s.ack_wanted <= sequence) s.ack_wanted = 0;
     return true;
   }
   return false;
 }
 
-void OutboundQueue::SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead) {
+void OutboundQueue::SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead,
+                                    bool ack_every_frame) {
   StreamSlot& slot = Slot(stream_id);
   slot.window = window;
   slot.lead = lead;
+  slot.ack_every_frame = ack_every_frame;
 }
 
 void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
@@ -142,6 +155,8 @@ void OutboundQueue::ResetFrameWindow(std::uint32_t stream_id) {
       s.resent_keyframe = 0;
       s.window = 0;
       s.lead = 0;
+      s.ack_every_frame = true;
+      s.ack_wanted = 0;
     }
 }
 

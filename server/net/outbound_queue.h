@@ -55,6 +55,7 @@ struct OutboundItem {
   std::uint64_t sequence = 0;
   std::shared_ptr<Histogram> latency = nullptr;  // OutboundFrame's
   std::uint64_t capture_us = 0;
+  bool ack_requested = false;  // FRAME flag `ack` for this viewer (sparse acks)
 };
 
 class OutboundQueue {
@@ -78,13 +79,20 @@ class OutboundQueue {
   // Forget a stream (unsubscribed): its pending frames and counters go.
   void DropStream(std::uint32_t stream_id);
 
-  // Flow control: the window W (0: none). Frames already in flight stay counted.
-  void SetFrameWindow(std::size_t window) { window_ = window; }
-  // A smaller window for one stream (1 ≤ window ≤ W; 0: W again), while a window is set. With
-  // `lead` > 0, updates within `lead` frames of the next keyframe are not written but wait to be
-  // replaced (by the keyframe, or a newer frame): on a link that takes several frame periods
-  // per frame they would still be crossing it when the keyframe comes, and hold it back.
-  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead = 0);
+  // Flow control: the window W (0: none). Frames already in flight stay counted. `sparse`: the
+  // client acknowledges only the frames asked for (FRAME flag `ack`, OutboundItem::ack_requested).
+  void SetFrameWindow(std::size_t window, bool sparse = false) {
+    window_ = window;
+    sparse_ = sparse;
+  }
+  // Another window for one stream (≥ 1; 0: W again), while a window is set. With `lead` > 0,
+  // updates within `lead` frames of the next keyframe are not written but wait to be replaced
+  // (by the keyframe, or a newer frame): on a link that takes several frame periods per frame
+  // they would still be crossing it when the keyframe comes, and hold it back. With sparse acks,
+  // `ack_every_frame` false asks for the ack of keyframes and of the frame that fills the window
+  // only (a viewer far ahead of the stream: session/frame_window.h); true asks for every one.
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead = 0,
+                       bool ack_every_frame = true);
   std::size_t frame_window() const { return window_; }
   // An acknowledgement of every written frame of `stream_id` up to `sequence` (one at or below
   // an earlier acknowledgement frees what it covers, such as a keyframe sent again with an old
@@ -107,6 +115,8 @@ class OutboundQueue {
     std::size_t window = 0;             // SetStreamWindow's (0: the connection's)
     std::size_t lead = 0;               // SetStreamWindow's
     std::uint64_t resent_keyframe = 0;  // a keyframe sent again, in flight outside the window
+    bool ack_every_frame = true;        // SetStreamWindow's
+    std::uint64_t ack_wanted = 0;       // the newest frame asked for and not yet acknowledged
   };
   StreamSlot& Slot(std::uint32_t stream_id);
   void DropPending(StreamSlot& slot, std::size_t index);
@@ -119,6 +129,7 @@ class OutboundQueue {
   std::size_t pending_bytes_ = 0;
   std::uint64_t frames_dropped_ = 0;
   std::size_t window_ = 0;
+  bool sparse_ = false;
 };
 
 }  // namespace handcast

@@ -13,6 +13,7 @@ struct AckSample {
   std::uint32_t bytes = 0;
   std::uint32_t decode_us = 0;
   std::uint64_t send_us = 0;  // the FRAME's, echoed (0: unknown)
+  std::uint32_t frames = 1;   // FRAMEs this ack covers (FRAME_ACK flag counted; else 1)
 };
 
 }  // namespace handcast

@@ -14,6 +14,7 @@ constexpr double kKeptRate = 0.8;  // a narrowing that keeps less of the frame r
 constexpr std::uint64_t kMaxBackoffUs = 80'000'000;
 constexpr double kMaxLead = 30.0;              // frames (half a second at 60 Hz)
 constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
+constexpr double kFastShare = 0.5;             // every ack within this share of a period: far ahead
 
 template <std::size_t N>
 double Median(std::array<double, N> v, std::size_t n) {
@@ -24,8 +25,8 @@ double Median(std::array<double, N> v, std::size_t n) {
 
 }  // namespace
 
-FrameWindowPolicy::FrameWindowPolicy(std::size_t most)
-    : most_(std::max<std::size_t>(most, 1)), current_{most_, 0} {}
+FrameWindowPolicy::FrameWindowPolicy(std::size_t most, bool sparse)
+    : most_(std::max<std::size_t>(most, 1)), sparse_(sparse), current_{most_, 0, true} {}
 
 std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
                                                     std::optional<std::uint64_t> rtt_us) {
@@ -35,17 +36,27 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   highest_sequence_ = ack.sequence;
   const double delay = static_cast<double>(ack.now_us - ack.send_us);
   samples_[next_] = {ack.now_us, ack.sequence, std::max(0.0, delay - ack.decode_us),
-                     static_cast<double>(ack.decode_us)};
+                     static_cast<double>(ack.decode_us), std::max<std::uint32_t>(ack.frames, 1)};
   next_ = (next_ + 1) % kSamples;
   count_ = std::min(count_ + 1, kSamples);
+  // A viewer far ahead whose ack came a frame period late: every frame's ack again, at once.
+  if (!current_.ack_every_frame && period_us_ > 0.0 && delay >= period_us_) {
+    current_ = FrameWindow{most_, 0, true};
+    count_ = 0;
+    return current_;
+  }
   if (count_ < kSamples || !rtt_us || most_ == 1) return std::nullopt;
 
   std::array<double, kSamples> transit{}, decode{};
   std::uint64_t first_us = ~0ull, last_us = 0, first_seq = ~0ull, last_seq = 0;
+  double frames = 0.0, first_frames = 0.0, slowest_ack = 0.0;
   for (std::size_t i = 0; i < kSamples; ++i) {
     const Sample& s = samples_[i];
     transit[i] = s.transit_us;
     decode[i] = s.decode_us;
+    slowest_ack = std::max(slowest_ack, s.transit_us + s.decode_us);
+    frames += s.frames;
+    if (s.now_us < first_us) first_frames = s.frames;
     first_us = std::min(first_us, s.now_us);
     last_us = std::max(last_us, s.now_us);
     first_seq = std::min(first_seq, s.sequence);
@@ -55,6 +66,13 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   // The stream's frame period: sequences advance once per frame made, delivered or not.
   const double period =
       static_cast<double>(last_us - first_us) / static_cast<double>(last_seq - first_seq);
+  period_us_ = period;
+  if (!current_.ack_every_frame) return std::nullopt;  // far ahead: left above, at a late ack
+  if (sparse_ && current_.window == most_ && most_ > 1 && slowest_ack < kFastShare * period) {
+    current_ = FrameWindow{std::max(kFastWindow, most_), 0, false};
+    count_ = 0;
+    return current_;
+  }
   const double rtt = static_cast<double>(*rtt_us);
   const double q = std::max(0.0, Median(transit, kSamples) - rtt);
   const double d = Median(decode, kSamples);
@@ -71,8 +89,7 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   const double cycle = transfer + rtt + d;  // one frame at a time
   const double bound = kPipelineGain * slowest;
   // Frames acknowledged per second, to check a narrowing by what it did.
-  const double fps =
-      static_cast<double>(kSamples - 1) * 1e6 / static_cast<double>(last_us - first_us);
+  const double fps = (frames - first_frames) * 1e6 / static_cast<double>(last_us - first_us);
   FrameWindow want = current_;
   if (window > 1 && slowest >= kBound * period && cycle <= bound &&
       ack.now_us >= narrow_after_us_) {

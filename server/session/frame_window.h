@@ -28,6 +28,15 @@
 // the frames an update takes to cross or decode (the larger, / P, rounded up): updates that close
 // to the next keyframe are not sent, and the keyframe finds the link free.
 //
+// Sparse acks (a client granted capability sparse_acks acknowledges only the FRAMEs that ask for
+// it, flag `ack`): a viewer far ahead of the stream — every one of the last eight acks back within
+// half a frame period of the send — needs no per-frame pacing, only a bound. Its window becomes
+// 4 and it is asked to ack keyframes and the frame that fills the window only: a quarter of the
+// acks, which at hundreds of viewers are most of what flow control costs the server (each is a
+// wakeup and a read). It goes back to W with every frame asked for at the first ack that comes a
+// frame period or more after its send. Elsewhere every frame is asked for, as without the
+// capability.
+//
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
 #pragma once
@@ -44,29 +53,42 @@ namespace handcast {
 struct FrameWindow {
   std::size_t window = 2;
   std::size_t lead = 0;  // frames before a keyframe in which no update is sent (0: none)
+  // Sparse acks: false asks for the acks of keyframes and window-filling frames only.
+  bool ack_every_frame = true;
   bool operator==(const FrameWindow&) const = default;
 };
 
 class FrameWindowPolicy {
  public:
-  explicit FrameWindowPolicy(std::size_t most = 2);
+  // `sparse`: the client acknowledges only the frames asked for (capability sparse_acks).
+  explicit FrameWindowPolicy(std::size_t most = 2, bool sparse = false);
+  static constexpr std::size_t kFastWindow = 4;
   std::size_t window() const { return current_.window; }
   std::size_t lead() const { return current_.lead; }
+  bool ack_every_frame() const { return current_.ack_every_frame; }
+  const FrameWindow& current() const { return current_; }
   // The window to use from now on, when this ack changes it. `rtt_us`: the client's base round
   // trip (the smallest of its recent PING/PONG samples), nullopt while none is measured.
   std::optional<FrameWindow> OnAck(const AckSample& ack, std::optional<std::uint64_t> rtt_us);
-  // Frames of another size follow (a change of level): the samples so far no longer apply.
-  void Restart() { count_ = 0; }
+  // Frames of another size follow (a change of level): the samples so far no longer apply, and
+  // a viewer far ahead is judged again from every frame's ack.
+  void Restart() {
+    count_ = 0;
+    if (!current_.ack_every_frame) current_ = FrameWindow{most_, 0, true};
+  }
 
  private:
   struct Sample {
     std::uint64_t now_us = 0, sequence = 0;
     double transit_us = 0.0;  // ack time − send time − decode time
     double decode_us = 0.0;
+    std::uint32_t frames = 1;  // the frames this ack covers (sparse acks)
   };
   static constexpr std::size_t kSamples = 8;
   std::size_t most_;
+  bool sparse_;
   FrameWindow current_;
+  double period_us_ = 0.0;  // the stream's frame period at the last judgement (0: none yet)
   std::array<Sample, kSamples> samples_{};
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;

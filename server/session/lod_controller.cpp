@@ -74,8 +74,10 @@ std::optional<LodChange> LodController::OnAck(const AckSample& ack) {
     return std::nullopt;  // an older frame (a keyframe sent again): counted once
   }
   w.last_sequence = ack.sequence;
-  ++w.frames;
-  w.bytes += ack.bytes;
+  // A sparse ack covers the frames received since the last one (theirs taken as its size).
+  const std::uint32_t covered = std::max<std::uint32_t>(ack.frames, 1);
+  w.frames += covered;
+  w.bytes += static_cast<std::uint64_t>(ack.bytes) * covered;
   w.frame_bytes.push_back(ack.bytes);
   w.decode_us.push_back(ack.decode_us);
   if (ack.send_us != 0 && ack.now_us > ack.send_us) {

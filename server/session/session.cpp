@@ -74,7 +74,7 @@ NetHooks ProtocolFramingHooks() {
     // The shared buffer holds the whole FRAME; this viewer's copy of its header gets the
     // per-viewer fields (dropped_since_last, send_us; PROTOCOL.md, FRAME).
     protocol::SetFrameViewerFields(prefix.first<protocol::kFrameHeaderBytes>(), item.dropped_before,
-                                   send_us);
+                                   send_us, item.ack_requested);
     if (item.latency && item.capture_us != 0 && send_us >= item.capture_us)
       item.latency->Observe(static_cast<double>(send_us - item.capture_us) * 1e-6);
     return protocol::kFrameHeaderBytes;
@@ -270,8 +270,9 @@ void Session::OnHello(const ConnectionPtr& c, const protocol::Hello& hello) {
   w.session_id = RandomSessionId();
   w.capabilities = protocol::kCapDeltaFrames | protocol::kCapStretch | protocol::kCapNormals |
                    protocol::kCapStatus | protocol::kCapFrameAck | protocol::kCapAutoLod |
-                   backend_.Capabilities();
-  if (hello.capabilities & protocol::kCapFrameAck) c->SetFrameWindow(options_.frame_window);
+                   protocol::kCapSparseAcks | backend_.Capabilities();
+  if (hello.capabilities & protocol::kCapFrameAck)
+    c->SetFrameWindow(options_.frame_window, (hello.capabilities & protocol::kCapSparseAcks) != 0);
   w.server_time_us = NowMicros();
   Send(c, w);
   Send(c, backend_.List());
@@ -304,7 +305,9 @@ void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
     subs.push_back(r.stream_id);
     c->ResetFrameWindow(r.stream_id);  // a new subscription: nothing of it in flight
     if (client.capabilities & protocol::kCapFrameAck)
-      it->second.windows.insert_or_assign(r.stream_id, FrameWindowPolicy(options_.frame_window));
+      it->second.windows.insert_or_assign(
+          r.stream_id, FrameWindowPolicy(options_.frame_window,
+                                         (client.capabilities & protocol::kCapSparseAcks) != 0));
   } else {
     // SUBSCRIBE again (another level): the viewer drops what still arrives of the old one, so
     // nothing of it may hold the window; the window's width stays.
@@ -312,7 +315,7 @@ void Session::OnSubscribe(const ConnectionPtr& c, const ClientView& client,
     if (auto w = it->second.windows.find(r.stream_id); w != it->second.windows.end()) {
       w->second.Restart();  // frames of another size
       if (w->second.window() < options_.frame_window)
-        c->SetStreamWindow(r.stream_id, w->second.window(), w->second.lead());
+        c->SetStreamWindow(r.stream_id, w->second.window(), w->second.lead(), true);
     }
   }
   it->second.auto_lod.erase(r.stream_id);
@@ -327,10 +330,16 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
   const auto now = std::chrono::steady_clock::now();
   frame_acks_.fetch_add(1, std::memory_order_relaxed);
   ClientView view;
-  const AckSample sample{now_us, ack.sequence, ack.lod, ack.bytes, ack.decode_us, ack.send_us};
+  const AckSample sample{now_us,
+                         ack.sequence,
+                         ack.lod,
+                         ack.bytes,
+                         ack.decode_us,
+                         ack.send_us,
+                         std::max<std::uint32_t>(ack.frames, 1)};
   std::optional<LodChange> change;
   std::optional<FrameWindow> window;  // the subscription's new frame window
-  std::size_t previous_window = 0;
+  FrameWindow previous_window;
   protocol::Subscribe resubscribe;
   bool capable = false, subscribed = false, limited = false, tell = false;
   std::uint64_t dropped = 0;
@@ -372,7 +381,7 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         if (!client.clock.empty())
           rtt_us = static_cast<std::uint64_t>(
               std::max<std::int64_t>(0, protocol::BestClockSample(client.clock).rtt_us));
-        previous_window = w->second.window();
+        previous_window = w->second.current();
         window = w->second.OnAck(sample, rtt_us);
       }
   }
@@ -394,9 +403,13 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         ack.stream_id);
   if (window) {
     const bool narrowed = window->window < options_.frame_window;
-    if (window->window != previous_window)
+    if (window->ack_every_frame != previous_window.ack_every_frame)
+      (window->ack_every_frame ? sparse_off_ : sparse_on_).fetch_add(1, std::memory_order_relaxed);
+    else if (window->window != previous_window.window)
       (narrowed ? windows_narrowed_ : windows_widened_).fetch_add(1, std::memory_order_relaxed);
-    c->SetStreamWindow(ack.stream_id, narrowed ? window->window : 0, window->lead);
+    const bool plain = window->window == options_.frame_window && window->ack_every_frame;
+    c->SetStreamWindow(ack.stream_id, plain ? 0 : window->window, window->lead,
+                       window->ack_every_frame);
   }
   c->Acknowledge(ack.stream_id, ack.sequence, [this, weak = std::weak_ptr<Connection>(c), ack] {
     if (auto conn = weak.lock())
@@ -508,6 +521,11 @@ std::string Session::MetricsText() const {
            "Frame windows narrowed to one frame (the link limits) or widened back.");
   w.Sample(windows_narrowed_.load(), {{"direction", "narrowed"}});
   w.Sample(windows_widened_.load(), {{"direction", "widened"}});
+  w.Family("handcast_sparse_acks_changes_total", MetricType::kCounter,
+           "Subscriptions of viewers far ahead of the stream asked to ack a frame in four (on), "
+           "and back to every frame (off).");
+  w.Sample(sparse_on_.load(), {{"direction", "on"}});
+  w.Sample(sparse_off_.load(), {{"direction", "off"}});
   backend_.WriteMetrics(w);
   return w.Take();
 }

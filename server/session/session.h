@@ -174,7 +174,8 @@ class Session {
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
   std::atomic<std::uint64_t> connections_total_{0}, frame_acks_{0}, lod_changes_up_{0},
-      lod_changes_down_{0}, windows_narrowed_{0}, windows_widened_{0};
+      lod_changes_down_{0}, windows_narrowed_{0}, windows_widened_{0}, sparse_on_{0},
+      sparse_off_{0};
   static constexpr std::size_t kErrorCodes = static_cast<std::size_t>(protocol::kLastErrorCode) + 1;
   std::array<std::atomic<std::uint64_t>, kErrorCodes> errors_by_code_{};
 };

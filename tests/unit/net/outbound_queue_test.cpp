@@ -183,16 +183,18 @@ TEST(OutboundQueue, AStreamWindowNarrowsOneStreamOnly) {
   ASSERT_TRUE(next);
   EXPECT_EQ(next->stream_id, 7u);
   EXPECT_EQ(next->sequence, 2u);
-  // No wider than the connection's window, whatever is asked.
+  // Wider than the connection's window when asked (a viewer far ahead of the stream with sparse
+  // acks: session/frame_window.h): 5 for stream 8.
   q.SetStreamWindow(8, 5);
   for (std::uint8_t i = 3; i <= 4; ++i) q.PushFrame({8, false, Bytes(10, i), i});
-  EXPECT_FALSE(q.Pop());
+  ASSERT_TRUE(q.Pop());
+  EXPECT_EQ(q.in_flight(8), 3u);
   // A new subscription: the connection's window again.
   q.ResetFrameWindow(7);
   q.PushFrame({7, false, Bytes(10, 3), 3});
   q.PushFrame({7, false, Bytes(10, 4), 4});
-  ASSERT_TRUE(q.Pop());
-  ASSERT_TRUE(q.Pop());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(q.Pop());  // stream 8's last and stream 7's two
+  EXPECT_FALSE(q.Pop());
   EXPECT_EQ(q.in_flight(7), 2u);
 }
 
@@ -291,6 +293,62 @@ TEST(OutboundQueue, NeverMoreThanTheWindowInFlightWhateverTheAcks) {
   ASSERT_TRUE(plain.Pop());
   plain.PushFrame({7, false, Bytes(10, 1), 2});
   EXPECT_TRUE(plain.Pop());
+}
+
+// Sparse acks (a client granted sparse_acks acks only the frames asked for, FRAME flag ack):
+// every frame is asked for by default; a viewer far ahead (window 4, ack_every_frame false) is
+// asked for keyframes and the frame that fills the window; and when the window shrinks under
+// frames written unasked, one more frame goes, asked, so that an ack always comes.
+TEST(OutboundQueue, SparseAcksAskForTheFramesThatFillTheWindow) {
+  OutboundQueue q(4, 2);
+  q.SetFrameWindow(2, /*sparse=*/true);
+  std::uint64_t seq = 0;
+  auto push_pop = [&](bool keyframe = false) {
+    ++seq;
+    q.PushFrame({7, keyframe, Bytes(10, static_cast<std::uint8_t>(seq)), seq});
+    return q.Pop();
+  };
+  for (int i = 0; i < 2; ++i) {
+    auto f = push_pop();
+    ASSERT_TRUE(f);
+    EXPECT_TRUE(f->ack_requested) << "frame " << seq;
+  }
+  EXPECT_TRUE(q.Acknowledge(7, seq));
+  q.SetStreamWindow(7, 4, 0, /*ack_every_frame=*/false);
+  for (int i = 0; i < 3; ++i) {
+    auto f = push_pop();
+    ASSERT_TRUE(f);
+    EXPECT_FALSE(f->ack_requested) << "frame " << seq;
+  }
+  auto fourth = push_pop();
+  ASSERT_TRUE(fourth);
+  EXPECT_TRUE(fourth->ack_requested);  // fills the window
+  EXPECT_FALSE(push_pop());            // waits for its ack
+  EXPECT_TRUE(q.Acknowledge(7, fourth->sequence));
+  auto waited = q.Pop();
+  ASSERT_TRUE(waited);
+  EXPECT_FALSE(waited->ack_requested);
+  auto key = push_pop(/*keyframe=*/true);
+  ASSERT_TRUE(key);
+  EXPECT_TRUE(key->ack_requested);  // keyframes always
+  EXPECT_TRUE(q.Acknowledge(7, key->sequence));
+  // Three written unasked, then the window shrinks to 2 with every frame asked for: one more
+  // goes (asked), though the window is full, and then the window holds.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(push_pop());
+  q.SetStreamWindow(7, 0, 0, true);
+  auto breaker = push_pop();
+  ASSERT_TRUE(breaker);
+  EXPECT_TRUE(breaker->ack_requested);
+  EXPECT_FALSE(push_pop());
+  EXPECT_TRUE(q.Acknowledge(7, breaker->sequence));
+  EXPECT_EQ(q.in_flight(7), 0u);
+  // Without sparse acks nothing is ever asked (the client acks every frame).
+  OutboundQueue dense(4, 2);
+  dense.SetFrameWindow(2);
+  dense.PushFrame({7, true, Bytes(10, 1), 1});
+  auto f = dense.Pop();
+  ASSERT_TRUE(f);
+  EXPECT_FALSE(f->ack_requested);
 }
 
 }  // namespace

@@ -146,5 +146,51 @@ TEST(FrameWindowPolicy, OldOrUntimedAcksAreNoSample) {
   EXPECT_EQ(p.window(), 2u);
 }
 
+// Sparse acks: acks of a 60 Hz stream, `delay_us` after each send, one every `every` frames.
+std::optional<FrameWindow> AckAt(FrameWindowPolicy& p, std::uint64_t sequence, double delay_us,
+                                 std::uint32_t frames = 1) {
+  AckSample a;
+  a.sequence = sequence;
+  a.bytes = 12000;
+  a.decode_us = 300;
+  a.send_us = static_cast<std::uint64_t>(static_cast<double>(sequence) * kPeriodUs);
+  a.now_us = a.send_us + static_cast<std::uint64_t>(delay_us);
+  a.frames = frames;
+  return p.OnAck(a, std::uint64_t{100});
+}
+
+TEST(FrameWindowPolicy, AViewerFarAheadAcksAFrameInFourAndComesBackWhenLate) {
+  FrameWindowPolicy p(2, /*sparse=*/true);
+  std::uint64_t seq = 1;
+  std::optional<FrameWindow> changed;
+  for (int i = 0; i < 8 && !changed; ++i) changed = AckAt(p, seq++, 2000);  // 2 ms: far ahead
+  ASSERT_TRUE(changed);
+  EXPECT_EQ(*changed, (FrameWindow{FrameWindowPolicy::kFastWindow, 0, false}));
+  // Acks of one frame in four keep it so.
+  for (int i = 0; i < 40; ++i, seq += 4) EXPECT_FALSE(AckAt(p, seq, 3000, 4));
+  EXPECT_FALSE(p.ack_every_frame());
+  // One ack a frame period late: every frame again, the window W, at once.
+  changed = AckAt(p, seq, 1.2 * kPeriodUs, 4);
+  ASSERT_TRUE(changed);
+  EXPECT_EQ(*changed, (FrameWindow{2, 0, true}));
+  // A change of level judges it again from every frame's ack.
+  for (int i = 0; i < 8; ++i) AckAt(p, ++seq, 2000);
+  EXPECT_FALSE(p.ack_every_frame());
+  p.Restart();
+  EXPECT_TRUE(p.ack_every_frame());
+  EXPECT_EQ(p.window(), 2u);
+}
+
+TEST(FrameWindowPolicy, WithoutSparseAcksOrWithSlowAcksEveryFrameIsAsked) {
+  FrameWindowPolicy plain(2);
+  for (std::uint64_t s = 1; s <= 60; ++s) EXPECT_FALSE(AckAt(plain, s, 2000));
+  EXPECT_TRUE(plain.ack_every_frame());
+  // A viewer whose acks take 10 ms of a 16.7 ms period keeps up but is not far ahead.
+  FrameWindowPolicy near(2, true);
+  for (std::uint64_t s = 1; s <= 60; ++s) AckAt(near, s, 10'000);
+  EXPECT_TRUE(near.ack_every_frame());
+  EXPECT_EQ(near.window(), 2u);
+}
+
 }  // namespace
 }  // namespace handcast

@@ -32,7 +32,15 @@ class FakeConnection final : public Connection {
     closed_ = reason.empty() ? "closed" : reason;
   }
   void Terminate() override { Close("terminated"); }
-  void SetFrameWindow(std::size_t window) override { window_ = window; }
+  void SetFrameWindow(std::size_t window, bool sparse) override {
+    window_ = window;
+    sparse_ = sparse;
+  }
+  void SetStreamWindow(std::uint32_t stream_id, std::size_t window, std::size_t lead,
+                       bool ack_every_frame) override {
+    std::lock_guard lock(mu_);
+    stream_windows_.push_back({stream_id, window, lead, ack_every_frame});
+  }
   void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
                    std::function<void()> refused) override {
     std::lock_guard lock(mu_);
@@ -52,6 +60,13 @@ class FakeConnection final : public Connection {
     for (auto& f : r) f();
   }
   std::size_t window_ = 0;
+  bool sparse_ = false;
+  struct StreamWindow {
+    std::uint32_t stream_id;
+    std::size_t window, lead;
+    bool ack_every_frame;
+  };
+  std::vector<StreamWindow> stream_windows_;
   std::uint64_t highest_sent = 100;
   std::vector<std::pair<std::uint32_t, std::uint64_t>> acked_;
   std::vector<std::function<void()>> refused_;
