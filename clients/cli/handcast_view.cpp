@@ -30,6 +30,7 @@
 #include "mesh/mesh_io.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
+#include "protocol/cpp/frame_acks.h"
 #include "stream_grid.h"
 
 namespace handcast {
@@ -76,6 +77,7 @@ int Run(const Args& a) {
 
   FrameDecoder decoder;
   std::uint32_t stream_id = 0;
+  protocol::FrameAcks acks;  // which frames to acknowledge (sparse once WELCOME grants it)
   std::vector<double> latency_ms;
   std::vector<protocol::ClockSample> clock;
   long frames = 0, keyframes = 0, dropped = 0, measured_frames = 0;
@@ -141,8 +143,11 @@ int Run(const Args& a) {
             std::this_thread::sleep_until(slow_until);
           }
           const std::uint64_t decoded_at = Now();
-          if (a.ack) {
+          const std::optional<std::uint16_t> ack_frames =
+              a.ack ? acks.OnFrame(fv->header) : std::nullopt;
+          if (ack_frames) {
             protocol::FrameAck ack;
+            ack.frames = *ack_frames;
             ack.stream_id = stream_id;
             ack.sequence = fv->header.sequence;
             ack.lod = fv->header.lod;
@@ -204,7 +209,9 @@ int Run(const Args& a) {
         }
         auto m = protocol::DecodeMessage(bytes_in, &code);
         if (!m.ok()) return finish(1, "bad message from the server: " + m.status().message());
-        if (auto* e = std::get_if<protocol::Error>(&*m)) {
+        if (auto* welcome = std::get_if<protocol::Welcome>(&*m)) {
+          acks.SetSparse(a.ack && (welcome->capabilities & protocol::kCapSparseAcks) != 0);
+        } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
           if (e->closing || stream_id == 0) return finish(1, "server error: " + e->text);
           std::fprintf(stderr, "handcast-view: server: %s\n", e->text.c_str());
         } else if (auto* list = std::get_if<protocol::StreamList>(&*m)) {
@@ -242,7 +249,7 @@ int Run(const Args& a) {
   hello.roles = protocol::kRoleViewer;
   hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch |
                        protocol::kCapRootFrames;
-  if (a.ack) hello.capabilities |= protocol::kCapFrameAck;
+  if (a.ack) hello.capabilities |= protocol::kCapFrameAck | protocol::kCapSparseAcks;
   hello.token = a.token;
   hello.client_name = "handcast-view";
   t->Send(Encode(hello));

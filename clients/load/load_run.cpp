@@ -18,6 +18,7 @@
 #include "codec/frame_decoder.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
+#include "protocol/cpp/frame_acks.h"
 #include "publish_samples.h"
 #include "stream_grid.h"
 
@@ -133,6 +134,7 @@ struct Viewer {
   std::uint64_t frames = 0;
   std::uint64_t last_seq = 0;
   int lod = -1;  // of the last frame
+  protocol::FrameAcks acks;
   std::optional<FrameDecoder> decoder;
 };
 
@@ -220,6 +222,7 @@ class LoadRun {
           hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals |
                                protocol::kCapStretch | protocol::kCapRootFrames;
           if (o_.ack) hello.capabilities |= protocol::kCapFrameAck;
+          if (o_.ack && o_.sparse_acks) hello.capabilities |= protocol::kCapSparseAcks;
           hello.token = o_.token;
           hello.client_name = "handcast-load";
           v->transport->Send(EncodeClientMessage(hello));
@@ -272,7 +275,9 @@ class LoadRun {
     }
     auto m = protocol::DecodeMessage(bytes, &code);
     if (!m.ok()) return ViewerFailed(v, "bad message", m.status().message());
-    if (std::holds_alternative<protocol::Welcome>(*m)) {
+    if (auto* welcome = std::get_if<protocol::Welcome>(&*m)) {
+      v.acks.SetSparse(o_.ack && o_.sparse_acks &&
+                       (welcome->capabilities & protocol::kCapSparseAcks) != 0);
       results_.setup.Record(static_cast<std::uint64_t>(
           std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - v.started).count()));
     } else if (auto* list = std::get_if<protocol::StreamList>(&*m)) {
@@ -321,7 +326,10 @@ class LoadRun {
   void Ack(Viewer& v, const protocol::FrameView& f, std::size_t message_bytes,
            std::uint64_t arrived_us) {
     if (!o_.ack) return;
+    const std::optional<std::uint16_t> frames = v.acks.OnFrame(f.header);
+    if (!frames) return;  // sparse acks: the server did not ask for this one
     protocol::FrameAck ack;
+    ack.frames = *frames;
     ack.stream_id = v.stream_id;
     ack.sequence = f.header.sequence;
     ack.lod = f.header.lod;

@@ -19,7 +19,7 @@ const CLOCK_SAMPLES = 8;           // PROTOCOL.md section 8: the smallest rtt of
 const RECONNECT_MIN_MS = 250;
 const RECONNECT_MAX_MS = 4000;
 const HELLO_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
-  Capability.status | Capability.frame_ack | Capability.root_frames;
+  Capability.status | Capability.frame_ack | Capability.root_frames | Capability.sparse_acks;
 
 export class Connection {
   /**
@@ -66,6 +66,8 @@ export class Connection {
   get open() { return this.state === 'open'; }
   /** FRAME_ACK is granted: HELLO asked for capability frame_ack and WELCOME has it. */
   get canAck() { return !!this.welcome && (this.welcome.capabilities & HELLO_CAPABILITIES & Capability.frame_ack) !== 0; }
+  /** Sparse acks granted: only the FRAMEs with flag ack need a FRAME_ACK (with its frames count). */
+  get sparseAcks() { return this.canAck && (this.welcome.capabilities & Capability.sparse_acks) !== 0; }
   /** SUBSCRIBE may ask for auto_lod: the server has capability auto_lod and granted frame_ack. */
   get canAutoLod() { return this.canAck && (this.welcome.capabilities & Capability.auto_lod) !== 0; }
 

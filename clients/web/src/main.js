@@ -18,7 +18,10 @@
 // keyframe sent again: a joiner's, or a new level's, is the level's last interval keyframe, with
 // its old sequence) is covered by that ack and not acknowledged again: such an ack changes
 // nothing on the server, and its old sequence would only skew the server's count of frames
-// delivered against frames produced, by which it chooses the level.
+// delivered against frames produced, by which it chooses the level. With sparse acks (granted
+// in WELCOME) the server asks for the acks it needs (FRAME flag ack: keyframes, and the frame
+// that fills the window of a viewer far ahead of the stream); an ack is sent only when it covers
+// such a frame, and says how many frames it covers (flag counted); the others wait in `waiting`.
 //
 // Level of detail: "auto" (the default; ?lod=auto) subscribes with auto_lod and lod 255, and the
 // server chooses the level and changes it mid-subscription (each change starts with that level's
@@ -171,8 +174,8 @@ function onFrame(m, info) {
   hc.framesReceived++;
   if (!sub || m.stream_id !== sub.stream_id) return;  // after UNSUBSCRIBE: not acknowledged
   const bytes = info?.bytes ?? FRAME_HEADER_BYTES + m.payload.length;
-  m.ack = { sequence: m.sequence, lod: m.lod, bytes, send_us: m.send_us, arrivedMs: info?.arrivedMs ?? performance.now() };
-  if (conn.canAck && acks) acks.waiting.push(m.ack);
+  m.ackRecord = { sequence: m.sequence, lod: m.lod, bytes, send_us: m.send_us, asked: m.ack, arrivedMs: info?.arrivedMs ?? performance.now() };
+  if (conn.canAck && acks) acks.waiting.push(m.ackRecord);
   if (!sub.auto && m.lod !== sub.lod) return settleAcks();  // in flight from before a change of the fixed level
   hc.droppedByServer += m.dropped_since_last;
   second.bytes += bytes;
@@ -192,9 +195,13 @@ function onFrame(m, info) {
 
 function sendAck(f, decodeUs) {
   if (!acks) return;
+  const sparse = conn.sparseAcks;
+  const covered = acks.waiting.filter((w) => w.sequence <= f.sequence);
+  if (sparse && !covered.some((w) => w.asked)) return;  // not asked for: waits for one that is
   if (f.sequence > acks.highest && conn.send({
     type: 'FRAME_ACK', stream_id: acks.stream_id, sequence: f.sequence, lod: f.lod, bytes: f.bytes,
     decode_us: Math.max(0, Math.min(0xffffffff, Math.round(decodeUs))), send_us: f.send_us,
+    frames: sparse ? Math.min(0xffff, Math.max(1, covered.length)) : 0,
   })) {
     hc.acksSent++;
     acks.highest = f.sequence;
@@ -204,7 +211,8 @@ function sendAck(f, decodeUs) {
 
 // A decoded frame: acknowledged at once, with the time from its arrival.
 function ackDecoded(m) {
-  if (acks && m.ack && acks.waiting.includes(m.ack)) sendAck(m.ack, (performance.now() - m.ack.arrivedMs) * 1000);
+  const r = m.ackRecord;
+  if (acks && r && acks.waiting.includes(r)) sendAck(r, (performance.now() - r.arrivedMs) * 1000);
 }
 
 // Every frame that arrived and is still unacknowledged: one ack of the newest covers them all.
