@@ -12,9 +12,11 @@
 #   streams held at 60 Hz: one viewer on each of 4, 8, 12, 16 hands at level 1;
 #   server RSS with 50 stalled viewers (connected, never reading) against none, and the latency
 #   of 10 healthy viewers beside them against alone;
-#   acks: 500 viewers of one stream at level 1 acknowledging frames (FRAME_ACK, the default)
-#   against the same without (--no-ack), alternated run by run, over TCP and WebSocket: the
-#   server's CPU per viewer, the frame rate and the latency of each, and their ratio.
+#   acks: 500 viewers of one stream at level 1 acknowledging frames (FRAME_ACK with sparse acks,
+#   the default: "on"), acknowledging every frame (--dense-acks: "dense", clients without
+#   capability sparse_acks) and without acks (--no-ack: "off"), alternated run by run, over TCP
+#   and WebSocket: the server's CPU per viewer, the frame rate and the latency of each, and the
+#   ratios to "off".
 # Each run writes OUT_DIR/<name>.json and .html; the summary goes to OUT_DIR/summary.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -85,6 +87,7 @@ if want acks; then
       [[ $t == ws ]] && url=$ws
       RUN_REPS=1 run "acks-$t-on-$r" --url "$url" --stream hand-0 --viewers 500 --lod 1 --seconds 10
       RUN_REPS=1 run "acks-$t-off-$r" --url "$url" --stream hand-0 --viewers 500 --lod 1 --seconds 10 --no-ack
+      RUN_REPS=1 run "acks-$t-dense-$r" --url "$url" --stream hand-0 --viewers 500 --lod 1 --seconds 10 --dense-acks
     done
   done
 fi
@@ -121,24 +124,24 @@ st = json.load(open(f"{out}/stalled.json"))["server_rss_mb"] if glob.glob(f"{out
 if st: lines.append(f"\nserver RSS with 50 stalled level-2 viewers: {st['start']:.1f} MB before, peak {st['peak']:.1f} MB, {st['end']:.1f} MB at the end")
 acks = {}
 for t in ("tcp", "ws"):
-    for mode in ("on", "off"):
+    for mode in ("on", "dense", "off"):
         js = [j for p in sorted(glob.glob(f"{out}/acks-{t}-{mode}-*.1.json")) for j in [json.load(open(p))]]
         if js: acks[(t, mode)] = js
 if acks:
-    lines += ["", "500 viewers of hand-0 at level 1, with FRAME_ACK (on) and without (off), alternated run by run "
+    lines += ["", "500 viewers of hand-0 at level 1: sparse FRAME_ACKs (on), every frame acknowledged (dense), no acks (off), alternated run by run "
               "(medians of the runs):", "",
-              "| transport | acks | runs | fps/viewer median (min) | latency p50 ms | p99 ms | server CPU % | server CPU µs per viewer-second | ratio on/off |",
+              "| transport | acks | runs | fps/viewer median (min) | latency p50 ms | p99 ms | server CPU % | server CPU µs per viewer-second | ratio to off |",
               "|---|---|---|---|---|---|---|---|---|"]
     for t in ("tcp", "ws"):
         per = {}
-        for mode in ("on", "off"):
+        for mode in ("on", "dense", "off"):
             js = acks.get((t, mode))
             if not js: continue
             per[mode] = med(js, lambda j: j['cpu_percent']['server'] * 1e4 / j['viewers'])
-        for mode in ("on", "off"):
+        for mode in ("on", "dense", "off"):
             js = acks.get((t, mode))
             if not js: continue
-            ratio = f"{per['on'] / per['off']:.3f}" if mode == "on" and "off" in per and per["off"] > 0 else ""
+            ratio = f"{per[mode] / per['off']:.3f}" if mode != "off" and "off" in per and per["off"] > 0 else ""
             lines.append(f"| {t} | {mode} | {len(js)} | {med(js, lambda j: j['fps_per_viewer']['median']):.1f} "
                          f"({med(js, lambda j: j['fps_per_viewer']['min']):.1f}) | {med(js, lambda j: j['latency_ms']['p50']):.2f} | "
                          f"{med(js, lambda j: j['latency_ms']['p99']):.2f} | {med(js, lambda j: j['cpu_percent']['server']):.0f} | "
