@@ -7,9 +7,13 @@
 //   knuckles    the angle between the rig's and the input's metacarpal and proximal bones: p95;
 //   pinch       the thumb-index tip gap, rig against input (same proportions: the frames alone).
 // Printed with and without retargeting by positions; the goals are asserted with it.
+// RealHeadsetPosesAnywhereInTheRoom does the same with real headset poses (npm iwer's), counts
+// the clamps and prints the angles the poses need (docs/algorithms.md, Joint limits and
+// Fidelity on real poses).
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <glm/geometric.hpp>
 #include <random>
@@ -20,6 +24,7 @@
 #include "pose/joint_poses.h"
 #include "rig/rig_config.h"
 #include "support/assets.h"
+#include "support/iwer_hand_poses.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -46,6 +51,8 @@ double Percentile(std::vector<double> v, double q) {
 struct Figures {
   std::vector<double> tip_mm, knuckle_deg, pinch_error_mm;
   double input_pinch_mm = 0.0, rig_pinch_mm = 0.0;
+  double walked_pinch_mm = 0.0;  // the input's directions with the rig's bone lengths
+  int clamped = 0;               // angles the conversions clamped (counted)
 };
 
 JointSample Gesture(const Rig& rig, int g, std::mt19937& rng) {
@@ -137,10 +144,11 @@ std::vector<JointPoseInput> Headset(const Rig& rig, const JointSample& truth, st
 }
 
 void Measure(const Rig& rig, const JointPoseConverter& conv, const std::vector<JointPoseInput>& in,
-             Figures* f, bool pinch) {
+             Figures* f, bool pinch, JointSample* converted = nullptr) {
   JointSample out;
-  const Status st = conv.Convert(in, &out);
+  const Status st = conv.Convert(in, &out, &f->clamped);
   ASSERT_TRUE(st.ok()) << st.ToString();
+  if (converted) *converted = out;
   const auto got = Positions(*WebXrJointPosesOf(rig, out));
   const auto want = Positions(in);
   const auto bind =
@@ -172,6 +180,7 @@ void Measure(const Rig& rig, const JointPoseConverter& conv, const std::vector<J
   if (pinch) {
     f->input_pinch_mm = 1e3 * glm::distance(want[4], want[9]);
     f->rig_pinch_mm = 1e3 * glm::distance(got[4], got[9]);
+    f->walked_pinch_mm = 1e3 * glm::distance(walked[4], walked[9]);
     f->pinch_error_mm.push_back(std::fabs(f->rig_pinch_mm - f->input_pinch_mm));
   }
 }
@@ -211,6 +220,136 @@ TEST(JointPoseFidelity, HeadsetLikePosesRetargetedByPositions) {
         EXPECT_LE(pf.pinch_error_mm.front(), 5.0) << "the pinch closes";
       }
     }
+  }
+}
+
+// Real headset poses: npm iwer's Meta-recorded pinch, point and relaxed hands (a left hand; the
+// right one is iwer's own mirror, support/iwer_hand_poses.h), each at four places of a
+// room-sized local-floor space, through JointPoseConverter (what the server runs for every
+// `joint_poses` sample, sample_source.h). The bone-length difference (iwer's hand is not the
+// rig's: its index tip bone is 22 mm, the rig's 12) is removed as in Measure: the input's bone
+// directions are walked with the rig's bone lengths from the rig's knuckles, and the fingertips
+// are compared with that; the knuckle bones are compared by direction. The pinch gap: the rig's
+// thumb-index tip gap against the input's (as given, and walked with the rig's lengths).
+struct Place {
+  glm::vec3 at;
+  glm::quat turn;
+};
+std::vector<Place> RoomPlaces() {
+  return {
+      {{0.15f, 1.25f, -0.35f}, glm::quat(1.0f, 0.0f, 0.0f, 0.0f)},
+      {{-0.4f, 1.0f, -0.6f}, glm::angleAxis(0.9f, glm::normalize(glm::vec3(0.3f, 1.0f, 0.2f)))},
+      {{2.0f, 1.5f, 3.0f}, glm::angleAxis(2.6f, glm::vec3(0.0f, 1.0f, 0.0f))},
+      {{-1.2f, 0.8f, 1.5f}, glm::angleAxis(-1.2f, glm::normalize(glm::vec3(1.0f, 0.4f, -0.3f)))}};
+}
+
+// The rig with every limit open: the angles a pose needs.
+Rig Unlimited(const Rig& rig) {
+  Rig r = rig;
+  for (JointLimitsDeg& l : r.limits) l = JointLimitsDeg{};
+  return r;
+}
+
+struct Needed {  // per rig joint and axis, the range of angles the poses need (degrees)
+  std::vector<glm::vec3> lo, hi;
+  void Add(const JointSample& s) {
+    if (lo.empty()) {
+      lo.assign(s.angles_rad.size(), glm::vec3(1e9f));
+      hi.assign(s.angles_rad.size(), glm::vec3(-1e9f));
+    }
+    for (std::size_t j = 0; j < s.angles_rad.size(); ++j) {
+      lo[j] = glm::min(lo[j], glm::degrees(s.angles_rad[j]));
+      hi[j] = glm::max(hi[j], glm::degrees(s.angles_rad[j]));
+    }
+  }
+};
+
+TEST(JointPoseFidelity, RealHeadsetPosesAnywhereInTheRoom) {
+  for (const char* side : {"right", "left"}) {
+    auto loaded = LoadRig(test::RigPath(std::string("webxr-") + side + ".json"));
+    HANDCAST_REQUIRE_ASSET(loaded.ok(), "WebXR hand not installed (scripts/setup.sh)");
+    HANDCAST_REQUIRE_ASSET(test::IwerHandPosePath("pinch"),
+                           "npm iwer not installed (scripts/setup.sh)");
+    const Rig& rig = loaded->rig;
+    const Rig open = Unlimited(rig);
+    auto conv = JointPoseConverter::Create(rig);
+    auto open_conv = JointPoseConverter::Create(open);
+    ASSERT_TRUE(conv.ok() && open_conv.ok());
+    Needed needed;
+    Figures all;
+    for (const char* name : test::kIwerPoseNames) {
+      auto pose = test::IwerHandPose(name, std::string(side) == "right");
+      ASSERT_TRUE(pose.has_value()) << test::IwerHandPosePath(name);
+      ASSERT_EQ(pose->size(), 25u);
+      Figures f;
+      double worst_silent_deg = 0.0;
+      int at_limit = 0;  // angles of the rig's samples that sit on a limit
+      for (const Place& place : RoomPlaces()) {
+        const auto in = test::Placed(*pose, place.at, place.turn);
+        JointSample got, unlimited;
+        const int before = f.clamped;
+        Measure(rig, *conv, in, &f, true, &got);
+        Figures ignored;
+        Measure(open, *open_conv, in, &ignored, false, &unlimited);
+        EXPECT_EQ(ignored.clamped, 0);
+        needed.Add(unlimited);
+        for (std::size_t j = 0; j < got.angles_rad.size(); ++j)
+          for (int k = 0; k < 3; ++k) {
+            const double deg = glm::degrees(static_cast<double>(got.angles_rad[j][k]));
+            if (std::fabs(deg - rig.limits[j].min[k]) < 2e-5 ||
+                std::fabs(deg - rig.limits[j].max[k]) < 2e-5)
+              ++at_limit;
+          }
+        // Without a counted clamp, the rig's angles are the ones the pose needs.
+        if (f.clamped == before)
+          for (std::size_t j = 0; j < got.angles_rad.size(); ++j) {
+            const glm::vec3 d = glm::abs(got.angles_rad[j] - unlimited.angles_rad[j]);
+            worst_silent_deg = std::max(
+                worst_silent_deg, static_cast<double>(glm::degrees(std::max({d.x, d.y, d.z}))));
+          }
+      }
+      const double med = Percentile(f.tip_mm, 0.5), p95 = Percentile(f.tip_mm, 0.95),
+                   k95 = Percentile(f.knuckle_deg, 0.95);
+      std::printf(
+          "iwer %-7s %-5s hand (4 places): fingertips median %.1f mm, p95 %.1f mm; knuckle bones "
+          "p95 %.1f deg; thumb-index gap: input %.1f mm, input with the rig's bones %.1f mm, rig "
+          "%.1f mm; clamped %d (%d per sample)\n",
+          name, side, med, p95, k95, f.input_pinch_mm, f.walked_pinch_mm, f.rig_pinch_mm, f.clamped,
+          f.clamped / 4);
+      EXPECT_LE(med, 10.0) << name << " " << side;
+      EXPECT_LE(p95, 15.0) << name << " " << side;
+      EXPECT_LE(k95, 5.0) << name << " " << side;
+      if (std::string(name) == "pinch") {
+        // Why the rig's pinch stays open: its thumb and index bones are not the input's.
+        const auto want = Positions(*pose);
+        const auto bind =
+            Positions(*WebXrJointPosesOf(rig, JointSample::Bind(rig.skeleton.joint_count())));
+        std::printf("  thumb and index bones, input / rig, mm:");
+        for (int b : {2, 3, 4, 6, 7, 8, 9})
+          std::printf(" %.0f/%.0f",
+                      1e3 * glm::distance(want[static_cast<std::size_t>(b)],
+                                          want[static_cast<std::size_t>(Parent(b))]),
+                      1e3 * glm::distance(bind[static_cast<std::size_t>(b)],
+                                          bind[static_cast<std::size_t>(Parent(b))]));
+        std::printf("\n");
+        EXPECT_LE(std::fabs(f.rig_pinch_mm - f.walked_pinch_mm), 5.0)
+            << side << ": the pinch closes as far as the rig's bones let it";
+      }
+      // Zero silent clamps: every angle on a limit was counted, and every count is one.
+      EXPECT_EQ(f.clamped, at_limit) << name << " " << side;
+      EXPECT_LT(worst_silent_deg, 1e-3) << name << " " << side << ": a silent clamp";
+      all.tip_mm.insert(all.tip_mm.end(), f.tip_mm.begin(), f.tip_mm.end());
+      all.knuckle_deg.insert(all.knuckle_deg.end(), f.knuckle_deg.begin(), f.knuckle_deg.end());
+    }
+    std::printf(
+        "iwer, all poses, %s hand: fingertips median %.1f mm, p95 %.1f mm; knuckle p95 %.1f deg\n",
+        side, Percentile(all.tip_mm, 0.5), Percentile(all.tip_mm, 0.95),
+        Percentile(all.knuckle_deg, 0.95));
+    std::printf("angles the iwer poses need (%s rig, limits open), degrees [min, max]:\n", side);
+    for (std::size_t j = 0; j < needed.lo.size(); ++j)
+      std::printf("  %-34s flex [%6.1f, %6.1f]  abduction [%6.1f, %6.1f]  twist [%6.1f, %6.1f]\n",
+                  rig.skeleton.names[j].c_str(), needed.lo[j].x, needed.hi[j].x, needed.lo[j].y,
+                  needed.hi[j].y, needed.lo[j].z, needed.hi[j].z);
   }
 }
 
