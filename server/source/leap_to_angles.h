@@ -33,10 +33,12 @@
 // direction to the next distinct joint) keeps its bind angles.
 //
 // Accuracy (tests/unit/source/leap_to_angles_test.cpp, WebXR hands of configs/rigs): the angle
-// between each FK-posed bone and its Leap bone is median < 0.1 degree on every recording tried;
-// the maximum is 2.5 degrees on finger-tap and 5.3 on grab, up to 9 where a finger goes past the
-// rig's limits (HandSplay spreads the pinky past 30 degrees of abduction). What remains is the
-// limits: the hinge joints' +-5 degrees of abduction and twist.
+// between each FK-posed bone and its Leap bone is median < 0.01 degree and p95 0.02 on every
+// recording tried; the maximum is 0.03 degrees on finger-tap and most others, 3.6 on grab and
+// 6.1 on three-claps' left hand, 12 where tracking confidence drops (confidence2, left hand).
+// What the limits still clamp (tests/unit/source/leap_limits_test.cpp counts it) is mostly the
+// twist of a hinge's parent (the roll that would put a slightly sideways child into its
+// flexion plane): it moves no bone, the child's own abduction takes the rest.
 #pragma once
 
 #include <glm/gtc/quaternion.hpp>

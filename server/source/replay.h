@@ -15,11 +15,12 @@
 // Interpolation (SampleAt): between the two samples around t, with a = (t - t_i) / (t_i+1 - t_i):
 // root position lerp, root rotation slerp (shortest arc); joint angles (flex, abd, twist) lerp.
 // Lerping the angles instead of slerping the per-joint rotations JointDelta(angles) is chosen
-// because (1) between neighbouring samples of a recording (10-20 ms apart) the two agree to well
-// under 0.1 degree (tests/unit/source/replay_test.cpp measures it on the real finger-tap
-// recording), (2) the result is always inside the rig's limits (a box is convex), and (3) it needs
-// no conversion of a rotation back to angles, which is ill-conditioned near 90 degrees of flexion
-// (where abduction and twist axes line up) and would make the PIP joints of a fist jitter.
+// because (1) between neighbouring samples of a recording (10-20 ms apart) the two agree to
+// within 0.25 degrees (tests/unit/source/replay_test.cpp measures it on the real finger-tap
+// recording; the worst is the thumb's IP joint), (2) the result is always inside the rig's limits
+// (a box is convex), and (3) it needs no conversion of a rotation back to angles, which is
+// ill-conditioned near 90 degrees of flexion (where abduction and twist axes line up) and would
+// make the PIP joints of a fist jitter.
 #pragma once
 
 #include <memory>

@@ -148,8 +148,9 @@ TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
   orientations_only.bone_directions_from_positions = false;
   auto conv = JointPoseConverter::Create(*rig, orientations_only);
   ASSERT_TRUE(conv.ok());
-  // A DIP bent sideways by 30 degrees (its abduction range is +-5) is clamped to 5.
+  // A DIP bent sideways by 30 degrees (its abduction range is +-10) is clamped to 10.
   const auto dip = static_cast<std::size_t>(rig->skeleton.Find("ring-finger-phalanx-distal"));
+  ASSERT_LT(rig->limits[dip].max.y, 30.0f) << "the input must exceed the rig's limit";
   JointSample wide = JointSample::Bind(rig->skeleton.joint_count());
   auto poses = WebXrJointPosesOf(*rig, wide);
   ASSERT_TRUE(poses.ok());
@@ -160,17 +161,19 @@ TEST(JointPoses, OutOfRangeIsClampedAndCounted) {
   int clamped = 0;
   ASSERT_TRUE(conv->Convert(*poses, &back, &clamped).ok());
   EXPECT_GE(clamped, 1);
-  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), 5.0f, 1e-3f);
+  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), rig->limits[dip].max.y, 1e-3f);
+  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), 10.0f, 1e-3f);
 }
 
 // The same DIP bent sideways by 30 degrees, positions and orientations alike (as a headset reports
-// it), retargeted by positions: clamped to 5 degrees and counted.
+// it), retargeted by positions: clamped to its limit (10 degrees) and counted.
 TEST(JointPoses, OutOfRangeBonesAreClampedAndCountedWithPositions) {
   const Rig* rig = WebXrRig();
   HANDCAST_REQUIRE_ASSET(rig, "WebXR hand not installed (scripts/setup.sh)");
   auto conv = JointPoseConverter::Create(*rig);
   ASSERT_TRUE(conv.ok());
   const auto dip = static_cast<std::size_t>(rig->skeleton.Find("ring-finger-phalanx-distal"));
+  ASSERT_LT(rig->limits[dip].max.y, 30.0f) << "the input must exceed the rig's limit";
   JointSample wide = JointSample::Bind(rig->skeleton.joint_count());
   wide.angles_rad[dip].y = glm::radians(30.0f);
   auto poses = WebXrJointPosesOf(*rig, wide);
@@ -179,7 +182,8 @@ TEST(JointPoses, OutOfRangeBonesAreClampedAndCountedWithPositions) {
   int clamped = 0;
   ASSERT_TRUE(conv->Convert(*poses, &back, &clamped).ok());
   EXPECT_GE(clamped, 1);
-  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), 5.0f, 1e-3f);
+  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), rig->limits[dip].max.y, 1e-3f);
+  EXPECT_NEAR(glm::degrees(back.angles_rad[dip].y), 10.0f, 1e-3f);
 }
 
 TEST(JointPoses, BadInputNamesTheField) {

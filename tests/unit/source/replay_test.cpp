@@ -206,7 +206,9 @@ TEST(Replay, RefusesBadSampleLists) {
 }
 
 // Why angles are lerped (replay.h): on the real finger-tap recording, halfway between
-// neighbouring samples, the rotation of lerped angles and the slerp of the two rotations agree.
+// neighbouring samples, the rotation of lerped angles and the slerp of the two rotations agree
+// (within 0.25 degrees: the thumb's IP joint, whose abduction and twist now go to 10 and 12
+// degrees instead of 5, is the worst; with the old +-5 limits it was 0.09).
 TEST(Replay, LerpedAnglesMatchSlerpedRotationsOnRealData) {
   auto loaded = LoadRig(test::RigPath("webxr-right.json"));
   HANDCAST_REQUIRE_ASSET(loaded.ok() && std::filesystem::exists(test::FingerTapPath()),
@@ -234,7 +236,7 @@ TEST(Replay, LerpedAnglesMatchSlerpedRotationsOnRealData) {
   std::printf(
       "[ lerp/slerp ] finger-tap: worst per-joint difference halfway between samples %.4f deg\n",
       worst_deg);
-  EXPECT_LT(worst_deg, 0.1);
+  EXPECT_LT(worst_deg, 0.5);
 }
 
 }  // namespace
