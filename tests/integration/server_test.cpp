@@ -25,6 +25,7 @@
 #include "pose/joint_poses.h"
 #include "rig/rig_config.h"
 #include "support/assets.h"
+#include "support/iwer_hand_poses.h"
 #include "support/server_process.h"
 #include "test_client.h"
 
@@ -481,6 +482,99 @@ TEST(Server, JointPosesAnywhereInTheRoomArriveWhereTheHandIs) {
             std::string::npos);
 }
 
+// Real headset poses end to end (issue 15): npm iwer's Meta-recorded pinch, both hands, far
+// from the origin of a local-floor space and turned, published as joint_poses. The mesh arrives
+// as the converter the server runs poses the rig (every fingertip of the rig's pose within
+// 15 mm of a vertex), nothing is refused, no angle and no vertex clamped (/metrics).
+// tests/unit/pose/joint_pose_fidelity_test.cpp measures the same poses against the input.
+TEST(Server, RealHeadsetPinchArrivesAsTheRigPosesIt) {
+  auto right = handcast::LoadRig(kSource + "/configs/rigs/webxr-right.json");
+  auto left = handcast::LoadRig(kSource + "/configs/rigs/webxr-left.json");
+  HANDCAST_REQUIRE_ASSET(right.ok() && left.ok(), "WebXR hand not installed (scripts/setup.sh)");
+  HANDCAST_REQUIRE_ASSET(handcast::test::IwerHandPosePath("pinch"),
+                         "npm iwer not installed (scripts/setup.sh)");
+  const std::string path = Temp("iwer.json");
+  std::ofstream(path)
+      << R"({"format": "handcast-server", "version": 1, "streams": [)"
+      << R"({"name": "right", "rig": ")" << kSource
+      << R"(/configs/rigs/webxr-right.json", "source": {"type": "live"}, "lods": [0]},)"
+      << R"({"name": "left", "rig": ")" << kSource
+      << R"(/configs/rigs/webxr-left.json", "source": {"type": "live"}, "lods": [0]}]})";
+  Server server("--config " + path);
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto viewer = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(viewer) << why;
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  std::uint64_t capture = 1;
+  for (const auto& [name, loaded] : {std::pair{"right", &*right}, {"left", &*left}}) {
+    SCOPED_TRACE(name);
+    const handcast::Rig& rig = loaded->rig;
+    const std::uint32_t id = viewer->StreamId(name);
+    ASSERT_NE(id, 0u);
+    viewer->Subscribe(id);
+    auto pose = handcast::test::IwerHandPose("pinch", std::string(name) == "right");
+    ASSERT_TRUE(pose.has_value());
+    const auto in = handcast::test::Placed(*pose, {2.0f, 1.5f, 3.0f},
+                                           glm::angleAxis(2.6f, glm::vec3(0.0f, 1.0f, 0.0f)));
+    // Where the rig's fingertips should be: the server's conversion, run here.
+    auto conv = handcast::JointPoseConverter::Create(rig);
+    ASSERT_TRUE(conv.ok());
+    handcast::JointSample sample;
+    ASSERT_TRUE(conv->Convert(in, &sample).ok());
+    auto tips = handcast::WebXrJointPosesOf(rig, sample);
+    ASSERT_TRUE(tips.ok());
+    protocol::PublishSample p;
+    p.stream_id = id;
+    p.capture_us = ++capture;
+    protocol::SampleJointPoses body;
+    for (const auto& j : in)
+      body.joints.push_back({static_cast<std::uint16_t>(j.index),
+                             {j.position_m.x, j.position_m.y, j.position_m.z},
+                             {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
+    p.body = body;
+    const std::size_t seen = viewer->frames.size();
+    pub->Send(p);
+    pub->Pump(std::chrono::milliseconds(50));
+    auto worst_tip = [&](const handcast::test::ReceivedFrame& f) {
+      float worst = 0.0f;
+      for (const auto& j : *tips) {
+        if (j.index % 5 != 4) continue;  // the five tips: 4, 9, 14, 19, 24
+        float nearest = 1e9f;
+        for (const glm::vec3& v : f.positions_m)
+          nearest = std::min(nearest, glm::distance(v, j.position_m));
+        worst = std::max(worst, nearest);
+      }
+      return worst;
+    };
+    const handcast::test::ReceivedFrame* got = nullptr;
+    viewer->WaitFor(
+        [&] {
+          for (std::size_t i = seen; i < viewer->frames.size(); ++i)
+            if (viewer->frames[i].header.stream_id == id && viewer->frames[i].decoded)
+              got = &viewer->frames[i];
+          return got != nullptr && worst_tip(*got) <= 0.015f;
+        },
+        std::chrono::seconds(5));
+    ASSERT_NE(got, nullptr) << "no frame; " << (pub->errors.empty() ? "" : pub->errors.back().text);
+    EXPECT_LE(worst_tip(*got), 0.015f);
+    std::printf("iwer pinch, %s hand at (2.0, 1.5, 3.0): worst fingertip %.1f mm from the mesh\n",
+                name, 1e3 * worst_tip(*got));
+  }
+  pub->Pump(std::chrono::milliseconds(100));
+  EXPECT_TRUE(pub->errors.empty()) << pub->errors.front().text;
+  auto metrics = Shell("curl -sf --max-time 5 http://127.0.0.1:" + server.http_port + "/metrics");
+  ASSERT_EQ(metrics.exit_code, 0) << metrics.output;
+  EXPECT_NE(metrics.output.find("handcast_samples_clamped_total 0"), std::string::npos)
+      << metrics.output;
+  EXPECT_NE(metrics.output.find("handcast_samples_refused_total 0"), std::string::npos);
+  EXPECT_NE(metrics.output.find("handcast_stream_clamped_vertices_total{stream=\"right\"} 0"),
+            std::string::npos);
+  EXPECT_NE(metrics.output.find("handcast_stream_clamped_vertices_total{stream=\"left\"} 0"),
+            std::string::npos);
+}
+
 // A headset's joint poses as JSON lines on handcast-send's stdin; a refused sample makes it
 // print the server's error and exit 1. A publisher with capability status is told of clamped
 // angles and refused samples, at most once a second.
@@ -495,7 +589,7 @@ TEST(Server, HandcastSendPublishesJointPoseLinesAndFailsOnARefusal) {
     for (std::size_t j = 1; j < pose.angles_rad.size(); ++j)
       pose.angles_rad[j].x = glm::radians(flex_deg);
     pose.root_position_m = {0.15f, 1.25f, -0.35f};
-    // The ring finger's distal joint bent sideways: clamped to the rig's +-5 degrees.
+    // The ring finger's distal joint bent sideways: clamped to the rig's +-10 degrees.
     pose.angles_rad[static_cast<std::size_t>(rig.skeleton.Find("ring-finger-phalanx-distal"))].y =
         glm::radians(dip_abd_deg);
     auto joints = handcast::WebXrJointPosesOf(rig, pose);
