@@ -12,8 +12,9 @@
 #   e1-3 --role edge, viewers on http://127.0.0.1:BASE_PORT+0..2/ (TCP on BASE_PORT+3..5)
 # Every handcast node is given all three NATS URLs (the NATS client picks one at random), so it fails over
 # to another NATS node when its own goes away. NATS wants a user (configs/cluster/accounts.conf):
-# compute nodes connect as "compute", edges as "edge", each allowed only its role's subjects; the
-# passwords are random per run unless set (HANDCAST_NATS_COMPUTE_PASSWORD, HANDCAST_NATS_EDGE_PASSWORD).
+# each compute node its own ("compute-c1", "compute-c2": its node's subjects only), edges "edge"
+# (subscribe and requests only); the passwords are random per run unless set
+# (HANDCAST_NATS_C1_PASSWORD, HANDCAST_NATS_C2_PASSWORD, HANDCAST_NATS_EDGE_PASSWORD).
 #
 # Environment:
 #   BUILD_DIR   a build with server/app/handcast-server to use as it is (default: the release
@@ -128,12 +129,14 @@ wait_for() {  # what, seconds, pid, command...: retries the command every 0.1 s
 
 # NATS: the configs as they are, or with their ports moved by NATS_PORT. accounts.conf reads the
 # passwords from the environment.
-export HANDCAST_NATS_COMPUTE_PASSWORD=${HANDCAST_NATS_COMPUTE_PASSWORD:-pw$(openssl rand -hex 16)}
+export HANDCAST_NATS_C1_PASSWORD=${HANDCAST_NATS_C1_PASSWORD:-pw$(openssl rand -hex 16)}
+export HANDCAST_NATS_C2_PASSWORD=${HANDCAST_NATS_C2_PASSWORD:-pw$(openssl rand -hex 16)}
 export HANDCAST_NATS_EDGE_PASSWORD=${HANDCAST_NATS_EDGE_PASSWORD:-pw$(openssl rand -hex 16)}
-urls=() compute_urls=() edge_urls=()
+urls=() c1_urls=() c2_urls=() edge_urls=()
 for i in 0 1 2; do
   urls+=("nats://127.0.0.1:${nats_client[i]}")
-  compute_urls+=("nats://compute:$HANDCAST_NATS_COMPUTE_PASSWORD@127.0.0.1:${nats_client[i]}")
+  c1_urls+=("nats://compute-c1:$HANDCAST_NATS_C1_PASSWORD@127.0.0.1:${nats_client[i]}")
+  c2_urls+=("nats://compute-c2:$HANDCAST_NATS_C2_PASSWORD@127.0.0.1:${nats_client[i]}")
   edge_urls+=("nats://edge:$HANDCAST_NATS_EDGE_PASSWORD@127.0.0.1:${nats_client[i]}")
 done
 for i in 0 1 2; do
@@ -155,11 +158,10 @@ for i in 0 1 2; do
     "curl -fsS http://127.0.0.1:${nats_http[i]}/routez | python3 -c 'import json,sys; sys.exit(json.load(sys.stdin)[\"num_routes\"] < 2)'"
 done
 
-all_urls=$(IFS=,; echo "${compute_urls[*]}")
 timeout_args=()
 [[ -n ${NODE_TIMEOUT:-} ]] && timeout_args=(--node-timeout "$NODE_TIMEOUT")
-start c1 "$server_bin" --role compute --nats "$all_urls" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
-start c2 "$server_bin" --role compute --nats "$all_urls" --node-name c2 --config "$conf/compute-b.json" \
+start c1 "$server_bin" --role compute --nats "$(IFS=,; echo "${c1_urls[*]}")" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
+start c2 "$server_bin" --role compute --nats "$(IFS=,; echo "${c2_urls[*]}")" --node-name c2 --config "$conf/compute-b.json" \
   --port "${compute_http[1]}" --tcp-port "${compute_tcp[1]}"
 for i in 0 1 2; do
   # Each edge lists its own NATS node first (the NATS client shuffles the list all the same).
@@ -215,14 +217,15 @@ if [[ $check == 1 ]]; then
       fi
     done
   done
-  # NATS refuses a client without a user, and an edge posing as a compute node (an announcement).
-  nats_says() {  # USER PASSWORD: what the first NATS node answers a CONNECT and a PUB to handcast.announce
-    python3 - "${nats_client[0]}" "$1" "$2" <<'PY'
+  # NATS refuses a client without a user, an edge posing as a compute node (an announcement), and
+  # one compute node posing as the other (its announcement, its frames).
+  nats_says() {  # USER PASSWORD SUBJECT: what the first NATS node answers a CONNECT and a PUB to SUBJECT
+    python3 - "${nats_client[0]}" "$1" "$2" "$3" <<'PY'
 import json, socket, sys
 s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=3)
 s.recv(4096)  # INFO
 auth = {"user": sys.argv[2], "pass": sys.argv[3]} if sys.argv[2] else {}
-s.sendall(("CONNECT %s\r\nPUB handcast.announce 0\r\n\r\nPING\r\n" % json.dumps(dict(verbose=False, **auth))).encode())
+s.sendall(("CONNECT %s\r\nPUB %s 0\r\n\r\nPING\r\n" % (json.dumps(dict(verbose=False, **auth)), sys.argv[4])).encode())
 got = b""
 try:
     while b"PONG" not in got and b"-ERR" not in got:
@@ -234,20 +237,29 @@ except socket.timeout:
 print(got.decode(errors="replace").strip().splitlines()[0] if got else "(closed)")
 PY
   }
-  anonymous=$(nats_says "" "")
+  anonymous=$(nats_says "" "" handcast.c1.announce)
   if [[ $anonymous == *"Authorization Violation"* ]]; then
     echo "cluster.sh: NATS refuses a client without a user: $anonymous"
   else
     echo "cluster.sh: FAIL: NATS let a client without a user in: $anonymous"
     fail=1
   fi
-  posing=$(nats_says edge "$HANDCAST_NATS_EDGE_PASSWORD")
+  posing=$(nats_says edge "$HANDCAST_NATS_EDGE_PASSWORD" handcast.c1.announce)
   if [[ $posing == *"Permissions Violation"* ]]; then
     echo "cluster.sh: NATS refuses an edge announcing streams: $posing"
   else
     echo "cluster.sh: FAIL: an edge may announce streams: $posing"
     fail=1
   fi
+  for subject in handcast.c2.announce handcast.c2.hand-b.1.frame; do
+    posing=$(nats_says compute-c1 "$HANDCAST_NATS_C1_PASSWORD" "$subject")
+    if [[ $posing == *"Permissions Violation"* ]]; then
+      echo "cluster.sh: NATS refuses c1's user publishing $subject: $posing"
+    else
+      echo "cluster.sh: FAIL: c1's user may publish $subject: $posing"
+      fail=1
+    fi
+  done
   if [[ $fail == 0 ]]; then echo "cluster.sh: PASS"; else echo "cluster.sh: FAIL (logs in $log_dir)"; fi
   exit $fail
 fi

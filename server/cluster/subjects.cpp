@@ -27,6 +27,29 @@ std::string Join(std::string_view node, std::string_view stream, std::string_vie
   return s;
 }
 
+// The subject's tokens (split at every '.').
+std::vector<std::string_view> Tokens(std::string_view subject) {
+  std::vector<std::string_view> parts;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t dot = subject.find('.', start);
+    parts.push_back(subject.substr(
+        start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
+    if (dot == std::string_view::npos) break;
+    start = dot + 1;
+  }
+  return parts;
+}
+
+// handcast.<node>.<tail>, node-level subjects.
+std::string NodeSubject(std::string_view node, std::string_view tail) {
+  std::string s = "handcast.";
+  s.append(node);
+  s += '.';
+  s.append(tail);
+  return s;
+}
+
 }  // namespace
 
 bool ValidNodeName(std::string_view name) {
@@ -85,23 +108,19 @@ std::string ControlSubject(std::string_view node, std::string_view stream) {
 std::string StateSubject(std::string_view node, std::string_view stream) {
   return Join(node, stream, "state");
 }
-std::string InterestSubject(std::string_view node) {
-  std::string s = "handcast.";
-  s.append(node);
-  s.append(".interest");
-  return s;
+std::string InterestSubject(std::string_view node) { return NodeSubject(node, "interest"); }
+std::string AnnounceSubject(std::string_view node) { return NodeSubject(node, "announce"); }
+
+std::optional<std::string> ParseAnnounceSubject(std::string_view subject) {
+  const auto parts = Tokens(subject);
+  if (parts.size() != 3 || parts[0] != "handcast" || parts[2] != "announce" ||
+      !ValidNodeName(parts[1]))
+    return std::nullopt;
+  return std::string(parts[1]);
 }
 
 std::optional<StateSubjectParts> ParseStateSubject(std::string_view subject) {
-  std::vector<std::string_view> parts;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t dot = subject.find('.', start);
-    parts.push_back(subject.substr(
-        start, dot == std::string_view::npos ? std::string_view::npos : dot - start));
-    if (dot == std::string_view::npos) break;
-    start = dot + 1;
-  }
+  const auto parts = Tokens(subject);
   if (parts.size() != 4 || parts[0] != "handcast" || parts[3] != "state" ||
       !ValidNodeName(parts[1]))
     return std::nullopt;

@@ -1,6 +1,6 @@
 // The NATS subjects the cluster roles speak on (PROTOCOL.md section 13 documents them):
 //
-//   handcast.announce                        compute → edges: a node's STREAM_LIST, every 0.5 s
+//   handcast.<node>.announce                 compute → edges: a node's STREAM_LIST, every 0.5 s
 //   handcast.<node>.interest                 edges → compute: the (stream, lod) pairs it feeds
 //   handcast.<node>.<stream>.<lod>.frame     compute → edges: every encoded FRAME, once
 //   handcast.<node>.<stream>.<lod>.keyframe  request → the level's current keyframe (late joiners)
@@ -8,7 +8,9 @@
 //   handcast.<node>.<stream>.state           compute → edges: PLAYBACK_STATE
 //
 // <node> is the compute node's name; <stream> the stream's name as a subject token (bytes other
-// than A-Z a-z 0-9 _ - written %XX, so a name never adds a token or a wildcard).
+// than A-Z a-z 0-9 _ - written %XX, so a name never adds a token or a wildcard). Everything a
+// compute node publishes is under handcast.<node>., so NATS can allow each node's credential its
+// own node's subjects only (configs/cluster/accounts.conf).
 #pragma once
 
 #include <cstdint>
@@ -21,7 +23,8 @@
 
 namespace handcast::cluster {
 
-inline constexpr char kAnnounceSubject[] = "handcast.announce";
+// What an edge subscribes to for every node's announcements.
+inline constexpr char kAnnounceWildcard[] = "handcast.*.announce";
 inline constexpr char kStateWildcard[] = "handcast.*.*.state";
 // NATS headers on the announcements.
 inline constexpr char kNodeHeader[] = "Handcast-Node";
@@ -37,6 +40,11 @@ std::string KeyframeSubject(std::string_view node, std::string_view stream, int 
 std::string ControlSubject(std::string_view node, std::string_view stream);
 std::string StateSubject(std::string_view node, std::string_view stream);
 std::string InterestSubject(std::string_view node);
+std::string AnnounceSubject(std::string_view node);
+
+// "handcast.<node>.announce" → the node; nullopt for anything else (or a node name that is not
+// one).
+std::optional<std::string> ParseAnnounceSubject(std::string_view subject);
 
 // "handcast.<node>.<stream>.state" → node and stream name; nullopt for anything else.
 struct StateSubjectParts {

@@ -136,7 +136,7 @@ void ComputeNode::Announce(bool closing) {
   protocol::EncodeMessage(closing ? protocol::StreamList{} : hub_.List(), bytes);
   NatsHeaders headers = {{cluster::kNodeHeader, options_.node}};
   if (closing) headers.emplace_back(cluster::kClosingHeader, "1");
-  (void)bus_->Publish(cluster::kAnnounceSubject, bytes, headers);
+  (void)bus_->Publish(cluster::AnnounceSubject(options_.node), bytes, headers);
 }
 
 // {"edge": "e1", "levels": [["hand", 1], ...]}: the levels an edge feeds, every second.

@@ -3,7 +3,8 @@
 // some edge wants, a relay subscribes to the stream like a viewer would, and every FRAME the
 // stream makes for it (the one shared buffer) is published once on
 // handcast.<node>.<stream>.<lod>.frame. The node also
-//   - announces its streams (STREAM_LIST) on handcast.announce every `announce_period`, and says
+//   - announces its streams (STREAM_LIST) on handcast.<node>.announce every `announce_period`, and
+//   says
 //     goodbye when it stops, so an edge knows a killed node by its silence;
 //   - answers keyframe requests with the level's current keyframe (a late joiner on an edge gets
 //     the topology at once; the keyframe is the one the updates refer to, held right here, so no

@@ -31,7 +31,7 @@ StatusOr<std::unique_ptr<EdgeHub>> EdgeHub::Start(const EdgeOptions& options,
   edge->inbox_ = edge->bus_->NewInboxPrefix();
   EdgeHub* self = edge.get();
   for (auto [subject, handler] : std::vector<std::pair<std::string, NatsHandler>>{
-           {cluster::kAnnounceSubject, [self](const NatsMessage& m) { self->OnAnnounce(m); }},
+           {cluster::kAnnounceWildcard, [self](const NatsMessage& m) { self->OnAnnounce(m); }},
            {cluster::kStateWildcard, [self](const NatsMessage& m) { self->OnState(m); }},
            {edge->inbox_ + ".>", [self](const NatsMessage& m) { self->OnReply(m); }}}) {
     auto sub = edge->bus_->Subscribe(subject, std::move(handler));
@@ -284,6 +284,19 @@ void EdgeHub::EraseRemovedLocked(Retired& retired) {
 
 void EdgeHub::OnAnnounce(const NatsMessage& m) {
   const std::string node(m.header(cluster::kNodeHeader));
+  // A node announces on its own subject only (NATS lets each compute credential publish under
+  // handcast.<its node>. alone): an announcement naming another node than its subject's is one
+  // node posing as another, refused.
+  const auto subject_node = cluster::ParseAnnounceSubject(m.subject());
+  if (!subject_node || *subject_node != node) {
+    if (refused_announcements_.fetch_add(1) % 100 == 0)
+      spdlog::warn(
+          "edge {}: an announcement on {} naming node '{}' was refused: a node announces "
+          "on handcast.<its name>.announce only",
+          cluster_.node, m.subject(),
+          cluster::ValidNodeName(node) ? node : std::string("(not a node name)"));
+    return;
+  }
   const bool closing = m.header(cluster::kClosingHeader) == "1";
   ErrorCode code = ErrorCode::kNone;
   auto decoded = protocol::DecodeMessage(m.data(), &code);
@@ -671,6 +684,9 @@ void EdgeHub::WriteMetrics(MetricsWriter& w) const {
            "Forwarded PLAYBACK_CONTROL messages not answered in time.", control_timeouts_.load());
   w.Single("handcast_edge_bad_messages_total", MetricType::kCounter,
            "NATS messages refused as malformed.", bad_messages_.load());
+  w.Single("handcast_edge_refused_announcements_total", MetricType::kCounter,
+           "Announcements refused: the node named is not the subject's.",
+           refused_announcements_.load());
   WriteNatsMetrics(bus_->Stats(), w);
 }
 

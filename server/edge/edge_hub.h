@@ -12,6 +12,12 @@
 //   - A compute node silent for `node_timeout` (killed) or saying goodbye: its streams are taken
 //     over by another node announcing the same stream name (a standby running the same config,
 //     replaying the same log), else removed (STREAM_REMOVED) — viewers are told, not left waiting.
+//   - Only what a node says of itself counts: an announcement is taken from
+//     handcast.<node>.announce with the same node in its Handcast-Node header (else refused,
+//     counted in handcast_edge_refused_announcements_total), and frames are subscribed to per
+//     (stream, level) on the subject of the node that announced the stream and owns it now, so
+//     frames under a node the edge has not heard announce never reach it (and one of a node that
+//     no longer owns the stream is dropped in OnFrame).
 //   - PLAYBACK_CONTROL is forwarded to the stream's compute node (the token is checked here);
 //     publishing and recording are not served by an edge (ERROR says where to go).
 #pragma once
@@ -139,7 +145,7 @@ class EdgeHub final : public SessionBackend {
   std::thread loop_;
   std::atomic<bool> running_{false};
   std::atomic<std::uint64_t> frames_in_{0}, frames_out_{0}, bad_messages_{0}, takeovers_{0},
-      streams_removed_{0}, controls_forwarded_{0}, control_timeouts_{0};
+      streams_removed_{0}, controls_forwarded_{0}, control_timeouts_{0}, refused_announcements_{0};
 };
 
 }  // namespace handcast

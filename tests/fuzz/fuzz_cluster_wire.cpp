@@ -27,6 +27,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto again = ParseStateSubject(StateSubject(parts->node, parts->stream));
     if (!again || again->node != parts->node || again->stream != parts->stream) std::abort();
   }
+  if (auto node = ParseAnnounceSubject(text))
+    if (AnnounceSubject(*node) != text || !ValidNodeName(*node)) std::abort();
   (void)handcast::ParseNatsServers(text);
   return 0;
 }

@@ -473,10 +473,12 @@ TEST_F(Cluster, BadClusterFlagsAreRefusedWithTheReason) {
   }
 }
 
-// What NATS answers a client that connects (as `user`, or as nobody) and publishes on
-// `subject`: its first line after INFO ("PONG" when it took it, else the -ERR).
+// What NATS answers a client that connects (as `user`, or as nobody) and publishes `payload` on
+// `subject` (with a Handcast-Node header when `node_header` is given): its first line after INFO
+// ("PONG" when it took it, else the -ERR).
 std::string NatsSays(int port, const std::string& user, const std::string& password,
-                     const std::string& subject) {
+                     const std::string& subject, const std::string& node_header = "",
+                     const std::string& payload = "forge") {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
   a.sin_family = AF_INET;
@@ -496,8 +498,15 @@ std::string NatsSays(int port, const std::string& user, const std::string& passw
   std::string got = read_some();  // INFO
   const std::string auth =
       user.empty() ? "" : ",\"user\":\"" + user + "\",\"pass\":\"" + password + "\"";
-  const std::string out =
-      "CONNECT {\"verbose\":false" + auth + "}\r\nPUB " + subject + " 5\r\nforge\r\nPING\r\n";
+  std::string out = "CONNECT {\"verbose\":false,\"headers\":true" + auth + "}\r\n";
+  if (node_header.empty()) {
+    out += "PUB " + subject + " " + std::to_string(payload.size()) + "\r\n";
+  } else {
+    const std::string headers = "NATS/1.0\r\nHandcast-Node: " + node_header + "\r\n\r\n";
+    out += "HPUB " + subject + " " + std::to_string(headers.size()) + " " +
+           std::to_string(headers.size() + payload.size()) + "\r\n" + headers;
+  }
+  out += payload + "\r\nPING\r\n";
   (void)send(fd, out.data(), out.size(), MSG_NOSIGNAL);
   got.clear();
   while (got.find("PONG") == std::string::npos && got.find("-ERR") == std::string::npos) {
@@ -511,9 +520,23 @@ std::string NatsSays(int port, const std::string& user, const std::string& passw
                                   : (got.empty() ? "(closed)" : got);
 }
 
-// NATS with the example cluster's accounts (configs/cluster/accounts.conf): each role connects
-// with its user (in the URL), a wrong password is refused and said so, and an edge cannot pose
-// as a compute node: its announcements and frames are refused by NATS, and viewers go on.
+// A STREAM_LIST of one stream `name`, as a compute node announces it.
+std::string AnnouncementOf(const std::string& name) {
+  protocol::StreamInfo info;
+  info.stream_id = 1;
+  info.name = name;
+  info.vertex_counts = {64};
+  std::vector<std::uint8_t> bytes;
+  protocol::EncodeMessage(protocol::StreamList{{info}}, bytes);
+  return std::string(bytes.begin(), bytes.end());
+}
+
+// NATS with the example cluster's accounts (configs/cluster/accounts.conf): each node connects
+// with its user (in the URL), a wrong password is refused and said so, an edge cannot pose as a
+// compute node (its announcements and frames are refused by NATS), and a compute node's
+// credential speaks for its own node only: c1's cannot publish c2's frames, states or
+// announcements (NATS refuses), and what it announces on its own subject naming c2 the edge
+// refuses. Viewers go on throughout.
 TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
   const std::string dir = TempPath("nats-auth");
   std::filesystem::create_directories(dir);
@@ -521,13 +544,14 @@ TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
                              dir + "/accounts.conf",
                              std::filesystem::copy_options::overwrite_existing);
   std::ofstream(dir + "/nats.conf") << "include ./accounts.conf\n";
-  setenv("HANDCAST_NATS_COMPUTE_PASSWORD", "computesecret", 1);
+  setenv("HANDCAST_NATS_C1_PASSWORD", "cOnesecret", 1);
+  setenv("HANDCAST_NATS_C2_PASSWORD", "cTwosecret", 1);
   setenv("HANDCAST_NATS_EDGE_PASSWORD", "edgesecret", 1);
   const int port = FreePort();
   NatsProcess nats(port, 0, {}, "-c " + dir + "/nats.conf");
   ASSERT_TRUE(nats.up()) << nats.Log();
   const std::string hostport = "127.0.0.1:" + std::to_string(port);
-  ServerProcess compute(Node("compute", "c1", "nats://compute:computesecret@" + hostport));
+  ServerProcess compute(Node("compute", "c1", "nats://compute-c1:cOnesecret@" + hostport));
   ASSERT_TRUE(compute.up()) << compute.output;
   ServerProcess edge(Node("edge", "e1", "nats://edge:edgesecret@" + hostport));
   ASSERT_TRUE(edge.up()) << edge.output;
@@ -547,25 +571,54 @@ TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
             std::string::npos)
       << wrong.output;
   EXPECT_EQ(wrong.output.find("guess"), std::string::npos) << wrong.output;
+  // Another node's credential is not this node's: c2's user cannot announce as c1.
+  EXPECT_NE(NatsSays(port, "compute-c2", "cTwosecret", "handcast.c1.announce", "c1",
+                     AnnouncementOf("hand"))
+                .find("Permissions Violation"),
+            std::string::npos);
 
   // No user, or the edge's user posing as c1: refused by NATS.
-  EXPECT_NE(NatsSays(port, "", "", "handcast.announce").find("Authorization Violation"),
+  EXPECT_NE(NatsSays(port, "", "", "handcast.c1.announce").find("Authorization Violation"),
             std::string::npos);
   for (const std::string& subject :
-       {std::string("handcast.announce"), std::string("handcast.c1.hand.0.frame"),
+       {std::string("handcast.c1.announce"), std::string("handcast.c1.hand.0.frame"),
         std::string("handcast.c1.hand.state")})
     EXPECT_NE(NatsSays(port, "edge", "edgesecret", subject).find("Permissions Violation"),
               std::string::npos)
         << subject;
-  // A compute user's frames for a node that never announced the stream (NATS lets them
-  // through): the edge is not subscribed to them and its viewer never sees them.
-  EXPECT_NE(NatsSays(port, "compute", "computesecret", "handcast.ghost.hand.0.frame").find("PONG"),
+  // c1's credential posing as c2 (announcing, frames, states, a node never heard of): refused
+  // by NATS.
+  for (const std::string& subject :
+       {std::string("handcast.c2.announce"), std::string("handcast.c2.hand.0.frame"),
+        std::string("handcast.c2.hand.state"), std::string("handcast.ghost.hand.0.frame"),
+        std::string("handcast.c2.interest")})
+    EXPECT_NE(NatsSays(port, "compute-c1", "cOnesecret", subject, "c2", AnnouncementOf("ghost"))
+                  .find("Permissions Violation"),
+              std::string::npos)
+        << subject;
+  // What c1 may publish, its own subjects, cannot speak for c2 either: an announcement on
+  // handcast.c1.announce naming c2 is refused by the edge (counted), and frames of a stream c1
+  // never announced reach no viewer.
+  EXPECT_NE(NatsSays(port, "compute-c1", "cOnesecret", "handcast.c1.announce", "c2",
+                     AnnouncementOf("ghost"))
+                .find("PONG"),
+            std::string::npos);
+  EXPECT_NE(NatsSays(port, "compute-c1", "cOnesecret", "handcast.c1.ghost.0.frame").find("PONG"),
             std::string::npos);
   const std::size_t before = v->frames.size();
   EXPECT_TRUE(v->WaitFor([&] { return DecodedSince(*v, before) > 20; }, std::chrono::seconds(5)));
   EXPECT_EQ(DecodedSince(*v, before), v->frames.size() - before);  // every frame decodes
   EXPECT_TRUE(v->errors.empty());
   EXPECT_EQ(Http(edge.http_port, "/api/streams").find("ghost"), std::string::npos);
+  EXPECT_EQ(v->StreamId("ghost"), 0u);
+  EXPECT_NE(Http(edge.http_port, "/metrics").find("handcast_edge_refused_announcements_total 1"),
+            std::string::npos)
+      << Http(edge.http_port, "/metrics");
+  EXPECT_NE(edge.Output().find("an announcement on handcast.c1.announce naming node 'c2' was "
+                               "refused"),
+            std::string::npos)
+      << edge.Output();
+  EXPECT_NE(Http(edge.http_port, "/api/streams").find("\"hand\""), std::string::npos);
 }
 
 // NATS in TLS (certificates made by openssl, tests/integration/make_test_certificates.sh): nodes

@@ -34,6 +34,14 @@ TEST(ClusterSubjects, SubjectsNameNodeStreamAndLevel) {
   EXPECT_EQ(KeyframeSubject("c1", "my hand", 0), "handcast.c1.my%20hand.0.keyframe");
   EXPECT_EQ(ControlSubject("c1", "hand"), "handcast.c1.hand.control");
   EXPECT_EQ(InterestSubject("c2"), "handcast.c2.interest");
+  EXPECT_EQ(AnnounceSubject("c2"), "handcast.c2.announce");
+  EXPECT_EQ(ParseAnnounceSubject(AnnounceSubject("edge-3_b")), "edge-3_b");
+  EXPECT_FALSE(ParseAnnounceSubject("handcast.announce"));
+  EXPECT_FALSE(ParseAnnounceSubject("handcast.c1.interest"));
+  EXPECT_FALSE(ParseAnnounceSubject("handcast.c1.hand.announce"));
+  EXPECT_FALSE(ParseAnnounceSubject("handcast.%41.announce"));
+  EXPECT_FALSE(ParseAnnounceSubject("other.c1.announce"));
+  EXPECT_FALSE(ParseAnnounceSubject("handcast..announce"));
   auto parts = ParseStateSubject(StateSubject("c1", "a.b"));
   ASSERT_TRUE(parts);
   EXPECT_EQ(parts->node, "c1");
@@ -45,6 +53,18 @@ TEST(ClusterSubjects, SubjectsNameNodeStreamAndLevel) {
   EXPECT_FALSE(ValidNodeName(""));
   EXPECT_FALSE(ValidNodeName("a.b"));
   EXPECT_FALSE(ValidNodeName(std::string(65, 'a')));
+}
+
+// Everything a compute node publishes or is asked on is under handcast.<node>. (the prefix the
+// example accounts allow each node's user), whatever the stream's name.
+TEST(ClusterSubjects, ANodesSubjectsAreAllUnderItsOwnPrefix) {
+  for (const std::string& stream : {std::string("hand"), std::string("c2.hand"), std::string(">")})
+    for (const std::string& subject :
+         {AnnounceSubject("c1"), FrameSubject("c1", stream, 3), KeyframeSubject("c1", stream, 0),
+          ControlSubject("c1", stream), StateSubject("c1", stream), InterestSubject("c1")}) {
+      EXPECT_EQ(subject.rfind("handcast.c1.", 0), 0u) << subject;
+      EXPECT_EQ(subject.find_first_of("*> "), std::string::npos) << subject;
+    }
 }
 
 TEST(ClusterSubjects, InterestRoundTripsAndBadOnesAreRefused) {
