@@ -11,12 +11,22 @@
 # restart: the server stopped and started again and VIEWERS viewers opened at once against it
 # (what follows a restart when every viewer reconnects), connection setup to WELCOME.
 # The summary (server CPU per viewer and its wss/ws ratio, p99s) goes to OUT_DIR/summary.md.
+#
+# Then the handshakes alone (scripts/tls-handshakes.py, against the TLS TCP port of a server with
+# its embedded default streams), each rep for the test CA's ECDSA P-256 certificate and an
+# RSA-2048 one: HANDSHAKES (default 500) sequential full handshakes, as many resuming the
+# previous session's ticket, and CONCURRENT (default 100) opened at once; p50/p99 medians over
+# the reps and the server's CPU per handshake go to OUT_DIR/handshakes.md.
+# HANDSHAKES_ONLY=1 skips the viewer runs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-out/tls-bench}
 build=${BUILD_DIR:-build/release}
 reps=${REPS:-2}
 viewers=${VIEWERS:-500}
+handshakes=${HANDSHAKES:-500}
+concurrent=${CONCURRENT:-100}
+handshakes_only=${HANDSHAKES_ONLY:-0}
 mkdir -p "$out/certs"
 if [[ -z "${BUILD_DIR:-}" ]]; then
   cmake --preset release >/dev/null
@@ -53,6 +63,7 @@ load() {  # NAME URL VIEWERS SECONDS
     echo "tls-bench: $1 failed: $(tail -1 "$out/$1.txt")" >&2
 }
 for r in $(seq "$reps"); do
+  [[ $handshakes_only == 1 ]] && break
   for scheme in ws wss; do
     if [[ $scheme == ws ]]; then config=$out/server-plain.json; else config=$out/server.json; fi
     url=$scheme://127.0.0.1:$port
@@ -65,6 +76,7 @@ for r in $(seq "$reps"); do
 done
 stop_server
 
+if [[ $handshakes_only != 1 ]]; then
 python3 - "$out" "$reps" "$viewers" <<'PY' | tee "$out/summary.md"
 import json, statistics, sys
 out, reps, viewers = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
@@ -91,4 +103,43 @@ for r in rows:
     print("| %s | %d | %.1f | %.1f | %.3f | %.1f | %.1f | %.1f | %.1f | %.1f | %.0f | %.0f | %d | %.0f |" % r)
 print(f"\nwss/ws: server CPU per viewer {cost['wss'][0] / cost['ws'][0]:.2f}, per frame sent {cost['wss'][1] / cost['ws'][1]:.2f} "
       f"(medians of {reps} runs; open = TCP connect + TLS handshake + WebSocket upgrade, {viewers} viewers opening at once)")
+PY
+fi
+
+# The handshakes: each cert kind in turn every rep, the server started afresh for each.
+[[ -f $out/certs/rsa.crt ]] ||
+  openssl req -x509 -newkey rsa:2048 -nodes -keyout "$out/certs/rsa.key" -out "$out/certs/rsa.crt" \
+    -subj /CN=127.0.0.1 -addext subjectAltName=IP:127.0.0.1,DNS:localhost -days 2 2>/dev/null
+for r in $(seq "$reps"); do
+  for kind in ecdsa rsa; do
+    if [[ $kind == ecdsa ]]; then cert=$out/certs/server.crt key=$out/certs/server.key ca=$out/certs/ca.crt
+    else cert=$out/certs/rsa.crt key=$out/certs/rsa.key ca=$out/certs/rsa.crt; fi
+    stop_server
+    "$server_bin" --tls-cert "$cert" --tls-key "$key" --port "$port" --tcp-port $((port + 1)) >"$out/server.log" 2>&1 &
+    server_pid=$!
+    for _ in $(seq 240); do grep -q "viewer at" "$out/server.log" 2>/dev/null && break; sleep 0.25; done
+    hs=(scripts/tls-handshakes.py 127.0.0.1 $((port + 1)) "$ca" --server-pid "$server_pid")
+    "${hs[@]}" --label "$kind full" --sequential "$handshakes" --json "$out/hs-$kind-full.$r.json"
+    "${hs[@]}" --label "$kind resumed" --sequential "$handshakes" --resume --json "$out/hs-$kind-resumed.$r.json"
+    "${hs[@]}" --label "$kind" --sequential 0 --concurrent "$concurrent" --json "$out/hs-$kind-concurrent.$r.json"
+  done
+done
+stop_server
+python3 - "$out" "$reps" <<'PY' | tee "$out/handshakes.md"
+import json, statistics, sys
+out, reps = sys.argv[1], int(sys.argv[2])
+med = statistics.median
+def runs(name): return [json.load(open(f"{out}/hs-{name}.{r}.json")) for r in range(1, reps + 1)]
+print("| certificate | sequential full: p50 / p99 (ms) | server CPU (ms) | resumed: p50 / p99 (ms) | server CPU (ms) | resumed | at once: n, p50 / p99 (ms) | all within (ms) |")
+print("|---|---|---|---|---|---|---|---|")
+for kind, name in (("ecdsa", "ECDSA P-256"), ("rsa", "RSA-2048")):
+    f = [x["sequential"] for x in runs(f"{kind}-full")]
+    s = [x["sequential"] for x in runs(f"{kind}-resumed")]
+    c = [x["concurrent"] for x in runs(f"{kind}-concurrent")]
+    print("| %s (%s) | %.2f / %.2f | %.3f | %.2f / %.2f | %.3f | %d/%d | %d, %.1f / %.1f | %.0f |" % (
+        name, f[0]["version"], med(x["p50_ms"] for x in f), med(x["p99_ms"] for x in f), med(x["server_cpu_ms"] for x in f),
+        med(x["p50_ms"] for x in s), med(x["p99_ms"] for x in s), med(x["server_cpu_ms"] for x in s),
+        med(x["resumed"] for x in s), s[0]["n"], c[0]["n"], med(x["p50_ms"] for x in c), med(x["p99_ms"] for x in c),
+        med(x["all_within_ms"] for x in c)))
+print(f"\nmedians of {reps} reps; a handshake is TCP connect + TLS handshake with the certificate verified (Python's ssl, OpenSSL)")
 PY
