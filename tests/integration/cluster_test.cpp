@@ -619,6 +619,18 @@ TEST_F(Cluster, AuthenticatedNatsLetsEachRoleSayOnlyItsPart) {
             std::string::npos)
       << edge.Output();
   EXPECT_NE(Http(edge.http_port, "/api/streams").find("\"hand\""), std::string::npos);
+
+  // What c1's user may take and answer: a PLAYBACK_CONTROL through the edge (a request on
+  // handcast.c1.hand.control), its reply and the PLAYBACK_STATE on handcast.c1.hand.state.
+  auto ctl = Viewer(edge, protocol::kRoleViewer | protocol::kRoleController);
+  ASSERT_TRUE(ctl && WaitForStream(*ctl, "hand"));
+  ctl->Control(ctl->StreamId("hand"), protocol::PlaybackAction::kPause);
+  ASSERT_TRUE(ctl->WaitFor([&] { return !ctl->playback.empty() && !ctl->playback.back().playing; },
+                           std::chrono::seconds(5)));
+  ctl->Control(ctl->StreamId("hand"), protocol::PlaybackAction::kPlay);
+  EXPECT_TRUE(ctl->WaitFor([&] { return ctl->playback.back().playing; }, std::chrono::seconds(5)));
+  EXPECT_TRUE(ctl->errors.empty());
+  EXPECT_EQ(nats.Log().find("Subscription Violation"), std::string::npos) << nats.Log();
 }
 
 // NATS in TLS (certificates made by openssl, tests/integration/make_test_certificates.sh): nodes
