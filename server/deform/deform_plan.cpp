@@ -71,6 +71,12 @@ StatusOr<std::unique_ptr<DeformPlan>> DeformPlan::Create(const Rig& rig, const S
     plan->output_indices_.assign(plan->surface_indices_.begin(), plan->surface_indices_.end());
   }
 
+  if (level > 0 || options.wrinkles) {
+    auto normals = VertexNormalPlan::Create(plan->surface_vertex_count_, plan->surface_indices_);
+    if (!normals.ok()) return normals.status().WithContext(rig.name + ": surface normals");
+    plan->surface_normals_.emplace(std::move(normals).value());
+  }
+
   if (options.wrinkles || options.stretch_map) {
     // The rest surface the stretch field and the wrinkle binding are measured on.
     std::vector<glm::vec3> rest(plan->surface_vertex_count_);
@@ -116,6 +122,7 @@ DeformFrame DeformFrame::For(const DeformPlan& plan) {
       f.out_compression.resize(plan.output_vertex_count_);
     }
   }
+  if (plan.surface_normals_) f.face_normals.resize(plan.surface_normals_->face_scratch_size());
   if (plan.binding_) f.wrinkle.Prepare(*plan.binding_);
   f.out_positions_m.resize(plan.output_vertex_count_);
   f.out_normals.resize(plan.output_vertex_count_);
@@ -160,8 +167,8 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   }
   f.timings.subdiv_us = MicrosSince(t);
   f.timings.normals_us = 0.0;
-  if (!level0 || plan.binding_) {
-    ComputeVertexNormals(surface_p, plan.surface_indices_, surface_n);
+  if (plan.surface_normals_) {
+    plan.surface_normals_->Compute(surface_p, f.face_normals, surface_n);
     f.timings.normals_us += MicrosSince(t);
   }
 
@@ -196,7 +203,7 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
     HANDCAST_RETURN_IF_ERROR(wrinkle.Validate());
     wrinkle.Run();
     f.timings.wrinkle_us = MicrosSince(t);
-    ComputeVertexNormals(surface_p, plan.surface_indices_, surface_n);
+    plan.surface_normals_->Compute(surface_p, f.face_normals, surface_n);
     f.timings.normals_us += MicrosSince(t);
   } else {
     f.timings.wrinkle_us = 0.0;

@@ -17,6 +17,7 @@
 #include <span>
 #include <vector>
 
+#include "mesh/vertex_normal_plan.h"
 #include "mesh/weld.h"
 #include "pose/forward_kinematics.h"
 #include "rig/rig.h"
@@ -73,6 +74,7 @@ class DeformPlan {
   std::optional<WrinkleBinding> binding_;
   std::size_t surface_vertex_count_ = 0;  // welded coarse (level 0) or fine
   std::span<const std::uint32_t> surface_indices_;
+  std::optional<VertexNormalPlan> surface_normals_;  // level ≥ 1, or wrinkles at level 0
   std::size_t output_vertex_count_ = 0;
   std::vector<std::uint32_t> output_indices_;
 };
@@ -95,6 +97,7 @@ struct DeformFrame {
   std::vector<float> skin_scratch;
   std::vector<glm::vec3> skinned_positions, skinned_normals;  // skin domain
   std::vector<glm::vec3> surface_positions, surface_normals;  // welded or fine surface
+  std::vector<glm::vec4> face_normals;                        // per surface triangle, scratch
   std::vector<SymmetricTensor2> triangle_tensor;
   std::vector<float> triangle_compression, surface_compression;
   WrinkleContext wrinkle;

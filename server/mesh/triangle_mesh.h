@@ -23,7 +23,9 @@ struct TriangleMesh {
 };
 
 // Area-weighted vertex normals of `indices` over `positions`, written to `normals` (same length
-// as positions). Allocates nothing; vertices on no triangle get (0, 0, 0).
+// as positions; every index < positions.size()); vertices on no triangle get (0, 0, 0). For
+// one-off use (loading, preparation): it prepares a VertexNormalPlan each call and allocates.
+// Per frame, keep a VertexNormalPlan (mesh/vertex_normal_plan.h), which allocates nothing.
 void ComputeVertexNormals(std::span<const glm::vec3> positions,
                           std::span<const std::uint32_t> indices, std::span<glm::vec3> normals);
 

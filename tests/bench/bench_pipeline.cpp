@@ -2,13 +2,21 @@
 // normals, with each stage's share (from DeformTimings, the same clocks the server reports).
 // Goal: ≤ 1.5 ms per frame for the WebXR hand at level 2. One-time preparation separately. A
 // memcpy of the frame's output bytes, in the same run, is the baseline for the ratio.
+//
+// Normals alone (issue 11): the pipeline's VertexNormalPlan gather on the level-2 hand's
+// wrinkled surface, beside the scatter formula it replaced (kept here only as the baseline) and a
+// memcpy of the same bytes (positions in, normals out: 12 B per vertex each way).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
+#include <glm/geometric.hpp>
 #include <map>
 
 #include "deform/deform_plan.h"
 #include "deform/rig_setup.h"
+#include "mesh/vertex_normal_plan.h"
 #include "rig/rig_config.h"
 
 namespace handcast {
@@ -119,6 +127,88 @@ void Memcpy(benchmark::State& state, std::size_t vertices) {
   state.counters["vertices"] = static_cast<double>(vertices);
 }
 
+// The level-2 hand's surface after a curled frame (positions and triangles the normals run on).
+struct Surface {
+  std::vector<glm::vec3> positions;
+  std::vector<std::uint32_t> indices;
+  bool ok = false;
+};
+
+const Surface& HandSurface(int level) {
+  static std::map<int, Surface> cache;
+  if (auto it = cache.find(level); it != cache.end()) return it->second;
+  Surface& s = cache[level];
+  const Loaded& l = Get("webxr-right.json");
+  if (!l.ok || !l.stages.curves) return s;
+  DeformOptions o;
+  o.subdiv_level = level;
+  o.wrinkle = l.stages.wrinkle;
+  auto plan = DeformPlan::Create(l.rig.rig, l.weights, &*l.stages.curves, o);
+  if (!plan.ok()) return s;
+  DeformFrame f = DeformFrame::For(**plan);
+  if (!RunDeform(**plan, Curl(l.rig.rig, 75.0f), f).ok()) return s;
+  s.positions = f.out_positions_m;
+  s.indices.assign((*plan)->output_indices().begin(), (*plan)->output_indices().end());
+  s.ok = true;
+  return s;
+}
+
+void NormalsGather(benchmark::State& state, int level) {
+  const Surface& s = HandSurface(level);
+  if (!s.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
+  auto plan = VertexNormalPlan::Create(s.positions.size(), s.indices);
+  if (!plan.ok()) return state.SkipWithError(plan.status().ToString().c_str());
+  std::vector<glm::vec4> faces(plan->face_scratch_size());
+  std::vector<glm::vec3> normals(s.positions.size());
+  for (auto _ : state) {
+    plan->Compute(s.positions, faces, normals);
+    benchmark::DoNotOptimize(normals.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["vertices"] = static_cast<double>(s.positions.size());
+}
+
+// Baseline only: the scatter formula the pipeline ran before VertexNormalPlan.
+void NormalsScatter(benchmark::State& state, int level) {
+  const Surface& s = HandSurface(level);
+  if (!s.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
+  std::vector<glm::vec3> normals(s.positions.size());
+  const std::vector<glm::vec3>& p = s.positions;
+  for (auto _ : state) {
+    std::fill(normals.begin(), normals.end(), glm::vec3(0.0f));
+    for (std::size_t t = 0; t + 2 < s.indices.size(); t += 3) {
+      const std::uint32_t a = s.indices[t], b = s.indices[t + 1], c = s.indices[t + 2];
+      const glm::vec3 n = glm::cross(p[b] - p[a], p[c] - p[a]);
+      normals[a] += n;
+      normals[b] += n;
+      normals[c] += n;
+    }
+    for (glm::vec3& n : normals) {
+      const float len2 = glm::dot(n, n);
+      if (len2 > 0.0f) n *= 1.0f / std::sqrt(len2);
+    }
+    benchmark::DoNotOptimize(normals.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["vertices"] = static_cast<double>(s.positions.size());
+}
+
+// Baseline: the bytes the normals pass reads and writes, positions copied to the normals.
+void NormalsMemcpy(benchmark::State& state, int level) {
+  const Surface& s = HandSurface(level);
+  if (!s.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
+  std::vector<glm::vec3> normals(s.positions.size());
+  for (auto _ : state) {
+    std::memcpy(normals.data(), s.positions.data(), s.positions.size() * sizeof(glm::vec3));
+    benchmark::DoNotOptimize(normals.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["vertices"] = static_cast<double>(s.positions.size());
+}
+
+BENCHMARK_CAPTURE(NormalsMemcpy, hand_level2, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(NormalsScatter, hand_level2, 2)->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(NormalsGather, hand_level2, 2)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(Memcpy, hand_level2_output, 18514)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(Frame, hand_level0_wrinkles, "webxr-right.json", 0, true)
     ->Unit(benchmark::kMicrosecond);
