@@ -94,6 +94,9 @@ StatusOr<std::unique_ptr<DeformPlan>> DeformPlan::Create(const Rig& rig, const S
       auto binding = BindWrinkleCurves(rest, plan->surface_indices_, tuned);
       if (!binding.ok()) return binding.status().WithContext(rig.name + ": wrinkle curves");
       plan->binding_.emplace(std::move(binding).value());
+      auto region = plan->surface_normals_->RegionOf(plan->binding_->bound_vertices);
+      if (!region.ok()) return region.status().WithContext(rig.name + ": wrinkle curves");
+      plan->wrinkle_region_.emplace(std::move(region).value());
     }
   }
   return plan;
@@ -203,7 +206,9 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
     HANDCAST_RETURN_IF_ERROR(wrinkle.Validate());
     wrinkle.Run();
     f.timings.wrinkle_us = MicrosSince(t);
-    plan.surface_normals_->Compute(surface_p, f.face_normals, surface_n);
+    // Only the bound vertices moved: the faces and normals around them again, the rest as the
+    // first pass left them (the same floats as a whole pass).
+    plan.surface_normals_->Recompute(*plan.wrinkle_region_, surface_p, f.face_normals, surface_n);
     f.timings.normals_us += MicrosSince(t);
   } else {
     f.timings.wrinkle_us = 0.0;

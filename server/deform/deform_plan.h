@@ -75,6 +75,8 @@ class DeformPlan {
   std::size_t surface_vertex_count_ = 0;  // welded coarse (level 0) or fine
   std::span<const std::uint32_t> surface_indices_;
   std::optional<VertexNormalPlan> surface_normals_;  // level ≥ 1, or wrinkles at level 0
+  // What the wrinkles can move (the bound vertices), for the normals after them.
+  std::optional<VertexNormalPlan::Region> wrinkle_region_;
   std::size_t output_vertex_count_ = 0;
   std::vector<std::uint32_t> output_indices_;
 };

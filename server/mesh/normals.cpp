@@ -202,6 +202,49 @@ void VertexNormalPlan::Compute(std::span<const glm::vec3> positions,
 #endif
 }
 
+StatusOr<VertexNormalPlan::Region> VertexNormalPlan::RegionOf(
+    std::span<const std::uint32_t> moved) const {
+  const std::size_t v_count = vertex_count(), t_count = triangle_count();
+  std::vector<char> on_triangle(t_count, 0), on_vertex(v_count, 0);
+  for (const std::uint32_t v : moved) {
+    if (v >= v_count)
+      return InvalidArgument("vertex normals: moved vertex " + std::to_string(v) + ", expected < " +
+                             std::to_string(v_count));
+    for (std::uint32_t k = offsets_[v]; k < offsets_[v + 1]; ++k)
+      on_triangle[incident_triangles_[k]] = 1;
+  }
+  Region r;
+  for (std::size_t t = 0; t < t_count; ++t) {
+    if (!on_triangle[t]) continue;
+    r.triangles.push_back(static_cast<std::uint32_t>(t));
+    for (int c = 0; c < 3; ++c) on_vertex[indices_[3 * t + c]] = 1;
+  }
+  for (std::size_t v = 0; v < v_count; ++v)
+    if (on_vertex[v]) r.vertices.push_back(static_cast<std::uint32_t>(v));
+  return r;
+}
+
+void VertexNormalPlan::Recompute(const Region& region, std::span<const glm::vec3> positions,
+                                 std::span<glm::vec4> face_scratch,
+                                 std::span<glm::vec3> normals) const {
+  assert(positions.size() == vertex_count() && normals.size() == vertex_count());
+  assert(face_scratch.size() == face_scratch_size());
+  const std::uint32_t* idx = indices_.data();
+  // The same operations as Compute(): glm::cross per face, the list summed in ascending order
+  // (Compute's padding with the zero face adds exact zeros).
+  for (const std::uint32_t t : region.triangles) {
+    const glm::vec3 a = positions[idx[3 * t]], b = positions[idx[3 * t + 1]],
+                    c = positions[idx[3 * t + 2]];
+    face_scratch[t] = glm::vec4(glm::cross(b - a, c - a), 0.0f);
+  }
+  for (const std::uint32_t v : region.vertices) {
+    glm::vec3 n(0.0f);
+    for (std::uint32_t k = offsets_[v]; k < offsets_[v + 1]; ++k)
+      n += glm::vec3(face_scratch[incident_triangles_[k]]);
+    Finish(n, normals[v]);
+  }
+}
+
 void ComputeVertexNormals(std::span<const glm::vec3> positions,
                           std::span<const std::uint32_t> indices, std::span<glm::vec3> normals) {
   assert(normals.size() == positions.size());

@@ -41,6 +41,20 @@ class VertexNormalPlan {
   void Compute(std::span<const glm::vec3> positions, std::span<glm::vec4> face_scratch,
                std::span<glm::vec3> normals) const;
 
+  // The part of the surface whose normals depend on some `moved` vertices: the triangles on any
+  // of them and the vertices of those triangles (both ascending, unique). Fails for a vertex
+  // ≥ vertex_count().
+  struct Region {
+    std::vector<std::uint32_t> triangles, vertices;
+  };
+  StatusOr<Region> RegionOf(std::span<const std::uint32_t> moved) const;
+
+  // After Compute() (same face_scratch and normals) and a change of the region's moved vertices
+  // only: its faces and normals again, the rest kept. The floats are those a whole Compute() of
+  // the new positions gives. Allocates nothing.
+  void Recompute(const Region& region, std::span<const glm::vec3> positions,
+                 std::span<glm::vec4> face_scratch, std::span<glm::vec3> normals) const;
+
  private:
   VertexNormalPlan() = default;
   // The same sums without SSE (other architectures, and meshes of fewer than 2 vertices).

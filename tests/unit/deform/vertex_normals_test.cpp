@@ -129,6 +129,38 @@ TEST(VertexNormalPlan, AFanAboutTheLastVertexAsTheScatter) {
   EXPECT_GT(got[9].z, 0.99f);
 }
 
+TEST(VertexNormalPlan, RecomputeARegionIsAWholePassOfTheNewPositions) {
+  // A 6 x 6 grid of vertices, two triangles a cell; two inner vertices move off the plane.
+  std::vector<glm::vec3> p;
+  std::vector<std::uint32_t> idx;
+  const std::uint32_t n = 6;
+  for (std::uint32_t y = 0; y < n; ++y)
+    for (std::uint32_t x = 0; x < n; ++x)
+      p.emplace_back(static_cast<float>(x), static_cast<float>(y),
+                     0.01f * static_cast<float>(x * y));
+  for (std::uint32_t y = 0; y + 1 < n; ++y)
+    for (std::uint32_t x = 0; x + 1 < n; ++x) {
+      const std::uint32_t a = y * n + x, b = a + 1, c = a + n, d = c + 1;
+      idx.insert(idx.end(), {a, b, c, b, d, c});
+    }
+  auto plan = VertexNormalPlan::Create(p.size(), idx);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  const std::vector<std::uint32_t> moved = {8, 27};
+  auto region = plan->RegionOf(moved);
+  ASSERT_TRUE(region.ok()) << region.status().ToString();
+  EXPECT_EQ(region->triangles.size(), 12u);  // six triangles about each inner vertex
+  EXPECT_EQ(region->vertices.size(), 14u);   // each and its six neighbours
+  std::vector<glm::vec4> faces(plan->face_scratch_size());
+  std::vector<glm::vec3> normals(p.size());
+  plan->Compute(p, faces, normals);
+  p[8].z += 0.4f;
+  p[27] += glm::vec3(0.1f, -0.2f, -0.3f);
+  plan->Recompute(*region, p, faces, normals);
+  const std::vector<glm::vec3> ref = ReferenceNormals(p, idx);
+  for (std::size_t v = 0; v < p.size(); ++v) EXPECT_EQ(normals[v], ref[v]) << "vertex " << v;
+  EXPECT_FALSE(plan->RegionOf(std::vector<std::uint32_t>{36}).ok());
+}
+
 TEST(VertexNormalPlan, OneVertexAndNoneAtAll) {
   const std::vector<glm::vec3> one = {{1, 2, 3}};
   const std::vector<std::uint32_t> idx = {0, 0, 0};  // a triangle on one point: no area
