@@ -167,12 +167,15 @@ void Memcpy(benchmark::State& state, int level) {
 }
 
 // A keyframe every frame (the naive baseline, and the keyframe's own cost).
-void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int speed, bool normals) {
+void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int speed, bool normals,
+              bool compression = false, int normal_bits = 10) {
   const Motion& m = HandMotion(level);
   if (!m.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
   FrameCodecOptions o;
   o.box = m.box;
   o.normals = normals;
+  o.normal_bits = normal_bits;
+  o.compression = compression;
   o.keyframe_method = method;
   o.keyframe_speed = speed;
   auto enc = FrameEncoder::Create(o, m.plan->output_indices(), m.plan->output_vertex_count());
@@ -190,8 +193,8 @@ void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int spe
     const double c0 = ThreadCpuUs();
     const auto t0 = Clock::now();
     const Status s = enc->EncodeKeyframe(
-        m.positions[f], normals ? std::span(m.normals[f]) : std::span<const glm::vec3>(), {},
-        bytes);
+        m.positions[f], normals ? std::span(m.normals[f]) : std::span<const glm::vec3>(),
+        compression ? std::span(m.compression[f]) : std::span<const float>(), bytes);
     const auto t1 = Clock::now();
     enc_cpu.push_back(ThreadCpuUs() - c0);
     g_count = false;
@@ -287,6 +290,26 @@ void Register() {
           [level, speed](benchmark::State& s) {
             Keyframe(s, level, KeyframeMethod::kEdgebreaker, speed, true);
           });
+    // What a stream's keyframe carries (positions, the stretch map, normals unless the codec's
+    // `normals` is off), by speed and normal bits: issue 11 chose the default from these rows.
+    for (int speed : {7, 8, 9, 10}) {
+      const std::string sp = std::to_string(speed);
+      add(std::string("keyframe_stream_s").append(sp).append("_normals10_stretch"),
+          [level, speed](benchmark::State& s) {
+            Keyframe(s, level, KeyframeMethod::kEdgebreaker, speed, true, true, 10);
+          });
+      add(std::string("keyframe_stream_s").append(sp).append("_normals8_stretch"),
+          [level, speed](benchmark::State& s) {
+            Keyframe(s, level, KeyframeMethod::kEdgebreaker, speed, true, true, 8);
+          });
+      add(std::string("keyframe_stream_s").append(sp).append("_stretch"),
+          [level, speed](benchmark::State& s) {
+            Keyframe(s, level, KeyframeMethod::kEdgebreaker, speed, false, true);
+          });
+    }
+    add("keyframe_stream_sequential_s10_stretch", [level](benchmark::State& s) {
+      Keyframe(s, level, KeyframeMethod::kSequential, 10, false, true);
+    });
     add("mesh_edgebreaker_s7_positions_only", [level](benchmark::State& s) {
       Keyframe(s, level, KeyframeMethod::kEdgebreaker, 7, false);
     });
