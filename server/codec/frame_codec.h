@@ -7,7 +7,8 @@
 //
 //  * Keyframe: a Draco triangle mesh (edgebreaker by default) with
 //      POSITION  float x3, quantised to `position_bits` on the stream's fixed QuantizationBox,
-//      NORMAL    float x3, octahedral, `normal_bits` (optional),
+//      NORMAL    float x3, octahedral, `normal_bits` (optional; a stream's keyframes carry none
+//                by default, StreamSettings::codec, since clients compute normals),
 //      GENERIC   float x1, the compression (stretch) map in [0, 1], quantised to
 //                `compression_bits` on [0, 1] (optional; it is the only GENERIC attribute).
 //    Edgebreaker renumbers the vertices. The order a client gets when it decodes the keyframe

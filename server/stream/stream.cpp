@@ -400,8 +400,11 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         settings_.stretch ? std::span<const float>(lod.frame.out_compression)
                           : std::span<const float>();
     if (interval_keyframe || (any_keyframe && !joiners_share_keyframe)) {
-      const Status enc = lod.encoder->EncodeKeyframe(
-          lod.frame.out_positions_m, lod.frame.out_normals, compression, lod.payload);
+      const std::span<const glm::vec3> normals =
+          lod.encoder->options().normals ? std::span<const glm::vec3>(lod.frame.out_normals)
+                                         : std::span<const glm::vec3>();
+      const Status enc =
+          lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, normals, compression, lod.payload);
       if (!enc.ok()) {
         spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
         continue;

@@ -40,7 +40,15 @@ struct StreamSettings {
   // (FrameCodecOptions; the integer change since the last keyframe, smaller than kPositions'
   // floats; docs/performance.md): the stream record carries the grid a client needs for them
   // (PROTOCOL.md section 5). Config key "delta_format" picks another format.
-  FrameCodecOptions codec;
+  // Keyframes carry no NORMAL (issue 11; docs/performance.md): every client computes the
+  // normals from the keyframe's triangles as it does for every update, with the server's formula
+  // (area-weighted, welded); NORMAL was 44 % of a level-2 keyframe's bytes and 14 % of its
+  // encode time. codec.normals = true sends them (the FRAME flag `normals` says so).
+  FrameCodecOptions codec = [] {
+    FrameCodecOptions o;
+    o.normals = false;
+    return o;
+  }();
   // Live streams' joint_poses samples: the semantic checks and the bound (pose/joint_poses.h).
   JointPoseChecks pose_checks;
   // Source: exactly one of live, replay samples.

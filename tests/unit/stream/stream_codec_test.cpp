@@ -185,3 +185,37 @@ TEST(StreamCodec, FromPreviousKeyframeOnDemandGoesToEveryViewer) {
 
 }  // namespace
 }  // namespace handcast
+
+namespace handcast {
+namespace {
+
+// Issue 11: a stream's keyframes carry no NORMAL unless its codec asks for them, and the FRAME
+// flag `normals` says which (every client computes them from the triangles otherwise).
+TEST(StreamCodec, KeyframesCarryNormalsOnlyWhenTheCodecAsks) {
+  EXPECT_FALSE(StreamSettings{}.codec.normals) << "the default";
+  for (const bool normals : {false, true}) {
+    SCOPED_TRACE(normals ? "normals on" : "normals off (default)");
+    StreamSettings settings = FingerSettings(DeltaFormat::kFromKeyframe);
+    settings.codec.normals = normals;
+    auto stream = Stream::Create(1, settings, "");
+    ASSERT_TRUE(stream.ok()) << stream.status().ToString();
+    Stream& s = **stream;
+    auto v = std::make_shared<FakeViewer>(1);
+    ASSERT_TRUE(s.Subscribe(v, 0).ok());
+    s.live_source()->Publish(Pose(s, 1), 16667u, 16667u);
+    s.Tick(1.0 / 60.0, 16667u);
+    ASSERT_EQ(v->frames.size(), 1u);
+    auto view = protocol::DecodeFrameView(*v->frames[0].bytes);
+    ASSERT_TRUE(view.ok()) << view.status().ToString();
+    EXPECT_TRUE(view->header.keyframe);
+    EXPECT_EQ(view->header.normals, normals);
+    FrameDecoder dec(GridOf(s.Info()));
+    auto kind = dec.DecodeFramePayload(view->payload, view->header.root);
+    ASSERT_TRUE(kind.ok()) << kind.status().ToString();
+    EXPECT_EQ(dec.frame().normals.size(), normals ? dec.frame().positions_m.size() : 0u);
+    EXPECT_FALSE(dec.frame().positions_m.empty());
+  }
+}
+
+}  // namespace
+}  // namespace handcast
