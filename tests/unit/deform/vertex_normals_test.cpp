@@ -1,6 +1,8 @@
 // VertexNormalPlan (the per-frame gather) against the formula it replaced: area-weighted face
 // normals scattered to their corners, then normalised. The reference stays here, in the test.
 #include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -159,6 +161,62 @@ TEST(VertexNormalPlan, RecomputeARegionIsAWholePassOfTheNewPositions) {
   const std::vector<glm::vec3> ref = ReferenceNormals(p, idx);
   for (std::size_t v = 0; v < p.size(); ++v) EXPECT_EQ(normals[v], ref[v]) << "vertex " << v;
   EXPECT_FALSE(plan->RegionOf(std::vector<std::uint32_t>{36}).ok());
+}
+
+// n values of T that end exactly where an inaccessible page begins: a read or write past the
+// end (the 16-byte loads and stores of the SSE path) faults.
+template <typename T>
+class EndsAtAGuardPage {
+ public:
+  explicit EndsAtAGuardPage(std::size_t n) : n_(n) {
+    const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+    const std::size_t pages = (n * sizeof(T) + page - 1) / page;
+    total_ = (pages + 1) * page;
+    base_ = mmap(nullptr, total_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (base_ == MAP_FAILED) return;
+    char* guard = static_cast<char*>(base_) + pages * page;
+    if (mprotect(guard, page, PROT_NONE) != 0) return;
+    data_ = reinterpret_cast<T*>(guard - n * sizeof(T));
+    std::fill(data_, data_ + n, T(0.0f));
+  }
+  ~EndsAtAGuardPage() {
+    if (base_ != MAP_FAILED) munmap(base_, total_);
+  }
+  EndsAtAGuardPage(const EndsAtAGuardPage&) = delete;
+  EndsAtAGuardPage& operator=(const EndsAtAGuardPage&) = delete;
+  bool ok() const { return data_ != nullptr; }
+  std::span<T> span() { return {data_, n_}; }
+
+ private:
+  std::size_t n_, total_ = 0;
+  void* base_ = MAP_FAILED;
+  T* data_ = nullptr;
+};
+
+TEST(VertexNormalPlan, TouchesNothingPastItsSpans) {
+  // The fan of the test above (its last vertex on nine triangles), 1 to 10 vertices of it, each
+  // array ending at a guard page.
+  for (std::uint32_t rim = 0; rim <= 9; ++rim) {
+    SCOPED_TRACE("rim " + std::to_string(rim));
+    std::vector<glm::vec3> p;
+    std::vector<std::uint32_t> idx;
+    for (std::uint32_t k = 0; k < rim; ++k) {
+      const float a = 2.0f * 3.14159265f * static_cast<float>(k) / static_cast<float>(rim);
+      p.emplace_back(std::cos(a), std::sin(a), 0.1f * static_cast<float>(k % 3));
+    }
+    p.emplace_back(0.0f, 0.0f, 0.5f);
+    for (std::uint32_t k = 0; rim >= 2 && k < rim; ++k)
+      idx.insert(idx.end(), {k, (k + 1) % rim, rim});
+    auto plan = VertexNormalPlan::Create(p.size(), idx);
+    ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+    EndsAtAGuardPage<glm::vec3> positions(p.size()), normals(p.size());
+    EndsAtAGuardPage<glm::vec4> faces(plan->face_scratch_size());
+    ASSERT_TRUE(positions.ok() && normals.ok() && faces.ok());
+    std::copy(p.begin(), p.end(), positions.span().begin());
+    plan->Compute(positions.span(), faces.span(), normals.span());
+    const std::vector<glm::vec3> ref = ReferenceNormals(p, idx);
+    for (std::size_t v = 0; v < p.size(); ++v) EXPECT_EQ(normals.span()[v], ref[v]) << v;
+  }
 }
 
 TEST(VertexNormalPlan, OneVertexAndNoneAtAll) {
