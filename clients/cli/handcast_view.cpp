@@ -28,6 +28,7 @@
 #include "codec/frame_decoder.h"
 #include "core/file_io.h"
 #include "mesh/mesh_io.h"
+#include "mesh/triangle_mesh.h"
 #include "protocol/cpp/clock_sync.h"
 #include "protocol/cpp/codec.h"
 #include "protocol/cpp/frame_acks.h"
@@ -107,13 +108,17 @@ int Run(const Args& a) {
     t->Close();
     io.stop();
   };
+  std::vector<glm::vec3> ply_normals;
   auto write_ply = [&](std::uint64_t seq) {
     const auto& f = decoder.frame();
-    const Status st =
-        WriteMesh(a.dump + "/frame-" + std::to_string(seq) + ".ply", f.positions_m,
-                  f.normals.size() == f.positions_m.size() ? std::span<const glm::vec3>(f.normals)
-                                                           : std::span<const glm::vec3>(),
-                  f.indices, f.compression);
+    // Keyframes carry no normals unless the stream sends them: computed here from the triangles.
+    ply_normals = f.normals;
+    if (ply_normals.size() != f.positions_m.size()) {
+      ply_normals.resize(f.positions_m.size());
+      ComputeVertexNormals(f.positions_m, f.indices, ply_normals);
+    }
+    const Status st = WriteMesh(a.dump + "/frame-" + std::to_string(seq) + ".ply", f.positions_m,
+                                ply_normals, f.indices, f.compression);
     if (!st.ok()) std::fprintf(stderr, "handcast-view: %s\n", st.message().c_str());
   };
 
