@@ -44,7 +44,7 @@ ws=ws://127.0.0.1:$port
 tcp=tcp://127.0.0.1:$((port + 1))
 
 run() {  # name, then handcast-load arguments
-  local name=$1
+  local name=$1 r
   shift
   for r in $(seq "${RUN_REPS:-$reps}"); do
     "$load_bin" --quiet --server-pid "$server_pid" --json "$out/$name.$r.json" --report "$out/$name.$r.html" "$@" \

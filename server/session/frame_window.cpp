@@ -15,6 +15,8 @@ constexpr std::uint64_t kMaxBackoffUs = 80'000'000;
 constexpr double kMaxLead = 30.0;              // frames (half a second at 60 Hz)
 constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
 constexpr double kFastShare = 0.5;             // every ack within this share of a period: far ahead
+constexpr int kLateToLeave = 2;                // acks a period late in a row that end it
+constexpr double kVeryLate = 4.0;              // periods: one ack this late ends it
 
 template <std::size_t N>
 double Median(std::array<double, N> v, std::size_t n) {
@@ -39,11 +41,16 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
                      static_cast<double>(ack.decode_us), std::max<std::uint32_t>(ack.frames, 1)};
   next_ = (next_ + 1) % kSamples;
   count_ = std::min(count_ + 1, kSamples);
-  // A viewer far ahead whose ack came a frame period late: every frame's ack again, at once.
-  if (!current_.ack_every_frame && period_us_ > 0.0 && delay >= period_us_) {
-    current_ = FrameWindow{most_, 0, true};
-    count_ = 0;
-    return current_;
+  // A viewer far ahead whose acks come a frame period late twice in a row (one alone is a
+  // keyframe's fan-out to every viewer), or four periods late once: every frame's ack again.
+  if (!current_.ack_every_frame && period_us_ > 0.0) {
+    late_in_row_ = delay >= period_us_ ? late_in_row_ + 1 : 0;
+    if (late_in_row_ >= kLateToLeave || delay >= kVeryLate * period_us_) {
+      current_ = FrameWindow{most_, 0, true};
+      count_ = 0;
+      late_in_row_ = 0;
+      return current_;
+    }
   }
   if (count_ < kSamples || !rtt_us || most_ == 1) return std::nullopt;
 

@@ -33,9 +33,10 @@
 // half a frame period of the send — needs no per-frame pacing, only a bound. Its window becomes
 // 4 and it is asked to ack keyframes and the frame that fills the window only: a quarter of the
 // acks, which at hundreds of viewers are most of what flow control costs the server (each is a
-// wakeup and a read). It goes back to W with every frame asked for at the first ack that comes a
-// frame period or more after its send. Elsewhere every frame is asked for, as without the
-// capability.
+// wakeup and a read). It goes back to W with every frame asked for when two acks in a row come a
+// frame period or more after their send, or one four periods after (one late ack alone is most
+// often a keyframe's fan-out to every viewer). Elsewhere every frame is asked for, as without
+// the capability.
 //
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
@@ -89,6 +90,7 @@ class FrameWindowPolicy {
   bool sparse_;
   FrameWindow current_;
   double period_us_ = 0.0;  // the stream's frame period at the last judgement (0: none yet)
+  int late_in_row_ = 0;     // far ahead: acks a period late in a row
   std::array<Sample, kSamples> samples_{};
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;

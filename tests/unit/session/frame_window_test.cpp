@@ -169,10 +169,19 @@ TEST(FrameWindowPolicy, AViewerFarAheadAcksAFrameInFourAndComesBackWhenLate) {
   // Acks of one frame in four keep it so.
   for (int i = 0; i < 40; ++i, seq += 4) EXPECT_FALSE(AckAt(p, seq, 3000, 4));
   EXPECT_FALSE(p.ack_every_frame());
-  // One ack a frame period late: every frame again, the window W, at once.
-  changed = AckAt(p, seq, 1.2 * kPeriodUs, 4);
+  // One ack a frame period late (a keyframe's fan-out) changes nothing; two in a row put it back
+  // to every frame and the window W; so does one four periods late.
+  EXPECT_FALSE(AckAt(p, seq, 1.2 * kPeriodUs, 4));
+  EXPECT_FALSE(AckAt(p, seq += 4, 3000, 4));
+  EXPECT_FALSE(AckAt(p, seq += 4, 1.2 * kPeriodUs, 4));
+  changed = AckAt(p, seq += 4, 1.5 * kPeriodUs, 4);
   ASSERT_TRUE(changed);
   EXPECT_EQ(*changed, (FrameWindow{2, 0, true}));
+  for (int i = 0; i < 8; ++i) AckAt(p, ++seq, 2000);
+  ASSERT_FALSE(p.ack_every_frame());
+  changed = AckAt(p, seq += 4, 4.5 * kPeriodUs, 4);
+  ASSERT_TRUE(changed);
+  EXPECT_TRUE(changed->ack_every_frame);
   // A change of level judges it again from every frame's ack.
   for (int i = 0; i < 8; ++i) AckAt(p, ++seq, 2000);
   EXPECT_FALSE(p.ack_every_frame());
