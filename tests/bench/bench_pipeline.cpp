@@ -18,6 +18,7 @@
 #include "deform/rig_setup.h"
 #include "mesh/vertex_normal_plan.h"
 #include "rig/rig_config.h"
+#include "support/scatter_normals.h"
 
 namespace handcast {
 namespace {
@@ -173,20 +174,8 @@ void NormalsScatter(benchmark::State& state, int level) {
   const Surface& s = HandSurface(level);
   if (!s.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
   std::vector<glm::vec3> normals(s.positions.size());
-  const std::vector<glm::vec3>& p = s.positions;
   for (auto _ : state) {
-    std::fill(normals.begin(), normals.end(), glm::vec3(0.0f));
-    for (std::size_t t = 0; t + 2 < s.indices.size(); t += 3) {
-      const std::uint32_t a = s.indices[t], b = s.indices[t + 1], c = s.indices[t + 2];
-      const glm::vec3 n = glm::cross(p[b] - p[a], p[c] - p[a]);
-      normals[a] += n;
-      normals[b] += n;
-      normals[c] += n;
-    }
-    for (glm::vec3& n : normals) {
-      const float len2 = glm::dot(n, n);
-      if (len2 > 0.0f) n *= 1.0f / std::sqrt(len2);
-    }
+    reference::ScatterNormals(s.positions, s.indices, normals);
     benchmark::DoNotOptimize(normals.data());
     benchmark::ClobberMemory();
   }

@@ -15,26 +15,16 @@
 #include "mesh/vertex_normal_plan.h"
 #include "rig/rig_config.h"
 #include "support/assets.h"
+#include "support/scatter_normals.h"
 
 namespace handcast {
 namespace {
 
-// The scatter formula the pipeline used before the gather (server/mesh/normals.cpp until issue
-// 11): zero, add each triangle's unnormalised cross product to its three corners, normalise.
+// The scatter formula the pipeline used before the gather (support/scatter_normals.h).
 std::vector<glm::vec3> ReferenceNormals(std::span<const glm::vec3> positions,
                                         std::span<const std::uint32_t> indices) {
-  std::vector<glm::vec3> normals(positions.size(), glm::vec3(0.0f));
-  for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-    const std::uint32_t a = indices[t], b = indices[t + 1], c = indices[t + 2];
-    const glm::vec3 n = glm::cross(positions[b] - positions[a], positions[c] - positions[a]);
-    normals[a] += n;
-    normals[b] += n;
-    normals[c] += n;
-  }
-  for (glm::vec3& n : normals) {
-    const float len2 = glm::dot(n, n);
-    if (len2 > 0.0f) n *= 1.0f / std::sqrt(len2);
-  }
+  std::vector<glm::vec3> normals(positions.size());
+  reference::ScatterNormals(positions, indices, normals);
   return normals;
 }
 
