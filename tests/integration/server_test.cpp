@@ -384,6 +384,50 @@ TEST(Server, JointPosesGiveTheMeshesOfTheirAngles) {
   EXPECT_TRUE(pub->closed().empty());
 }
 
+// A joint-pose sample's body from WebXR joint poses.
+template <typename Joints>
+protocol::SampleJointPoses JointPosesBody(const Joints& joints) {
+  protocol::SampleJointPoses body;
+  for (const auto& j : joints)
+    body.joints.push_back({static_cast<std::uint16_t>(j.index),
+                           {j.position_m.x, j.position_m.y, j.position_m.z},
+                           {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
+  return body;
+}
+
+// The worst of the five fingertips of `tips` (joints 4, 9, 14, 19, 24): its distance to the
+// nearest vertex of the frame.
+template <typename Joints>
+float WorstTipM(const handcast::test::ReceivedFrame& f, const Joints& tips) {
+  float worst = 0.0f;
+  for (const auto& j : tips) {
+    if (j.index % 5 != 4) continue;
+    float nearest = 1e9f;
+    for (const glm::vec3& v : f.positions_m)
+      nearest = std::min(nearest, glm::distance(v, j.position_m));
+    worst = std::max(worst, nearest);
+  }
+  return worst;
+}
+
+// The newest decoded frame of stream `id` after frame `seen` once its fingertips are within
+// `bound_m` of `tips` (waits up to 5 s; the newest one so far when none is, nullptr for none).
+template <typename Joints>
+const handcast::test::ReceivedFrame* FrameWithTips(TestClient& viewer, std::size_t seen,
+                                                   std::uint32_t id, const Joints& tips,
+                                                   float bound_m) {
+  const handcast::test::ReceivedFrame* got = nullptr;
+  viewer.WaitFor(
+      [&] {
+        for (std::size_t i = seen; i < viewer.frames.size(); ++i)
+          if (viewer.frames[i].header.stream_id == id && viewer.frames[i].decoded)
+            got = &viewer.frames[i];
+        return got != nullptr && WorstTipM(*got, tips) <= bound_m;
+      },
+      std::chrono::seconds(5));
+  return got;
+}
+
 // Hands anywhere (issue 15): joint poses of both hands at room-scale positions in a local-floor
 // space arrive where the hand is (every fingertip within 15 mm of the tip joint sent), nothing
 // clamped (/metrics says 0); a viewer without capability root_frames is refused by name.
@@ -427,41 +471,15 @@ TEST(Server, JointPosesAnywhereInTheRoomArriveWhereTheHandIs) {
       protocol::PublishSample p;
       p.stream_id = id;
       p.capture_us = ++capture;
-      protocol::SampleJointPoses body;
-      for (const auto& j : *joints)
-        body.joints.push_back(
-            {static_cast<std::uint16_t>(j.index),
-             {j.position_m.x, j.position_m.y, j.position_m.z},
-             {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
-      p.body = body;
+      p.body = JointPosesBody(*joints);
       const std::size_t seen = viewer->frames.size();
       pub->Send(p);
       pub->Pump(std::chrono::milliseconds(50));  // the publisher's writes go out as its io runs
-      // The worst fingertip of the newest frame: its distance to the nearest vertex.
-      auto worst_tip = [&](const handcast::test::ReceivedFrame& f) {
-        float worst = 0.0f;
-        for (const auto& j : *joints) {
-          if (j.index % 5 != 4) continue;  // the five tips: 4, 9, 14, 19, 24
-          float nearest = 1e9f;
-          for (const glm::vec3& v : f.positions_m)
-            nearest = std::min(nearest, glm::distance(v, j.position_m));
-          worst = std::max(worst, nearest);
-        }
-        return worst;
-      };
-      const handcast::test::ReceivedFrame* got = nullptr;
-      viewer->WaitFor(
-          [&] {
-            for (std::size_t i = seen; i < viewer->frames.size(); ++i)
-              if (viewer->frames[i].header.stream_id == id && viewer->frames[i].decoded)
-                got = &viewer->frames[i];
-            return got != nullptr && worst_tip(*got) <= 0.015f;
-          },
-          std::chrono::seconds(5));
+      const handcast::test::ReceivedFrame* got = FrameWithTips(*viewer, seen, id, *joints, 0.015f);
       ASSERT_NE(got, nullptr) << "no frame; " << viewer->frames.size() - seen << " frames since, "
                               << (pub->errors.empty() ? "" : pub->errors.back().text);
       EXPECT_TRUE(got->header.root);
-      EXPECT_LE(worst_tip(*got), 0.015f);
+      EXPECT_LE(WorstTipM(*got, *joints), 0.015f);
     }
   }
   pub->Pump(std::chrono::milliseconds(100));
@@ -528,39 +546,15 @@ TEST(Server, RealHeadsetPinchArrivesAsTheRigPosesIt) {
     protocol::PublishSample p;
     p.stream_id = id;
     p.capture_us = ++capture;
-    protocol::SampleJointPoses body;
-    for (const auto& j : in)
-      body.joints.push_back({static_cast<std::uint16_t>(j.index),
-                             {j.position_m.x, j.position_m.y, j.position_m.z},
-                             {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
-    p.body = body;
+    p.body = JointPosesBody(in);
     const std::size_t seen = viewer->frames.size();
     pub->Send(p);
     pub->Pump(std::chrono::milliseconds(50));
-    auto worst_tip = [&](const handcast::test::ReceivedFrame& f) {
-      float worst = 0.0f;
-      for (const auto& j : *tips) {
-        if (j.index % 5 != 4) continue;  // the five tips: 4, 9, 14, 19, 24
-        float nearest = 1e9f;
-        for (const glm::vec3& v : f.positions_m)
-          nearest = std::min(nearest, glm::distance(v, j.position_m));
-        worst = std::max(worst, nearest);
-      }
-      return worst;
-    };
-    const handcast::test::ReceivedFrame* got = nullptr;
-    viewer->WaitFor(
-        [&] {
-          for (std::size_t i = seen; i < viewer->frames.size(); ++i)
-            if (viewer->frames[i].header.stream_id == id && viewer->frames[i].decoded)
-              got = &viewer->frames[i];
-          return got != nullptr && worst_tip(*got) <= 0.015f;
-        },
-        std::chrono::seconds(5));
+    const handcast::test::ReceivedFrame* got = FrameWithTips(*viewer, seen, id, *tips, 0.015f);
     ASSERT_NE(got, nullptr) << "no frame; " << (pub->errors.empty() ? "" : pub->errors.back().text);
-    EXPECT_LE(worst_tip(*got), 0.015f);
+    EXPECT_LE(WorstTipM(*got, *tips), 0.015f);
     std::printf("iwer pinch, %s hand at (2.0, 1.5, 3.0): worst fingertip %.1f mm from the mesh\n",
-                name, 1e3 * worst_tip(*got));
+                name, 1e3 * WorstTipM(*got, *tips));
   }
   pub->Pump(std::chrono::milliseconds(100));
   EXPECT_TRUE(pub->errors.empty()) << pub->errors.front().text;
