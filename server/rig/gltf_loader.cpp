@@ -6,7 +6,10 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
+#include <glm/mat3x3.hpp>
 
 #include "core/file_io.h"
 #include "rig/webxr_joints.h"
@@ -196,6 +199,58 @@ bool AllFinite(const std::vector<double>& v) {
   return true;
 }
 
+// A node's local transform (glTF: `matrix`, or translation · rotation · scale).
+glm::dmat4 NodeLocal(const tinygltf::Node& n) {
+  if (n.matrix.size() == 16) {
+    glm::dmat4 m(1.0);
+    for (int k = 0; k < 16; ++k) glm::value_ptr(m)[k] = n.matrix[static_cast<std::size_t>(k)];
+    return m;
+  }
+  glm::dmat4 m(1.0);
+  if (n.translation.size() == 3)
+    m = glm::translate(m, glm::dvec3(n.translation[0], n.translation[1], n.translation[2]));
+  if (n.rotation.size() == 4)
+    m = m * glm::mat4_cast(glm::normalize(
+                glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2])));
+  if (n.scale.size() == 3) m = glm::scale(m, glm::dvec3(n.scale[0], n.scale[1], n.scale[2]));
+  return m;
+}
+
+// The world transform of every node of the scene graph (the product of its ancestors' locals).
+std::vector<glm::dmat4> NodeWorlds(const tinygltf::Model& model, const std::vector<int>& parent) {
+  const std::size_t n = model.nodes.size();
+  std::vector<glm::dmat4> world(n, glm::dmat4(1.0));
+  std::vector<char> done(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    // Walk up to the first node already done (or a root), then down again.
+    std::vector<std::size_t> chain;
+    for (int p = static_cast<int>(i);
+         p >= 0 && !done[static_cast<std::size_t>(p)] && chain.size() <= n;
+         p = parent[static_cast<std::size_t>(p)])
+      chain.push_back(static_cast<std::size_t>(p));
+    for (auto it = chain.rbegin(); it != chain.rend(); ++it) {
+      const int p = parent[*it];
+      world[*it] = (p >= 0 ? world[static_cast<std::size_t>(p)] : glm::dmat4(1.0)) *
+                   NodeLocal(model.nodes[*it]);
+      done[*it] = 1;
+    }
+  }
+  return world;
+}
+
+bool AllFinite(const glm::dmat4& m) {
+  for (int k = 0; k < 16; ++k)
+    if (!std::isfinite(glm::value_ptr(m)[k])) return false;
+  return true;
+}
+
+double MaxAbsDifference(const glm::dmat4& a, const glm::dmat4& b) {
+  double d = 0.0;
+  for (int k = 0; k < 16; ++k)
+    d = std::max(d, std::fabs(glm::value_ptr(a)[k] - glm::value_ptr(b)[k]));
+  return d;
+}
+
 }  // namespace
 
 StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& label,
@@ -318,6 +373,62 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
       sk.parents[j] = pj;
     }
   }
+  // --- Placement and units from the scene ----------------------------------------------
+  // glTF skins a vertex v by sum_j w_j world(joint j) inverseBind_j v, so at rest a viewer
+  // (three.js) shows `scene` v with scene = world(joint) inverseBind for every joint: the nodes
+  // above the skeleton (an armature's 0.01 scale for a rig modelled in centimetres, a placement
+  // in the room) included. That is the space handcast deforms in: the mesh and the bind frames
+  // are taken through `scene` once here, the frames made rigid again (the scale goes into the
+  // positions), so a centimetre rig is deformed in metres. `scene` comes from the root joint;
+  // joints whose nodes are not in the bind pose (an animation left in the file) are named in a
+  // warning and follow the root.
+  glm::dmat4 scene(1.0);
+  std::size_t scene_root = joint_count;
+  for (std::size_t j = 0; j < joint_count && scene_root == joint_count; ++j)
+    if (sk.parents[j] < 0) scene_root = j;
+  if (skin.inverseBindMatrices >= 0 && scene_root < joint_count) {
+    const std::vector<glm::dmat4> worlds = NodeWorlds(model, node_parent);
+    auto placed = [&](std::size_t j) {
+      return worlds[static_cast<std::size_t>(skin.joints[j])] * glm::dmat4(sk.inverse_bind[j]);
+    };
+    scene = placed(scene_root);
+    if (!AllFinite(scene)) return InvalidArgument(label + ": the node transforms are not finite");
+    const double det = glm::determinant(glm::dmat3(scene));
+    if (!(det > 1e-18))
+      return Unsupported(label + ": the scene's transform above the skeleton " +
+                         (det < 0.0 ? std::string("mirrors the rig") : std::string("is singular")) +
+                         " (determinant " + std::to_string(det) + "); apply it in the asset");
+    const double s = std::cbrt(det);
+    std::size_t disagree = 0;
+    std::string first;
+    for (std::size_t j = 0; j < joint_count; ++j)
+      if (MaxAbsDifference(placed(j), scene) > 1e-4 * std::max(1.0, s)) {
+        if (disagree++ == 0) first = sk.names[j];
+      }
+    if (disagree > 0)
+      spdlog::warn(
+          "{}: {} joints ('{}' first) are not at their bind pose in the scene's nodes; the bind "
+          "pose is taken from inverseBindMatrices, placed like the root joint '{}'",
+          label, disagree, first, sk.names[scene_root]);
+    for (int c = 0; c < 3; ++c)
+      if (std::fabs(glm::length(glm::dvec3(scene[c])) - s) > 1e-3 * s) {
+        spdlog::warn("{}: the scene scales the rig unevenly (axis lengths {:.4g}, {:.4g}, {:.4g})",
+                     label, glm::length(glm::dvec3(scene[0])), glm::length(glm::dvec3(scene[1])),
+                     glm::length(glm::dvec3(scene[2])));
+        break;
+      }
+    if (MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7) {
+      rig.scene_scale = s;
+      for (std::size_t j = 0; j < joint_count; ++j) {
+        const glm::dmat4 b = scene * glm::inverse(glm::dmat4(sk.inverse_bind[j]));
+        const glm::dmat3 a(b);
+        const double sj = std::cbrt(glm::determinant(a));
+        const glm::dquat q = glm::normalize(glm::quat_cast(a / sj));
+        sk.bind_world[j] = RigidTransform(glm::quat(q), glm::vec3(glm::dvec3(b[3])));
+        sk.inverse_bind[j] = glm::inverse(sk.bind_world[j]);
+      }
+    }
+  }
   HANDCAST_RETURN_IF_ERROR(sk.Finalize().WithContext(label));
 
   // --- Mesh and weights -------------------------------------------------------------------
@@ -395,6 +506,15 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   }
   if (rig.mesh.indices.empty())
     return InvalidArgument(label + ": the skinned mesh has no triangles");
+
+  if (rig.scene_scale != 1.0 || MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7) {
+    const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(scene)));
+    for (auto& p : rig.mesh.positions_m) p = glm::vec3(glm::dvec3(scene * glm::dvec4(p, 1.0)));
+    for (auto& n : rig.mesh.normals)
+      if (glm::dot(n, n) > 0.0f) n = glm::vec3(normal_matrix * glm::dvec3(n));
+    spdlog::info("{}: placed by the scene's nodes above the skeleton (scale {:.6g}{})", label,
+                 rig.scene_scale, std::fabs(rig.scene_scale - 0.01) < 1e-6 ? ": centimetres" : "");
+  }
 
   // Missing or zero normals: compute them from the surface.
   bool need_normals = false;

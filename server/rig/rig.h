@@ -53,6 +53,9 @@ struct Rig {
   std::vector<JointLimitsDeg> limits;         // one per joint
   std::optional<SkinWeights> artist_weights;  // from the asset, if it has them
   WeightSource default_weights = WeightSource::kArtist;
+  // The scale of the glTF scene's transform above the skeleton, applied to the mesh and the bind
+  // pose when loading (0.01 for a rig modelled in centimetres under a 0.01 root; 1: none).
+  double scene_scale = 1.0;
 };
 
 // Checks weights against a mesh and skeleton: counts, joint indices, finite, sum 1.

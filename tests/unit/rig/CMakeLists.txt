@@ -1,1 +1,2 @@
-handcast_unit_test(rig DEPS handcast_rig)
+handcast_unit_test(rig DEPS handcast_rig TinyGLTF::TinyGLTF
+                   DEFINITIONS TINYGLTF_NO_INCLUDE_STB_IMAGE TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE)
