@@ -4,11 +4,15 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_inverse.hpp>
 
+#include "rig/joint_roles.h"
+
 namespace handcast {
 
 int Skeleton::Find(std::string_view name) const {
   for (int i = 0; i < joint_count(); ++i)
     if (names[static_cast<std::size_t>(i)] == name) return i;
+  for (int i = 0; i < static_cast<int>(roles.size()); ++i)
+    if (roles[static_cast<std::size_t>(i)] == name) return i;
   return -1;
 }
 
@@ -75,6 +79,7 @@ Status Skeleton::Finalize() {
     bind_local_rotation[j] = glm::normalize(glm::quat_cast(r));
     bind_local_translation_m[j] = glm::vec3(local[3]);
   }
+  if (roles.size() != n) roles = FindJointRoles(*this).role;
   return Status::Ok();
 }
 

@@ -16,6 +16,9 @@ namespace handcast {
 
 struct Skeleton {
   std::vector<std::string> names;
+  // The WebXR joint each joint plays (rig/joint_roles.h; "" for none): found by Finalize() from
+  // the names and hierarchy unless a loader set them (a rig JSON's joint_map).
+  std::vector<std::string> roles;
   std::vector<int> parents;             // -1 for a root
   std::vector<glm::mat4> bind_world;    // world_from_joint in the bind pose
   std::vector<glm::mat4> inverse_bind;  // joint_from_world in the bind pose
@@ -28,7 +31,7 @@ struct Skeleton {
   bool has_scale = false;  // a bind matrix whose columns are not unit length (DQS refuses it)
 
   int joint_count() const { return static_cast<int>(names.size()); }
-  // Index of the joint called `name`, or -1.
+  // Index of the joint called `name`, else of the joint playing the WebXR joint `name`, or -1.
   int Find(std::string_view name) const;
   // Checks sizes, parent indices and cycles; derives the fields above.
   Status Finalize();

@@ -2,94 +2,27 @@
 // centimetres under a 0.01 root (how Blender and other tools export a centimetre armature), and
 // placed in a room by a root node, must load as the same hand in metres, where three.js shows it.
 #include <gtest/gtest.h>
-#include <tiny_gltf.h>
 
-#include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
-#include <sstream>
 
 #include "rig/gltf_loader.h"
 #include "support/assets.h"
+#include "support/gltf_rewrite.h"
 
 namespace handcast {
 namespace {
 
-const std::string kHand = std::string(HANDCAST_SOURCE_DIR) +
-                          "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/"
-                          "right.glb";
-
-bool Load(tinygltf::Model* model) {
-  tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(
-      [](tinygltf::Image*, const int, std::string*, std::string*, int, int, const unsigned char*,
-         int, void*) { return true; },
-      nullptr);
-  std::string err, warn;
-  return loader.LoadBinaryFromFile(model, &err, &warn, kHand);
-}
-
-// Multiplies the float VEC3 data of an accessor (or the translation column of its MAT4s).
-void ScaleAccessor(tinygltf::Model& m, int accessor, double k) {
-  const tinygltf::Accessor& a = m.accessors[static_cast<std::size_t>(accessor)];
-  ASSERT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
-  const tinygltf::BufferView& v = m.bufferViews[static_cast<std::size_t>(a.bufferView)];
-  unsigned char* base = m.buffers[static_cast<std::size_t>(v.buffer)].data.data() + v.byteOffset +
-                        a.byteOffset;
-  const bool mat = a.type == TINYGLTF_TYPE_MAT4;
-  const std::size_t elem = mat ? 64 : 12;
-  const std::size_t stride = v.byteStride ? v.byteStride : elem;
-  for (std::size_t i = 0; i < a.count; ++i) {
-    float f[16];
-    std::memcpy(f, base + i * stride, elem);
-    for (int c = mat ? 12 : 0; c < (mat ? 15 : 3); ++c) f[c] = static_cast<float>(f[c] * k);
-    std::memcpy(base + i * stride, f, elem);
-  }
-}
-
-// The model re-rooted under a new node with `root`'s transform, every node's translation and
-// the mesh (positions and inverse bind translations) multiplied by `units`.
-std::string Rewritten(tinygltf::Model m, double units, const glm::dvec3& t, const glm::dquat& r,
-                      double scale) {
-  m.images.clear();
-  m.textures.clear();
-  m.samplers.clear();
-  for (auto& mat : m.materials) {
-    mat.pbrMetallicRoughness.baseColorTexture = {};
-    mat.pbrMetallicRoughness.metallicRoughnessTexture = {};
-    mat.normalTexture = {};
-    mat.occlusionTexture = {};
-    mat.emissiveTexture = {};
-  }
-  for (auto& n : m.nodes) {
-    EXPECT_TRUE(n.matrix.empty());
-    for (auto& x : n.translation) x *= units;
-  }
-  for (const auto& mesh : m.meshes)
-    for (const auto& p : mesh.primitives) ScaleAccessor(m, p.attributes.at("POSITION"), units);
-  for (const auto& s : m.skins) ScaleAccessor(m, s.inverseBindMatrices, units);
-  tinygltf::Node root;
-  root.name = "Room";
-  root.translation = {t.x, t.y, t.z};
-  root.rotation = {r.x, r.y, r.z, r.w};
-  root.scale = {scale, scale, scale};
-  const int id = static_cast<int>(m.nodes.size());
-  for (auto& scene : m.scenes) {
-    root.children = scene.nodes;
-    scene.nodes = {id};
-  }
-  m.nodes.push_back(root);
-  std::ostringstream out;
-  tinygltf::TinyGLTF writer;
-  EXPECT_TRUE(writer.WriteGltfSceneToStream(&m, out, false, true));
-  return out.str();
-}
+using test::kWebXrRightGlb;
+using test::LoadGltfModel;
+using test::Rewritten;
 
 TEST(ScenePlacement, ACentimetreRigUnderAScaledRootLoadsInMetresWhereThreeJsShowsIt) {
   tinygltf::Model model;
-  HANDCAST_REQUIRE_ASSET(Load(&model), kHand << " (run scripts/setup.sh)");
-  auto original = LoadGltfRig(kHand);
+  HANDCAST_REQUIRE_ASSET(LoadGltfModel(kWebXrRightGlb, &model),
+                         kWebXrRightGlb << " (run scripts/setup.sh)");
+  auto original = LoadGltfRig(kWebXrRightGlb);
   ASSERT_TRUE(original.ok()) << original.status().ToString();
   EXPECT_EQ(original->scene_scale, 1.0);
 
@@ -137,7 +70,8 @@ TEST(ScenePlacement, ACentimetreRigUnderAScaledRootLoadsInMetresWhereThreeJsShow
 
 TEST(ScenePlacement, AMirroringRootIsRefusedNamingWhy) {
   tinygltf::Model model;
-  HANDCAST_REQUIRE_ASSET(Load(&model), kHand << " (run scripts/setup.sh)");
+  HANDCAST_REQUIRE_ASSET(LoadGltfModel(kWebXrRightGlb, &model),
+                         kWebXrRightGlb << " (run scripts/setup.sh)");
   const std::string bytes = Rewritten(model, 1.0, glm::dvec3(0.0), glm::dquat(1, 0, 0, 0), -1.0);
   auto rig = LoadGltfRigFromMemory(bytes, "mirrored.glb");
   ASSERT_FALSE(rig.ok());

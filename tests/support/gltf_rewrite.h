@@ -1,0 +1,129 @@
+// glTF assets rewritten for tests with tinygltf: the WebXR hand as another tool would export it
+// (other units under a scaled root, placed in a room, its joints renamed to another naming
+// convention). Link TinyGLTF::TinyGLTF.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include <cstring>
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "rig/webxr_joints.h"
+
+namespace handcast::test {
+
+inline const std::string kWebXrRightGlb =
+    std::string(HANDCAST_SOURCE_DIR) +
+    "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb";
+
+inline bool LoadGltfModel(const std::string& path, tinygltf::Model* model) {
+  tinygltf::TinyGLTF loader;
+  loader.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int,
+                           const unsigned char*, int, void*) { return true; },
+                        nullptr);
+  std::string err, warn;
+  return loader.LoadBinaryFromFile(model, &err, &warn, path);
+}
+
+// Multiplies the float VEC3 data of an accessor (or the translation column of its MAT4s).
+inline void ScaleAccessor(tinygltf::Model& m, int accessor, double k) {
+  const tinygltf::Accessor& a = m.accessors[static_cast<std::size_t>(accessor)];
+  ASSERT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+  const tinygltf::BufferView& v = m.bufferViews[static_cast<std::size_t>(a.bufferView)];
+  unsigned char* base =
+      m.buffers[static_cast<std::size_t>(v.buffer)].data.data() + v.byteOffset + a.byteOffset;
+  const bool mat = a.type == TINYGLTF_TYPE_MAT4;
+  const std::size_t elem = mat ? 64 : 12;
+  const std::size_t stride = v.byteStride ? v.byteStride : elem;
+  for (std::size_t i = 0; i < a.count; ++i) {
+    float f[16];
+    std::memcpy(f, base + i * stride, elem);
+    for (int c = mat ? 12 : 0; c < (mat ? 15 : 3); ++c) f[c] = static_cast<float>(f[c] * k);
+    std::memcpy(base + i * stride, f, elem);
+  }
+}
+
+// Re-parents the WebXR hand's joint nodes (flat under "Armature" in the asset) into their
+// WebXR chains, as rigs from modelling tools are: each joint's local transform made relative to
+// its parent's, so that every world transform stays the same.
+inline void ChainWebXrJoints(tinygltf::Model& m) {
+  auto local = [](const tinygltf::Node& n) {
+    glm::dmat4 t(1.0);
+    if (n.translation.size() == 3)
+      t = glm::translate(t, glm::dvec3(n.translation[0], n.translation[1], n.translation[2]));
+    if (n.rotation.size() == 4)
+      t = t *
+          glm::mat4_cast(glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]));
+    return t;
+  };
+  std::map<std::string, int> by_name;
+  for (std::size_t i = 0; i < m.nodes.size(); ++i) by_name[m.nodes[i].name] = static_cast<int>(i);
+  std::vector<glm::dmat4> world(m.nodes.size());
+  for (std::size_t i = 0; i < m.nodes.size(); ++i) world[i] = local(m.nodes[i]);
+  for (auto& n : m.nodes) {
+    if (!IsWebXrJointName(n.name)) continue;
+    const std::string parent(WebXrParentName(n.name));
+    if (parent.empty()) continue;
+    const int p = by_name.at(parent), self = by_name.at(n.name);
+    const glm::dmat4 rel =
+        glm::inverse(world[static_cast<std::size_t>(p)]) * world[static_cast<std::size_t>(self)];
+    const glm::dquat q = glm::normalize(glm::quat_cast(glm::dmat3(rel)));
+    n.translation = {rel[3].x, rel[3].y, rel[3].z};
+    n.rotation = {q.x, q.y, q.z, q.w};
+    for (auto& other : m.nodes) std::erase(other.children, self);
+    m.nodes[static_cast<std::size_t>(p)].children.push_back(self);
+  }
+}
+
+// The model with every node's translation and the mesh (positions and inverse bind
+// translations) multiplied by `units`, re-rooted under a node "Room" with translation `t`,
+// rotation `r` and uniform `scale`, and its nodes renamed by `rename` (old name -> new; others
+// kept); as GLB bytes. Textures are dropped (the loader never reads them).
+inline std::string Rewritten(tinygltf::Model m, double units, const glm::dvec3& t,
+                             const glm::dquat& r, double scale,
+                             const std::map<std::string, std::string>& rename = {}) {
+  m.images.clear();
+  m.textures.clear();
+  m.samplers.clear();
+  for (auto& mat : m.materials) {
+    mat.pbrMetallicRoughness.baseColorTexture = {};
+    mat.pbrMetallicRoughness.metallicRoughnessTexture = {};
+    mat.normalTexture = {};
+    mat.occlusionTexture = {};
+    mat.emissiveTexture = {};
+  }
+  for (auto& n : m.nodes) {
+    EXPECT_TRUE(n.matrix.empty());
+    for (auto& x : n.translation) x *= units;
+    if (auto it = rename.find(n.name); it != rename.end()) n.name = it->second;
+  }
+  if (units != 1.0) {
+    for (const auto& mesh : m.meshes)
+      for (const auto& p : mesh.primitives) ScaleAccessor(m, p.attributes.at("POSITION"), units);
+    for (const auto& s : m.skins) ScaleAccessor(m, s.inverseBindMatrices, units);
+  }
+  tinygltf::Node root;
+  root.name = "Room";
+  root.translation = {t.x, t.y, t.z};
+  root.rotation = {r.x, r.y, r.z, r.w};
+  root.scale = {scale, scale, scale};
+  const int id = static_cast<int>(m.nodes.size());
+  for (auto& scene : m.scenes) {
+    root.children = scene.nodes;
+    scene.nodes = {id};
+  }
+  m.nodes.push_back(root);
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  EXPECT_TRUE(writer.WriteGltfSceneToStream(&m, out, false, true));
+  return out.str();
+}
+
+}  // namespace handcast::test
