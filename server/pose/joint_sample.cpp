@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/json.h"
+#include "rig/webxr_joints.h"
 
 namespace handcast {
 namespace {
@@ -35,6 +36,39 @@ StatusOr<JointSample> ParseJointSample(std::string_view text, const Rig& rig,
   return ParseJointSampleJson(doc, rig, options, report);
 }
 
+namespace {
+
+// The joint of `sk` nearest to the WebXR joint `name` along its finger: the first the rig has
+// below it (toward the tip), else above it (toward the wrist, the wrist excluded). kNoFinger
+// when the rig has no joint of that finger at all (the name is then unknown to this rig);
+// kTipOnly for a tip of a finger the rig has (a tip carries no motion).
+constexpr int kNoFinger = -1, kTipOnly = -2;
+int NearestMappedJoint(const Skeleton& sk, std::string_view name) {
+  std::vector<std::string_view> chain;  // the finger's joints from the wrist out
+  for (std::string_view j = name; !j.empty() && j != "wrist"; j = WebXrParentName(j))
+    chain.insert(chain.begin(), j);
+  if (chain.empty()) return kNoFinger;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (std::string_view n : WebXrJointNames())
+      if (WebXrParentName(n) == chain.back()) {
+        chain.push_back(n);
+        grew = true;
+        break;
+      }
+  }
+  const auto at =
+      static_cast<std::size_t>(std::find(chain.begin(), chain.end(), name) - chain.begin());
+  for (std::size_t i = at + 1; i < chain.size(); ++i)
+    if (!chain[i].ends_with("-tip"))
+      if (const int j = sk.Find(chain[i]); j >= 0) return name.ends_with("-tip") ? kTipOnly : j;
+  for (std::size_t i = at; i-- > 0;)
+    if (const int j = sk.Find(chain[i]); j >= 0) return name.ends_with("-tip") ? kTipOnly : j;
+  return kNoFinger;
+}
+
+}  // namespace
+
 StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig& rig,
                                            const SampleParseOptions& options,
                                            SampleParseReport* report) {
@@ -52,10 +86,33 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
     if (!angles.is_object())
       return InvalidArgument("angles: expected an object of joint name -> [flex, abd, twist]");
     std::string unknown;
+    // A WebXR joint the rig lacks (most rigs have no finger metacarpals): its angles go to the
+    // nearest joint of its finger that the rig has, below it (else above), added after the rest;
+    // a tip the rig lacks moves nothing; a finger the rig has no joint of is unknown.
+    std::vector<std::pair<int, glm::dvec3>> folded;
     for (auto it = angles.begin(); it != angles.end(); ++it) {
-      const int j = sk.Find(it.key());
+      int j = sk.Find(it.key());
+      bool fold = false;
+      if (j < 0 && IsWebXrJointName(it.key()) && it.key() != "wrist") {
+        j = NearestMappedJoint(sk, it.key());
+        if (j == kTipOnly) continue;  // a tip of a finger the rig has: moves nothing
+        fold = j >= 0;
+      }
       if (j < 0) {
         unknown += (unknown.empty() ? "" : ", ") + ("'" + it.key() + "'");
+        continue;
+      }
+      if (fold) {
+        const std::string field = "angles." + it.key();
+        const auto& a = it.value();
+        if (!a.is_array() || a.empty() || a.size() > 3)
+          return InvalidArgument(field + ": expected [flex_deg, abd_deg, twist_deg]");
+        glm::dvec3 deg(0.0);
+        for (std::size_t k = 0; k < a.size(); ++k) {
+          HANDCAST_ASSIGN_OR_RETURN(deg[static_cast<int>(k)],
+                                    FiniteNumber(a[k], field + "[" + std::to_string(k) + "]"));
+        }
+        folded.emplace_back(j, deg);
         continue;
       }
       const std::string field = "angles." + it.key();
@@ -82,6 +139,26 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
     }
     if (!unknown.empty())
       return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
+    for (const auto& [j, deg] : folded) {
+      const JointLimitsDeg& lim =
+          rig.limits.empty() ? JointLimitsDeg{} : rig.limits[static_cast<std::size_t>(j)];
+      glm::vec3& out = s.angles_rad[static_cast<std::size_t>(j)];
+      for (int k = 0; k < 3; ++k) {
+        double sum = out[k] / kDegToRad + deg[k];
+        const double lo = lim.min[k], hi = lim.max[k];
+        if (sum < lo || sum > hi) {
+          if (!options.clamp_to_limits)
+            return InvalidArgument("angles." + sk.names[static_cast<std::size_t>(j)] + "[" +
+                                   std::to_string(k) + "]: " + std::to_string(sum) +
+                                   " deg with the angles of a WebXR joint the rig lacks is "
+                                   "outside the rig's limits [" +
+                                   std::to_string(lo) + ", " + std::to_string(hi) + "]");
+          sum = std::clamp(sum, lo, hi);
+          if (report) ++report->clamped;
+        }
+        out[k] = static_cast<float>(sum * kDegToRad);
+      }
+    }
   }
   if (doc.contains("root")) {
     const auto& root = doc["root"];
@@ -126,8 +203,11 @@ nlohmann::json JointSampleToJson(const JointSample& sample, const Skeleton& skel
        ++j) {
     const glm::vec3 a = sample.angles_rad[static_cast<std::size_t>(j)];
     if (a == glm::vec3(0.0f)) continue;
-    angles[skeleton.names[static_cast<std::size_t>(j)]] = {a.x / kDegToRad, a.y / kDegToRad,
-                                                           a.z / kDegToRad};
+    // WebXR names are the samples' vocabulary: a mapped joint is written by its role.
+    const auto ju = static_cast<std::size_t>(j);
+    const bool role = ju < skeleton.roles.size() && !skeleton.roles[ju].empty();
+    angles[role ? skeleton.roles[ju] : skeleton.names[ju]] = {a.x / kDegToRad, a.y / kDegToRad,
+                                                              a.z / kDegToRad};
   }
   nlohmann::json out = {{"t", sample.t_s}, {"angles", angles}};
   const glm::quat& q = sample.root_rotation;
