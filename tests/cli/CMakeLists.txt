@@ -18,3 +18,14 @@ target_compile_definitions(test_cli_convert PRIVATE
   HANDCAST_CONVERT_BIN="$<TARGET_FILE:handcast-convert>")
 add_dependencies(test_cli_convert handcast-convert)
 handcast_discover_tests(test_cli_convert LABELS cli)
+
+add_executable(test_cli_rig rig_cli_test.cpp)
+target_link_libraries(test_cli_rig PRIVATE GTest::gtest_main handcast_rig TinyGLTF::TinyGLTF
+                      handcast_warnings)
+target_include_directories(test_cli_rig PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(test_cli_rig PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  TINYGLTF_NO_INCLUDE_STB_IMAGE TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE
+  HANDCAST_RIG_BIN="$<TARGET_FILE:handcast-rig>")
+add_dependencies(test_cli_rig handcast-rig)
+handcast_discover_tests(test_cli_rig LABELS cli)

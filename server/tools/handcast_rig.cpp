@@ -1,0 +1,130 @@
+// handcast-rig: what handcast makes of a hand rig, before it is streamed.
+//
+//   handcast-rig inspect RIG [--json]
+//
+// RIG: a rig JSON (configs/rigs/), a .glb/.gltf, or builtin:finger. Prints the rig's units (the
+// scale taken from the glTF scene above the skeleton), its size, and per joint its own name, its
+// parent, the WebXR joint it plays (its role: what samples, logs, Leap recordings and joint
+// poses move) and how that was found (rig/joint_roles.h), the bone to its child in the joint's
+// own frame (the axis the bone runs along, and its length); then the problems found: roles no
+// joint plays, ambiguous names, both hands in one rig. --json prints the same as one JSON
+// document. Exit status 0 when the rig loads (problems or not), 1 with one line on stderr when
+// it does not.
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "rig/joint_roles.h"
+#include "rig/rig_config.h"
+
+namespace handcast {
+namespace {
+
+// The bone from joint j to its first child, in j's bind frame (zero for a leaf).
+glm::vec3 BoneLocal(const Skeleton& sk, int j) {
+  for (int c = 0; c < sk.joint_count(); ++c)
+    if (sk.parents[static_cast<std::size_t>(c)] == j)
+      return glm::vec3(sk.inverse_bind[static_cast<std::size_t>(j)] *
+                       sk.bind_world[static_cast<std::size_t>(c)][3]);
+  return glm::vec3(0.0f);
+}
+
+std::string AxisName(const glm::vec3& d) {
+  if (glm::length(d) <= 0.0f) return "-";
+  const glm::vec3 u = glm::normalize(d);
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (std::fabs(u[k]) > std::fabs(u[axis])) axis = k;
+  std::string s = std::string(u[axis] < 0.0f ? "-" : "+") + "XYZ"[axis];
+  if (std::fabs(u[axis]) < 0.98f)
+    s += " (off by " +
+         std::to_string(
+             static_cast<int>(std::lround(std::acos(std::fabs(u[axis])) * 180.0 / M_PI))) +
+         " deg)";
+  return s;
+}
+
+int Inspect(const std::string& spec, bool json) {
+  auto loaded = LoadRig(spec);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "handcast-rig: %s\n", loaded.status().ToString().c_str());
+    return 1;
+  }
+  const Rig& rig = loaded->rig;
+  const Skeleton& sk = rig.skeleton;
+  const JointRoles roles = FindJointRoles(sk);
+  nlohmann::json joints = nlohmann::json::array();
+  for (int j = 0; j < sk.joint_count(); ++j) {
+    const auto ju = static_cast<std::size_t>(j);
+    const glm::vec3 bone = BoneLocal(sk, j);
+    const int p = sk.parents[ju];
+    joints.push_back({{"name", sk.names[ju]},
+                      {"parent", p < 0 ? "" : sk.names[static_cast<std::size_t>(p)]},
+                      {"role", ju < sk.roles.size() ? sk.roles[ju] : ""},
+                      {"how", roles.how[ju]},
+                      {"bone_axis", AxisName(bone)},
+                      {"bone_mm", 1e3 * glm::length(bone)}});
+  }
+  glm::vec3 lo(1e30f), hi(-1e30f);
+  for (const auto& v : rig.mesh.positions_m) {
+    lo = glm::min(lo, v);
+    hi = glm::max(hi, v);
+  }
+  const nlohmann::json doc = {{"rig", rig.name},
+                              {"source", rig.source},
+                              {"scene_scale", rig.scene_scale},
+                              {"size_m", {hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}},
+                              {"vertices", rig.mesh.vertex_count()},
+                              {"triangles", rig.mesh.indices.size() / 3},
+                              {"weights", rig.artist_weights ? "artist" : "heat"},
+                              {"side", HandSideName(roles.side)},
+                              {"joints", joints},
+                              {"problems", roles.problems}};
+  if (json) {
+    std::printf("%s\n", doc.dump(1).c_str());
+    return 0;
+  }
+  std::printf("rig %s (%s)\n", rig.name.c_str(), rig.source.c_str());
+  std::printf(
+      "units: metres%s; size %.1f x %.1f x %.1f cm\n",
+      rig.scene_scale != 1.0
+          ? (", scale " + std::to_string(rig.scene_scale) + " from the glTF scene applied").c_str()
+          : "",
+      100.0 * (hi.x - lo.x), 100.0 * (hi.y - lo.y), 100.0 * (hi.z - lo.z));
+  std::printf("mesh: %zu vertices, %zu triangles; weights: %s; side (from names): %s\n",
+              rig.mesh.vertex_count(), rig.mesh.indices.size() / 3,
+              rig.artist_weights ? "artist" : "heat (computed)", HandSideName(roles.side));
+  std::printf("\n%-4s %-36s %-36s %-36s %-12s %8s  %s\n", "#", "joint", "parent", "role",
+              "bone axis", "bone mm", "found by");
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const auto& r = joints[j];
+    std::printf("%-4zu %-36s %-36s %-36s %-12s %8.1f  %s\n", j,
+                r["name"].get<std::string>().c_str(), r["parent"].get<std::string>().c_str(),
+                r["role"].get<std::string>().empty() ? "-" : r["role"].get<std::string>().c_str(),
+                r["bone_axis"].get<std::string>().c_str(), r["bone_mm"].get<double>(),
+                r["how"].get<std::string>().c_str());
+  }
+  std::printf("\n%zu problem%s\n", roles.problems.size(), roles.problems.size() == 1 ? "" : "s");
+  for (const auto& p : roles.problems) std::printf("  - %s\n", p.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace handcast
+
+int main(int argc, char** argv) {
+  CLI::App app{"handcast-rig: what handcast makes of a hand rig"};
+  app.require_subcommand(1);
+  std::string spec;
+  bool json = false;
+  CLI::App* inspect = app.add_subcommand(
+      "inspect", "print the rig's units, joints, their WebXR roles and the problems found");
+  inspect->add_option("rig", spec, "a rig JSON, a .glb/.gltf, or builtin:finger")->required();
+  inspect->add_flag("--json", json, "one JSON document instead of the table");
+  CLI11_PARSE(app, argc, argv);
+  if (inspect->parsed()) return handcast::Inspect(spec, json);
+  return 1;
+}

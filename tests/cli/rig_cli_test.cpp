@@ -1,0 +1,81 @@
+// handcast-rig, run as a user runs it: a rig the project has never seen (the WebXR hand as a
+// centimetre, Mixamo-named rig under a scaled root) is reported in metres with its joints'
+// WebXR roles; a missing file is one line and exit status 1.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "support/assets.h"
+#include "support/gltf_rewrite.h"
+#include "support/shell.h"
+
+namespace handcast {
+namespace {
+
+using testing::Shell;
+
+std::string Temp(const std::string& name) {
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("handcast-rig-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  return (dir / name).string();
+}
+
+TEST(RigCli, InspectReportsUnitsRolesAndBoneAxes) {
+  tinygltf::Model model;
+  HANDCAST_REQUIRE_ASSET(test::LoadGltfModel(test::kWebXrRightGlb, &model),
+                         test::kWebXrRightGlb << " (run scripts/setup.sh)");
+  test::ChainWebXrJoints(model);
+  std::map<std::string, std::string> rename = {{"wrist", "mixamorig:RightHand"}};
+  const char* fingers[] = {"Index", "Middle", "Ring", "Pinky"};
+  const char* webxr[] = {"index", "middle", "ring", "pinky"};
+  for (int i = 0; i < 4; ++i) {
+    const std::string w = std::string(webxr[i]) + "-finger-";
+    const std::string r = std::string("mixamorig:RightHand") + fingers[i];
+    rename[w + "phalanx-proximal"] = r + "1";
+    rename[w + "phalanx-intermediate"] = r + "2";
+    rename[w + "phalanx-distal"] = r + "3";
+    rename[w + "tip"] = r + "4";
+  }
+  const std::string path = Temp("mixamo-cm.glb");
+  std::ofstream(path, std::ios::binary)
+      << test::Rewritten(model, 100.0, glm::dvec3(0.0), glm::dquat(1, 0, 0, 0), 0.01, rename);
+
+  auto r = Shell(std::string(HANDCAST_RIG_BIN) + " inspect " + path + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto doc = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  EXPECT_NEAR(doc["scene_scale"].get<double>(), 0.01, 1e-9);
+  EXPECT_LT(doc["size_m"][2].get<double>(), 0.3) << "a hand, in metres";
+  EXPECT_GT(doc["size_m"][2].get<double>(), 0.1);
+  EXPECT_EQ(doc["side"], "right");
+  std::map<std::string, nlohmann::json> by_name;
+  for (const auto& j : doc["joints"]) by_name[j["name"].get<std::string>()] = j;
+  EXPECT_EQ(by_name.at("mixamorig:RightHand")["role"], "wrist");
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["role"], "index-finger-phalanx-proximal");
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["how"], "Mixamo name");
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["bone_axis"], "-Z");
+  EXPECT_NEAR(by_name.at("mixamorig:RightHandIndex1")["bone_mm"].get<double>(), 40.0, 15.0);
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex4")["role"], "index-finger-tip");
+  // The metacarpals kept their WebXR names: their own roles.
+  EXPECT_EQ(by_name.at("index-finger-metacarpal")["role"], "index-finger-metacarpal");
+
+  // The table a person reads names the same things.
+  auto table = Shell(std::string(HANDCAST_RIG_BIN) + " inspect " + path);
+  ASSERT_EQ(table.exit_code, 0) << table.output;
+  EXPECT_NE(table.output.find("scale 0.01"), std::string::npos) << table.output;
+  EXPECT_NE(table.output.find("mixamorig:RightHandIndex2"), std::string::npos);
+}
+
+TEST(RigCli, AMissingRigIsOneLineAndExitStatusOne) {
+  auto r = Shell(std::string(HANDCAST_RIG_BIN) + " inspect /nonexistent/hand.glb");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("handcast-rig: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/hand.glb"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace handcast
