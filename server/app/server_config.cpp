@@ -349,6 +349,14 @@ StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig&
                        where, sc.source_path, log->truncated_line, log->samples.size());
         samples = std::move(log->samples);
       } else {
+        const Skeleton& sk = rig->rig.skeleton;
+        if (sk.Find("index-finger-phalanx-proximal") < 0 &&
+            sk.Find("index-finger-phalanx-intermediate") < 0 &&
+            sk.Find("index-finger-phalanx-distal") < 0)
+          return InvalidArgument(where + ": flex-cycle curls the index finger, and rig '" +
+                                 rig->rig.name +
+                                 "' has no joint playing index-finger-phalanx-proximal, "
+                                 "-intermediate or -distal (handcast-rig inspect shows the roles)");
         samples = FlexCycle(rig->rig, sc.flex_cycle_s);
       }
       if (samples.empty())
