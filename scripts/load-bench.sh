@@ -16,7 +16,9 @@
 #   the default: "on"), acknowledging every frame (--dense-acks: "dense", clients without
 #   capability sparse_acks) and without acks (--no-ack: "off"), alternated run by run, over TCP
 #   and WebSocket: the server's CPU per viewer, the frame rate and the latency of each, and the
-#   ratios to "off".
+#   ratios to "off" (of the medians, and paired: each run against the "off" run beside it).
+# PIN=1 pins the server to CPU 0 and the tester to CPU 1 (taskset), so that neither takes the
+# other's core on a 2-core machine.
 # Each run writes OUT_DIR/<name>.json and .html; the summary goes to OUT_DIR/summary.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -32,7 +34,7 @@ server_bin=$build/server/app/handcast-server
 load_bin=$build/clients/load/handcast-load
 
 port=$((20000 + RANDOM % 20000))
-"$server_bin" --config configs/load-test.json --port "$port" --tcp-port $((port + 1)) --log-level info \
+${PIN:+taskset -c 0} "$server_bin" --config configs/load-test.json --port "$port" --tcp-port $((port + 1)) --log-level info \
   > "$out/server.log" 2>&1 &
 server_pid=$!
 trap 'kill $server_pid 2>/dev/null || true' EXIT
@@ -47,7 +49,7 @@ run() {  # name, then handcast-load arguments
   local name=$1 r
   shift
   for r in $(seq "${RUN_REPS:-$reps}"); do
-    "$load_bin" --quiet --server-pid "$server_pid" --json "$out/$name.$r.json" --report "$out/$name.$r.html" "$@" \
+    ${PIN:+taskset -c 1} "$load_bin" --quiet --server-pid "$server_pid" --json "$out/$name.$r.json" --report "$out/$name.$r.html" "$@" \
       > "$out/$name.$r.txt" 2>&1 || echo "load-bench: $name run $r failed: $(tail -1 "$out/$name.$r.txt")" >&2
     sleep 1
   done
@@ -142,6 +144,17 @@ if acks:
             js = acks.get((t, mode))
             if not js: continue
             ratio = f"{per[mode] / per['off']:.3f}" if mode != "off" and "off" in per and per["off"] > 0 else ""
+            # Paired: each run against the "off" run next to it (the machine drifts between
+            # repetitions more than between neighbours), median and range of the pairs.
+            pairs = []
+            for p in sorted(glob.glob(f"{out}/acks-{t}-{mode}-*.1.json")):
+                q = p.replace(f"-{mode}-", "-off-")
+                if mode != "off" and glob.glob(q):
+                    a, b = json.load(open(p)), json.load(open(q))
+                    if b['cpu_percent']['server'] > 0:
+                        pairs.append(a['cpu_percent']['server'] / a['viewers'] / (b['cpu_percent']['server'] / b['viewers']))
+            if pairs:
+                ratio += f"; paired {statistics.median(pairs):.3f} ({min(pairs):.2f}–{max(pairs):.2f})"
             lines.append(f"| {t} | {mode} | {len(js)} | {med(js, lambda j: j['fps_per_viewer']['median']):.1f} "
                          f"({med(js, lambda j: j['fps_per_viewer']['min']):.1f}) | {med(js, lambda j: j['latency_ms']['p50']):.2f} | "
                          f"{med(js, lambda j: j['latency_ms']['p99']):.2f} | {med(js, lambda j: j['cpu_percent']['server']):.0f} | "
