@@ -300,7 +300,244 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
     s.angles_rad[ju] = AnglesFromDelta(rig.axes, delta, limits, clamped);
     posed[ju] = rest * glm::dquat(JointDelta(rig.axes, s.angles_rad[ju]));
   }
+  if (checks_.close_contacts) CloseContacts(joints, slot, &s, clamped);
   return Status::Ok();
+}
+
+void JointPoseConverter::CloseContacts(std::span<const JointPoseInput> joints,
+                                       const std::array<int, kWebXrJointCount>& slot,
+                                       JointSample* s, int* clamped) const {
+  constexpr int kThumbTip = 4;
+  constexpr int kFingerTips[4] = {9, 14, 19, 24};
+  constexpr double kKnuckleCost = 100.0;    // a finger's proximal joint moves little
+  constexpr double kRegularisation = 1e-6;  // m^2 per rad^2: |angles - angles above|^2
+  constexpr double kStepDamping = 1e-6;     // Levenberg-Marquardt, on each step
+  constexpr double kTipAnchor = 0.02;       // |tip displacement|^2 against |contact error|^2
+  constexpr int kSteps = 12;
+  constexpr int kMaxVars = 5 + 4 * 4;
+  const Skeleton& sk = rig_->skeleton;
+  const auto n = static_cast<std::size_t>(sk.joint_count());
+  auto input_at = [&](int i) {
+    return glm::dvec3(
+        joints[static_cast<std::size_t>(slot[static_cast<std::size_t>(i)])].position_m);
+  };
+  auto rig_joint = [&](int i) { return rig_joint_of_webxr_[static_cast<std::size_t>(i)]; };
+  if (slot[kThumbTip] < 0 || rig_joint(kThumbTip) < 0) return;
+
+  struct Contact {
+    int finger_tip;     // WebXR index
+    double w;           // 0..1
+    glm::dvec3 input;   // the input's finger tip - thumb tip
+    glm::dvec3 wanted;  // the rig's wanted finger tip - thumb tip (after the first FK)
+  };
+  std::array<Contact, 4> contacts{};
+  int nc = 0;
+  const glm::dvec3 thumb_in = input_at(kThumbTip);
+  for (int tip : kFingerTips) {
+    if (slot[static_cast<std::size_t>(tip)] < 0 || rig_joint(tip) < 0) continue;
+    const glm::dvec3 v = input_at(tip) - thumb_in;
+    const double gap = glm::length(v);
+    if (gap >= kContactFar) continue;
+    const double x = std::clamp((kContactFar - gap) / (kContactFar - kContactNear), 0.0, 1.0);
+    contacts[static_cast<std::size_t>(nc++)] = {tip, x * x * (3.0 - 2.0 * x), v, glm::dvec3(0.0)};
+  }
+  if (nc == 0) return;
+
+  // The angles the contacts move: flexion and abduction of the thumb's joints and the touching
+  // fingers' proximal joints, flexion of their hinges (intermediate, distal); an angle already
+  // clamped, or one without room, stays.
+  struct Var {
+    std::size_t joint;
+    int axis;   // 0 flexion, 1 abduction
+    int chain;  // -1 the thumb, else the contact
+    double lo, hi, cost;
+  };
+  std::array<Var, kMaxVars> vars{};
+  int nv = 0;
+  auto add = [&](int webxr, int axis, int chain, double cost) {
+    const int j = rig_joint(webxr);
+    if (j < 0) return;
+    const auto ju = static_cast<std::size_t>(j);
+    const JointLimitsDeg limits = ju < rig_->limits.size() ? rig_->limits[ju] : JointLimitsDeg{};
+    const float lo_deg = limits.min[axis], hi_deg = limits.max[axis];
+    if (!(hi_deg > lo_deg)) return;
+    const float angle = s->angles_rad[ju][axis];
+    const double lo = lo_deg * kDegToRad, hi = hi_deg * kDegToRad;
+    if (angle == ClampAngleToLimit(lo, lo_deg, hi_deg, nullptr) ||
+        angle == ClampAngleToLimit(hi, lo_deg, hi_deg, nullptr))
+      return;  // clamped by the conversion (counted there)
+    vars[static_cast<std::size_t>(nv++)] = {ju, axis, chain, lo, hi, cost};
+  };
+  for (int thumb_joint : {1, 2}) {
+    add(thumb_joint, 0, -1, 1.0);
+    add(thumb_joint, 1, -1, 1.0);
+  }
+  add(3, 0, -1, 1.0);
+  for (int c = 0; c < nc; ++c) {
+    const int tip = contacts[static_cast<std::size_t>(c)].finger_tip;
+    add(tip - 3, 0, c, kKnuckleCost);
+    add(tip - 3, 1, c, kKnuckleCost);
+    add(tip - 2, 0, c, 1.0);
+    add(tip - 1, 0, c, 1.0);
+  }
+  if (nv == 0) return;
+
+  std::vector<glm::dvec3> angles(n);
+  for (std::size_t j = 0; j < n; ++j) angles[j] = glm::dvec3(s->angles_rad[j]);
+  std::array<double, kMaxVars> theta0{};
+  for (int v = 0; v < nv; ++v) {
+    const Var& var = vars[static_cast<std::size_t>(v)];
+    theta0[static_cast<std::size_t>(v)] = angles[var.joint][var.axis];
+  }
+  std::array<double, kMaxVars> theta = theta0;
+
+  const glm::dvec3 ax_a = glm::normalize(glm::dvec3(rig_->axes.abduction)),
+                   ax_f = glm::normalize(glm::dvec3(rig_->axes.flex)),
+                   ax_t = glm::normalize(glm::dvec3(rig_->axes.twist));
+  const glm::dquat root_rotation = glm::normalize(glm::dquat(s->root_rotation));
+  const glm::dvec3 root_position(s->root_position_m);
+  std::vector<glm::dquat> rest(n), posed(n);
+  std::vector<glm::dvec3> at(n);
+  auto forward = [&] {  // forward_kinematics.h, in double
+    for (int j : sk.eval_order) {
+      const auto ju = static_cast<std::size_t>(j);
+      const int p = sk.parents[ju];
+      const glm::dvec3 t(sk.bind_local_translation_m[ju]);
+      if (p >= 0) {
+        const auto pu = static_cast<std::size_t>(p);
+        rest[ju] = posed[pu] * bind_local_rotation_[ju];
+        at[ju] = at[pu] + posed[pu] * t;
+      } else {
+        rest[ju] = root_rotation * bind_local_rotation_[ju];
+        at[ju] = root_position + root_rotation * t;
+      }
+      const glm::dvec3& a = angles[ju];
+      posed[ju] = rest[ju] * glm::angleAxis(a.y, ax_a) * glm::angleAxis(a.x, ax_f) *
+                  glm::angleAxis(a.z, ax_t);
+    }
+  };
+  const auto thumb_tip = static_cast<std::size_t>(rig_joint(kThumbTip));
+  auto finger_tip = [&](int c) {
+    return static_cast<std::size_t>(rig_joint(contacts[static_cast<std::size_t>(c)].finger_tip));
+  };
+  forward();
+  for (int c = 0; c < nc; ++c) {
+    Contact& k = contacts[static_cast<std::size_t>(c)];
+    // The input's gap, along the rig's own tip-to-tip line (the least the tips must move), or
+    // the input's where the rig's tips nearly meet: the direction of the sum of the two.
+    const glm::dvec3 own = at[finger_tip(c)] - at[thumb_tip];
+    const glm::dvec3 sum = own + k.input;
+    const double len = glm::length(sum);
+    const glm::dvec3 contact = len > 1e-9 ? glm::length(k.input) / len * sum : k.input;
+    k.wanted = (1.0 - k.w) * own + k.w * contact;
+  }
+
+  // Rows: per contact its tip-to-tip vector (weighted by w: a contact fades in and out), then
+  // each tip's displacement (weighted by sqrt(kTipAnchor): the tips share the correction).
+  constexpr int kMaxRows = 3 * 4 + 3 * 5;
+  const int rows = 3 * nc + 3 * (1 + nc);
+  std::array<std::array<double, kMaxVars>, kMaxRows> jac{};
+  std::array<double, kMaxRows> err{};
+  std::array<std::array<double, kMaxVars>, kMaxVars> normal{};
+  std::array<double, kMaxVars> b{};
+  std::array<bool, kMaxVars> on_limit{};
+  const double anchor = std::sqrt(kTipAnchor);
+  std::array<glm::dvec3, 5> tip0{};  // the thumb's, then each contact's finger's, before
+  tip0[0] = at[thumb_tip];
+  for (int c = 0; c < nc; ++c) tip0[static_cast<std::size_t>(c + 1)] = at[finger_tip(c)];
+  // d tip / d angle for the tip of chain `chain` (-1 the thumb): zero for another chain's angle.
+  auto dtip = [&](const Var& var, int chain) {
+    if (var.chain != chain) return glm::dvec3(0.0);
+    const glm::dvec3 axis =
+        var.axis == 1 ? rest[var.joint] * ax_a
+                      : rest[var.joint] * (glm::angleAxis(angles[var.joint].y, ax_a) * ax_f);
+    const std::size_t tip = chain == -1 ? thumb_tip : finger_tip(chain);
+    return glm::cross(axis, at[tip] - at[var.joint]);
+  };
+  auto set_rows = [&](int row, const glm::dvec3& e, const auto& derivative) {
+    for (int r = 0; r < 3; ++r) err[static_cast<std::size_t>(row + r)] = e[r];
+    for (int v = 0; v < nv; ++v) {
+      const glm::dvec3 d = derivative(vars[static_cast<std::size_t>(v)]);
+      for (int r = 0; r < 3; ++r)
+        jac[static_cast<std::size_t>(row + r)][static_cast<std::size_t>(v)] = d[r];
+    }
+  };
+  for (int step = 0; step < kSteps; ++step) {
+    for (int c = 0; c < nc; ++c) {
+      const Contact& k = contacts[static_cast<std::size_t>(c)];
+      set_rows(3 * c, k.w * ((at[finger_tip(c)] - at[thumb_tip]) - k.wanted),
+               [&](const Var& var) { return k.w * (dtip(var, c) - dtip(var, -1)); });
+      set_rows(3 * nc + 3 * (c + 1),
+               anchor * (at[finger_tip(c)] - tip0[static_cast<std::size_t>(c + 1)]),
+               [&](const Var& var) { return anchor * dtip(var, c); });
+    }
+    set_rows(3 * nc, anchor * (at[thumb_tip] - tip0[0]),
+             [&](const Var& var) { return anchor * dtip(var, -1); });
+    // (J^T J + (mu + lambda) C) step = -J^T e - mu C (theta - theta0), C the costs.
+    for (int i = 0; i < nv; ++i) {
+      const auto iu = static_cast<std::size_t>(i);
+      double bi = 0.0;
+      for (int r = 0; r < rows; ++r)
+        bi -= jac[static_cast<std::size_t>(r)][iu] * err[static_cast<std::size_t>(r)];
+      b[iu] = bi - kRegularisation * vars[iu].cost * (theta[iu] - theta0[iu]);
+      for (int k = 0; k <= i; ++k) {
+        double sum = 0.0;
+        for (int r = 0; r < rows; ++r)
+          sum += jac[static_cast<std::size_t>(r)][iu] *
+                 jac[static_cast<std::size_t>(r)][static_cast<std::size_t>(k)];
+        normal[iu][static_cast<std::size_t>(k)] = sum;
+      }
+      normal[iu][iu] += (kRegularisation + kStepDamping) * vars[iu].cost;
+    }
+    // Cholesky (the matrix is symmetric positive definite: the diagonal terms above).
+    for (int i = 0; i < nv; ++i) {
+      const auto iu = static_cast<std::size_t>(i);
+      for (int k = 0; k <= i; ++k) {
+        const auto ku = static_cast<std::size_t>(k);
+        double sum = normal[iu][ku];
+        for (int m = 0; m < k; ++m)
+          sum -= normal[iu][static_cast<std::size_t>(m)] * normal[ku][static_cast<std::size_t>(m)];
+        normal[iu][ku] = i == k ? std::sqrt(std::max(sum, 1e-30)) : sum / normal[ku][ku];
+      }
+    }
+    for (int i = 0; i < nv; ++i) {  // L y = b
+      const auto iu = static_cast<std::size_t>(i);
+      double sum = b[iu];
+      for (int m = 0; m < i; ++m)
+        sum -= normal[iu][static_cast<std::size_t>(m)] * b[static_cast<std::size_t>(m)];
+      b[iu] = sum / normal[iu][iu];
+    }
+    for (int i = nv - 1; i >= 0; --i) {  // L^T x = y
+      const auto iu = static_cast<std::size_t>(i);
+      double sum = b[iu];
+      for (int m = i + 1; m < nv; ++m)
+        sum -= normal[static_cast<std::size_t>(m)][iu] * b[static_cast<std::size_t>(m)];
+      b[iu] = sum / normal[iu][iu];
+    }
+    double largest = 0.0;
+    for (int v = 0; v < nv; ++v) {
+      const auto vu = static_cast<std::size_t>(v);
+      const Var& var = vars[vu];
+      const double next = std::clamp(theta[vu] + b[vu], var.lo, var.hi);
+      on_limit[vu] = next == var.lo || next == var.hi;
+      largest = std::max(largest, std::fabs(next - theta[vu]));
+      theta[vu] = next;
+      angles[var.joint][var.axis] = next;
+    }
+    if (largest < 1e-7) break;  // radians: 0.01 um at a 10 cm lever
+    forward();
+  }
+  int pushed = 0;  // angles the contact pushed onto a limit
+  for (int v = 0; v < nv; ++v) {
+    const auto vu = static_cast<std::size_t>(v);
+    const Var& var = vars[vu];
+    const JointLimitsDeg limits =
+        var.joint < rig_->limits.size() ? rig_->limits[var.joint] : JointLimitsDeg{};
+    s->angles_rad[var.joint][var.axis] =
+        ClampAngleToLimit(theta[vu], limits.min[var.axis], limits.max[var.axis], nullptr);
+    if (on_limit[vu]) ++pushed;
+  }
+  if (clamped) *clamped += pushed;
 }
 
 Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints,

@@ -27,6 +27,20 @@
 // convention); the rig's joint frames are WebXR's (bones along -Z, +Y out of the back of the
 // hand), as the WebXR hand rigs of configs/rigs are.
 //
+// Contacts (checks.close_contacts): after the angles above, for each finger (index .. pinky) whose
+// tip is within kContactFar of the thumb's tip in the input, the contact's weight w (1 within
+// kContactNear, 0 from kContactFar, a smoothstep between: no jump as a gap crosses them) sets the
+// rig's wanted tip-to-tip vector: r = (1 - w) * (rig's finger tip - rig's thumb tip) + w *
+// (input's finger tip - input's thumb tip). A few damped Gauss-Newton steps on the rig's tips
+// (forward kinematics, analytic Jacobian) then move the flexion and abduction of the thumb's
+// three joints and the touching fingers' proximal (little: a knuckle's direction is what the
+// eye follows), intermediate and distal joints, minimising |tip-to-tip - r|^2 plus a small
+// weighted |angles - the angles above|^2 (the least change that makes the contact), each step
+// projected into the joints' limits. A joint angle already clamped above stays as it is; an
+// angle the contact pushes onto a limit is a clamp (counted): the limit stopped the contact.
+// Continuous in the input (fixed steps from the angles above), so a closing pinch closes
+// smoothly. Cost: see tests/bench/bench_pose.cpp.
+//
 // Checks (errors name the field): index < 25 (the WebXR joint order, webxr_joints.h), no index
 // twice, finite numbers, unit quaternions (|norm - 1| <= 1e-3; the orientation is then
 // normalised), the wrist present. Joints the rig does not have are ignored; rig joints not in
@@ -64,6 +78,8 @@ namespace handcast {
 
 inline constexpr int kWebXrJointCount = 25;
 inline constexpr float kUnitQuaternionTolerance = 1e-3f;
+inline constexpr double kContactNear = 0.010;  // m: input tip gap below which a contact is whole
+inline constexpr double kContactFar = 0.030;   // m: input tip gap from which there is none
 
 struct JointPoseInput {
   int index = 0;  // WebXR joint order: wrist 0 ... pinky-finger-tip 24
@@ -85,6 +101,11 @@ struct JointPoseChecks {
   // twist about the bone. Headsets' metacarpal frames point 14-21 degrees away from their own
   // bones; the positions are what the fingertips and contacts follow.
   bool bone_directions_from_positions = true;
+  // Contacts survive (issue 15): when the input's thumb tip is near another fingertip, the rig's
+  // thumb and that finger bend (within their limits) until their tips are as the input's are;
+  // a rig whose bones are not the input's otherwise leaves a real pinch open (npm iwer's 2 mm
+  // pinch: 15-17 mm on the WebXR rig). See "Contacts" above.
+  bool close_contacts = true;
 };
 
 class JointPoseConverter {
@@ -98,6 +119,10 @@ class JointPoseConverter {
 
  private:
   JointPoseConverter() = default;
+  // The contact step (above) on the converted angles; adds the clamps it makes to *clamped.
+  void CloseContacts(std::span<const JointPoseInput> joints,
+                     const std::array<int, kWebXrJointCount>& slot, JointSample* s,
+                     int* clamped) const;
   Status CheckSemantics(std::span<const JointPoseInput> joints,
                         const std::array<int, kWebXrJointCount>& slot) const;
   const Rig* rig_ = nullptr;

@@ -10,6 +10,7 @@ function(handcast_benchmark name)
 endfunction()
 
 handcast_benchmark(bench_skinning handcast_pose handcast_skin)
+handcast_benchmark(bench_pose handcast_pose)
 handcast_benchmark(bench_weights handcast_weights handcast_pose)
 handcast_benchmark(bench_subdiv handcast_subdiv handcast_rig)
 handcast_benchmark(bench_wrinkle handcast_wrinkle handcast_weights handcast_pose handcast_skin)

@@ -87,8 +87,22 @@ JointSample Gesture(const Rig& rig, int g, std::mt19937& rng) {
   return s;
 }
 
-// A pinch: the index and thumb flexed until their tips are within 2 mm (a grid search).
-JointSample Pinch(const Rig& rig) {
+// The thumb's and index's last bones (distal joint to tip) scaled by `tip_scale` about their
+// distal joints: a hand with longer fingertips than the rig's (npm iwer's: 25 and 22 mm, the
+// rig's 15 and 12).
+void LongerTips(std::vector<JointPoseInput>* p, float tip_scale) {
+  if (tip_scale == 1.0f) return;
+  std::vector<glm::vec3> at(25, glm::vec3(0.0f));
+  for (const auto& j : *p) at[static_cast<std::size_t>(j.index)] = j.position_m;
+  for (auto& j : *p)
+    if (j.index == 4 || j.index == 9)
+      j.position_m = at[static_cast<std::size_t>(j.index - 1)] +
+                     tip_scale * (j.position_m - at[static_cast<std::size_t>(j.index - 1)]);
+}
+
+// A pinch: the index and thumb flexed until their tips are within `gap_m` (a grid search),
+// measured after LongerTips(tip_scale).
+JointSample Pinch(const Rig& rig, double gap_m = 0.002, float tip_scale = 1.0f) {
   JointSample best = JointSample::Bind(rig.skeleton.joint_count());
   double best_gap = 1e9;
   const int ip = rig.skeleton.Find("index-finger-phalanx-proximal"),
@@ -107,9 +121,10 @@ JointSample Pinch(const Rig& rig) {
           s.angles_rad[static_cast<std::size_t>(tm)] = {glm::radians(c), glm::radians(d), 0.0f};
           s.angles_rad[static_cast<std::size_t>(tp)].x = glm::radians(20.0f);
           auto p = WebXrJointPosesOf(rig, s);
+          LongerTips(&*p, tip_scale);
           const auto pos = Positions(*p);
           const double gap = glm::distance(pos[4], pos[9]);
-          if (std::fabs(gap - 0.002) < std::fabs(best_gap - 0.002)) {
+          if (std::fabs(gap - gap_m) < std::fabs(best_gap - gap_m)) {
             best_gap = gap;
             best = s;
           }
@@ -223,6 +238,104 @@ TEST(JointPoseFidelity, HeadsetLikePosesRetargetedByPositions) {
   }
 }
 
+// A composed pinch by a hand whose thumb and index fingertips are 1.7 times the rig's (as npm
+// iwer's recorded hand): the input's bone directions walked with the rig's bones leave the pinch
+// open; the contact step closes it to the input's gap, at a cost of a few millimetres at those
+// two tips and little at the knuckles.
+TEST(JointPoseFidelity, ComposedPinchWithLongerFingertipsCloses) {
+  for (const char* side : {"right", "left"}) {
+    auto loaded = LoadRig(test::RigPath(std::string("webxr-") + side + ".json"));
+    HANDCAST_REQUIRE_ASSET(loaded.ok(), "WebXR hand not installed (scripts/setup.sh)");
+    const Rig& rig = loaded->rig;
+    auto conv = JointPoseConverter::Create(rig);
+    JointPoseChecks no_contacts;
+    no_contacts.close_contacts = false;
+    auto open_conv = JointPoseConverter::Create(rig, no_contacts);
+    ASSERT_TRUE(conv.ok() && open_conv.ok());
+    JointSample pinch = Pinch(rig, 0.002, 1.7f);
+    pinch.root_position_m = {0.3f, 1.1f, -0.4f};
+    pinch.root_rotation = glm::angleAxis(0.7f, glm::normalize(glm::vec3(0.2f, 1.0f, 0.3f)));
+    auto in = *WebXrJointPosesOf(rig, pinch);
+    LongerTips(&in, 1.7f);
+    Figures f, without;
+    Measure(rig, *conv, in, &f, true);
+    Measure(rig, *open_conv, in, &without, true);
+    std::printf(
+        "composed pinch, fingertips 1.7x, %s hand: input %.1f mm, rig %.1f mm (without the "
+        "contact step %.1f mm); fingertips median %.1f mm, max %.1f mm; knuckle bones max %.1f "
+        "deg; clamped %d\n",
+        side, f.input_pinch_mm, f.rig_pinch_mm, without.rig_pinch_mm, Percentile(f.tip_mm, 0.5),
+        Percentile(f.tip_mm, 1.0), Percentile(f.knuckle_deg, 1.0), f.clamped);
+    EXPECT_LE(f.pinch_error_mm.front(), 5.0) << side << ": the pinch closes";
+    EXPECT_GT(without.pinch_error_mm.front(), 5.0) << side << ": the test needs the contact step";
+    EXPECT_LE(Percentile(f.tip_mm, 0.5), 10.0);
+    EXPECT_LE(Percentile(f.tip_mm, 1.0), 15.0);
+    EXPECT_LE(Percentile(f.knuckle_deg, 1.0), 5.0);
+  }
+}
+
+// A pinch closing: the composed pinch above (fingertips 1.7x) reached from the flat hand, the
+// angles interpolated, sampled where the input's thumb-index gap is 30, 29.5, ... mm down to
+// the closest the pinch gets (1.5 mm; bisection on the interpolation). Between two samples 0.5 mm
+// apart no rig tip moves more than 1 mm: the contact fades in with the gap, it does not snap.
+TEST(JointPoseFidelity, ClosingPinchMovesTheTipsSmoothly) {
+  for (const char* side : {"right", "left"}) {
+    auto loaded = LoadRig(test::RigPath(std::string("webxr-") + side + ".json"));
+    HANDCAST_REQUIRE_ASSET(loaded.ok(), "WebXR hand not installed (scripts/setup.sh)");
+    const Rig& rig = loaded->rig;
+    auto conv = JointPoseConverter::Create(rig);
+    ASSERT_TRUE(conv.ok());
+    const JointSample pinch = Pinch(rig, 0.0, 1.7f);
+    auto input_at = [&](double t) {
+      JointSample s = JointSample::Bind(rig.skeleton.joint_count());
+      for (std::size_t j = 0; j < s.angles_rad.size(); ++j)
+        s.angles_rad[j] = static_cast<float>(t) * pinch.angles_rad[j];
+      s.root_position_m = {-0.2f, 1.3f, -0.45f};
+      s.root_rotation = glm::angleAxis(-0.5f, glm::normalize(glm::vec3(0.1f, 1.0f, -0.2f)));
+      auto in = *WebXrJointPosesOf(rig, s);
+      LongerTips(&in, 1.7f);
+      return in;
+    };
+    auto gap_at = [&](double t) {
+      const auto p = Positions(input_at(t));
+      return glm::distance(p[4], p[9]);
+    };
+    ASSERT_GT(gap_at(0.0), 0.030f);
+    const double closest = gap_at(1.0);
+    ASSERT_LT(closest, 0.002);
+    std::vector<glm::vec3> last;
+    double worst_mm = 0.0, worst_at_mm = 0.0, last_gap_out = 0.0;
+    int samples = 0;
+    for (double want = 0.030; want >= closest; want -= 0.0005) {
+      double lo = 0.0, hi = 1.0;  // the gap falls along the interpolation
+      for (int i = 0; i < 40; ++i) ((gap_at(0.5 * (lo + hi)) > want) ? lo : hi) = 0.5 * (lo + hi);
+      JointSample out;
+      const Status st = conv->Convert(input_at(hi), &out);
+      ASSERT_TRUE(st.ok()) << st.ToString();
+      const auto got = Positions(*WebXrJointPosesOf(rig, out));
+      if (!last.empty())
+        for (int t : kTips) {
+          const double d = 1e3 * glm::distance(got[static_cast<std::size_t>(t)],
+                                               last[static_cast<std::size_t>(t)]);
+          if (d > worst_mm) {
+            worst_mm = d;
+            worst_at_mm = 1e3 * want;
+          }
+        }
+      last = got;
+      last_gap_out = 1e3 * glm::distance(got[4], got[9]);
+      ++samples;
+    }
+    std::printf(
+        "closing pinch, %s hand: %d samples 0.5 mm apart, 30 mm to %.1f mm; largest tip move "
+        "between samples %.2f mm (at an input gap of %.1f mm); last rig gap %.1f mm\n",
+        side, samples, 1e3 * closest, worst_mm, worst_at_mm, last_gap_out);
+    EXPECT_GE(samples, 55);
+    EXPECT_LE(worst_mm, 1.0) << side;
+    EXPECT_LE(last_gap_out, 1e3 * closest + 5.0) << side << ": the pinch closes";
+  }
+}
+
 // Real headset poses: npm iwer's Meta-recorded pinch, point and relaxed hands (a left hand; the
 // right one is iwer's own mirror, support/iwer_hand_poses.h), each at four places of a
 // room-sized local-floor space, through JointPoseConverter (what the server runs for every
@@ -332,8 +445,21 @@ TEST(JointPoseFidelity, RealHeadsetPosesAnywhereInTheRoom) {
                       1e3 * glm::distance(bind[static_cast<std::size_t>(b)],
                                           bind[static_cast<std::size_t>(Parent(b))]));
         std::printf("\n");
-        EXPECT_LE(std::fabs(f.rig_pinch_mm - f.walked_pinch_mm), 5.0)
-            << side << ": the pinch closes as far as the rig's bones let it";
+        // The contact step closes it: within 5 mm of the input's gap at every place.
+        ASSERT_EQ(f.pinch_error_mm.size(), RoomPlaces().size());
+        for (double e : f.pinch_error_mm)
+          EXPECT_LE(e, 5.0) << side << ": the pinch closes (input " << f.input_pinch_mm
+                            << " mm, rig " << f.rig_pinch_mm << " mm)";
+        // Without it the rig's bones leave it open (what the contact step is for).
+        JointPoseChecks no_contacts;
+        no_contacts.close_contacts = false;
+        auto open_pinch = JointPoseConverter::Create(rig, no_contacts);
+        ASSERT_TRUE(open_pinch.ok());
+        Figures without;
+        Measure(rig, *open_pinch, test::Placed(*pose, RoomPlaces()[0].at, RoomPlaces()[0].turn),
+                &without, true);
+        std::printf("  without the contact step: rig %.1f mm\n", without.rig_pinch_mm);
+        EXPECT_GT(without.pinch_error_mm.front(), 5.0);
       }
       // Zero silent clamps: every angle on a limit was counted, and every count is one.
       EXPECT_EQ(f.clamped, at_limit) << name << " " << side;
