@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/json.h"
+#include "rig/joint_name_list.h"
 
 namespace handcast {
 namespace {
@@ -81,7 +82,8 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
       }
     }
     if (!unknown.empty())
-      return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
+      return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name +
+                      "' (its joints: " + JointNameList(sk) + ")");
   }
   if (doc.contains("root")) {
     const auto& root = doc["root"];

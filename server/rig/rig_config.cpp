@@ -3,11 +3,14 @@
 #include <cmath>
 #include <filesystem>
 #include <glm/geometric.hpp>
+#include <initializer_list>
+#include <string_view>
 
 #include "core/file_io.h"
 #include "core/json.h"
 #include "rig/builtin_finger.h"
 #include "rig/gltf_loader.h"
+#include "rig/joint_name_list.h"
 
 namespace handcast {
 namespace {
@@ -47,6 +50,47 @@ bool KeyMatches(const std::string& key, const std::string& joint) {
   return key == joint;
 }
 
+// The keys a rig JSON may have (README.md beside the rigs, configs/rigs/README.md), per object;
+// "comment" anywhere. Anything else is refused, naming the key: a typo is not dropped silently.
+Status CheckKeys(const nlohmann::json& object, const std::string& where,
+                 std::initializer_list<std::string_view> known) {
+  if (!object.is_object()) return Status::Ok();  // the readers name the type
+  for (auto it = object.begin(); it != object.end(); ++it) {
+    if (it.key() == "comment") continue;
+    bool ok = false;
+    for (std::string_view k : known) ok = ok || it.key() == k;
+    if (ok) continue;
+    std::string list;
+    for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
+    return InvalidArgument(where + ": unknown key '" + it.key() + "' (expected " + list +
+                           " or comment; configs/rigs/README.md)");
+  }
+  return Status::Ok();
+}
+
+Status CheckRigJsonKeys(const nlohmann::json& doc, const std::string& path) {
+  HANDCAST_RETURN_IF_ERROR(
+      CheckKeys(doc, path,
+                {"format", "version", "name", "asset", "joint_naming", "weights", "axes",
+                 "limits_deg", "heat", "subdiv", "wrinkles"}));
+  if (doc.contains("axes"))
+    HANDCAST_RETURN_IF_ERROR(
+        CheckKeys(doc["axes"], path + ": axes", {"flex", "abduction", "twist"}));
+  if (doc.contains("limits_deg") && doc["limits_deg"].is_object())
+    for (auto it = doc["limits_deg"].begin(); it != doc["limits_deg"].end(); ++it)
+      HANDCAST_RETURN_IF_ERROR(
+          CheckKeys(it.value(), path + ": limits_deg." + it.key(), {"flex", "abduction", "twist"}));
+  if (doc.contains("heat"))
+    HANDCAST_RETURN_IF_ERROR(
+        CheckKeys(doc["heat"], path + ": heat", {"c", "min_weight", "visibility"}));
+  if (doc.contains("subdiv"))
+    HANDCAST_RETURN_IF_ERROR(CheckKeys(doc["subdiv"], path + ": subdiv", {"level"}));
+  if (doc.contains("wrinkles"))
+    HANDCAST_RETURN_IF_ERROR(CheckKeys(doc["wrinkles"], path + ": wrinkles",
+                                       {"curves", "wires_m", "compression_onset", "r_min_m"}));
+  return Status::Ok();
+}
+
 Status ApplyLimits(const nlohmann::json& limits, const std::string& where, Rig& rig) {
   if (!limits.is_object()) return InvalidArgument(where + ": limits_deg: expected an object");
   for (auto it = limits.begin(); it != limits.end(); ++it) {
@@ -65,7 +109,10 @@ Status ApplyLimits(const nlohmann::json& limits, const std::string& where, Rig& 
         rig.limits[static_cast<std::size_t>(j)].max[a] = r.y;
       }
     }
-    if (!matched) return InvalidArgument(field + ": matches no joint of the rig");
+    if (!matched)
+      return InvalidArgument(
+          field + ": matches no joint of the rig (its joints: " + JointNameList(rig.skeleton) +
+          "; a key is a joint's name or *-suffix, the end of names)");
   }
   return Status::Ok();
 }
@@ -98,6 +145,7 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
     return Unsupported(path + ": version: expected 1");
   if (!doc.contains("asset") || !doc["asset"].is_string())
     return InvalidArgument(path + ": asset: expected a string (a .glb path or builtin:finger)");
+  HANDCAST_RETURN_IF_ERROR(CheckRigJsonKeys(doc, path));
 
   LoadedRig out;
   out.config.path = path;

@@ -1,7 +1,8 @@
 // Rig description files (configs/rigs/*.json), and the one entry point that turns a rig spec
 // into a Rig: a rig JSON path, a .glb/.gltf path, or "builtin:finger".
 //
-// Rig JSON, version 1 (examples in configs/rigs/):
+// Rig JSON, version 1: every key documented in configs/rigs/README.md (examples beside it).
+// Unknown keys are refused naming the key; a limits key matching no joint lists the rig's.
 //   {"format": "handcast-rig", "version": 1, "name": "webxr-right",
 //    "asset": "<path relative to this file>" | "builtin:finger",
 //    "joint_naming": "auto" | "webxr" | "nodes",            (optional, default auto)

@@ -4,6 +4,8 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_inverse.hpp>
 
+#include "rig/joint_name_list.h"
+
 namespace handcast {
 
 int Skeleton::Find(std::string_view name) const {
@@ -76,6 +78,12 @@ Status Skeleton::Finalize() {
     bind_local_translation_m[j] = glm::vec3(local[3]);
   }
   return Status::Ok();
+}
+
+std::string JointNameList(const Skeleton& skeleton) {
+  std::string out;
+  for (const std::string& n : skeleton.names) out += (out.empty() ? "'" : ", '") + n + "'";
+  return out;
 }
 
 }  // namespace handcast

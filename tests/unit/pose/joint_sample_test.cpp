@@ -42,6 +42,12 @@ TEST_F(JointSampleTest, UnknownJointIsAnErrorThatNamesIt) {
   EXPECT_EQ(s.status().code(), StatusCode::kNotFound);
   EXPECT_NE(s.status().message().find("'pinky-finger-tip'"), std::string::npos);
   EXPECT_NE(s.status().message().find("'elbow'"), std::string::npos);
+  // Issue 13: and lists the rig's own joints.
+  const std::string& m = s.status().message();
+  const std::size_t list = m.find("its joints: ");
+  ASSERT_NE(list, std::string::npos) << m;
+  for (const std::string& joint : rig_.skeleton.names)
+    EXPECT_NE(m.find("'" + joint + "'", list), std::string::npos) << joint << ": " << m;
 }
 
 TEST_F(JointSampleTest, NonFiniteAndWrongTypesAreErrorsThatNameTheField) {

@@ -166,6 +166,53 @@ TEST_F(RigErrors, NameTheFileAndTheField) {
   EXPECT_NE(msg.find("joint_naming"), std::string::npos);
 }
 
+// Issue 13: a typo is refused, naming the key and where it is, not dropped silently.
+TEST_F(RigErrors, UnknownKeysAreRefusedByName) {
+  const std::string head =
+      R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", )";
+  struct Case {
+    const char* tail;
+    const char* want;
+  };
+  const Case cases[] = {
+      {R"("wieghts": "heat"})", "rig.json: unknown key 'wieghts'"},
+      {R"("axes": {"flex": [-1, 0, 0], "twsit": [0, 0, -1]}})", "axes: unknown key 'twsit'"},
+      {R"("limits_deg": {"wrist": {"flex": [-10, 10], "abd": [-5, 5]}}})",
+       "limits_deg.wrist: unknown key 'abd'"},
+      {R"("heat": {"min_wieght": 0.01}})", "heat: unknown key 'min_wieght'"},
+      {R"("subdiv": {"levels": 1}})", "subdiv: unknown key 'levels'"},
+      {R"("wrinkles": {"curve": "x.json"}})", "wrinkles: unknown key 'curve'"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = ErrorOf(head + c.tail);
+    EXPECT_NE(msg.find(c.want), std::string::npos) << c.tail << " -> " << msg;
+    EXPECT_NE(msg.find("expected"), std::string::npos) << msg;  // the keys it knows
+  }
+  // "comment" is allowed anywhere (the shipped rigs use it), and every shipped rig loads.
+  auto r = LoadRigFromJson(head + R"("comment": "x", "axes": {"comment": "y"}})", "c.json");
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+  for (const char* name : {"finger.json", "webxr-right.json", "webxr-left.json"}) {
+    auto shipped = LoadRig(kRigs + name);
+    if (std::string(name) == "finger.json") {
+      EXPECT_TRUE(shipped.ok()) << shipped.status().ToString();
+    }
+    if (!shipped.ok()) {  // the WebXR hands need npm assets; their JSON must pass the key check
+      EXPECT_EQ(shipped.status().message().find("unknown key"), std::string::npos) << name;
+    }
+  }
+}
+
+// Issue 13: the unknown-joint errors list the rig's own joints.
+TEST_F(RigErrors, UnknownJointErrorsListTheRigsJoints) {
+  const std::string msg = ErrorOf(
+      R"({"format": "handcast-rig", "version": 1, "asset": "builtin:finger", "limits_deg": {"elbow": {}}})");
+  EXPECT_NE(msg.find("limits_deg.elbow: matches no joint"), std::string::npos) << msg;
+  auto finger = LoadRig("builtin:finger");
+  ASSERT_TRUE(finger.ok());
+  for (const std::string& joint : finger->rig.skeleton.names)
+    EXPECT_NE(msg.find("'" + joint + "'"), std::string::npos) << joint << ": " << msg;
+}
+
 TEST_F(RigErrors, BrokenGlbIsRefusedCleanly) {
   EXPECT_EQ(LoadGltfRigFromMemory("", "empty.glb").status().code(), StatusCode::kParseError);
   EXPECT_EQ(LoadGltfRigFromMemory("glTF\x02\0\0\0garbage", "bad.glb").status().code(),
