@@ -340,6 +340,16 @@ StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig&
         LeapConversionReport report;
         auto converted = ConvertLeapRecording(sc.source_path, rig->rig, {}, &report);
         if (!converted.ok()) return converted.status().WithContext(where);
+        // The conversion clamps to the rig's limits (counted in the report): told once, at
+        // load, or refused as a sample outside the limits is without clamp_to_limits.
+        if (report.clamped > 0 && !config.hub.clamp_to_limits)
+          return InvalidArgument(where + ": " + sc.source_path + ": its " +
+                                 std::to_string(report.converted) + " samples need " +
+                                 std::to_string(report.clamped) + " joint angles outside rig '" +
+                                 rig->rig.name + "''s limits (clamp_to_limits is false)");
+        if (report.clamped > 0)
+          spdlog::warn("{}: {}: {} joint angles of its {} samples clamped to rig '{}''s limits",
+                       where, sc.source_path, report.clamped, report.converted, rig->rig.name);
         samples = std::move(converted).value();
       } else if (sc.source_type == "log") {
         auto log = ReadSampleLog(sc.source_path, rig->rig);

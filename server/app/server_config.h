@@ -10,7 +10,8 @@
 //                 "allowed_origins": [] (browser origins allowed besides the server's own),
 //                 "max_connections_per_address": 256},
 //    "static_root": "../clients/web/dist", "cache_dir": "",
-//    "clamp_to_limits": true (out-of-range sample angles clamped and counted; false: refused),
+//    "clamp_to_limits": true (out-of-range sample angles clamped and counted; false: refused,
+//                       from every source: angles, joint poses, Leap frames, Leap replays),
 //    "recordings_dir": "" (RECORD_CONTROL writes live recordings here; empty: off),
 //    "publisher_timeout_s": 60 (a live stream whose publisher left is removed and offered anew
 //                           after this; 0: it holds the last pose until the publisher returns),

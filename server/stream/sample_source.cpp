@@ -123,6 +123,20 @@ ReplayState ReplaySource::State(double now_s) const {
   return cursor_.State(now_s);
 }
 
+namespace {
+
+// clamp_to_limits off: a joint-pose or Leap sample whose conversion clamped an angle is refused,
+// as an angle sample outside the limits is (the converters clamp and count; this tells it).
+Status RefuseClamped(const SampleParseOptions& options, int clamped, const char* format,
+                     const Rig& rig) {
+  if (options.clamp_to_limits || clamped == 0) return Status::Ok();
+  return InvalidArgument(std::string(format) + ": the pose needs " + std::to_string(clamped) +
+                         " joint angles outside the rig's limits (rig '" + rig.name +
+                         "'; clamp_to_limits is false)");
+}
+
+}  // namespace
+
 SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options,
                              const JointPoseChecks& pose_checks)
     : rig_(&rig), options_(options) {
@@ -202,6 +216,7 @@ StatusOr<DecodeResult> SampleDecoder::Decode(const protocol::SampleBody& body,
            {jp.position_m[0], jp.position_m[1], jp.position_m[2]},
            glm::quat(jp.orientation[3], jp.orientation[0], jp.orientation[1], jp.orientation[2])});
     HANDCAST_RETURN_IF_ERROR(poses_->Convert(joints, out, &result.clamped));
+    HANDCAST_RETURN_IF_ERROR(RefuseClamped(options_, result.clamped, "joint_poses", rig));
   } else if (const auto* l = std::get_if<protocol::SampleLeap>(&body)) {
     if (!leap_)
       return InvalidArgument("leap: stream rig '" + rig.name +
@@ -211,6 +226,7 @@ StatusOr<DecodeResult> SampleDecoder::Decode(const protocol::SampleBody& body,
     const LeapHand* hand = frame.FindHand(leap_->hand_type());
     if (!hand) return result;  // no hand of the rig's side in this frame: the stream holds its pose
     HANDCAST_RETURN_IF_ERROR(leap_->ConvertInto(*hand, 0.0, out, &result.clamped));
+    HANDCAST_RETURN_IF_ERROR(RefuseClamped(options_, result.clamped, "leap", rig));
   } else {
     return InvalidArgument("unknown sample format");
   }

@@ -103,6 +103,30 @@ TEST(Server, DumpedKeyframeDecodesWithDracoDecoder) {
   EXPECT_NE(header.find("element vertex 18514"), std::string::npos) << header.substr(0, 200);
 }
 
+// Issue 13: a Leap replay's clamps are told (logged at load, with the count) and, with
+// clamp_to_limits off, the recording is refused as an angle sample outside the limits is.
+TEST(Server, LeapReplayClampsAreToldOrRefused) {
+  HANDCAST_REQUIRE_ASSET(HandInstalled(), "run scripts/setup.sh");
+  for (bool clamp : {true, false}) {
+    const std::string config = Temp(clamp ? "leap-clamp.json" : "leap-strict.json");
+    std::ofstream(config)
+        << R"({"format": "handcast-server", "version": 1, "clamp_to_limits": )"
+        << (clamp ? "true" : "false") << R"(, "streams": [{"name": "hand", "rig": ")" << kSource
+        << R"(/configs/rigs/webxr-right.json", "source": {"type": "leap", "path": ")" << kSource
+        << R"(/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz"}, "lods": [0]}]})";
+    Server server("--config " + config);
+    if (clamp) {
+      ASSERT_TRUE(server.up()) << server.output;
+    } else {
+      ASSERT_FALSE(server.up());
+      EXPECT_NE(server.output.find("stream 'hand'"), std::string::npos) << server.output;
+      EXPECT_NE(server.output.find("outside rig 'webxr-right''s limits (clamp_to_limits is false)"),
+                std::string::npos)
+          << server.output;
+    }
+  }
+}
+
 TEST(Server, LivePublishReachesViewers) {
   const std::string config = Temp("live.json");
   std::ofstream(config)

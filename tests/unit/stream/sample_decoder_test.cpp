@@ -9,6 +9,7 @@
 #include "source/leap_recording.h"
 #include "stream/sample_source.h"
 #include "support/assets.h"
+#include "support/iwer_hand_poses.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
@@ -187,6 +188,55 @@ TEST(SampleDecoder, AnglesAreCheckedAndClamped) {
   ASSERT_FALSE(out.ok());
   EXPECT_NE(out.status().message().find("outside the rig's limits"), std::string::npos)
       << out.status().message();
+}
+
+// Issue 13: clamp_to_limits off refuses a Leap frame or joint-pose sample whose conversion clamps
+// (finger-tap clamps in every frame; iwer's pointing hand 2 angles), as it refuses angles.
+TEST(SampleDecoder, ClampToLimitsOffRefusesClampedLeapFramesAndJointPoses) {
+  const Rig* rig = WebXr("webxr-right.json");
+  HANDCAST_REQUIRE_ASSET(rig && std::filesystem::exists(test::FingerTapPath()),
+                         "run scripts/setup.sh");
+  HANDCAST_REQUIRE_ASSET(test::IwerHandPosePath("point"), "npm iwer not installed");
+  SampleParseOptions strict;
+  strict.clamp_to_limits = false;
+  const SampleDecoder clamping(*rig), refusing(*rig, strict);
+  auto frames = LoadLeapFrameObjects(test::FingerTapPath());
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  int clamped_frames = 0;
+  for (std::size_t i = 0; i < frames->objects.size(); ++i) {
+    JointSample a, b;
+    const protocol::SampleLeap frame{frames->objects[i].dump()};
+    auto r = clamping.Decode(frame, &a);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    auto strict_r = refusing.Decode(frame, &b);
+    if (r->clamped == 0) {
+      EXPECT_TRUE(strict_r.ok()) << i;
+      continue;
+    }
+    ++clamped_frames;
+    ASSERT_FALSE(strict_r.ok()) << i;
+    EXPECT_NE(
+        strict_r.status().message().find("leap: the pose needs " + std::to_string(r->clamped) +
+                                         " joint angles outside the rig's limits"),
+        std::string::npos)
+        << strict_r.status().message();
+  }
+  EXPECT_GT(clamped_frames, 50);
+  auto pose = test::IwerHandPose("point", true);
+  ASSERT_TRUE(pose.has_value());
+  protocol::SampleJointPoses poses;
+  for (const JointPoseInput& j : test::Placed(*pose, {0.1f, 1.2f, -0.4f}, glm::quat(1, 0, 0, 0)))
+    poses.joints.push_back({static_cast<std::uint16_t>(j.index),
+                            {j.position_m.x, j.position_m.y, j.position_m.z},
+                            {j.orientation.x, j.orientation.y, j.orientation.z, j.orientation.w}});
+  JointSample s;
+  auto r = clamping.Decode(poses, &s);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_GE(r->clamped, 1);
+  auto refused = refusing.Decode(poses, &s);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("joint_poses: the pose needs"), std::string::npos)
+      << refused.status().message();
 }
 
 }  // namespace
