@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "core/json.h"
+#include "rig/joint_name_list.h"
 #include "rig/webxr_joints.h"
 
 namespace handcast {
@@ -138,7 +139,8 @@ StatusOr<JointSample> ParseJointSampleJson(const nlohmann::json& doc, const Rig&
       }
     }
     if (!unknown.empty())
-      return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name + "'");
+      return NotFound("angles: unknown joint " + unknown + " for rig '" + rig.name +
+                      "' (its joints: " + JointNameList(sk) + ")");
     for (const auto& [j, deg] : folded) {
       const JointLimitsDeg& lim =
           rig.limits.empty() ? JointLimitsDeg{} : rig.limits[static_cast<std::size_t>(j)];

@@ -4,6 +4,7 @@
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_inverse.hpp>
 
+#include "rig/joint_name_list.h"
 #include "rig/joint_roles.h"
 
 namespace handcast {
@@ -81,6 +82,18 @@ Status Skeleton::Finalize() {
   }
   if (roles.size() != n) roles = FindJointRoles(*this).role;
   return Status::Ok();
+}
+
+std::string JointNameList(const Skeleton& skeleton) {
+  std::string out;
+  for (std::size_t j = 0; j < skeleton.names.size(); ++j) {
+    out += (out.empty() ? "'" : ", '") + skeleton.names[j] + "'";
+    // A joint with its own name: the WebXR joint it plays, the name samples use for it.
+    if (j < skeleton.roles.size() && !skeleton.roles[j].empty() &&
+        skeleton.roles[j] != skeleton.names[j])
+      out += " (" + skeleton.roles[j] + ")";
+  }
+  return out;
 }
 
 }  // namespace handcast
