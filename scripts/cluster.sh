@@ -15,6 +15,9 @@
 # each compute node its own ("compute-c1", "compute-c2": its node's subjects only), edges "edge"
 # (subscribe and requests only); the passwords are random per run unless set
 # (HANDCAST_NATS_C1_PASSWORD, HANDCAST_NATS_C2_PASSWORD, HANDCAST_NATS_EDGE_PASSWORD).
+# Everything on NATS is TLS: the script makes a test CA and a certificate per NATS node with
+# openssl (LOG_DIR/tls, tests/integration/make_test_certificates.sh); the routes between the NATS
+# nodes are mutual TLS, and the handcast nodes connect with tls:// URLs and --nats-ca.
 #
 # Environment:
 #   BUILD_DIR   a build with server/app/handcast-server to use as it is (default: the release
@@ -25,6 +28,8 @@
 #               NATS_PORT+2000.., monitoring NATS_PORT+4000..; another value overrides the
 #               configs' ports on the nats-server command line)
 #   NODE_TIMEOUT  the edges' --node-timeout in seconds (default: the server's, 2)
+#   NATS_TLS_DIR  certificates to use instead of making new ones: ca.crt, and nats-1.crt/.key,
+#               nats-2.crt/.key, nats-3.crt/.key (each for 127.0.0.1, serverAuth and clientAuth)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,7 +37,7 @@ check=${CHECK:-0}
 for a in "$@"; do
   case $a in
     --check) check=1 ;;
-    -h | --help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "cluster.sh: unknown argument $a (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -60,6 +65,7 @@ nats_bin=$(command -v nats-server || true)
 [[ $check == 0 || -x $view_bin ]] || die "no handcast-view at $view_bin (needed by --check): build it, or set BUILD_DIR"
 command -v curl >/dev/null || die "curl not found: run scripts/setup.sh"
 command -v python3 >/dev/null || die "python3 not found (used to read /api/streams)"
+command -v openssl >/dev/null || die "openssl not found (it makes the NATS nodes' certificates): run scripts/setup.sh"
 for f in "$conf"/nats-{1,2,3}.conf "$conf"/compute-b.json; do [[ -f $f ]] || die "missing $f"; done
 mkdir -p "$log_dir"
 
@@ -128,16 +134,27 @@ wait_for() {  # what, seconds, pid, command...: retries the command every 0.1 s
 }
 
 # NATS: the configs as they are, or with their ports moved by NATS_PORT. accounts.conf reads the
-# passwords from the environment.
+# passwords from the environment, nats-N.conf its certificate (HANDCAST_NATS_TLS_*).
+if [[ -n ${NATS_TLS_DIR:-} ]]; then
+  tls_dir=$NATS_TLS_DIR
+else
+  tls_dir=$log_dir/tls
+  rm -rf "$tls_dir"
+  mkdir -p "$tls_dir"
+  tests/integration/make_test_certificates.sh "$tls_dir" nats-1 nats-2 nats-3 >/dev/null ||
+    die "could not make the NATS certificates in $tls_dir"
+fi
+tls_dir=$(cd "$tls_dir" && pwd)
+for f in ca.crt nats-{1,2,3}.crt nats-{1,2,3}.key; do [[ -f $tls_dir/$f ]] || die "missing $tls_dir/$f"; done
 export HANDCAST_NATS_C1_PASSWORD=${HANDCAST_NATS_C1_PASSWORD:-pw$(openssl rand -hex 16)}
 export HANDCAST_NATS_C2_PASSWORD=${HANDCAST_NATS_C2_PASSWORD:-pw$(openssl rand -hex 16)}
 export HANDCAST_NATS_EDGE_PASSWORD=${HANDCAST_NATS_EDGE_PASSWORD:-pw$(openssl rand -hex 16)}
 urls=() c1_urls=() c2_urls=() edge_urls=()
 for i in 0 1 2; do
-  urls+=("nats://127.0.0.1:${nats_client[i]}")
-  c1_urls+=("nats://compute-c1:$HANDCAST_NATS_C1_PASSWORD@127.0.0.1:${nats_client[i]}")
-  c2_urls+=("nats://compute-c2:$HANDCAST_NATS_C2_PASSWORD@127.0.0.1:${nats_client[i]}")
-  edge_urls+=("nats://edge:$HANDCAST_NATS_EDGE_PASSWORD@127.0.0.1:${nats_client[i]}")
+  urls+=("tls://127.0.0.1:${nats_client[i]}")
+  c1_urls+=("tls://compute-c1:$HANDCAST_NATS_C1_PASSWORD@127.0.0.1:${nats_client[i]}")
+  c2_urls+=("tls://compute-c2:$HANDCAST_NATS_C2_PASSWORD@127.0.0.1:${nats_client[i]}")
+  edge_urls+=("tls://edge:$HANDCAST_NATS_EDGE_PASSWORD@127.0.0.1:${nats_client[i]}")
 done
 for i in 0 1 2; do
   args=(-c "$conf/nats-$((i + 1)).conf")
@@ -147,12 +164,14 @@ for i in 0 1 2; do
     args+=(-a 127.0.0.1 -p "${nats_client[i]}" -m "${nats_http[i]}" --cluster "nats://127.0.0.1:${nats_route[i]}"
       --routes "$(IFS=,; echo "${routes[*]}")")
   fi
-  start "nats-$((i + 1))" "$nats_bin" "${args[@]}"
+  start "nats-$((i + 1))" env HANDCAST_NATS_TLS_CERT="$tls_dir/nats-$((i + 1)).crt" \
+    HANDCAST_NATS_TLS_KEY="$tls_dir/nats-$((i + 1)).key" HANDCAST_NATS_TLS_CA="$tls_dir/ca.crt" \
+    "$nats_bin" "${args[@]}"
 done
 for i in 0 1 2; do
   wait_for "nats-$((i + 1))" 10 "${pids[i]}" curl -fsS "http://127.0.0.1:${nats_http[i]}/healthz"
 done
-# The routes: each node sees the other two.
+# The routes (TLS, or none): each node sees the other two.
 for i in 0 1 2; do
   wait_for "nats-$((i + 1))" 10 "${pids[i]}" sh -c \
     "curl -fsS http://127.0.0.1:${nats_http[i]}/routez | python3 -c 'import json,sys; sys.exit(json.load(sys.stdin)[\"num_routes\"] < 2)'"
@@ -160,8 +179,9 @@ done
 
 timeout_args=()
 [[ -n ${NODE_TIMEOUT:-} ]] && timeout_args=(--node-timeout "$NODE_TIMEOUT")
-start c1 "$server_bin" --role compute --nats "$(IFS=,; echo "${c1_urls[*]}")" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
-start c2 "$server_bin" --role compute --nats "$(IFS=,; echo "${c2_urls[*]}")" --node-name c2 --config "$conf/compute-b.json" \
+nats_ca=(--nats-ca "$tls_dir/ca.crt")
+start c1 "$server_bin" --role compute --nats "$(IFS=,; echo "${c1_urls[*]}")" "${nats_ca[@]}" --node-name c1 --port "${compute_http[0]}" --tcp-port "${compute_tcp[0]}"
+start c2 "$server_bin" --role compute --nats "$(IFS=,; echo "${c2_urls[*]}")" "${nats_ca[@]}" --node-name c2 --config "$conf/compute-b.json" \
   --port "${compute_http[1]}" --tcp-port "${compute_tcp[1]}"
 for i in 0 1 2; do
   # Each edge lists its own NATS node first (the NATS client shuffles the list all the same).
@@ -170,7 +190,7 @@ for i in 0 1 2; do
   # A page served by one edge may open its WebSocket on another (a viewer given every edge).
   origins=()
   for j in 0 1 2; do [[ $j != "$i" ]] && origins+=(--allow-origin "http://127.0.0.1:${edge_http[j]}"); done
-  start "e$((i + 1))" "$server_bin" --role edge --nats "$(IFS=,; echo "${mine[*]}")" --node-name "e$((i + 1))" \
+  start "e$((i + 1))" "$server_bin" --role edge --nats "$(IFS=,; echo "${mine[*]}")" "${nats_ca[@]}" --node-name "e$((i + 1))" \
     --port "${edge_http[i]}" --tcp-port "${edge_tcp[i]}" "${origins[@]}" "${timeout_args[@]}"
 done
 ready() { grep -q "viewer at" "$log_dir/$1.log" && curl -fsS "http://127.0.0.1:$2/healthz"; }
@@ -220,10 +240,11 @@ if [[ $check == 1 ]]; then
   # NATS refuses a client without a user, an edge posing as a compute node (an announcement), and
   # one compute node posing as the other (its announcement, its frames).
   nats_says() {  # USER PASSWORD SUBJECT: what the first NATS node answers a CONNECT and a PUB to SUBJECT
-    python3 - "${nats_client[0]}" "$1" "$2" "$3" <<'PY'
-import json, socket, sys
+    python3 - "${nats_client[0]}" "$1" "$2" "$3" "$tls_dir/ca.crt" <<'PY'
+import json, socket, ssl, sys
 s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=3)
-s.recv(4096)  # INFO
+s.recv(4096)  # INFO, in plain text; then TLS (the node requires it), verified against the CA
+s = ssl.create_default_context(cafile=sys.argv[5]).wrap_socket(s, server_hostname="127.0.0.1")
 auth = {"user": sys.argv[2], "pass": sys.argv[3]} if sys.argv[2] else {}
 s.sendall(("CONNECT %s\r\nPUB %s 0\r\n\r\nPING\r\n" % (json.dumps(dict(verbose=False, **auth)), sys.argv[4])).encode())
 got = b""
@@ -260,6 +281,57 @@ PY
       fail=1
     fi
   done
+  # TLS only: a client in plain text is refused, and so is a route in plain text (the routes
+  # up now are TLS, mutually verified against the test CA). NATS closes either without a word
+  # to it; its log says why.
+  plain=$(python3 - "${nats_client[0]}" <<'PY'
+import socket, sys
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=3)
+got = s.recv(4096)  # INFO
+s.sendall(b'CONNECT {"verbose":false}\r\nPING\r\n')
+got = b""
+try:
+    while b"PONG" not in got:
+        chunk = s.recv(4096)
+        if not chunk: break
+        got += chunk
+except OSError:
+    pass
+print("taken (PONG)" if b"PONG" in got else "closed")
+PY
+  )
+  logged() {  # LOG TEXT: the first line of LOG with TEXT, waiting up to 3 s for it
+    local line=""
+    for _ in $(seq 30); do
+      line=$(grep -m1 "$2" "$1" || true)
+      [[ -n $line ]] && break
+      sleep 0.1
+    done
+    echo "${line#*- [cr]id:}"
+  }
+  refused=$(logged "$log_dir/nats-1.log" "cid:.* - TLS handshake error")
+  if [[ $plain == closed && -n $refused ]]; then
+    echo "cluster.sh: NATS refuses a client in plain text: $refused"
+  else
+    echo "cluster.sh: FAIL: NATS did not refuse a client in plain text: $plain (its log: $log_dir/nats-1.log)"
+    fail=1
+  fi
+  python3 - "${nats_route[0]}" <<'PY' || true
+import socket, sys
+s = socket.create_connection(("127.0.0.1", int(sys.argv[1])), timeout=3)
+s.sendall(b'CONNECT {"verbose":false,"name":"plain-route"}\r\nPING\r\n')
+try:
+    while s.recv(4096): pass
+except OSError:
+    pass
+PY
+  refused=$(logged "$log_dir/nats-1.log" "TLS route handshake error")
+  if [[ -n $refused ]]; then
+    echo "cluster.sh: nats-1 refuses a route in plain text: $refused"
+  else
+    echo "cluster.sh: FAIL: nats-1 did not refuse a route in plain text (its log: $log_dir/nats-1.log)"
+    fail=1
+  fi
   if [[ $fail == 0 ]]; then echo "cluster.sh: PASS"; else echo "cluster.sh: FAIL (logs in $log_dir)"; fi
   exit $fail
 fi
@@ -274,7 +346,7 @@ echo "  viewer given all three edges (moves to the next when its edge goes): htt
 for i in 0 1 2; do echo "  metrics e$((i + 1)): http://127.0.0.1:${edge_http[i]}/metrics"; done
 echo "  metrics c1: http://127.0.0.1:${compute_http[0]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[0]}/)"
 echo "  metrics c2: http://127.0.0.1:${compute_http[1]}/metrics   (also a viewer: http://127.0.0.1:${compute_http[1]}/)"
-for i in 0 1 2; do echo "  NATS nats-$((i + 1)): ${urls[i]}   (monitoring http://127.0.0.1:${nats_http[i]}/varz)"; done
+for i in 0 1 2; do echo "  NATS nats-$((i + 1)): ${urls[i]} (CA $tls_dir/ca.crt)   (monitoring http://127.0.0.1:${nats_http[i]}/varz)"; done
 echo "Ctrl-C stops everything."
 # Waits for Ctrl-C or SIGTERM; a node that dies on its own is reported, the rest keep running.
 reported=()

@@ -669,6 +669,80 @@ TEST_F(Cluster, NatsOverTlsWithTheCaGiven) {
   }
 }
 
+// The number of routes a NATS node has (its monitoring port's /routez), -1 when it cannot say.
+int NatsRoutes(int monitor) {
+  const std::string routez = Http(std::to_string(monitor), "/routez");
+  std::smatch m;
+  return std::regex_search(routez, m, std::regex("\"num_routes\": (\\d+)")) ? std::stoi(m[1]) : -1;
+}
+
+// The routes between NATS nodes in TLS, as in the example cluster (configs/cluster/nats-N.conf):
+// each node presents its certificate (made by openssl, make_test_certificates.sh) and verifies
+// the other's against the CA; clients connect in TLS too (tls://, --nats-ca). A compute node on
+// one NATS node and an edge on the other: the frames cross the TLS route. A nats-server routing
+// in plain text, and one whose certificate no CA of the cluster signed, are refused (no route,
+// "TLS route handshake error" in the node's log) while the viewer goes on.
+TEST_F(Cluster, NatsRoutesAreTlsAndFramesCrossThem) {
+  const std::string dir = TempPath("nats-routes");
+  std::filesystem::create_directories(dir);
+  const auto made = Shell(std::string(HANDCAST_SOURCE_DIR) +
+                          "/tests/integration/make_test_certificates.sh " + dir + " nats-a nats-b");
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  // A node's config: TLS for clients and for routes, with certificate NAME and CA `ca`.
+  const auto config = [&](const std::string& name, const std::string& ca) {
+    const std::string path = dir + "/" + name + ".conf";
+    const std::string files =
+        "cert_file: \"" + dir + "/" + name + ".crt\", key_file: \"" + dir + "/" + name + ".key\"";
+    std::ofstream(path) << "tls { " << files << ", timeout: 2 }\ncluster {\n  tls { " << files
+                        << ", ca_file: \"" << dir << "/" << ca
+                        << "\", verify: true, timeout: 2 }\n}\n";
+    return path;
+  };
+  const int pa = FreePort(), pb = FreePort(), ra = FreePort(), rb = FreePort(), ma = FreePort(),
+            mb = FreePort();
+  NatsProcess a(pa, ra, {rb}, "-c " + config("nats-a", "ca.crt") + " -m " + std::to_string(ma));
+  NatsProcess b(pb, rb, {ra}, "-c " + config("nats-b", "ca.crt") + " -m " + std::to_string(mb));
+  ASSERT_TRUE(a.up() && b.up()) << a.Log() << b.Log();
+  const auto deadline = Clock::now() + std::chrono::seconds(15);
+  while ((NatsRoutes(ma) < 1 || NatsRoutes(mb) < 1) && Clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_EQ(NatsRoutes(ma), 1) << a.Log();
+  ASSERT_EQ(NatsRoutes(mb), 1) << b.Log();
+  EXPECT_EQ(a.Log().find("TLS route handshake error"), std::string::npos) << a.Log();
+
+  const std::string ca = " --nats-ca " + dir + "/ca.crt";
+  ServerProcess compute(Node("compute", "c1", "tls://127.0.0.1:" + std::to_string(pa), ca));
+  ASSERT_TRUE(compute.up()) << compute.output;
+  ServerProcess edge(Node("edge", "e1", "tls://127.0.0.1:" + std::to_string(pb), ca));
+  ASSERT_TRUE(edge.up()) << edge.output;
+  auto v = Viewer(edge);
+  ASSERT_TRUE(v && WaitForStream(*v, "hand")) << edge.Output();
+  v->Subscribe(v->StreamId("hand"), 0);
+  ASSERT_TRUE(v->WaitFor([&] { return DecodedSince(*v, 0) > 5; }, std::chrono::seconds(10)))
+      << edge.Output();
+  EXPECT_NE(ConnectedNats(compute).find(std::to_string(pa)), std::string::npos);
+  EXPECT_NE(ConnectedNats(edge).find(std::to_string(pb)), std::string::npos);
+
+  // Routes into node a without TLS, and with the self-signed certificate (its own CA).
+  const int pp = FreePort(), rp = FreePort(), mp = FreePort(), pr = FreePort(), rr = FreePort(),
+            mr = FreePort();
+  NatsProcess plain(pp, rp, {ra}, "-m " + std::to_string(mp));
+  NatsProcess rogue(pr, rr, {ra},
+                    "-c " + config("selfsigned", "selfsigned.crt") + " -m " + std::to_string(mr));
+  ASSERT_TRUE(plain.up() && rogue.up()) << plain.Log() << rogue.Log();
+  const std::size_t before = v->frames.size();
+  v->Pump(std::chrono::seconds(3));  // both retry their routes every second
+  EXPECT_EQ(NatsRoutes(mp), 0) << plain.Log();
+  EXPECT_EQ(NatsRoutes(mr), 0) << rogue.Log();
+  EXPECT_EQ(NatsRoutes(ma), 1) << a.Log();
+  EXPECT_NE(a.Log().find("TLS route handshake error: tls: first record does not look like a TLS "
+                         "handshake"),
+            std::string::npos)
+      << a.Log();
+  EXPECT_NE(rogue.Log().find("TLS route handshake error"), std::string::npos) << rogue.Log();
+  EXPECT_GT(DecodedSince(*v, before), 30u) << "the viewer goes on through the TLS route";
+}
+
 TEST_F(Cluster, NodesStartBeforeNatsAndConnectWhenItComes) {
   const int port = FreePort();
   const std::string url = "nats://127.0.0.1:" + std::to_string(port);
