@@ -9,9 +9,7 @@
 #include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
-#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
-#include <boost/beast/websocket/ssl.hpp>
 #include <deque>
 #include <filesystem>
 #include <fstream>
@@ -19,6 +17,8 @@
 #include <optional>
 #include <type_traits>
 #include <unordered_map>
+
+#include "net/tls_stream.h"
 
 namespace handcast {
 
@@ -392,10 +392,11 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
   std::string close_reason_;
 };
 
-// The two kinds of byte stream under every session: plain TCP, or TLS over it. Both are Beast
-// tcp_streams at the bottom (the handshake timeouts are theirs).
+// The two kinds of byte stream under every session: plain TCP, or TLS over it (OpenSSL on the
+// socket, net/tls_stream.h). Both are Beast tcp_streams at the bottom (the handshake timeouts
+// are theirs).
 using PlainStream = beast::tcp_stream;
-using TlsStream = beast::ssl_stream<beast::tcp_stream>;
+using TlsStream = TlsSocketStream;
 template <class Stream>
 constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
 
@@ -418,9 +419,8 @@ void AsyncTlsAccept(TlsStream& stream, beast::flat_buffer& buffer,
                             if (ec) return done(ec);
                             if (!is_tls) return plain();
                             stream.async_handshake(
-                                asio::ssl::stream_base::server, buffer.data(),
-                                [&stream, &buffer, done = std::move(done)](
-                                    beast::error_code e, std::size_t used) mutable {
+                                buffer.data(), [&stream, &buffer, done = std::move(done)](
+                                                   beast::error_code e, std::size_t used) mutable {
                                   if (!e) {
                                     buffer.consume(used);
                                     beast::get_lowest_layer(stream).expires_never();
@@ -587,16 +587,9 @@ class TcpSession : public QueuedSession<TcpSession<Stream>> {
     auto done = asio::bind_executor(
         this->strand_,
         [self = shared_from_this()](beast::error_code ec, std::size_t n) { self->Wrote(ec, n); });
-    if constexpr (kIsTls<Stream>) {
-      // Never a sequence that starts with an empty buffer: Beast's TLS stream writes nothing for
-      // one when the message is too long to coalesce, which ends the write early. (Asio's
-      // async_write hands a two-buffer std::array on whole, its first buffer emptied once
-      // written; a general sequence moves past it.)
-      if (buffers[0].size() == 0) return asio::async_write(stream_, buffers[1], std::move(done));
-      asio::async_write(stream_, beast::buffers_cat(buffers[0], buffers[1]), std::move(done));
-    } else {
-      asio::async_write(stream_, buffers, std::move(done));
-    }
+    // Over TLS: the patched prefix and the start of the frame in one record, the rest of a
+    // frame over 16 KB from the shared buffer as it is (TlsSocketStream::async_write_some).
+    asio::async_write(stream_, buffers, std::move(done));
   }
 
   void CloseSocket() {

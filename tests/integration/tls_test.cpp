@@ -20,6 +20,7 @@
 #include <tuple>
 #include <vector>
 
+#include "support/assets.h"
 #include "support/server_process.h"
 #include "test_client.h"
 
@@ -406,6 +407,61 @@ TEST(Tls, SighupLoadsARenewedCertificateWithoutDroppingConnections) {
   EXPECT_TRUE(KeepsReceiving(*ws_viewer));
   auto fresh = Viewer(server.ws(), &why);
   EXPECT_TRUE(fresh) << why;
+}
+
+}  // namespace
+
+namespace {
+
+// Frames of many TLS records (the WebXR hand subdivided twice: keyframes and updates over
+// 16 KB) on both ports, to viewers that stop reading for a while: the server's TLS stream
+// (server/net/tls_stream.h) writes them across records and waits when the socket is full, and
+// every frame still decodes when the viewers read again.
+TEST(Tls, FramesOfManyRecordsToViewersThatStopReading) {
+  const std::string recording =
+      kSource + "/node_modules/leapjs-plugins/main/transform/finger-tap-54fps.json.lz";
+  HANDCAST_REQUIRE_ASSET(std::filesystem::exists(recording),
+                         "the Leap recording (npm install: leapjs-plugins)");
+  const std::string path = Temp("tls-hand.json");
+  const nlohmann::json doc = {{"format", "handcast-server"},
+                              {"version", 1},
+                              {"tls", {{"cert", Pem("server.crt")}, {"key", Pem("server.key")}}},
+                              {"streams",
+                               {{{"name", "hand"},
+                                 {"rig", kSource + "/configs/rigs/webxr-right.json"},
+                                 {"source", {{"type", "leap"}, {"path", recording}}},
+                                 {"loop", true},
+                                 {"lods", {2}}}}}};
+  std::ofstream(path) << doc.dump(2);
+  Server server("--config " + path);
+  ASSERT_TRUE(server.up()) << server.output;
+  std::vector<std::unique_ptr<TestClient>> viewers;
+  for (const std::string& url :
+       {"wss://127.0.0.1:" + server.http_port, "tls://127.0.0.1:" + server.tcp_port}) {
+    std::string why;
+    auto c = TestClient::Connect(url, protocol::kRoleViewer, &why, "",
+                                 TestClient::kViewerCapabilities, Ca());
+    ASSERT_TRUE(c) << url << ": " << why;
+    c->Subscribe(c->StreamId("hand"), 0);  // the one level: subdivision level 2
+    viewers.push_back(std::move(c));
+  }
+  for (auto& c : viewers) {
+    ASSERT_TRUE(c->WaitFor([&] { return c->frames.size() >= 10; }, std::chrono::seconds(20)))
+        << c->closed() << server.Output();
+    EXPECT_TRUE(c->frames.front().header.keyframe);
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(2));  // neither reads: the sockets fill
+  for (auto& c : viewers) {
+    const std::size_t before = c->frames.size();
+    EXPECT_TRUE(
+        c->WaitFor([&] { return c->frames.size() >= before + 30; }, std::chrono::seconds(20)))
+        << c->closed() << server.Output();
+    EXPECT_EQ(c->closed(), "");
+    std::size_t decoded = 0;
+    for (const auto& f : c->frames) decoded += f.decoded ? 1 : 0;
+    EXPECT_EQ(decoded, c->frames.size()) << "every frame decodes";
+    EXPECT_FALSE(c->frames.back().positions_m.empty());
+  }
 }
 
 }  // namespace
