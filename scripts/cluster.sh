@@ -37,7 +37,7 @@ check=${CHECK:-0}
 for a in "$@"; do
   case $a in
     --check) check=1 ;;
-    -h | --help) sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "cluster.sh: unknown argument $a (try --help)" >&2; exit 2 ;;
   esac
 done
