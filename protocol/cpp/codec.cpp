@@ -21,7 +21,7 @@ std::uint8_t DefinedFlags(MessageType type) {
     case MessageType::kError:
       return 0x01;
     case MessageType::kSubscribe:
-      return 0x07;
+      return 0x0F;
     case MessageType::kFrame:
       return 0x1F;
     case MessageType::kPlaybackState:
@@ -36,14 +36,16 @@ std::uint8_t DefinedFlags(MessageType type) {
 }
 
 constexpr std::uint8_t kFlagErrorClosing = 0x01;
-constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02, kFlagAutoLod = 0x04;
+constexpr std::uint8_t kFlagWantStretch = 0x01, kFlagWantNormals = 0x02, kFlagAutoLod = 0x04,
+                       kFlagOptions = 0x08;
 constexpr std::uint8_t kFlagKeyframe = 0x01, kFlagStretch = 0x02, kFlagNormals = 0x04,
                        kFlagRoot = 0x08, kFlagAck = 0x10;
 constexpr std::uint8_t kFlagPlaying = 0x01, kFlagLoop = 0x02;
 constexpr std::uint8_t kFlagHasRoot = 0x01;
 constexpr std::uint8_t kFlagCounted = 0x01;
 constexpr std::uint8_t kRecordHasStretch = 0x01, kRecordPublisherPresent = 0x02,
-                       kRecordRecording = 0x04, kRecordRootFrames = 0x08;
+                       kRecordRecording = 0x04, kRecordRootFrames = 0x08,
+                       kRecordOptions = 0x10;
 
 // Wire sizes used to bound counts before anything is reserved.
 constexpr std::size_t kGridBytes = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -246,12 +248,20 @@ void ReadStreamRef(Reader& r, std::uint32_t& id, std::string& name) {
                                 : "0 and stream_name empty; exactly one names the stream");
 }
 
+// The u32 `options` a flag announces (SUBSCRIBE, the stream record): never 0, so that a message
+// has one encoding (no options: the flag clear, no field).
+std::uint32_t ReadOptions(Reader& r) {
+  const std::uint32_t options = r.U32("options");
+  if (!r.failed() && options == 0) r.Fail("options", "0 with its flag set (no options: flag clear)");
+  return options;
+}
+
 StreamInfo ReadStreamInfo(Reader& r) {
   StreamInfo s;
   s.stream_id = r.StreamId("stream_id");
   const std::uint8_t flags = r.U8("flags");
-  if (!r.failed() && (flags & ~0x0F) != 0)
-    r.Fail("flags", Hex8(flags) + " has bits other than 0x0f");
+  if (!r.failed() && (flags & ~0x1F) != 0)
+    r.Fail("flags", Hex8(flags) + " has bits other than 0x1f");
   s.has_stretch = (flags & kRecordHasStretch) != 0;
   s.root_frames = (flags & kRecordRootFrames) != 0;
   s.publisher_present = (flags & kRecordPublisherPresent) != 0;
@@ -286,6 +296,7 @@ StreamInfo ReadStreamInfo(Reader& r) {
                                    std::to_string(kMinCompressionBits) + ".." +
                                    std::to_string(kMaxCompressionBits));
   s.delta_format = ReadEnum(r, "delta_format", DeltaFormatName);
+  if ((flags & kRecordOptions) != 0) s.options = ReadOptions(r);
   return s;
 }
 
@@ -479,6 +490,7 @@ Message ReadPayload(Reader& r, MessageType type, std::uint8_t flags) {
       m.auto_lod = (flags & kFlagAutoLod) != 0;
       ReadStreamRef(r, m.stream_id, m.stream_name);
       m.lod = r.U8("lod");
+      if ((flags & kFlagOptions) != 0) m.options = ReadOptions(r);
       return m;
     }
     case MessageType::kUnsubscribe:
@@ -647,7 +659,8 @@ std::uint8_t Bit(bool on, T bit) {
 void WriteStreamInfo(Writer& w, const StreamInfo& s) {
   w.U32(s.stream_id);
   w.U8(Bit(s.has_stretch, kRecordHasStretch) | Bit(s.publisher_present, kRecordPublisherPresent) |
-       Bit(s.recording, kRecordRecording) | Bit(s.root_frames, kRecordRootFrames));
+       Bit(s.recording, kRecordRecording) | Bit(s.root_frames, kRecordRootFrames) |
+       Bit(s.options != 0, kRecordOptions));
   w.U8(static_cast<std::uint8_t>(s.kind));
   w.U8(static_cast<std::uint8_t>(s.state));
   w.Str(s.name);
@@ -660,6 +673,7 @@ void WriteStreamInfo(Writer& w, const StreamInfo& s) {
   w.U8(s.position_bits);
   w.U8(s.compression_bits);
   w.U8(static_cast<std::uint8_t>(s.delta_format));
+  if (s.options != 0) w.U32(s.options);
 }
 
 void WriteFrameFields(Writer& w, const FrameHeader& h) {
@@ -744,8 +758,9 @@ std::uint8_t WritePayload(Writer& w, const Message& message) {
       w.U32(m.stream_id);
       w.Str(m.stream_name);
       w.U8(m.lod);
+      if (m.options != 0) w.U32(m.options);
       return Bit(m.want_stretch, kFlagWantStretch) | Bit(m.want_normals, kFlagWantNormals) |
-             Bit(m.auto_lod, kFlagAutoLod);
+             Bit(m.auto_lod, kFlagAutoLod) | Bit(m.options != 0, kFlagOptions);
     }
     std::uint8_t operator()(const Unsubscribe& m) {
       w.U32(m.stream_id);

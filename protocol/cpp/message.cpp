@@ -1,5 +1,6 @@
 #include "protocol/cpp/message.h"
 
+#include <cstdio>
 #include <iterator>
 #include <type_traits>
 
@@ -25,6 +26,22 @@ static_assert(std::is_same_v<std::variant_alternative_t<16, Message>, PublishSam
 static_assert(std::is_same_v<std::variant_alternative_t<17, Message>, FrameAck>);
 
 }  // namespace
+
+std::string OptionNames(std::uint32_t options) {
+  std::string out;
+  auto add = [&](const std::string& name) { out += (out.empty() ? "" : ", ") + name; };
+  for (const NamedOption& o : kOptionNames)
+    if ((options & o.bit) != 0) add(o.name);
+  for (int bit = 0; bit < 32; ++bit) {
+    const std::uint32_t b = 1u << bit;
+    if ((options & b) != 0 && (kKnownOptions & b) == 0) {
+      char hex[16];
+      std::snprintf(hex, sizeof hex, "0x%x", b);
+      add(hex);
+    }
+  }
+  return out;
+}
 
 MessageType TypeOf(const Message& message) { return kTypeOfAlternative[message.index()]; }
 

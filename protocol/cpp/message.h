@@ -117,6 +117,20 @@ inline constexpr std::uint32_t kCapRootFrames = 1u << 12;
 // `ack` (and may others), with FRAME_ACK flag `counted`.
 inline constexpr std::uint32_t kCapSparseAcks = 1u << 13;
 
+// Subscription options (PROTOCOL.md section 5, SUBSCRIBE): named booleans, one bit each, every
+// one turning something of the default off. A stream record's `options` says which its stream
+// offers; a SUBSCRIBE's, which variant of the stream the client watches (0: the default). The
+// codecs keep any bits; the server refuses a bit it does not know or the stream does not offer.
+inline constexpr std::uint32_t kOptionNoWrinkles = 1u << 0;  // the mesh without wrinkles
+inline constexpr std::uint32_t kKnownOptions = kOptionNoWrinkles;
+struct NamedOption {
+  std::uint32_t bit;
+  const char* name;
+};
+inline constexpr NamedOption kOptionNames[] = {{kOptionNoWrinkles, "no_wrinkles"}};
+// The names of the bits of `options` ("no_wrinkles, 0x4"), for error texts.
+std::string OptionNames(std::uint32_t options);
+
 // FRAME flag `root`: the first kFrameRootBytes of the payload are f32 x3 position_m, f32 x4
 // rotation (x, y, z, w); the Draco bytes follow, positions and normals in the root's frame.
 inline constexpr std::size_t kFrameRootBytes = 7 * 4;
@@ -205,6 +219,9 @@ struct StreamInfo {             // the stream record of STREAM_LIST and STREAM_A
   std::uint8_t compression_bits = 8;                     // kMinCompressionBits..kMaxCompressionBits
   DeltaFormat delta_format = DeltaFormat::kPositions;
   bool root_frames = false;  // flags bit 3: every FRAME has flag `root` (kCapRootFrames needed)
+  // The subscription options the stream offers (kOption*); flags bit 4 says the field is there
+  // (it then is != 0).
+  std::uint32_t options = 0;
   bool operator==(const StreamInfo&) const = default;
 };
 
@@ -232,6 +249,8 @@ struct Subscribe {
   bool want_stretch = false;
   bool want_normals = false;
   bool auto_lod = false;  // the server chooses the level, up to `lod` (needs kCapFrameAck)
+  // The variant (kOption*; 0: the stream's default). Flag bit 3 says the field is there (!= 0).
+  std::uint32_t options = 0;
   bool operator==(const Subscribe&) const = default;
 };
 

@@ -69,6 +69,13 @@ export const Capability = Object.freeze({
   frame_ack: 1 << 10, auto_lod: 1 << 11, root_frames: 1 << 12, sparse_acks: 1 << 13,
 });
 
+/**
+ * Subscription options (section 5, SUBSCRIBE): named booleans, one bit each, each turning
+ * something of the default off. A stream record's `options` are those its stream offers; a
+ * SUBSCRIBE's, the variant watched (0: the default).
+ */
+export const SubscribeOption = Object.freeze({ no_wrinkles: 1 << 0 });
+
 /** FRAME flag root: the payload's first 28 bytes are the root transform (section 5, FRAME). */
 export const FRAME_ROOT_BYTES = 28;
 
@@ -83,7 +90,7 @@ const DELTA_FORMATS = ['positions', 'from_previous', 'from_keyframe'];
 
 // Flag bits each type defines (section 4).
 const DEFINED_FLAGS = {
-  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x07, [MessageType.FRAME]: 0x1f,
+  [MessageType.ERROR]: 0x01, [MessageType.SUBSCRIBE]: 0x0f, [MessageType.FRAME]: 0x1f,
   [MessageType.PLAYBACK_STATE]: 0x03, [MessageType.PUBLISH_SAMPLE]: 0x01, [MessageType.FRAME_ACK]: 0x01,
 };
 const GRID_BYTES = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -245,7 +252,7 @@ function readStreamRecord(r) {
   const s = {};
   s.stream_id = r.streamId('stream_id');
   const flags = r.u8('flags');
-  if (flags & ~0x0f) r.fail('flags', `${hex2(flags)} has bits other than 0x0f`);
+  if (flags & ~0x1f) r.fail('flags', `${hex2(flags)} has bits other than 0x1f`);
   s.has_stretch = (flags & 0x01) !== 0;
   s.publisher_present = (flags & 0x02) !== 0;
   s.recording = (flags & 0x04) !== 0;
@@ -274,7 +281,16 @@ function readStreamRecord(r) {
   if (s.compression_bits < MIN_COMPRESSION_BITS || s.compression_bits > MAX_COMPRESSION_BITS)
     r.fail('compression_bits', `${s.compression_bits}, expected ${MIN_COMPRESSION_BITS}..${MAX_COMPRESSION_BITS}`);
   s.delta_format = r.enumValue('delta_format', DELTA_FORMATS);
+  s.options = flags & 0x10 ? readOptions(r) : 0;
   return s;
+}
+
+// The u32 `options` a flag announces (SUBSCRIBE flag bit 3, the stream record's flag bit 4):
+// never 0, so that a message has one encoding (no options: the flag clear, no field).
+function readOptions(r) {
+  const options = r.u32('options');
+  if (options === 0) r.fail('options', '0 with its flag set (no options: flag clear)');
+  return options;
 }
 
 function readFrameFields(r, flags, m) {
@@ -357,6 +373,7 @@ const DECODERS = {
     const m = { want_stretch: (flags & 0x01) !== 0, want_normals: (flags & 0x02) !== 0, auto_lod: (flags & 0x04) !== 0 };
     r.streamRef(m);
     m.lod = r.u8('lod');
+    m.options = flags & 0x08 ? readOptions(r) : 0;
     return m;
   },
   UNSUBSCRIBE: (r) => ({ stream_id: r.streamId('stream_id') }),
@@ -512,7 +529,8 @@ const bit = (on, b) => (on ? b : 0);
 
 function writeStreamRecord(w, s) {
   w.u32(s.stream_id, 'stream_id');
-  w.u8(bit(s.has_stretch, 1) | bit(s.publisher_present, 2) | bit(s.recording, 4) | bit(s.root_frames, 8), 'flags');
+  w.u8(bit(s.has_stretch, 1) | bit(s.publisher_present, 2) | bit(s.recording, 4) | bit(s.root_frames, 8) |
+       bit(Boolean(s.options), 0x10), 'flags');
   w.u8(enumCode(s.kind, KINDS, 'kind'), 'kind');
   w.u8(enumCode(s.state, STATES, 'state'), 'state');
   w.str(s.name, 'name');
@@ -527,6 +545,7 @@ function writeStreamRecord(w, s) {
   w.u8(s.position_bits, 'position_bits');
   w.u8(s.compression_bits, 'compression_bits');
   w.u8(enumCode(s.delta_format, DELTA_FORMATS, 'delta_format'), 'delta_format');
+  if (s.options) w.u32(s.options, 'options');
 }
 
 function writeFrameFields(w, m) {
@@ -580,7 +599,8 @@ const ENCODERS = {
   STREAM_REMOVED: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },
   SUBSCRIBE: (w, m) => {
     w.u32(m.stream_id, 'stream_id'); w.str(m.stream_name, 'stream_name'); w.u8(m.lod, 'lod');
-    return bit(m.want_stretch, 1) | bit(m.want_normals, 2) | bit(m.auto_lod, 4);
+    if (m.options) w.u32(m.options, 'options');
+    return bit(m.want_stretch, 1) | bit(m.want_normals, 2) | bit(m.auto_lod, 4) | bit(Boolean(m.options), 8);
   },
   UNSUBSCRIBE: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },
   KEYFRAME_REQUEST: (w, m) => { w.u32(m.stream_id, 'stream_id'); return 0; },

@@ -42,11 +42,12 @@ const DELTA_FORMAT = { positions: 1, from_previous: 2, from_keyframe: 3 };
 const bits = (...flags) => flags.reduce((acc, f, i) => acc | (f ? 1 << i : 0), 0);
 
 function streamRecord(w, s) {
-  w.u32(s.stream_id).u8(bits(s.has_stretch, s.publisher_present, s.recording, s.root_frames))
+  w.u32(s.stream_id).u8(bits(s.has_stretch, s.publisher_present, s.recording, s.root_frames, Boolean(s.options)))
     .u8(KIND[s.kind]).u8(STATE[s.state]).str(s.name).str(s.rig).u8(s.vertex_counts.length);
   for (const n of s.vertex_counts) w.u32(n);
   for (const v of s.grid_origin_m) w.f32(v);
   w.f32(s.grid_range_m).u8(s.position_bits).u8(s.compression_bits).u8(DELTA_FORMAT[s.delta_format]);
+  if (s.options) w.u32(s.options);  // flag bit 4: the subscription options the stream offers
 }
 
 // Payload bytes and flags of one message description (PROTOCOL.md section 5).
@@ -63,7 +64,11 @@ function payload(m) {
     case 'STREAM_LIST': w.u16(m.streams.length); for (const s of m.streams) streamRecord(w, s); break;
     case 'STREAM_ADVERTISE': streamRecord(w, m.stream); break;
     case 'STREAM_REMOVED': case 'UNSUBSCRIBE': case 'KEYFRAME_REQUEST': w.u32(m.stream_id); break;
-    case 'SUBSCRIBE': flags = bits(m.want_stretch, m.want_normals, m.auto_lod); w.u32(m.stream_id).str(m.stream_name).u8(m.lod); break;
+    case 'SUBSCRIBE':
+      flags = bits(m.want_stretch, m.want_normals, m.auto_lod, Boolean(m.options));
+      w.u32(m.stream_id).str(m.stream_name).u8(m.lod);
+      if (m.options) w.u32(m.options);  // flag bit 3: the variant (bit 0 no_wrinkles)
+      break;
     case 'FRAME':
       flags = bits(m.keyframe, m.stretch, m.normals, m.root, m.ack);
       w.u32(m.stream_id).u64(m.sequence).u8(m.lod).u64(m.capture_us).u64(m.receipt_us)
@@ -153,12 +158,19 @@ const valid = [
     grid_range_m: Math.fround(0.28247), position_bits: 14, compression_bits: 8, delta_format: 'from_keyframe' } }],
   // Issue 15: a live stream of root frames (record flag bit 3).
   ['stream-advertise-root-frames', { type: 'STREAM_ADVERTISE', stream: { ...liveRecord, stream_id: 13, name: 'live', publisher_present: true, recording: false, root_frames: true, state: 'playing', delta_format: 'from_keyframe' } }],
+  // Flag bit 4: the subscription options the stream offers (bit 0 no_wrinkles; section 5).
+  ['stream-advertise-options', { type: 'STREAM_ADVERTISE', stream: { ...handRecord, stream_id: 14, options: 1 } }],
+  ['stream-advertise-options-unknown-bits', { type: 'STREAM_ADVERTISE', stream: { ...liveRecord, stream_id: 15, options: 0x80000003 } }],
   ['stream-removed', { type: 'STREAM_REMOVED', stream_id: 7 }],
   ['subscribe-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false, auto_lod: false }],
   ['subscribe-by-id-normals', { type: 'SUBSCRIBE', stream_id: 2, stream_name: '', lod: 0, want_stretch: false, want_normals: true, auto_lod: false }],
   // auto_lod: lod is the highest level accepted, 255 no limit (section 7, adaptive level of detail).
   ['subscribe-auto-lod', { type: 'SUBSCRIBE', stream_id: 1, stream_name: '', lod: 255, want_stretch: true, want_normals: false, auto_lod: true }],
   ['subscribe-auto-lod-by-name', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 2, want_stretch: false, want_normals: false, auto_lod: true }],
+  // Flag bit 3: the variant, a u32 of options after lod (bit 0 no_wrinkles); the codecs keep any
+  // bit, the server refuses one it does not know (invalid_argument).
+  ['subscribe-no-wrinkles', { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 2, want_stretch: true, want_normals: false, auto_lod: true, options: 1 }],
+  ['subscribe-options-unknown-bit', { type: 'SUBSCRIBE', stream_id: 3, stream_name: '', lod: 0, want_stretch: false, want_normals: false, auto_lod: false, options: 0x40000000 }],
   ['unsubscribe', { type: 'UNSUBSCRIBE', stream_id: 2 }],
   ['keyframe-request', { type: 'KEYFRAME_REQUEST', stream_id: 1 }],
   ['frame-delta-lod1', {
@@ -258,7 +270,10 @@ const invalid = [
   ['frame-flag-bit5', message(M['frame-delta-lod1'], { flags: 0x24 }), 'malformed', 'FRAME bit 5 undefined (bit 4 is ack since issue 10)'],
   ['frame-root-nan', (() => { const b = message(M['frame-root-keyframe']); return withBytes(b, 57 + 4, [0x00, 0x00, 0xc0, 0x7f]); })(), 'malformed', 'root.position_m[1] NaN'],
   ['frame-root-short', message({ ...M['frame-root-keyframe'], payload_hex: '0000000000000000000000000000000000000000000000000000' }), 'malformed', 'flag root, 26 payload bytes'],
-  ['subscribe-flag-bit3', message(M['subscribe-by-name'], { flags: 0x09 }), 'malformed', 'SUBSCRIBE bit 3 undefined (bit 2 is auto_lod)'],
+  ['subscribe-flag-bit3', message(M['subscribe-by-name'], { flags: 0x09 }), 'malformed', 'SUBSCRIBE bit 3 (options, since issue 11) without its u32 options field'],
+  ['subscribe-flag-bit4', message(M['subscribe-by-name'], { flags: 0x11 }), 'malformed', 'SUBSCRIBE bit 4 undefined (bit 3 is options)'],
+  ['subscribe-options-zero', (() => { const m = message(M['subscribe-no-wrinkles']); return withBytes(m, m.length - 4, [0, 0, 0, 0]); })(), 'malformed', 'flag options with options 0 (a second encoding of no options)'],
+  ['subscribe-options-cut', (() => { const m = message(M['subscribe-no-wrinkles']); return withBytes(m.slice(0, -1), 4, [m.length - 9]); })(), 'malformed', 'options cut to 3 bytes'],
   ['hello-roles-zero', withBytes(message(M['hello-viewer']), 10, [0]), 'malformed', 'HELLO.roles 0'],
   ['hello-roles-unknown-bit', withBytes(message(M['hello-viewer']), 10, [0x09]), 'malformed', 'HELLO.roles bit 3'],
   ['hello-token-past-end', withBytes(message(M['hello-viewer']), 15, [0xff, 0x00]), 'malformed', 'token length 255 runs past the payload'],
@@ -275,7 +290,9 @@ const invalid = [
   ['stream-list-count-past-end', [...header(0x10, 0, 2), 0x01, 0x00], 'malformed', 'one record announced, none present'],
   ['stream-list-huge-count', [...header(0x10, 0, 2), 0xff, 0xff], 'malformed', '65535 records announced in 2 bytes: refused before anything is reserved'],
   ['stream-record-id-zero', message({ type: 'STREAM_ADVERTISE', stream: { ...handRecord, stream_id: 0 } }), 'malformed', 'stream_id 0'],
-  ['stream-record-flag-bit4', withBytes(message(M['stream-advertise-live-recording']), 12, [0x14]), 'malformed', 'record flags bit 4 (bit 3 is root_frames since issue 15)'],
+  ['stream-record-flag-bit4', withBytes(message(M['stream-advertise-live-recording']), 12, [0x14]), 'malformed', 'record flags bit 4 (options, since issue 11) without its u32 options field'],
+  ['stream-record-flag-bit5', withBytes(message(M['stream-advertise-live-recording']), 12, [0x24]), 'malformed', 'record flags bit 5 (bit 4 is options since issue 11)'],
+  ['stream-record-options-zero', (() => { const m = message(M['stream-advertise-options']); return withBytes(m, m.length - 4, [0, 0, 0, 0]); })(), 'malformed', 'record flag options with options 0'],
   ['stream-record-kind-3', withBytes(message(M['stream-advertise-live-recording']), 13, [3]), 'malformed', 'kind 3'],
   ['stream-record-state-0', withBytes(message(M['stream-advertise-live-recording']), 14, [0]), 'malformed', 'state 0'],
   ['stream-record-state-6', withBytes(message(M['stream-advertise-live-recording']), 14, [6]), 'malformed', 'state 6'],

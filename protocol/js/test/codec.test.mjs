@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import { readFileSync } from 'node:fs';
 
 import {
-  decodeMessage, encodeMessage, encodeFrameHeader, setFrameViewerFields, decodeHeader, clockSample, nowUs, ProtocolError,
+  SubscribeOption, decodeMessage, encodeMessage, encodeFrameHeader, setFrameViewerFields, decodeHeader, clockSample, nowUs, ProtocolError,
   ErrorCode, FRAME_HEADER_BYTES, MAX_FRAME_PAYLOAD_BYTES, MAX_FRAME_MESSAGE_BYTES, MAX_ERROR_TEXT_BYTES,
   MAX_CONTROL_MESSAGE_BYTES, MAX_LODS, MessageType, Capability, FRAME_ROOT_BYTES, splitFramePayload,
 } from '../handcast-protocol.mjs';
@@ -176,16 +176,31 @@ test('FRAME flag ack is bit 4, decoded as ack; bit 5 is undefined', () => {
 });
 
 test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire', () => {
-  const sub = { type: 'SUBSCRIBE', stream_id: 1, stream_name: '', lod: 255, want_stretch: true, want_normals: false, auto_lod: true };
+  const sub = { type: 'SUBSCRIBE', stream_id: 1, stream_name: '', lod: 255, want_stretch: true, want_normals: false, auto_lod: true, options: 0 };
   const bytes = encodeMessage(sub);
   assert.equal(bytes[3], 0x05);
   assert.deepStrictEqual(decodeMessage(bytes), sub);
   const plain = decodeMessage(encodeMessage({ ...sub, lod: 2, auto_lod: false }));
   assert.equal(plain.auto_lod, false);
   assert.equal(encodeMessage({ ...sub, auto_lod: false })[3], 0x01);
-  const bit3 = bytes.slice();
-  bit3[3] = 0x0d;
-  assert.throws(() => decodeMessage(bit3), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined' });
+  const bit4 = bytes.slice();
+  bit4[3] = 0x15;
+  assert.throws(() => decodeMessage(bit4), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x15: bits 0x10 are not defined' });
+});
+
+test('SUBSCRIBE.options is flag bit 3 and a u32 after lod, never 0; the stream record\'s is flag bit 4', () => {
+  assert.equal(SubscribeOption.no_wrinkles, 1);
+  const sub = { type: 'SUBSCRIBE', stream_id: 0, stream_name: 'hand', lod: 1, want_stretch: true, want_normals: false, auto_lod: false, options: SubscribeOption.no_wrinkles };
+  const bytes = encodeMessage(sub);
+  assert.equal(bytes[3], 0x09);
+  assert.equal(bytes.length, encodeMessage({ ...sub, options: 0 }).length + 4);
+  assert.deepStrictEqual(decodeMessage(bytes), sub);
+  assert.equal(encodeMessage({ ...sub, options: 0 })[3], 0x01);
+  const zero = bytes.slice();
+  zero.set([0, 0, 0, 0], bytes.length - 4);
+  assert.throws(() => decodeMessage(zero), { code: ErrorCode.malformed, message: /SUBSCRIBE\.options: 0 with its flag set/ });
+  const unknown = decodeMessage(encodeMessage({ ...sub, options: 0x80000001 }));
+  assert.equal(unknown.options, 0x80000001, 'the codec keeps bits it does not know; the server refuses them');
 });
 
 test('capability bits: frame_ack 0x400, auto_lod 0x800, root_frames 0x1000 and sparse_acks 0x2000, all distinct', () => {

@@ -29,6 +29,7 @@ export function expectedMessage(description) {
   for (const key of Object.keys(m)) if (U64_FIELDS.has(key)) m[key] = BigInt(m[key]);
   if (m.type === 'FRAME_ACK') m.frames ??= 0;
   if (m.type === 'FRAME') m.ack ??= false;
+  if (m.type === 'SUBSCRIBE') m.options ??= 0;
   if (m.type === 'FRAME') {
     m.payload = fromHex(m.payload_hex);
     delete m.payload_hex;
@@ -41,6 +42,7 @@ export function expectedMessage(description) {
   for (const s of [...(m.streams ?? []), ...(m.stream ? [m.stream] : [])]) {
     s.grid_origin_m = f32(s.grid_origin_m);
     s.grid_range_m = Math.fround(s.grid_range_m);
+    s.options ??= 0;
   }
   return m;
 }

@@ -84,6 +84,7 @@ StreamInfo StreamInfoFromJson(const json& d) {
   s.position_bits = d.at("position_bits");
   s.compression_bits = d.at("compression_bits");
   s.delta_format = EnumNamed(d.at("delta_format").get<std::string>(), DeltaFormatName);
+  s.options = d.value<std::uint32_t>("options", 0);
   return s;
 }
 
@@ -111,7 +112,8 @@ Message MessageFromJson(const json& d) {
   if (type == "STREAM_REMOVED") return StreamRemoved{d.at("stream_id")};
   if (type == "SUBSCRIBE")
     return Subscribe{d.at("stream_id"),    d.at("stream_name"),  d.at("lod"),
-                     d.at("want_stretch"), d.at("want_normals"), d.at("auto_lod")};
+                     d.at("want_stretch"), d.at("want_normals"), d.at("auto_lod"),
+                     d.value<std::uint32_t>("options", 0)};
   if (type == "UNSUBSCRIBE") return Unsubscribe{d.at("stream_id")};
   if (type == "KEYFRAME_REQUEST") return KeyframeRequest{d.at("stream_id")};
   if (type == "FRAME") {
