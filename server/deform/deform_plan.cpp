@@ -127,15 +127,26 @@ DeformFrame DeformFrame::For(const DeformPlan& plan) {
   }
   if (plan.surface_normals_) f.face_normals.resize(plan.surface_normals_->face_scratch_size());
   if (plan.binding_) f.wrinkle.Prepare(*plan.binding_);
+  if (plan.binding_ && !level0) {
+    f.plain_scratch_positions.resize(plan.output_vertex_count_);
+    f.plain_scratch_normals.resize(plan.output_vertex_count_);
+  }
   f.out_positions_m.resize(plan.output_vertex_count_);
   f.out_normals.resize(plan.output_vertex_count_);
   return f;
 }
 
-Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame& f) {
+Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame& f,
+                 DeformOutputs outputs) {
   const DeformOptions& o = plan.options_;
   const Rig& rig = *plan.rig_;
   const bool level0 = o.subdiv_level == 0;
+  // The wrinkle stage runs only for the wrinkled output; the plain one of a plan with wrinkles
+  // is the surface before it (a copy at level ≥ 1; at level 0 the skinned asset vertices).
+  const bool wrinkled = plan.binding_.has_value() && outputs.wrinkled;
+  const bool copy_plain = wrinkled && outputs.plain && !level0;
+  // At level 0 the welded surface serves only the stretch field and the wrinkles.
+  const bool surface_work = plan.stretch_.has_value() && (wrinkled || o.stretch_map);
   Clock::time_point t = Clock::now();
 
   // 1. Pose: forward kinematics from the bind pose.
@@ -164,20 +175,20 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   std::vector<glm::vec3>& surface_n = level0 ? f.surface_normals : f.out_normals;
   if (!level0) {
     plan.subdivider_->Refine(f.skinned_positions, surface_p);
-  } else if (plan.stretch_) {
+  } else if (surface_work) {
     for (std::size_t w = 0; w < surface_p.size(); ++w)
       surface_p[w] = f.skinned_positions[plan.weld_.vertex_from_welded[w]];
   }
   f.timings.subdiv_us = MicrosSince(t);
   f.timings.normals_us = 0.0;
-  if (plan.surface_normals_) {
+  if (plan.surface_normals_ && (!level0 || wrinkled)) {
     plan.surface_normals_->Compute(surface_p, f.face_normals, surface_n);
     f.timings.normals_us += MicrosSince(t);
   }
 
   // 4. Stretch field on the smooth skinned surface: all triangles when the stretch map is
   // sent, else only the ones the wrinkle curves measure.
-  if (plan.stretch_) {
+  if (surface_work) {
     StretchFieldJob stretch;
     stretch.field = &*plan.stretch_;
     stretch.positions_m = surface_p;
@@ -193,8 +204,13 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   }
   f.timings.stretch_us = MicrosSince(t);
 
-  // 5. Wrinkles along the deformed normals, then the normals of the wrinkled surface.
-  if (plan.binding_) {
+  // 5. Wrinkles along the deformed normals, then the normals of the wrinkled surface. The plain
+  // output, when both are wanted, is the surface before them.
+  if (copy_plain) {
+    std::copy(surface_p.begin(), surface_p.end(), f.plain_scratch_positions.begin());
+    std::copy(surface_n.begin(), surface_n.end(), f.plain_scratch_normals.begin());
+  }
+  if (wrinkled) {
     WrinkleJob wrinkle;
     wrinkle.binding = &*plan.binding_;
     wrinkle.params = o.wrinkle;
@@ -217,7 +233,7 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   // 6. Level 0: back to the asset's vertices.
   if (level0) {
     const auto& welded = plan.weld_.welded_from_vertex;
-    if (plan.binding_) {
+    if (wrinkled) {
       for (std::size_t v = 0; v < f.out_positions_m.size(); ++v) {
         f.out_positions_m[v] = surface_p[welded[v]];
         f.out_normals[v] = surface_n[welded[v]];
@@ -232,6 +248,19 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   } else if (o.stretch_map) {
     std::copy(f.surface_compression.begin(), f.surface_compression.end(),
               f.out_compression.begin());
+  }
+  if (!wrinkled) {
+    f.plain_positions_m = f.out_positions_m;
+    f.plain_normals = f.out_normals;
+  } else if (level0) {
+    f.plain_positions_m = f.skinned_positions;
+    f.plain_normals = f.skinned_normals;
+  } else if (copy_plain) {
+    f.plain_positions_m = f.plain_scratch_positions;
+    f.plain_normals = f.plain_scratch_normals;
+  } else {
+    f.plain_positions_m = {};
+    f.plain_normals = {};
   }
   return Status::Ok();
 }

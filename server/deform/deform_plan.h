@@ -32,6 +32,15 @@ namespace handcast {
 
 struct DeformFrame;
 
+// What one RunDeform of a plan with wrinkles writes: the wrinkled surface (out_*), the surface
+// without them (the plain variant of a subscription: skinned and subdivided, the same stretch
+// map), or both from one skin and subdivision: the plain copy is taken before the wrinkle stage,
+// which then runs on the wrinkled one only. A plan without wrinkles has one output, plain.
+struct DeformOutputs {
+  bool wrinkled = true;
+  bool plain = false;
+};
+
 struct DeformOptions {
   SkinningMethod skinning = SkinningMethod::kDualQuaternion;
   int subdiv_level = 0;         // 0..LoopSubdivider::kMaxLevel
@@ -58,7 +67,7 @@ class DeformPlan {
 
  private:
   friend struct DeformFrame;
-  friend Status RunDeform(const DeformPlan&, const JointSample&, DeformFrame&);
+  friend Status RunDeform(const DeformPlan&, const JointSample&, DeformFrame&, DeformOutputs);
   DeformPlan() = default;
 
   const Rig* rig_ = nullptr;  // outlives the plan
@@ -91,7 +100,9 @@ struct DeformTimings {
 
 // Every per-frame buffer, sized once for a plan (the frame allocates nothing after For()).
 // Outputs: out_positions_m, out_normals (output_vertex_count), out_compression (same, when the
-// plan has the stretch map on).
+// plan has the stretch map on); plain_positions_m, plain_normals: views of the output without
+// wrinkles (DeformOutputs::plain), into out_* when that is what out_* hold, else into
+// plain_scratch_* or the skinned buffers (level 0); the plain stretch map is out_compression.
 struct DeformFrame {
   static DeformFrame For(const DeformPlan& plan);
 
@@ -105,10 +116,15 @@ struct DeformFrame {
   WrinkleContext wrinkle;
   std::vector<glm::vec3> out_positions_m, out_normals;
   std::vector<float> out_compression;
+  std::span<const glm::vec3> plain_positions_m, plain_normals;
+  std::vector<glm::vec3> plain_scratch_positions, plain_scratch_normals;  // level ≥ 1, wrinkles
   DeformTimings timings;
 };
 
-// Runs every stage for one sample. The sample must have one angle triple per joint.
-Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame& frame);
+// Runs every stage for one sample. The sample must have one angle triple per joint. `outputs`
+// matters only for a plan with wrinkles (DeformOutputs); without `wrinkled` the wrinkle stage
+// (and what only it needs) is skipped and out_* hold the plain surface.
+Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame& frame,
+                 DeformOutputs outputs = {});
 
 }  // namespace handcast

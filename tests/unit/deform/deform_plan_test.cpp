@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <glm/geometric.hpp>
+#include <span>
 
 #include "deform/rig_setup.h"
 #include "rig/rig_config.h"
@@ -181,6 +183,64 @@ TEST(DeformPlan, RefusesWhatItCannotDo) {
   auto r = DeformPlan::Create(s->loaded.rig, s->weights, nullptr, o);
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("no wrinkle curves"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace handcast
+
+namespace handcast {
+namespace {
+
+bool SameFloats(std::span<const glm::vec3> a, std::span<const glm::vec3> b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin());
+}
+
+// Per-subscription variants (issue 11): one RunDeform of a plan with wrinkles gives the wrinkled
+// mesh and the mesh without them from one skin and subdivision; each is exactly what a plan of
+// its own gives (the plain one: a plan configured without wrinkles), at every level, with and
+// without the stretch map, and the wrinkle stage runs only for the wrinkled output.
+TEST(DeformPlan, BothVariantsFromOneRunEqualTheirOwnPlans) {
+  auto s = Load("finger.json");
+  ASSERT_TRUE(s);
+  ASSERT_TRUE(s->stages.curves.has_value());
+  const JointSample pip = Flexed(s->loaded.rig, "index-finger-phalanx-intermediate", 75.0f);
+  for (const int level : {0, 1, 2})
+    for (const bool stretch : {false, true}) {
+      SCOPED_TRACE("level " + std::to_string(level) + (stretch ? ", stretch map" : ""));
+      auto wrinkled = Plan(*s, level, true, stretch), plain = Plan(*s, level, false, stretch);
+      ASSERT_TRUE(wrinkled && plain);
+      DeformFrame both = DeformFrame::For(*wrinkled), only_plain = DeformFrame::For(*wrinkled),
+                  ref_w = DeformFrame::For(*wrinkled), ref_p = DeformFrame::For(*plain);
+      ASSERT_TRUE(RunDeform(*wrinkled, pip, both, {.wrinkled = true, .plain = true}).ok());
+      ASSERT_TRUE(RunDeform(*wrinkled, pip, only_plain, {.wrinkled = false, .plain = true}).ok());
+      ASSERT_TRUE(RunDeform(*wrinkled, pip, ref_w).ok());
+      ASSERT_TRUE(RunDeform(*plain, pip, ref_p).ok());
+      EXPECT_TRUE(SameFloats(both.out_positions_m, ref_w.out_positions_m)) << "wrinkled";
+      EXPECT_TRUE(SameFloats(both.out_normals, ref_w.out_normals));
+      EXPECT_TRUE(SameFloats(both.plain_positions_m, ref_p.out_positions_m)) << "plain, both";
+      EXPECT_TRUE(SameFloats(both.plain_normals, ref_p.out_normals));
+      EXPECT_TRUE(SameFloats(only_plain.plain_positions_m, ref_p.out_positions_m)) << "plain only";
+      EXPECT_TRUE(SameFloats(only_plain.out_positions_m, ref_p.out_positions_m));
+      EXPECT_EQ(only_plain.timings.wrinkle_us, 0.0) << "no wrinkle stage for the plain output";
+      EXPECT_EQ(both.out_compression, ref_p.out_compression) << "the same stretch map";
+      EXPECT_EQ(only_plain.out_compression, ref_p.out_compression);
+      // The variants differ where the fold is (the test can fail: wrinkles move vertices).
+      EXPECT_FALSE(SameFloats(both.out_positions_m, both.plain_positions_m));
+    }
+}
+
+TEST(DeformPlan, RunDeformOfBothVariantsAllocatesNothing) {
+  auto s = Load("finger.json");
+  ASSERT_TRUE(s);
+  auto plan = Plan(*s, 2, true, true);
+  ASSERT_TRUE(plan);
+  DeformFrame f = DeformFrame::For(*plan);
+  const JointSample pip = Flexed(s->loaded.rig, "index-finger-phalanx-intermediate", 75.0f);
+  const DeformOutputs both{.wrinkled = true, .plain = true};
+  ASSERT_TRUE(RunDeform(*plan, pip, f, both).ok());  // warm
+  testing::CountAllocations counter;
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(RunDeform(*plan, pip, f, both).ok());
+  EXPECT_EQ(counter.count(), 0);
 }
 
 }  // namespace
