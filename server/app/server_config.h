@@ -18,7 +18,9 @@
 //                 "source": {"type": "leap", "path": "..."} | {"type": "log", "path": "..."} |
 //                           {"type": "flex-cycle", "seconds": 4} | {"type": "live"},
 //                 "loop": true, "speed": 1.0, "rate_hz": 60, "lods": [0, 1, 2],
-//                 "wrinkles": true, "stretch": true, "keyframe_interval": 120,
+//                 "wrinkles": true (with curves: the stream offers viewers the variant
+//                             no_wrinkles too; false: no wrinkles, nothing offered),
+//                 "stretch": true, "keyframe_interval": 120,
 //                 "position_bits": 14,
 //                 "delta_format": "from_keyframe" | "positions" | "from_previous",
 //                 "codec": {"root_frames": true (the mesh about the hand's root, the root in

@@ -19,6 +19,8 @@ using protocol::MessageType;
 protocol::StreamInfo EdgeHub::RemoteStream::Info() const {
   protocol::StreamInfo info = nodes.at(owner).info;
   info.stream_id = id;
+  // An edge serves the default variant only (PROTOCOL.md section 13): the subjects carry none.
+  info.options = 0;
   return info;
 }
 
@@ -169,6 +171,11 @@ EdgeHub::Subscribed EdgeHub::Subscribe(const ConnectionPtr& c, const ClientView&
   const protocol::StreamInfo info = s->Info();
   if (info.root_frames && !(client.capabilities & protocol::kCapRootFrames))
     return {0, Refuse(ErrorCode::kInvalidArgument, RootFramesRefusal(info.name), type, s->id)};
+  if (std::string refusal = OptionsRefusal(sub.options, info.options, info.name,
+                                           "an edge node serves the default variant only; "
+                                           "connect to a single server for it");
+      !refusal.empty())
+    return {0, Refuse(ErrorCode::kInvalidArgument, std::move(refusal), type, s->id)};
   if (sub.lod >= info.vertex_counts.size())
     return {0, Refuse(ErrorCode::kInvalidArgument,
                       "stream '" + info.name + "' has levels of detail 0.." +

@@ -1,6 +1,7 @@
 #include "session/session.h"
 
 #include <algorithm>
+#include <bit>
 #include <nlohmann/json.hpp>
 #include <random>
 
@@ -31,6 +32,18 @@ std::string RootFramesRefusal(const std::string& stream_name) {
   return "stream '" + stream_name +
          "' sends root frames (the mesh relative to the hand's root, the root in each FRAME); "
          "SUBSCRIBE needs capability root_frames (0x1000)";
+}
+
+std::string OptionsRefusal(std::uint32_t options, std::uint32_t offered,
+                           const std::string& stream_name, const std::string& why_not) {
+  if (const std::uint32_t unknown = options & ~protocol::kKnownOptions; unknown != 0)
+    return "SUBSCRIBE.options: " + protocol::OptionNames(unknown) +
+           (std::popcount(unknown) == 1 ? " is not an option" : " are not options") +
+           " this server knows (it knows " + protocol::OptionNames(protocol::kKnownOptions) + ")";
+  if (const std::uint32_t missing = options & ~offered; missing != 0)
+    return "SUBSCRIBE.options: " + protocol::OptionNames(missing) + ": stream '" + stream_name +
+           "' does not offer it (" + why_not + ")";
+  return "";
 }
 
 Refusal Refuse(ErrorCode code, std::string text, MessageType related, std::uint32_t stream_id) {

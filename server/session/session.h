@@ -44,6 +44,12 @@ std::optional<protocol::Error> CheckHello(const protocol::Hello& hello, const st
 // a client without capability root_frames: it would show the hand at its root's bind place.
 std::string RootFramesRefusal(const std::string& stream_name);
 
+// The text of the refusal of SUBSCRIBE.options (PROTOCOL.md section 5, variants), or "" when the
+// stream offers every option asked for: a bit this server does not know, or one the stream does
+// not offer (`offered`, its record's options; `why_not` says why the stream lacks it).
+std::string OptionsRefusal(std::uint32_t options, std::uint32_t offered,
+                           const std::string& stream_name, const std::string& why_not);
+
 // An ERROR to answer a request with (the session sends and counts it).
 using Refusal = std::optional<protocol::Error>;
 Refusal Refuse(protocol::ErrorCode code, std::string text, protocol::MessageType related,

@@ -8,6 +8,13 @@
 
 namespace handcast {
 
+inline nlohmann::json OfferedOptionNames(std::uint32_t options) {
+  nlohmann::json names = nlohmann::json::array();
+  for (const protocol::NamedOption& o : protocol::kOptionNames)
+    if ((options & o.bit) != 0) names.push_back(o.name);
+  return names;
+}
+
 inline nlohmann::json StreamRecordJson(const protocol::StreamInfo& info) {
   return {{"id", info.stream_id},
           {"name", info.name},
@@ -16,7 +23,9 @@ inline nlohmann::json StreamRecordJson(const protocol::StreamInfo& info) {
           {"publisher_present", info.publisher_present},
           {"state", static_cast<int>(info.state)},
           {"vertex_counts", info.vertex_counts},
-          {"root_frames", info.root_frames}};
+          {"root_frames", info.root_frames},
+          // The subscription options offered, by name (PROTOCOL.md section 5, variants).
+          {"options", OfferedOptionNames(info.options)}};
 }
 
 }  // namespace handcast

@@ -171,7 +171,12 @@ Hub::Subscribed Hub::Subscribe(const ConnectionPtr& c, const ClientView& client,
                       type)};
   if (s->settings().codec.root_frames && !(client.capabilities & protocol::kCapRootFrames))
     return {0, Refuse(ErrorCode::kInvalidArgument, RootFramesRefusal(s->name()), type, s->id())};
-  const Status st = s->Subscribe(c, sub.lod);
+  if (std::string refusal = OptionsRefusal(sub.options, s->offered_options(), s->name(),
+                                           "it has no wrinkles: its rig has no wrinkle curves, "
+                                           "or they are off in its configuration");
+      !refusal.empty())
+    return {0, Refuse(ErrorCode::kInvalidArgument, std::move(refusal), type, s->id())};
+  const Status st = s->Subscribe(c, sub.lod, sub.options);
   if (!st.ok()) return {0, Refuse(ErrorCode::kInvalidArgument, st.message(), type, s->id())};
   if (auto p = s->Playback(NowSeconds())) session_.Send(c, *p);
   return {s->id(), std::nullopt};

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <glm/geometric.hpp>
@@ -66,6 +67,10 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
   codec.compression = settings.stretch;
   s->settings_.codec = codec;
   const bool wrinkles = settings.wrinkles && s->stages_.curves.has_value();
+  // A stream with wrinkles offers its viewers the mesh without them (PROTOCOL.md, variants).
+  s->offered_options_ = wrinkles ? protocol::kOptionNoWrinkles : 0u;
+  std::vector<std::uint32_t> variants = {0u};
+  if (wrinkles) variants.push_back(protocol::kOptionNoWrinkles);
   for (int level : settings.lod_levels) {
     Lod lod;
     lod.level = level;
@@ -81,11 +86,16 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
       return plan.status().WithContext(where + ": lod level " + std::to_string(level));
     lod.plan = std::move(plan).value();
     lod.frame = DeformFrame::For(*lod.plan);
-    auto enc =
-        FrameEncoder::Create(codec, lod.plan->output_indices(), lod.plan->output_vertex_count());
-    if (!enc.ok())
-      return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
-    lod.encoder.emplace(std::move(enc).value());
+    for (std::uint32_t options : variants) {
+      Variant variant;
+      variant.options = options;
+      auto enc =
+          FrameEncoder::Create(codec, lod.plan->output_indices(), lod.plan->output_vertex_count());
+      if (!enc.ok())
+        return enc.status().WithContext(where + ": encoder, level " + std::to_string(level));
+      variant.encoder.emplace(std::move(enc).value());
+      lod.variants.push_back(std::move(variant));
+    }
     lod.timings.encode_seconds = std::make_shared<Histogram>(Histogram::LatencyBucketsSeconds());
     lod.timings.capture_to_send_seconds =
         std::make_shared<Histogram>(Histogram::LatencyBucketsSeconds());
@@ -182,9 +192,11 @@ protocol::StreamInfo Stream::Info() const {
   info.recording = recording_.load();
   info.root_frames = settings_.codec.root_frames;
   for (const auto& lod : lods_)
-    info.vertex_counts.push_back(static_cast<std::uint32_t>(lod.encoder->decoded_vertex_count()));
+    info.vertex_counts.push_back(
+        static_cast<std::uint32_t>(lod.variants.front().encoder->decoded_vertex_count()));
+  info.options = offered_options_;
   // The grid every level's encoder quantises on (the box as Draco rounds it; one per stream).
-  const FrameCodecOptions& codec = lods_.front().encoder->options();
+  const FrameCodecOptions& codec = lods_.front().variants.front().encoder->options();
   info.grid_origin_m = {codec.box.origin_m.x, codec.box.origin_m.y, codec.box.origin_m.z};
   info.grid_range_m = codec.box.range_m;
   info.position_bits = static_cast<std::uint8_t>(codec.position_bits);
@@ -227,18 +239,27 @@ std::optional<protocol::PlaybackState> Stream::Playback(double now_s) const {
   return p;
 }
 
-Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
+Status Stream::Subscribe(const ConnectionPtr& connection, int lod, std::uint32_t options) {
   if (lod < 0 || lod >= static_cast<int>(lods_.size()))
     return InvalidArgument("stream '" + name() + "' has levels of detail 0.." +
                            std::to_string(lods_.size() - 1));
+  // The session refuses what the stream does not offer with the protocol's text
+  // (OptionsRefusal); this is the stream's own check.
+  std::size_t variant = 0;
+  const auto& variants = lods_.front().variants;
+  while (variant < variants.size() && variants[variant].options != options) ++variant;
+  if (variant == variants.size())
+    return InvalidArgument("options " + protocol::OptionNames(options) + ": stream '" + name() +
+                           "' does not offer this variant");
   std::lock_guard lock(subscribers_mu_);
   for (auto& s : subscribers_)
     if (s.connection_id == connection->id()) {
       s.lod = lod;
+      s.variant = variant;
       s.needs_keyframe = true;
       return Status::Ok();
     }
-  subscribers_.push_back({connection, connection->id(), lod, true});
+  subscribers_.push_back({connection, connection->id(), lod, variant, true});
   return Status::Ok();
 }
 
@@ -288,13 +309,122 @@ void Stream::NoteClamped(std::size_t clamped, std::size_t lod) {
   counters_.clamped_frames.fetch_add(1, std::memory_order_relaxed);
   if (clamp_logged_) return;
   clamp_logged_ = true;
-  const QuantizationBox& b = lods_[lod].encoder->options().box;
+  const QuantizationBox& b = lods_[lod].variants.front().encoder->options().box;
   spdlog::warn(
       "stream {}: {} vertices of a frame (level {}) clamped into the quantisation box (origin "
       "({}, {}, {}) m, side {} m{}); counted in handcast_stream_clamped_vertices_total, logged "
       "once per stream",
       name(), clamped, lod, b.origin_m.x, b.origin_m.y, b.origin_m.z, b.range_m,
       settings_.codec.root_frames ? ", about the hand's root" : ", absolute: codec.box");
+}
+
+void Stream::EncodeAndSend(const TickFrame& tick, std::size_t l, std::size_t v,
+                           std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                           bool any_keyframe) {
+  Lod& lod = lods_[l];
+  Variant& out = lod.variants[v];
+  const std::vector<Target>& targets = targets_;
+  const SourceSample& sample = *tick.sample;
+  const std::uint64_t sequence = tick.sequence;
+  const std::uint32_t stream_id = tick.stream_id;
+  const FrameRoot* frame_root = tick.root;
+  // 3. Encode: a keyframe on the interval (to everyone) or for late joiners; else an update.
+  // Who gets a keyframe off the interval depends on the delta format (frame_codec.h):
+  //   kPositions     updates are self-contained: a keyframe is encoded for the joiners only.
+  //   kFromKeyframe  updates are relative to the last keyframe every viewer of the level holds:
+  //                  joiners get that keyframe's message (cached) and then this tick's update.
+  //   kFromPrevious  updates chain: a keyframe restarts every viewer's chain, so all get it.
+  const DeltaFormat format = out.encoder->options().delta_format;
+  const bool interval_keyframe =
+      out.ticks_since_keyframe == 0 ||
+      out.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval) ||
+      (any_keyframe && format == DeltaFormat::kFromPrevious) ||
+      (format == DeltaFormat::kFromKeyframe && !out.last_keyframe);
+  const bool joiners_share_keyframe = format == DeltaFormat::kFromKeyframe;
+  protocol::FrameHeader header;
+  header.stream_id = stream_id;
+  header.sequence = sequence;
+  header.lod = static_cast<std::uint8_t>(l);
+  header.stretch = settings_.stretch;
+  header.capture_us = sample.capture_us;
+  header.receipt_us = sample.receipt_us;
+  SharedBytes keyframe, update;
+  const auto t1 = std::chrono::steady_clock::now();
+  const std::span<const float> compression = settings_.stretch
+                                                 ? std::span<const float>(lod.frame.out_compression)
+                                                 : std::span<const float>();
+  if (interval_keyframe || (any_keyframe && !joiners_share_keyframe)) {
+    const std::span<const glm::vec3> keyframe_normals =
+        out.encoder->options().normals ? normals : std::span<const glm::vec3>();
+    const Status enc =
+        out.encoder->EncodeKeyframe(positions, keyframe_normals, compression, out.payload);
+    if (!enc.ok()) {
+      spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
+      return;
+    }
+    header.keyframe = true;
+    header.normals = out.encoder->options().normals;
+    header.encode_done_us = NowMicros();
+    NoteClamped(out.encoder->last_clamped_count(), l);
+    keyframe = FrameMessage(header, out.payload, frame_root);
+    if (interval_keyframe) {
+      out.last_keyframe = keyframe;
+      out.last_keyframe_sequence = sequence;
+    }
+    counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
+    counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
+  }
+  if (!interval_keyframe) {
+    bool anyone_updated = false;
+    for (const auto& t : targets)
+      anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) && t.variant == v &&
+                                          (!t.needs_keyframe || joiners_share_keyframe));
+    if (anyone_updated) {
+      const Status enc = out.encoder->EncodeDelta(positions, compression, out.payload);
+      if (!enc.ok()) {
+        spdlog::error("stream {}: update: {}", name(), enc.ToString());
+        return;
+      }
+      header.keyframe = false;
+      header.normals = false;
+      header.encode_done_us = NowMicros();
+      NoteClamped(out.encoder->last_clamped_count(), l);
+      update = FrameMessage(header, out.payload, frame_root);
+      counters_.bytes_encoded.fetch_add(update->size(), std::memory_order_relaxed);
+    }
+  }
+  const std::uint64_t encode_us = ElapsedUs(t1);
+  counters_.encode_us_total.fetch_add(encode_us, std::memory_order_relaxed);
+  lod.timings.encode_seconds->Observe(static_cast<double>(encode_us) * 1e-6);
+  counters_.frames_encoded.fetch_add(1, std::memory_order_relaxed);
+  out.ticks_since_keyframe = interval_keyframe ? 1 : out.ticks_since_keyframe + 1;
+  out.last_update = update;
+  out.last_update_sequence = sequence;
+  const auto interval = static_cast<std::uint64_t>(settings_.keyframe_interval);
+  const auto to_keyframe = static_cast<std::uint32_t>(
+      interval > out.ticks_since_keyframe ? interval - out.ticks_since_keyframe : 1);
+  // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
+  // A held pose's frames are not this sample's latency (its capture time is old).
+  const std::shared_ptr<Histogram> latency =
+      sample.fresh ? lod.timings.capture_to_send_seconds : nullptr;
+  for (const auto& t : targets) {
+    if (t.lod != static_cast<int>(l) || t.variant != v) continue;
+    if (interval_keyframe || (t.needs_keyframe && !joiners_share_keyframe)) {
+      if (!keyframe) continue;
+      t.connection->SendFrame({stream_id, true, keyframe, sequence, latency, sample.capture_us});
+      counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (t.needs_keyframe) {  // kFromKeyframe: the keyframe the updates refer to, then the update
+      // Not this sample's: no latency observed.
+      t.connection->SendFrame({stream_id, true, out.last_keyframe, out.last_keyframe_sequence});
+      counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (!update) continue;
+    t.connection->SendFrame(
+        {stream_id, false, update, sequence, latency, sample.capture_us, to_keyframe});
+    counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+  }
 }
 
 void Stream::Tick(double now_s, std::uint64_t now_us) {
@@ -308,7 +438,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     std::erase_if(subscribers_, [](const Subscriber& s) { return s.connection.expired(); });
     for (auto& s : subscribers_)
       if (auto c = s.connection.lock()) {
-        targets.push_back({std::move(c), s.lod, s.needs_keyframe});
+        targets.push_back({std::move(c), s.lod, s.variant, s.needs_keyframe});
         s.needs_keyframe = false;
       }
   }
@@ -343,136 +473,64 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     local_scratch_.root_rotation = glm::quat(1.0f, 0.0f, 0.0f, 0.0f);
     pose = &local_scratch_;
   }
-  const FrameRoot* frame_root = root_frames ? &root : nullptr;
-  const std::uint64_t sequence = ++sequence_;
-  const std::uint32_t stream_id = id();
+  TickFrame tick;
+  tick.sample = &sample;
+  tick.root = root_frames ? &root : nullptr;
+  tick.sequence = ++sequence_;
+  tick.stream_id = id();
   for (std::size_t l = 0; l < lods_.size(); ++l) {
     Lod& lod = lods_[l];
-    bool any = false, any_keyframe = false;
+    std::array<bool, kMaxVariants> watched{}, any_keyframe{}, encode{};
     for (const auto& t : targets)
       if (t.lod == static_cast<int>(l)) {
-        any = true;
-        any_keyframe = any_keyframe || t.needs_keyframe;
+        watched[t.variant] = true;
+        any_keyframe[t.variant] = any_keyframe[t.variant] || t.needs_keyframe;
       }
-    if (!any) continue;
-    // A held pose with nobody new to serve: nothing to send, but the last update once more (a
-    // connection that has it ignores it).
-    if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) {
-      if (lod.last_update) {
-        for (const auto& t : targets)
-          if (t.lod == static_cast<int>(l))
-            t.connection->SendFrame({stream_id, false, lod.last_update, lod.last_update_sequence});
-        lod.last_update = nullptr;
+    bool any_encode = false;
+    for (std::size_t v = 0; v < lod.variants.size(); ++v) {
+      Variant& variant = lod.variants[v];
+      if (!watched[v]) {
+        // Nobody watches this (level, variant): it costs nothing, and its next viewer starts it
+        // with a fresh keyframe (not one from before it was left).
+        variant.ticks_since_keyframe = 0;
+        variant.last_keyframe = nullptr;
+        variant.last_update = nullptr;
+        continue;
       }
-      continue;
+      // A held pose with nobody new to serve: nothing to send, but the last update once more (a
+      // connection that has it ignores it).
+      if (!sample.fresh && !any_keyframe[v] && variant.ticks_since_keyframe > 0) {
+        if (variant.last_update) {
+          for (const auto& t : targets)
+            if (t.lod == static_cast<int>(l) && t.variant == v)
+              t.connection->SendFrame(
+                  {tick.stream_id, false, variant.last_update, variant.last_update_sequence});
+          variant.last_update = nullptr;
+        }
+        continue;
+      }
+      encode[v] = true;
+      any_encode = true;
     }
+    if (!any_encode) continue;
     const auto t0 = std::chrono::steady_clock::now();
-    // 2. Pose → skin → subdivide → wrinkles → normals.
-    const Status st = RunDeform(*lod.plan, *pose, lod.frame);
+    // 2. Pose → skin → subdivide → wrinkles → normals, once for the level: the wrinkle stage only
+    // when the wrinkled variant is watched, the plain surface kept before it when that one is.
+    const bool has_plain = lod.variants.size() > 1;
+    DeformOutputs outputs;
+    outputs.wrinkled = encode[0];
+    outputs.plain = has_plain && encode[1];
+    const Status st = RunDeform(*lod.plan, *pose, lod.frame, outputs);
     if (!st.ok()) {
       spdlog::error("stream {}: {}", name(), st.ToString());
       continue;
     }
     counters_.pipeline_us_total.fetch_add(ElapsedUs(t0), std::memory_order_relaxed);
-    // 3. Encode: a keyframe on the interval (to everyone) or for late joiners; else an update.
-    // Who gets a keyframe off the interval depends on the delta format (frame_codec.h):
-    //   kPositions     updates are self-contained: a keyframe is encoded for the joiners only.
-    //   kFromKeyframe  updates are relative to the last keyframe every viewer of the level holds:
-    //                  joiners get that keyframe's message (cached) and then this tick's update.
-    //   kFromPrevious  updates chain: a keyframe restarts every viewer's chain, so all get it.
-    const DeltaFormat format = lod.encoder->options().delta_format;
-    const bool interval_keyframe =
-        lod.ticks_since_keyframe == 0 ||
-        lod.ticks_since_keyframe >= static_cast<std::uint64_t>(settings_.keyframe_interval) ||
-        (any_keyframe && format == DeltaFormat::kFromPrevious) ||
-        (format == DeltaFormat::kFromKeyframe && !lod.last_keyframe);
-    const bool joiners_share_keyframe = format == DeltaFormat::kFromKeyframe;
-    protocol::FrameHeader header;
-    header.stream_id = stream_id;
-    header.sequence = sequence;
-    header.lod = static_cast<std::uint8_t>(l);
-    header.stretch = settings_.stretch;
-    header.capture_us = sample.capture_us;
-    header.receipt_us = sample.receipt_us;
-    SharedBytes keyframe, update;
-    const auto t1 = std::chrono::steady_clock::now();
-    const std::span<const float> compression =
-        settings_.stretch ? std::span<const float>(lod.frame.out_compression)
-                          : std::span<const float>();
-    if (interval_keyframe || (any_keyframe && !joiners_share_keyframe)) {
-      const std::span<const glm::vec3> normals =
-          lod.encoder->options().normals ? std::span<const glm::vec3>(lod.frame.out_normals)
-                                         : std::span<const glm::vec3>();
-      const Status enc =
-          lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, normals, compression, lod.payload);
-      if (!enc.ok()) {
-        spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
-        continue;
-      }
-      header.keyframe = true;
-      header.normals = lod.encoder->options().normals;
-      header.encode_done_us = NowMicros();
-      NoteClamped(lod.encoder->last_clamped_count(), l);
-      keyframe = FrameMessage(header, lod.payload, frame_root);
-      if (interval_keyframe) {
-        lod.last_keyframe = keyframe;
-        lod.last_keyframe_sequence = sequence;
-      }
-      counters_.keyframes.fetch_add(1, std::memory_order_relaxed);
-      counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
-    }
-    if (!interval_keyframe) {
-      bool anyone_updated = false;
-      for (const auto& t : targets)
-        anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) &&
-                                            (!t.needs_keyframe || joiners_share_keyframe));
-      if (anyone_updated) {
-        const Status enc =
-            lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
-        if (!enc.ok()) {
-          spdlog::error("stream {}: update: {}", name(), enc.ToString());
-          continue;
-        }
-        header.keyframe = false;
-        header.normals = false;
-        header.encode_done_us = NowMicros();
-        NoteClamped(lod.encoder->last_clamped_count(), l);
-        update = FrameMessage(header, lod.payload, frame_root);
-        counters_.bytes_encoded.fetch_add(update->size(), std::memory_order_relaxed);
-      }
-    }
-    const std::uint64_t encode_us = ElapsedUs(t1);
-    counters_.encode_us_total.fetch_add(encode_us, std::memory_order_relaxed);
-    lod.timings.encode_seconds->Observe(static_cast<double>(encode_us) * 1e-6);
-    counters_.frames_encoded.fetch_add(1, std::memory_order_relaxed);
-    lod.ticks_since_keyframe = interval_keyframe ? 1 : lod.ticks_since_keyframe + 1;
-    lod.last_update = update;
-    lod.last_update_sequence = sequence;
-    const auto interval = static_cast<std::uint64_t>(settings_.keyframe_interval);
-    const auto to_keyframe = static_cast<std::uint32_t>(
-        interval > lod.ticks_since_keyframe ? interval - lod.ticks_since_keyframe : 1);
-    // 4. Publish: one shared buffer per encoded frame for every viewer of this level.
-    // A held pose's frames are not this sample's latency (its capture time is old).
-    const std::shared_ptr<Histogram> latency =
-        sample.fresh ? lod.timings.capture_to_send_seconds : nullptr;
-    for (const auto& t : targets) {
-      if (t.lod != static_cast<int>(l)) continue;
-      if (interval_keyframe || (t.needs_keyframe && !joiners_share_keyframe)) {
-        if (!keyframe) continue;
-        t.connection->SendFrame({stream_id, true, keyframe, sequence, latency, sample.capture_us});
-        counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
-        continue;
-      }
-      if (t.needs_keyframe) {  // kFromKeyframe: the keyframe the updates refer to, then the update
-        // Not this sample's: no latency observed.
-        t.connection->SendFrame({stream_id, true, lod.last_keyframe, lod.last_keyframe_sequence});
-        counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
-      }
-      if (!update) continue;
-      t.connection->SendFrame(
-          {stream_id, false, update, sequence, latency, sample.capture_us, to_keyframe});
-      counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
-    }
+    if (encode[0])
+      EncodeAndSend(tick, l, 0, lod.frame.out_positions_m, lod.frame.out_normals, any_keyframe[0]);
+    if (has_plain && encode[1])
+      EncodeAndSend(tick, l, 1, lod.frame.plain_positions_m, lod.frame.plain_normals,
+                    any_keyframe[1]);
   }
   targets.clear();  // release the connections until the next tick
 }

@@ -5,8 +5,16 @@
 //   sample (live slot or replay) → RunDeform (pose → skin → subdivide → wrinkles → normals)
 //   → encode (Draco keyframe or per-frame update) → publish (one shared buffer to every viewer)
 //
-// Prepared once: the rig, its weights, one DeformPlan + DeformFrame + FrameEncoder per level of
-// detail. A tick allocates only the shared message buffers it hands to the network.
+// Variants (PROTOCOL.md section 5, SUBSCRIBE): a viewer subscribes to a (level, variant); the
+// variant is its subscription options (protocol::kOption*; 0 the default). A stream with
+// wrinkles offers the variant no_wrinkles. A tick computes each (level, variant) that has a
+// subscriber, and only those: one RunDeform per level serves both variants (skin and subdivide
+// once; the wrinkles only on the wrinkled copy, DeformOutputs), and each (level, variant) has its
+// own encoder, keyframes and held last update, shared by all its viewers.
+//
+// Prepared once: the rig, its weights, one DeformPlan + DeformFrame per level of detail and one
+// FrameEncoder per (level, variant). A tick allocates only the shared message buffers it hands
+// to the network.
 #pragma once
 
 #include <atomic>
@@ -93,8 +101,12 @@ class Stream {
   const LodTimings& timings(std::size_t lod) const { return lods_[lod].timings; }
   std::chrono::nanoseconds period() const;
 
-  // Viewers. Thread-safe.
-  Status Subscribe(const ConnectionPtr& connection, int lod);
+  // The subscription options the stream offers (protocol::kOption*; its record's `options`).
+  std::uint32_t offered_options() const { return offered_options_; }
+
+  // Viewers. Thread-safe. `options`: the variant (protocol::kOption*; each must be offered, else
+  // invalid argument naming it, and the subscription, if any, stays as it was).
+  Status Subscribe(const ConnectionPtr& connection, int lod, std::uint32_t options = 0);
   void Unsubscribe(std::uint64_t connection_id);
   void RequestKeyframe(std::uint64_t connection_id);
   std::size_t subscriber_count() const;
@@ -123,10 +135,9 @@ class Stream {
   void Tick(double now_s, std::uint64_t now_us);
 
  private:
-  struct Lod {
-    int level = 0;
-    std::unique_ptr<DeformPlan> plan;
-    DeformFrame frame;
+  // One (level, variant)'s encoding state.
+  struct Variant {
+    std::uint32_t options = 0;  // protocol::kOption*
     std::optional<FrameEncoder> encoder;
     std::vector<std::uint8_t> payload;
     std::uint64_t ticks_since_keyframe = 0;
@@ -139,20 +150,41 @@ class Stream {
     // held it back for a keyframe that a held pose does not bring (OutboundQueue's lead).
     SharedBytes last_update;
     std::uint64_t last_update_sequence = 0;
-    LodTimings timings;
+  };
+  // At most this many variants (the default, no_wrinkles).
+  static constexpr std::size_t kMaxVariants = 2;
+  struct Lod {
+    int level = 0;
+    std::unique_ptr<DeformPlan> plan;
+    DeformFrame frame;
+    std::vector<Variant> variants;  // [0] the default; then one per offered option set
+    LodTimings timings;             // every variant's (the metrics are per level, as before)
   };
   struct Target {  // a subscriber as one tick sees it
     ConnectionPtr connection;
     int lod = 0;
+    std::size_t variant = 0;  // index in Lod::variants
     bool needs_keyframe = false;
   };
   struct Subscriber {
     std::weak_ptr<Connection> connection;
     std::uint64_t connection_id = 0;
     int lod = 0;
+    std::size_t variant = 0;
     bool needs_keyframe = true;
   };
+  // What a tick shares between the (level, variant)s it encodes.
+  struct TickFrame {
+    const SourceSample* sample = nullptr;
+    const FrameRoot* root = nullptr;
+    std::uint64_t sequence = 0;
+    std::uint32_t stream_id = 0;
+  };
   Stream() = default;
+  // Encodes one (level, variant) from this tick's geometry and sends it to its targets.
+  void EncodeAndSend(const TickFrame& tick, std::size_t l, std::size_t v,
+                     std::span<const glm::vec3> positions, std::span<const glm::vec3> normals,
+                     bool any_keyframe);
   void NoteClamped(std::size_t clamped, std::size_t lod);  // the tick's
   // `root`: a root frame (the payload after the root transform).
   SharedBytes FrameMessage(protocol::FrameHeader header, std::span<const std::uint8_t> payload,
@@ -164,6 +196,7 @@ class Stream {
   SkinWeights weights_;
   RigStageConfig stages_;
   std::vector<Lod> lods_;
+  std::uint32_t offered_options_ = 0;
   std::unique_ptr<LiveSource> live_;
   std::unique_ptr<ReplaySource> replay_;
   std::uint64_t sequence_ = 0;
