@@ -56,6 +56,7 @@ struct Args {
   double warmup = 0.0;  // the first seconds are left out of the figures
   int lod = 0;          // the level, or with auto_lod the highest one
   bool auto_lod = false;
+  bool no_wrinkles = false;  // the variant without wrinkles (SUBSCRIBE option no_wrinkles)
   bool ack = true;
   double decode_fps = 0.0;  // > 0: at most this many frames decoded a second
 };
@@ -217,7 +218,10 @@ int Run(const Args& a) {
         if (auto* welcome = std::get_if<protocol::Welcome>(&*m)) {
           acks.SetSparse(a.ack && (welcome->capabilities & protocol::kCapSparseAcks) != 0);
         } else if (auto* e = std::get_if<protocol::Error>(&*m)) {
-          if (e->closing || stream_id == 0) return finish(1, "server error: " + e->text);
+          // A refused SUBSCRIBE (a level or an option the stream does not offer) ends the run.
+          if (e->closing || stream_id == 0 ||
+              e->related_type == static_cast<std::uint8_t>(protocol::MessageType::kSubscribe))
+            return finish(1, "server error: " + e->text);
           std::fprintf(stderr, "handcast-view: server: %s\n", e->text.c_str());
         } else if (auto* list = std::get_if<protocol::StreamList>(&*m)) {
           if (stream_id != 0) return;
@@ -238,6 +242,7 @@ int Run(const Args& a) {
           sub.stream_id = stream_id;
           sub.lod = static_cast<std::uint8_t>(a.lod);
           sub.auto_lod = a.auto_lod;
+          sub.options = a.no_wrinkles ? protocol::kOptionNoWrinkles : 0u;
           sub.want_stretch = true;
           sub.want_normals = true;
           t->Send(Encode(sub));
@@ -344,6 +349,9 @@ int main(int argc, char** argv) {
                    ? ""
                    : "expected 0..7, auto or auto:MAX";
       });
+  app.add_flag("--no-wrinkles", a.no_wrinkles,
+               "the stream's mesh without wrinkles (its variant no_wrinkles; refused by the "
+               "server where the stream does not offer it)");
   app.add_option("--warmup", a.warmup, "leave the first S seconds out of the figures");
   app.add_flag("!--no-ack", a.ack, "do not acknowledge frames (a client without flow control)");
   app.add_option("--decode-fps", a.decode_fps, "decode at most F frames a second (a slow device)");

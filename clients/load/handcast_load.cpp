@@ -79,6 +79,8 @@ int main(int argc, char** argv) {
       "--stall", o.stall,
       "viewers stop reading after their first frame (measure the server with stalled viewers)");
   app.add_flag("!--no-stretch", o.want_stretch, "do not ask for the stretch attribute");
+  app.add_flag("--no-wrinkles", o.no_wrinkles,
+               "viewers watch the streams' variant without wrinkles (option no_wrinkles)");
   app.add_option("--token", o.token, "token, if the server wants one");
   app.add_option("--publish-log", o.publish_log,
                  "publishers' samples: a handcast log or a LeapJS .json.lz");

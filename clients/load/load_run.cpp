@@ -302,6 +302,7 @@ class LoadRun {
       sub.auto_lod = o_.auto_lod;
       sub.want_stretch = o_.want_stretch;
       sub.want_normals = true;
+      sub.options = o_.no_wrinkles ? protocol::kOptionNoWrinkles : 0u;
       v.transport->Send(EncodeClientMessage(sub));
       v.state = ViewerState::kSubscribed;
       v.started = Clock::now();  // from here: the first frame is due

@@ -32,6 +32,7 @@ struct LoadOptions {
   bool stop_at_crossing = true;  // ramp: stop after the first step that does not hold
   int decoders = 2;              // viewers that also decode every payload with Draco
   bool want_stretch = true;
+  bool no_wrinkles = false;  // viewers watch the variant without wrinkles (option no_wrinkles)
   std::string token;
   int publishers = 0;          // publish to the first `publishers` live streams listed
   std::string publish_log;     // handcast log or LeapJS .json.lz (see handcast-send)

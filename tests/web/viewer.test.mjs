@@ -1,7 +1,7 @@
 // The browser viewer in a real browser: Debian's chromium, headless with software WebGL
 // (SwiftShader), driven by npm playwright-core, against the real handcast-server binary on free
-// ports with tests/web/viewer-config.json (the replay stream "hand", its pair without wrinkles,
-// and a live stream) and a token for control.
+// ports with tests/web/viewer-config.json (the replay stream "hand", which offers its mesh
+// without wrinkles, and a live stream without wrinkles) and a token for control.
 //
 //   node tests/web/viewer.test.mjs [--server build/server/app/handcast-server] [--artifacts DIR]
 //
@@ -10,8 +10,9 @@
 // level of detail, auto, the server chooses the level and the overlay shows it and why; the
 // screenshot of the hand is not blank; fixed levels 0, 1 and 2, and at level 2 with the page's
 // CPU slowed down (software GL, a few frames a second) the latency stays bounded (flow control:
-// p99 over 10 s ≤ 1.5 s; HANDCAST_WEB_CPU_SLOWDOWN, default 5); back to auto; wrinkles
-// switching; pause, seek by dragging the
+// p99 over 10 s ≤ 1.5 s; HANDCAST_WEB_CPU_SLOWDOWN, default 5); back to auto; wrinkles off
+// and on again on "hand" (the same stream, re-subscribed with the option no_wrinkles; the
+// switch hidden on "live", which does not offer it); pause, seek by dragging the
 // timeline, speed, play and loop off until the replay ends, each followed by the server's
 // PLAYBACK_STATE and stream state; control without the token is
 // refused and shown; a live publisher that leaves is shown; WebXR "publish my hand" under npm
@@ -348,20 +349,25 @@ try {
   check(await waitFor(page, 'auto again', (n) => window.handcast.lod.auto && window.handcast.subscribed?.auto && window.handcast.lod.level === 0 &&
     window.handcast.vertexCount === n, handInfo.vertex_counts[0]),
   'back to auto: the server chooses again, from level 0', JSON.stringify({ ...(await hc(page)).lod, history: undefined }));
-  const wrinklesEnabled = await page.isEnabled('#wrinkles');
-  check(wrinklesEnabled, 'the wrinkles toggle is offered (the server has "hand" and "hand-nowrinkles")');
+  const wrinklesEnabled = await page.isVisible('#wrinkles') && await page.isEnabled('#wrinkles');
+  check(wrinklesEnabled, 'the wrinkles switch is offered on "hand" (its record offers no_wrinkles)',
+    JSON.stringify((await hc(page)).streams.map((s) => [s.name, s.options])));
   if (wrinklesEnabled) {
-    const before = (await hc(page)).keyframesDecoded;
+    const before = await hc(page);
     await page.click('#wrinkles');
-    check(await waitFor(page, 'the stream without wrinkles', (k) => window.handcast.subscribed?.name === 'hand-nowrinkles' && window.handcast.keyframesDecoded > k, before),
-      'wrinkles off switches to "hand-nowrinkles" and decodes');
+    check(await waitFor(page, 'wrinkles off', (k) => window.handcast.subscribed?.name === 'hand' && window.handcast.subscribed?.options === 1 &&
+      window.handcast.keyframesDecoded > k, before.keyframesDecoded),
+    'wrinkles off re-subscribes "hand" with the option no_wrinkles and decodes its keyframe');
+    const off = await hc(page);
+    check(await waitFor(page, 'frames without wrinkles', (n) => window.handcast.framesDecoded >= n + 5, off.framesDecoded, 10000),
+      'frames without wrinkles keep decoding', `${(await hc(page)).framesDecoded - off.framesDecoded} frames decoded`);
+    check(off.subscribed.stream_id === before.subscribed.stream_id && off.decodeErrors === before.decodeErrors && off.errors.length === before.errors.length,
+      'the same stream id, no decode error, no ERROR', JSON.stringify(off.errors.slice(before.errors.length)));
     await page.click('#wrinkles');
-    await waitFor(page, 'back to "hand"', () => window.handcast.subscribed?.name === 'hand' && window.handcast.playback !== null);
-    // A stream subscribed again after UNSUBSCRIBE is a new subscription: it starts with an empty
-    // window (PROTOCOL.md section 7), whatever was still on its way when the page left it.
+    await waitFor(page, 'wrinkles on again', () => window.handcast.subscribed?.name === 'hand' && window.handcast.subscribed?.options === 0);
     const back = await hc(page);
-    check(await waitFor(page, 'frames of "hand" again', (n) => window.handcast.framesDecoded >= n + 5, back.framesDecoded, 10000),
-      'back to "hand": frames decode again (a new subscription\'s window starts empty)',
+    check(await waitFor(page, 'frames with wrinkles again', (n) => window.handcast.framesDecoded >= n + 5, back.framesDecoded, 10000),
+      'wrinkles on again: frames of the default variant decode',
       `${(await hc(page)).framesDecoded - back.framesDecoded} frames decoded`);
   }
 
@@ -419,6 +425,7 @@ try {
   await page2.screenshot({ path: join(artifacts, 'viewer-control-refused.png') });
   await page2.evaluate(() => window.handcast.select('live'));
   await waitFor(page2, 'subscribed to live', () => window.handcast.subscribed?.name === 'live');
+  check(!(await page2.isVisible('#wrinkles')), 'the wrinkles switch is hidden on "live" (configured without wrinkles: no option offered)');
   const publishErrors = await publishOnceAndLeave('live');
   check(publishErrors.length === 0, 'a publisher drives the live stream', JSON.stringify(publishErrors));
   check(await waitFor(page2, 'publisher gone', () => /left/.test(window.handcast.streamEvent ?? '') && !document.getElementById('banner').hidden),

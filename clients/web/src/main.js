@@ -1,5 +1,5 @@
 // The handcast browser viewer: the stream list, the selected hand (three.js, smooth normals,
-// orbit camera, stretch map), level of detail, wrinkles on/off where the server offers both, the
+// orbit camera, stretch map), level of detail, wrinkles on/off on every stream that offers it, the
 // replay timeline (PLAYBACK_CONTROL / PLAYBACK_STATE), an overlay of live figures, and
 // reconnection after a server restart. Its figures are on window.handcast for tests.
 //
@@ -26,13 +26,18 @@
 // Level of detail: "auto" (the default; ?lod=auto) subscribes with auto_lod and lod 255, and the
 // server chooses the level and changes it mid-subscription (each change starts with that level's
 // keyframe; a STATUS says why); ?lod=N, or picking a level, fixes it.
+//
+// Wrinkles (PROTOCOL.md section 5, variants): a stream whose record offers the option
+// no_wrinkles can be watched without them; the switch re-subscribes the same stream with that
+// option (the next frame is that variant's keyframe). It is hidden where the stream does not
+// offer it. ?wrinkles=off starts with them off.
 import {
   AmbientLight, Color, DirectionalLight, HemisphereLight, PerspectiveCamera, Scene, Vector3,
   WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
-import { FRAME_HEADER_BYTES, MessageType, Role, errorCodeName, nowUs, splitFramePayload } from '../../../protocol/js/handcast-protocol.mjs';
+import { FRAME_HEADER_BYTES, MessageType, Role, SubscribeOption, errorCodeName, nowUs, splitFramePayload } from '../../../protocol/js/handcast-protocol.mjs';
 import { Connection, defaultUrl } from './connection.js';
 import { decodeDelta, decodeKeyframe } from './frame-decode.js';
 import { HandMesh } from './hand-mesh.js';
@@ -40,7 +45,6 @@ import { setUpXrPublishing } from './xr-publish.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
-const NO_WRINKLES_SUFFIX = '-nowrinkles';
 const MAX_ERRORS_KEPT = 100;
 const LATENCIES_KEPT = 512;
 const LOD_HISTORY_KEPT = 20;
@@ -65,7 +69,8 @@ const hc = {
   serverCapabilities: 0,    // WELCOME.capabilities
   streams: [],              // stream records (PROTOCOL.md section 5), as the codec gives them
   selected: null,           // name of the selected stream
-  subscribed: null,         // {stream_id, name, lod, stretch} while subscribed
+  subscribed: null,         // {stream_id, name, lod, stretch, options} while subscribed
+  wrinkles: params.get('wrinkles') !== 'off',  // the switch; applies where the stream offers it
   framesReceived: 0,
   framesDecoded: 0,
   keyframesDecoded: 0,
@@ -300,10 +305,9 @@ function streamByName(name) {
   return null;
 }
 
-function wrinklesCounterpart(s) {
-  if (!s) return null;
-  if (s.name.endsWith(NO_WRINKLES_SUFFIX)) return { other: streamByName(s.name.slice(0, -NO_WRINKLES_SUFFIX.length)), wrinkles: false };
-  return { other: streamByName(s.name + NO_WRINKLES_SUFFIX), wrinkles: true };
+/** Whether stream record `s` offers its mesh without wrinkles (the option no_wrinkles). */
+function offersNoWrinkles(s) {
+  return !!s && (s.options & SubscribeOption.no_wrinkles) !== 0;
 }
 
 function subscribe() {
@@ -318,22 +322,23 @@ function subscribe() {
     conn.send({ type: 'UNSUBSCRIBE', stream_id: sub.stream_id });
   }
   const stretch = hc.stretch && s.has_stretch;
+  const options = !hc.wrinkles && offersNoWrinkles(s) ? SubscribeOption.no_wrinkles : 0;
   if (!sub || sub.stream_id !== s.stream_id) {
     hc.playback = null;
     fitCamera = true;
     hc.lod.level = null;
     acks = { stream_id: s.stream_id, waiting: [], highest: 0n };
   }
-  sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, auto, stretch, keyframe: null, keyframeLod: null, awaitingKeyframe: true };
+  sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, auto, stretch, options, keyframe: null, keyframeLod: null, awaitingKeyframe: true };
   pending.keyframe = pending.delta = null;
-  hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, auto, stretch };
+  hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, auto, stretch, options };
   // The server starts an auto subscription at level 0, and each SUBSCRIBE starts it afresh.
   Object.assign(hc.lod, {
     auto, changes: 0, history: [],
     reason: auto ? 'auto' : requested === 'auto' ? 'fixed: the server does not choose levels (no capability auto_lod)' : 'fixed',
   });
   hc.streamEvent = null;
-  conn.send({ type: 'SUBSCRIBE', stream_id: s.stream_id, stream_name: '', lod, want_stretch: stretch, want_normals: true, auto_lod: auto });
+  conn.send({ type: 'SUBSCRIBE', stream_id: s.stream_id, stream_name: '', lod, want_stretch: stretch, want_normals: true, auto_lod: auto, options });
   settleAcks();  // frames of the old subscription's options that arrived and were dropped above
   renderStreams();
 }
@@ -432,13 +437,12 @@ function renderStreams() {
     lodSel.value = sub?.auto || (!sub && r === 'auto') ? 'auto' : String(sub?.lod ?? Math.min(r, s.vertex_counts.length - 1));
   }
   $('stretch').disabled = !!s && !s.has_stretch;
-  const pair = wrinklesCounterpart(s);
+  // The switch exists only where the stream offers the mesh without wrinkles.
+  const offered = offersNoWrinkles(s);
   const wr = $('wrinkles');
-  wr.disabled = !pair?.other;
-  wr.checked = pair ? pair.wrinkles : true;
-  $('wrinkles-note').textContent = !s ? '' : pair?.other
-    ? `switches between "${s.name}" and "${pair.other.name}"`
-    : `this server offers no stream of "${s.name}" without wrinkles (a pair is named NAME and NAME${NO_WRINKLES_SUFFIX})`;
+  $('wrinkles-label').hidden = !offered;
+  wr.disabled = !offered;
+  wr.checked = hc.wrinkles;
   $('timeline').hidden = !s || s.kind !== 'replay';
   publishing.update(s);
 }
@@ -525,9 +529,12 @@ $('stretch').addEventListener('change', (e) => {
   hand.setShowStretch(hc.stretch);
   subscribe();  // asks for the stretch attribute, or stops it (fewer bytes)
 });
-$('wrinkles').addEventListener('change', () => {
-  const pair = wrinklesCounterpart(streamByName(hc.selected));
-  if (pair?.other) select(pair.other.name);
+$('wrinkles').addEventListener('change', (e) => {
+  hc.wrinkles = e.target.checked;
+  const url = new URL(location.href);
+  if (hc.wrinkles) url.searchParams.delete('wrinkles'); else url.searchParams.set('wrinkles', 'off');
+  history.replaceState(null, '', url);
+  subscribe();  // the same stream, the other variant (its keyframe comes next)
 });
 const tokenInput = $('token');
 tokenInput.value = params.get('token') ?? sessionStorage.getItem('handcast-token') ?? '';
