@@ -1331,4 +1331,108 @@ TEST(Server, MetricsParseWithHostileStreamNames) {
   EXPECT_EQ(server.Terminate(), 0) << server.Output();
 }
 
+// Per-subscription variants (issue 11): two viewers of one stream, one with the option
+// no_wrinkles, get different meshes of the same pose, and the one without wrinkles gets exactly
+// what a stream configured without wrinkles sends; an option the stream does not offer or the
+// server does not know is refused with invalid_argument naming it, and nothing else changes.
+TEST(Server, WrinklesOffIsAVariantOfTheSameStream) {
+  const std::string config = Temp("variants.json");
+  const std::string rig = kSource + "/configs/rigs/finger.json";
+  std::ofstream(config)
+      << R"({"format": "handcast-server", "version": 1, "streams": [)"
+      << R"({"name": "finger", "rig": ")" << rig
+      << R"(", "source": {"type": "live"}, "lods": [0, 1]},)"
+      << R"({"name": "finger-plain", "rig": ")" << rig
+      << R"(", "source": {"type": "live"}, "lods": [0, 1], "wrinkles": false},)"
+      << R"({"name": "bare", "rig": "builtin:finger", "source": {"type": "live"},)"
+      << R"( "lods": [0]}]})";
+  Server server("--config " + config);
+  ASSERT_TRUE(server.up()) << server.output;
+  std::string why;
+  auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why);
+  ASSERT_TRUE(pub) << why;
+  ASSERT_NE(pub->Stream("finger"), nullptr);
+  EXPECT_EQ(pub->Stream("finger")->options, protocol::kOptionNoWrinkles) << "offered";
+  EXPECT_EQ(pub->Stream("finger-plain")->options, 0u) << "configured without wrinkles";
+  EXPECT_EQ(pub->Stream("bare")->options, 0u) << "a rig without curves";
+  // One pose, held: the PIP flexed far enough to fold the skin.
+  for (const char* name : {"finger", "finger-plain"}) {
+    protocol::PublishSample p;
+    p.stream_name = name;
+    p.body = protocol::SampleJson{
+        R"({"t": 0, "angles": {"index-finger-phalanx-intermediate": [80, 0, 0]}})"};
+    pub->Send(p);
+  }
+  pub->Pump(std::chrono::milliseconds(300));
+  ASSERT_TRUE(pub->errors.empty()) << pub->errors.front().text;
+  auto on = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  auto off = TestClient::Connect(server.ws(), protocol::kRoleViewer, &why);
+  auto plain = TestClient::Connect(server.tcp(), protocol::kRoleViewer, &why);
+  ASSERT_TRUE(on && off && plain) << why;
+  protocol::Subscribe sub;
+  sub.stream_id = off->StreamId("finger");
+  sub.lod = 1;
+  sub.want_stretch = true;
+  sub.options = protocol::kOptionNoWrinkles;
+  off->Send(sub);
+  protocol::Subscribe ref = sub;
+  ref.stream_id = plain->StreamId("finger-plain");
+  ref.options = 0;
+  plain->Send(ref);
+  on->Send(protocol::Subscribe{on->StreamId("finger"), "", 1, true, false, false, 0});
+  auto decoded = [](const TestClient& c) { return !c.frames.empty() && c.frames.back().decoded; };
+  for (TestClient* c : {on.get(), off.get(), plain.get()})
+    ASSERT_TRUE(c->WaitFor([&] { return decoded(*c); }, std::chrono::seconds(5))) << c->closed();
+  on->Pump(std::chrono::milliseconds(100));
+  off->Pump(std::chrono::milliseconds(100));
+  plain->Pump(std::chrono::milliseconds(100));
+  const auto& p_on = on->frames.back().positions_m;
+  const auto& p_off = off->frames.back().positions_m;
+  const auto& p_plain = plain->frames.back().positions_m;
+  ASSERT_EQ(p_on.size(), p_off.size());
+  EXPECT_EQ(p_off, p_plain) << "the variant without wrinkles is the stream without wrinkles";
+  EXPECT_NE(p_on, p_off) << "wrinkles on and off differ";
+  EXPECT_TRUE(on->errors.empty() && off->errors.empty() && plain->errors.empty());
+  // Bad options: refused, the viewer's subscription and the others unaffected.
+  const std::size_t frames_before = off->frames.size();
+  protocol::Subscribe bad = sub;
+  bad.stream_id = off->StreamId("bare");
+  bad.lod = 0;
+  off->Send(bad);
+  std::string text = off->WaitForError(protocol::ErrorCode::kInvalidArgument);
+  EXPECT_NE(text.find("SUBSCRIBE.options: no_wrinkles: stream 'bare' does not offer it"),
+            std::string::npos)
+      << text;
+  bad = sub;
+  bad.options = 0x4u;
+  off->Send(bad);
+  text = off->WaitForError(protocol::ErrorCode::kInvalidArgument, 1);
+  EXPECT_NE(text.find("SUBSCRIBE.options: 0x4 is not an option this server knows"),
+            std::string::npos)
+      << text;
+  // The refused SUBSCRIBE left the variant as it was: a new sample still reaches it, unwrinkled.
+  protocol::PublishSample again;
+  again.stream_name = "finger";
+  again.body = protocol::SampleJson{
+      R"({"t": 0.1, "angles": {"index-finger-phalanx-intermediate": [70, 0, 0]}})"};
+  pub->Send(again);
+  again.stream_name = "finger-plain";
+  pub->Send(again);
+  ASSERT_TRUE(off->WaitFor([&] { return off->frames.size() > frames_before && decoded(*off); },
+                           std::chrono::seconds(5)));
+  ASSERT_TRUE(plain->WaitFor([&] { return plain->frames.size() > 1 && decoded(*plain); },
+                             std::chrono::seconds(5)));
+  off->Pump(std::chrono::milliseconds(200));
+  plain->Pump(std::chrono::milliseconds(200));
+  EXPECT_EQ(off->frames.back().positions_m, plain->frames.back().positions_m);
+  EXPECT_EQ(on->errors.size(), 0u);
+  // handcast-view --no-wrinkles: the same; on a stream that does not offer it, one clear line.
+  auto view = Shell(View("--url " + server.tcp() + " --stream finger --no-wrinkles --frames 1"));
+  EXPECT_EQ(view.exit_code, 0) << view.output;
+  auto refused = Shell(View("--url " + server.tcp() + " --stream bare --no-wrinkles --frames 1"));
+  EXPECT_NE(refused.exit_code, 0);
+  EXPECT_NE(refused.output.find("no_wrinkles"), std::string::npos) << refused.output;
+  EXPECT_EQ(server.Terminate(), 0) << server.Output();
+}
+
 }  // namespace
