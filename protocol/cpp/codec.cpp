@@ -44,8 +44,7 @@ constexpr std::uint8_t kFlagPlaying = 0x01, kFlagLoop = 0x02;
 constexpr std::uint8_t kFlagHasRoot = 0x01;
 constexpr std::uint8_t kFlagCounted = 0x01;
 constexpr std::uint8_t kRecordHasStretch = 0x01, kRecordPublisherPresent = 0x02,
-                       kRecordRecording = 0x04, kRecordRootFrames = 0x08,
-                       kRecordOptions = 0x10;
+                       kRecordRecording = 0x04, kRecordRootFrames = 0x08, kRecordOptions = 0x10;
 
 // Wire sizes used to bound counts before anything is reserved.
 constexpr std::size_t kGridBytes = 4 * 4 + 1 + 1 + 1;  // the stream record's grid
@@ -252,7 +251,8 @@ void ReadStreamRef(Reader& r, std::uint32_t& id, std::string& name) {
 // has one encoding (no options: the flag clear, no field).
 std::uint32_t ReadOptions(Reader& r) {
   const std::uint32_t options = r.U32("options");
-  if (!r.failed() && options == 0) r.Fail("options", "0 with its flag set (no options: flag clear)");
+  if (!r.failed() && options == 0)
+    r.Fail("options", "0 with its flag set (no options: flag clear)");
   return options;
 }
 

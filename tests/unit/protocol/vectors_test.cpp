@@ -111,8 +111,12 @@ Message MessageFromJson(const json& d) {
   if (type == "STREAM_ADVERTISE") return StreamAdvertise{StreamInfoFromJson(d.at("stream"))};
   if (type == "STREAM_REMOVED") return StreamRemoved{d.at("stream_id")};
   if (type == "SUBSCRIBE")
-    return Subscribe{d.at("stream_id"),    d.at("stream_name"),  d.at("lod"),
-                     d.at("want_stretch"), d.at("want_normals"), d.at("auto_lod"),
+    return Subscribe{d.at("stream_id"),
+                     d.at("stream_name"),
+                     d.at("lod"),
+                     d.at("want_stretch"),
+                     d.at("want_normals"),
+                     d.at("auto_lod"),
                      d.value<std::uint32_t>("options", 0)};
   if (type == "UNSUBSCRIBE") return Unsubscribe{d.at("stream_id")};
   if (type == "KEYFRAME_REQUEST") return KeyframeRequest{d.at("stream_id")};
