@@ -1412,16 +1412,19 @@ TEST(Server, WrinklesOffIsAVariantOfTheSameStream) {
       << text;
   // The refused SUBSCRIBE left the variant as it was: a new sample still reaches it, unwrinkled.
   protocol::PublishSample again;
-  again.stream_name = "finger";
+  again.stream_name = "finger-plain";
   again.body = protocol::SampleJson{
       R"({"t": 0.1, "angles": {"index-finger-phalanx-intermediate": [70, 0, 0]}})"};
   pub->Send(again);
-  again.stream_name = "finger-plain";
+  again.stream_name = "finger";
   pub->Send(again);
+  pub->Pump(std::chrono::milliseconds(100));
   ASSERT_TRUE(off->WaitFor([&] { return off->frames.size() > frames_before && decoded(*off); },
                            std::chrono::seconds(5)));
   ASSERT_TRUE(plain->WaitFor([&] { return plain->frames.size() > 1 && decoded(*plain); },
-                             std::chrono::seconds(5)));
+                             std::chrono::seconds(5)))
+      << plain->frames.size() << " frames, " << pub->errors.size() << " publisher errors"
+      << (pub->errors.empty() ? "" : ": " + pub->errors.back().text);
   off->Pump(std::chrono::milliseconds(200));
   plain->Pump(std::chrono::milliseconds(200));
   EXPECT_EQ(off->frames.back().positions_m, plain->frames.back().positions_m);

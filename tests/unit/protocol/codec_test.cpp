@@ -417,13 +417,34 @@ TEST(ProtocolSubscribe, AutoLodIsFlagBitTwoAndTakesAnyLod) {
     ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
     EXPECT_EQ(std::get<Subscribe>(*decoded), s);
   }
-  Bytes bit3 = Encode(autolod);
-  bit3[3] = 0x0D;
+  Bytes bit4 = Encode(autolod);
+  bit4[3] = 0x15;
   ErrorCode code = ErrorCode::kNone;
-  auto refused = DecodeMessage(bit3, &code);
+  auto refused = DecodeMessage(bit4, &code);
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(code, ErrorCode::kMalformed);
-  EXPECT_EQ(refused.status().message(), "SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined");
+  EXPECT_EQ(refused.status().message(), "SUBSCRIBE.flags: 0x15: bits 0x10 are not defined");
+}
+
+// Issue 11: flag bit 3 announces the u32 options after lod (never 0); the codec keeps any bit.
+TEST(ProtocolSubscribe, OptionsAreFlagBitThreeAndAU32AfterLod) {
+  const Subscribe off{0, "hand", 1, true, false, false, kOptionNoWrinkles};
+  const Bytes bytes = Encode(off);
+  EXPECT_EQ(bytes[3], 0x09);
+  EXPECT_EQ(bytes.size(), Encode(Subscribe{0, "hand", 1, true, false, false}).size() + 4);
+  auto decoded = DecodeMessage(bytes);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(std::get<Subscribe>(*decoded), off);
+  Bytes zero = bytes;
+  std::fill(zero.end() - 4, zero.end(), 0);
+  auto refused = DecodeMessage(zero);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().message(),
+            "SUBSCRIBE.options: 0 with its flag set (no options: flag clear)");
+  auto unknown = DecodeMessage(Encode(Subscribe{0, "hand", 1, true, false, false, 0x80000001u}));
+  ASSERT_TRUE(unknown.ok());
+  EXPECT_EQ(std::get<Subscribe>(*unknown).options, 0x80000001u);
+  EXPECT_EQ(OptionNames(0x80000001u), "no_wrinkles, 0x80000000");
 }
 
 TEST(ProtocolCapabilities, BitsAreTheDocumentedOnes) {
