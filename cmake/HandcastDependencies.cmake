@@ -40,6 +40,8 @@ if(FLANN_INCLUDE_DIR AND LZ4_LIBRARY)
 endif()
 
 find_package(draco QUIET)
+# meshoptimizer's vertex codec (Debian libmeshoptimizer-dev 0.18) for the meshopt updates.
+find_package(meshoptimizer REQUIRED)
 
 # NATS C client (Debian libnats-dev) for the cluster roles. Its cnats-config.cmake names a
 # static library the package does not ship (find_package(cnats) fails); pkg-config works.

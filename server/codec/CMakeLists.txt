@@ -1,5 +1,5 @@
-# Frame encoding (keyframes and delta frames) and decoding over Draco. The only module that sees
-# Draco: a PRIVATE dependency, so its headers never reach the modules downstream (and they are
+# Frame encoding (keyframes and delta frames) and decoding over Draco and meshoptimizer (the
+# meshopt updates, meshopt_update.h). The only module that sees Draco or meshoptimizer: a PRIVATE dependency, so its headers never reach the modules downstream (and they are
 # SYSTEM includes, so -Werror does not reach them).
 if(NOT TARGET draco::draco_static)
   message(FATAL_ERROR "handcast_codec needs Draco (libdraco-dev)")
@@ -27,7 +27,7 @@ target_link_libraries(handcast_draco INTERFACE ${HANDCAST_DRACO_ARCHIVE})
 add_dependencies(handcast_draco handcast_draco_archive)
 
 handcast_module(codec
-  SOURCES frame_codec.cpp draco_geometry.cpp frame_encoder.cpp frame_decoder.cpp
+  SOURCES frame_codec.cpp draco_geometry.cpp meshopt_update.cpp frame_encoder.cpp frame_decoder.cpp
   DEPS handcast_mesh
-  PRIVATE_DEPS handcast_draco)
+  PRIVATE_DEPS handcast_draco meshoptimizer::meshoptimizer)
 target_compile_options(handcast_codec PRIVATE -O3)

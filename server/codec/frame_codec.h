@@ -25,6 +25,13 @@
 //                     the compression scalar): per point the change of the quantised values
 //                     (qx, qy, qz[, qc]) since the previous frame sent (keyframe or delta).
 //      kFromKeyframe  the same with unique id 4: the change since the last keyframe.
+//  * Meshopt update (FrameCodecOptions::meshopt_updates; PROTOCOL.md section 5, FRAME): not
+//    Draco, beside the stream's delta format for clients that ask for it (capability
+//    meshopt_updates): the same integer change (qx, qy, qz[, qc]) against a reference frame
+//    the viewer holds — the frame just before it, or the last keyframe — named by its FRAME
+//    sequence, coded with meshoptimizer's vertex codec (meshopt_update.h has the layout).
+//    The chained one (against the frame before) is what a viewer that got every frame
+//    decodes; the one against the keyframe is made only for a viewer that skipped one.
 //    For the integer formats a client holds q per vertex: from a keyframe,
 //    q = round((p − origin) / step) per axis (exact: Draco decoded p = origin + q·step) and
 //    qc = round(c · (2^compression_bits − 1)); then q += Δq per delta frame and
@@ -130,6 +137,10 @@ struct FrameCodecOptions {
   // Integer formats: Draco's difference prediction between consecutive points (smaller, a bit
   // slower) or none.
   bool delta_prediction = true;
+  // The encoder also makes meshopt updates (FrameEncoder::EncodeMeshoptUpdate), whatever
+  // delta_format is. Needs position_bits and compression_bits ≤ 15 for 2-byte changes (else
+  // 4-byte ones, larger).
+  bool meshopt_updates = false;
 };
 
 // The options' own consistency (ranges above, a finite box with range_m > 0).

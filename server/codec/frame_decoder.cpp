@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "codec/draco_geometry.h"
+#include "codec/meshopt_update.h"
 
 namespace handcast {
 namespace {
@@ -157,13 +158,61 @@ Status DecodeDelta(std::span<const std::uint8_t> bytes, std::span<glm::vec3> pos
   return DecodePositionsDelta(*g, positions_m, compression, has_compression);
 }
 
-StatusOr<PayloadKind> FrameDecoder::Decode(std::span<const std::uint8_t> bytes) {
-  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind, DecodeDraco(bytes));
+StatusOr<PayloadKind> FrameDecoder::Decode(std::span<const std::uint8_t> bytes,
+                                           std::uint64_t sequence) {
+  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind, DecodeDraco(bytes, sequence));
   rooted_ = false;
   return kind;
 }
 
-StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> bytes) {
+void FrameDecoder::ShowQuantised() {
+  const float range = stream_.box.range_m;
+  const codec_internal::GridQuantizer qx(stream_.box.origin_m.x, range, stream_.position_bits),
+      qy(stream_.box.origin_m.y, range, stream_.position_bits),
+      qz(stream_.box.origin_m.z, range, stream_.position_bits),
+      qc(0.0f, 1.0f, stream_.compression_bits);
+  const auto c = static_cast<std::size_t>(components_);
+  const std::size_t n = frame_.positions_m.size();
+  for (std::size_t v = 0; v < n; ++v) {
+    const std::int32_t* q = &current_q_[v * c];
+    frame_.positions_m[v] = {qx.Dequantize(q[0]), qy.Dequantize(q[1]), qz.Dequantize(q[2])};
+    if (c == 4) frame_.compression[v] = qc.Dequantize(q[3]);
+  }
+}
+
+StatusOr<PayloadKind> FrameDecoder::DecodeMeshopt(std::span<const std::uint8_t> bytes,
+                                                  std::uint64_t sequence) {
+  if (!has_keyframe_) return ParseError("meshopt update before any keyframe");
+  if (!has_stream_) return ParseError("meshopt update: needs the stream's quantisation");
+  HANDCAST_ASSIGN_OR_RETURN(const MeshoptUpdateHeader h, ReadMeshoptUpdateHeader(bytes));
+  const std::size_t n = frame_.positions_m.size();
+  if (h.vertex_count != n)
+    return ParseError("meshopt update: " + std::to_string(h.vertex_count) + " vertices, expected " +
+                      std::to_string(n) + " (the keyframe's vertex count); need a keyframe");
+  if (h.components != components_)
+    return ParseError("meshopt update: " + std::to_string(h.components) + " components, expected " +
+                      std::to_string(components_) + " (the keyframe's); need a keyframe");
+  const std::vector<std::int32_t>* reference = nullptr;
+  if (h.reference_sequence == current_sequence_)
+    reference = &current_q_;
+  else if (h.reference_sequence == keyframe_sequence_)
+    reference = &keyframe_q_;
+  else
+    return ParseError("meshopt update: against frame " + std::to_string(h.reference_sequence) +
+                      ", this viewer holds keyframe " + std::to_string(keyframe_sequence_) +
+                      " and frame " + std::to_string(current_sequence_) + "; need a keyframe");
+  if (fetch_order_.size() != n) fetch_order_ = MeshoptFetchOrder(frame_.indices, n);
+  HANDCAST_RETURN_IF_ERROR(ApplyMeshoptUpdate(bytes, h, *reference, components_, fetch_order_,
+                                              meshopt_scratch_, next_q_));
+  std::swap(current_q_, next_q_);
+  current_sequence_ = sequence;
+  ShowQuantised();
+  return PayloadKind::kDelta;
+}
+
+StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> bytes,
+                                                std::uint64_t sequence) {
+  if (IsMeshoptUpdate(bytes)) return DecodeMeshopt(bytes, sequence);
   draco::DecoderBuffer buffer;
   buffer.Init(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   auto type = draco::Decoder::GetEncodedGeometryType(&buffer);
@@ -194,6 +243,8 @@ StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> by
     std::swap(frame_, scratch_);
     has_keyframe_ = true;
     chain_broken_ = false;
+    keyframe_sequence_ = current_sequence_ = sequence;
+    fetch_order_.clear();
     return PayloadKind::kKeyframe;
   }
   if (!has_keyframe_) return ParseError("delta frame before any keyframe");
@@ -216,17 +267,8 @@ StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> by
       return s;
     }
     std::swap(current_q_, next_q_);
-    const float range = stream_.box.range_m;
-    const codec_internal::GridQuantizer qx(stream_.box.origin_m.x, range, stream_.position_bits),
-        qy(stream_.box.origin_m.y, range, stream_.position_bits),
-        qz(stream_.box.origin_m.z, range, stream_.position_bits),
-        qc(0.0f, 1.0f, stream_.compression_bits);
-    const auto c = static_cast<std::size_t>(components_);
-    for (std::size_t v = 0; v < n; ++v) {
-      const std::int32_t* q = &current_q_[v * c];
-      frame_.positions_m[v] = {qx.Dequantize(q[0]), qy.Dequantize(q[1]), qz.Dequantize(q[2])};
-      if (c == 4) frame_.compression[v] = qc.Dequantize(q[3]);
-    }
+    current_sequence_ = sequence;
+    ShowQuantised();
     return PayloadKind::kDelta;
   }
   // Decode into scratch buffers so a bad delta leaves frame_ whole.
@@ -238,14 +280,16 @@ StatusOr<PayloadKind> FrameDecoder::DecodeDraco(std::span<const std::uint8_t> by
   std::swap(frame_.positions_m, delta_positions_);
   if (has_compression && !frame_.compression.empty())
     std::swap(frame_.compression, delta_compression_);
+  current_sequence_ = sequence;
   return PayloadKind::kDelta;
 }
 
 StatusOr<PayloadKind> FrameDecoder::DecodeFramePayload(std::span<const std::uint8_t> payload,
-                                                       bool root) {
-  if (!root) return Decode(payload);
+                                                       bool root, std::uint64_t sequence) {
+  if (!root) return Decode(payload, sequence);
   HANDCAST_ASSIGN_OR_RETURN(const FrameRoot r, ReadFrameRoot(payload));
-  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind, DecodeDraco(payload.subspan(kFrameRootBytes)));
+  HANDCAST_ASSIGN_OR_RETURN(const PayloadKind kind,
+                            DecodeDraco(payload.subspan(kFrameRootBytes), sequence));
   rooted_ = true;
   root_ = r;
   world_.indices = frame_.indices;

@@ -1,12 +1,13 @@
 // Decodes the payloads of frame_codec.h, for the command-line viewer, tests and benchmarks (the
-// browser decodes the same bytes with DRACOLoader).
+// browser decodes the same bytes with DRACOLoader, and the meshopt updates with the npm
+// `meshoptimizer` decoder).
 //
 // Safe for untrusted input: the bytes come from the network. Bytes that are not a well-formed
 // payload of the expected kind give ParseError and leave the decoder's frame as it was; they
-// never crash (tests/fuzz/fuzz_draco_decode.cpp). Draco sizes its buffers from counts in the
-// bytes, so the header is checked first (DecodeLimits; only what our encoder writes passes).
-// Well-formed Draco bytes from someone else may still decode to garbage geometry (finite or not):
-// that is the caller's to judge.
+// never crash (tests/fuzz/fuzz_draco_decode.cpp, fuzz_meshopt_update.cpp). Draco sizes its buffers
+// from counts in the bytes, so the header is checked first (DecodeLimits; only what our encoder
+// writes passes). Well-formed Draco bytes from someone else may still decode to garbage geometry
+// (finite or not): that is the caller's to judge.
 #pragma once
 
 #include <cstddef>
@@ -68,11 +69,17 @@ class FrameDecoder {
   // a delta frame whose point count or components do not fit the keyframe, or an integer delta
   // frame without the stream's quantisation. A failed decode leaves frame() as it was; after a
   // failed kFromPrevious delta the chain is broken and a keyframe is needed (needs_keyframe()).
-  StatusOr<PayloadKind> Decode(std::span<const std::uint8_t> bytes);
+  //
+  // `sequence`: the FRAME's sequence. A meshopt update (frame_codec.h, meshopt_update.h) names the
+  // frame it is against by sequence; it applies only when that is the last keyframe decoded or
+  // the frame decoded just before, else it is refused (ParseError, "need a keyframe") and
+  // nothing changes, as for a vertex count or component count that does not fit the keyframe.
+  StatusOr<PayloadKind> Decode(std::span<const std::uint8_t> bytes, std::uint64_t sequence = 0);
   // A FRAME's payload: with `root` (the FRAME's flag), the root transform (frame_codec.h) and
   // then the Draco bytes; frame() is then the mesh where the root puts it (positions and
   // normals), local_frame() as decoded. Without, the same as Decode().
-  StatusOr<PayloadKind> DecodeFramePayload(std::span<const std::uint8_t> payload, bool root);
+  StatusOr<PayloadKind> DecodeFramePayload(std::span<const std::uint8_t> payload, bool root,
+                                           std::uint64_t sequence = 0);
 
   // The transport saw a gap in sequence numbers (a payload carries none): kFromPrevious deltas
   // are refused until the next keyframe.
@@ -85,7 +92,10 @@ class FrameDecoder {
   const FrameRoot& root() const { return root_; }
 
  private:
-  StatusOr<PayloadKind> DecodeDraco(std::span<const std::uint8_t> bytes);  // frame_ (local)
+  // frame_ (local): a Draco payload, or a meshopt update.
+  StatusOr<PayloadKind> DecodeDraco(std::span<const std::uint8_t> bytes, std::uint64_t sequence);
+  StatusOr<PayloadKind> DecodeMeshopt(std::span<const std::uint8_t> bytes, std::uint64_t sequence);
+  void ShowQuantised();  // frame_ from current_q_
   DecodeLimits limits_;
   FrameCodecOptions stream_;
   bool has_stream_ = false;
@@ -101,6 +111,11 @@ class FrameDecoder {
   // Integer formats: q per vertex and component (3, or 4 with the compression scalar).
   int components_ = 0;
   std::vector<std::int32_t> keyframe_q_, current_q_, next_q_;
+  // The sequences of the last keyframe and of the frame frame_ holds; the meshopt fetch order
+  // of the keyframe (made on the first meshopt update after it) and its scratch.
+  std::uint64_t keyframe_sequence_ = 0, current_sequence_ = 0;
+  std::vector<std::uint32_t> fetch_order_;
+  std::vector<std::uint8_t> meshopt_scratch_;
 };
 
 }  // namespace handcast

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "codec/draco_geometry.h"
+#include "codec/meshopt_update.h"
 
 namespace handcast {
 
@@ -156,6 +157,17 @@ StatusOr<FrameEncoder> FrameEncoder::Create(const FrameCodecOptions& options,
     const draco::PointCloud& g = **decoded;
     const draco::PointAttribute* att = g.GetNamedAttribute(draco::GeometryAttribute::POSITION);
     if (!att || att->num_components() != 3) return Internal("probe keyframe: no positions decoded");
+    if (options.meshopt_updates) {
+      // The fetch order from the keyframe's triangles as a client decodes them.
+      const auto& mesh = static_cast<const draco::Mesh&>(g);
+      std::vector<std::uint32_t> decoded_indices(3 * mesh.num_faces());
+      for (std::uint32_t f = 0; f < mesh.num_faces(); ++f)
+        for (int k = 0; k < 3; ++k)
+          decoded_indices[3 * f + static_cast<std::uint32_t>(k)] =
+              mesh.face(draco::FaceIndex(f))[k].value();
+      enc.fetch_order_ = std::make_shared<const std::vector<std::uint32_t>>(
+          MeshoptFetchOrder(decoded_indices, g.num_points()));
+    }
     enc.decoded_to_source_.resize(g.num_points());
     for (draco::PointIndex p(0); p < g.num_points(); ++p) {
       float xyz[3];
@@ -180,6 +192,14 @@ StatusOr<FrameEncoder> FrameEncoder::Create(const FrameCodecOptions& options,
   // The delta point cloud, in keyframe order: positions (and the compression scalar) as floats,
   // or one integer attribute with the quantised changes.
   const std::size_t m = enc.decoded_to_source_.size();
+  if (options.meshopt_updates) {
+    enc.delta_components_ = options.compression ? 4 : 3;
+    enc.meshopt_value_bytes_ = MeshoptValueBytes(options.position_bits, options.compression_bits);
+    const std::size_t values = m * static_cast<std::size_t>(enc.delta_components_);
+    enc.keyframe_q_.resize(values);
+    enc.previous_q_.resize(values);
+    enc.current_q_.resize(values);
+  }
   d.cloud.set_num_points(static_cast<draco::PointIndex::ValueType>(m));
   if (options.delta_format == DeltaFormat::kPositions) {
     d.cloud_position = AddAttribute(d.cloud, draco::GeometryAttribute::POSITION, draco::DT_FLOAT32,
@@ -222,7 +242,7 @@ StatusOr<FrameEncoder> FrameEncoder::Create(const FrameCodecOptions& options,
 Status FrameEncoder::EncodeKeyframe(std::span<const glm::vec3> positions_m,
                                     std::span<const glm::vec3> normals,
                                     std::span<const float> compression,
-                                    std::vector<std::uint8_t>& out) {
+                                    std::vector<std::uint8_t>& out, std::uint64_t sequence) {
   HANDCAST_RETURN_IF_ERROR(CheckSize("positions_m", positions_m.size(), source_vertex_count_));
   HANDCAST_RETURN_IF_ERROR(
       CheckSize("normals", normals.size(), options_.normals ? source_vertex_count_ : 0));
@@ -253,6 +273,12 @@ Status FrameEncoder::EncodeKeyframe(std::span<const glm::vec3> positions_m,
     std::copy(keyframe_q_.begin(), keyframe_q_.end(), previous_q_.begin());
     has_keyframe_ = true;
   }
+  if (options_.meshopt_updates) {
+    meshopt_keyframe_q_ = std::make_shared<const std::vector<std::int32_t>>(keyframe_q_);
+    meshopt_previous_q_ = meshopt_keyframe_q_;
+    keyframe_sequence_ = meshopt_previous_sequence_ = sequence;
+    meshopt_last_was_update_ = false;
+  }
   return Status::Ok();
 }
 
@@ -263,7 +289,7 @@ Status FrameEncoder::EncodeDelta(std::span<const glm::vec3> positions_m,
   HANDCAST_RETURN_IF_ERROR(CheckSize("compression", compression.size(),
                                      options_.compression ? source_vertex_count_ : 0));
   Draco& d = *draco_;
-  if (delta_components_ > 0) {
+  if (options_.delta_format != DeltaFormat::kPositions) {
     if (!has_keyframe_)
       return InvalidArgument("delta frame: the integer delta formats need a keyframe first");
     last_clamped_count_ = Quantize(positions_m, compression, current_q_);
@@ -290,6 +316,53 @@ Status FrameEncoder::EncodeDelta(std::span<const glm::vec3> positions_m,
   const auto* bytes = reinterpret_cast<const std::uint8_t*>(d.buffer.data());
   out.assign(bytes, bytes + d.buffer.size());
   return Status::Ok();
+}
+
+Status FrameEncoder::EncodeMeshoptUpdate(std::span<const glm::vec3> positions_m,
+                                         std::span<const float> compression,
+                                         std::vector<std::uint8_t>& out, std::uint64_t sequence) {
+  HANDCAST_RETURN_IF_ERROR(CheckSize("positions_m", positions_m.size(), source_vertex_count_));
+  HANDCAST_RETURN_IF_ERROR(CheckSize("compression", compression.size(),
+                                     options_.compression ? source_vertex_count_ : 0));
+  if (!options_.meshopt_updates)
+    return InvalidArgument("meshopt update: the encoder was made without meshopt_updates");
+  if (!has_keyframe_) return InvalidArgument("meshopt update: needs a keyframe first");
+  // A buffer no snapshot holds (LastMeshoptFromKeyframe): reused, else a new one.
+  if (!meshopt_current_q_ || meshopt_current_q_.use_count() > 1)
+    meshopt_current_q_ = std::make_shared<std::vector<std::int32_t>>(keyframe_q_.size());
+  last_clamped_count_ = Quantize(positions_m, compression, *meshopt_current_q_);
+  HANDCAST_RETURN_IF_ERROR(WriteMeshoptUpdate(
+      *meshopt_current_q_, *meshopt_previous_q_, delta_components_, meshopt_value_bytes_,
+      *fetch_order_, meshopt_previous_sequence_, meshopt_scratch_, out));
+  meshopt_reference_ = meshopt_previous_sequence_;
+  // This frame becomes the reference; the old one's buffer is reused next time if free.
+  std::shared_ptr<const std::vector<std::int32_t>> done = std::move(meshopt_current_q_);
+  if (meshopt_previous_q_ != meshopt_keyframe_q_)
+    meshopt_current_q_ = std::const_pointer_cast<std::vector<std::int32_t>>(meshopt_previous_q_);
+  meshopt_previous_q_ = std::move(done);
+  meshopt_previous_sequence_ = sequence;
+  meshopt_last_was_update_ = true;
+  return Status::Ok();
+}
+
+FrameEncoder::MeshoptFromKeyframe FrameEncoder::LastMeshoptFromKeyframe() const {
+  MeshoptFromKeyframe m;
+  if (!meshopt_last_was_update_) return m;
+  m.current_ = meshopt_previous_q_;
+  m.keyframe_ = meshopt_keyframe_q_;
+  m.order_ = fetch_order_;
+  m.components_ = delta_components_;
+  m.value_bytes_ = meshopt_value_bytes_;
+  m.keyframe_sequence_ = keyframe_sequence_;
+  return m;
+}
+
+Status FrameEncoder::MeshoptFromKeyframe::Write(std::vector<std::uint8_t>& out) const {
+  if (!current_ || !keyframe_ || !order_)
+    return InvalidArgument("meshopt update against the keyframe: no meshopt update to write");
+  std::vector<std::uint8_t> scratch;
+  return WriteMeshoptUpdate(*current_, *keyframe_, components_, value_bytes_, *order_,
+                            keyframe_sequence_, scratch, out);
 }
 
 std::size_t FrameEncoder::Quantize(std::span<const glm::vec3> positions_m,

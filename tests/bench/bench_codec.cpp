@@ -214,8 +214,12 @@ void Keyframe(benchmark::State& state, int level, KeyframeMethod method, int spe
 }
 
 // Delta frames between keyframes, one every `interval` frames (keyframes not counted here).
+// `meshopt`: meshopt updates instead of Draco's (`format` then only sets the encoder's Draco
+// format, unused here); `meshopt_both` false times the chained update (against the frame before)
+// and decodes it; true times both payloads a stream makes when a viewer skipped a frame (the
+// chained one, then EncodeLastDeltaFromKeyframe) and counts and decodes the second.
 void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bool prediction,
-           bool compression, int interval) {
+           bool compression, int interval, bool meshopt = false, bool meshopt_both = false) {
   const Motion& m = HandMotion(level);
   if (!m.ok) return state.SkipWithError("WebXR hand not installed (scripts/setup.sh)");
   FrameCodecOptions o;
@@ -224,6 +228,7 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
   o.delta_format = format;
   o.delta_speed = speed;
   o.delta_prediction = prediction;
+  o.meshopt_updates = meshopt;
   auto enc = FrameEncoder::Create(o, m.plan->output_indices(), m.plan->output_vertex_count());
   if (!enc.ok()) return state.SkipWithError(enc.status().ToString().c_str());
   std::vector<std::uint8_t> bytes;
@@ -235,11 +240,14 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
     return compression ? std::span<const float>(m.compression[f]) : std::span<const float>();
   };
   int k = 0, since_key = 0;
+  std::uint64_t sequence = 0;
+  std::vector<std::uint8_t> from_key;
   for (auto _ : state) {
     const auto f = static_cast<std::size_t>(k);
+    ++sequence;
     if (since_key == 0) {  // a keyframe (not timed): the reference of what follows
-      if (!enc->EncodeKeyframe(m.positions[f], m.normals[f], comp(f), bytes).ok() ||
-          !decoder.Decode(bytes).ok())
+      if (!enc->EncodeKeyframe(m.positions[f], m.normals[f], comp(f), bytes, sequence).ok() ||
+          !decoder.Decode(bytes, sequence).ok())
         return state.SkipWithError("keyframe failed");
       state.SetIterationTime(0.0);
       k = (k + 1) % kLoopFrames;
@@ -250,7 +258,12 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
     g_count = true;
     const double c0 = ThreadCpuUs();
     const auto t0 = Clock::now();
-    const Status s = enc->EncodeDelta(m.positions[f], comp(f), bytes);
+    Status s = meshopt ? enc->EncodeMeshoptUpdate(m.positions[f], comp(f), bytes, sequence)
+                       : enc->EncodeDelta(m.positions[f], comp(f), bytes);
+    if (s.ok() && meshopt_both) {
+      s = enc->LastMeshoptFromKeyframe().Write(from_key);
+      std::swap(bytes, from_key);
+    }
     const auto t1 = Clock::now();
     enc_cpu.push_back(ThreadCpuUs() - c0);
     g_count = false;
@@ -261,7 +274,7 @@ void Delta(benchmark::State& state, int level, DeltaFormat format, int speed, bo
     enc_us.push_back(us);
     total_bytes += static_cast<double>(bytes.size());
     const auto t2 = Clock::now();
-    if (!decoder.Decode(bytes).ok()) return state.SkipWithError("decode failed");
+    if (!decoder.Decode(bytes, sequence).ok()) return state.SkipWithError("decode failed");
     dec_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t2).count());
     k = (k + 1) % kLoopFrames;
     since_key = (since_key + 1) % interval;
@@ -350,6 +363,19 @@ void Register() {
     add("delta_from_keyframe_int_s10_compression_k120", [level](benchmark::State& s) {
       Delta(s, level, DeltaFormat::kFromKeyframe, 10, true, true, 120);
     });
+    // Issue 11: meshoptimizer's vertex codec on the same integer changes (int16, fetch order),
+    // with the stretch scalar: chained, and the second payload against the keyframe.
+    for (int interval : {30, 120}) {
+      const std::string k = std::to_string(interval);
+      add(std::string("delta_meshopt_chained_compression_k").append(k),
+          [level, interval](benchmark::State& s) {
+            Delta(s, level, DeltaFormat::kFromKeyframe, 10, true, true, interval, true);
+          });
+      add(std::string("delta_meshopt_both_compression_k").append(k),
+          [level, interval](benchmark::State& s) {
+            Delta(s, level, DeltaFormat::kFromKeyframe, 10, true, true, interval, true, true);
+          });
+    }
   }
 }
 
