@@ -116,6 +116,9 @@ inline constexpr std::uint32_t kCapRootFrames = 1u << 12;
 // Sparse acknowledgements (section 7, flow control): the client acknowledges the FRAMEs with flag
 // `ack` (and may others), with FRAME_ACK flag `counted`.
 inline constexpr std::uint32_t kCapSparseAcks = 1u << 13;
+// Meshopt updates (section 5, FRAME): the FRAMEs without the keyframe flag carry meshopt
+// updates instead of the stream record's delta_format.
+inline constexpr std::uint32_t kCapMeshoptUpdates = 1u << 14;
 
 // FRAME flag `root`: the first kFrameRootBytes of the payload are f32 x3 position_m, f32 x4
 // rotation (x, y, z, w); the Draco bytes follow, positions and normals in the root's frame.

@@ -67,6 +67,7 @@ export const Capability = Object.freeze({
   samples_json: 1 << 4, samples_angles: 1 << 5, samples_joint_poses: 1 << 6,
   samples_leap: 1 << 7, playback_control: 1 << 8, recording: 1 << 9,
   frame_ack: 1 << 10, auto_lod: 1 << 11, root_frames: 1 << 12, sparse_acks: 1 << 13,
+  meshopt_updates: 1 << 14,
 });
 
 /** FRAME flag root: the payload's first 28 bytes are the root transform (section 5, FRAME). */
@@ -855,4 +856,139 @@ export function applyDeltaFromKeyframe(keyframeQ, delta, grid, outPositions, out
     }
   }
   return outPositions;
+}
+
+// --- Meshopt updates (section 5, FRAME; capability meshopt_updates) ------------------------
+
+export const MESHOPT_HEADER_BYTES = 18;
+const MESHOPT_MAGIC = [0x48, 0x43, 0x4d, 0x4f]; // "HCMO"
+
+/** True when a FRAME payload (after the root transform) starts with the meshopt magic. */
+export function isMeshoptUpdate(payload) {
+  return payload.length >= 4 && MESHOPT_MAGIC.every((b, i) => payload[i] === b);
+}
+
+/**
+ * The 18-byte header of a meshopt update: {components, valueBytes, vertexCount,
+ * referenceSequence (BigInt)}. Throws RangeError naming the field, as the C++ decoder refuses.
+ */
+export function readMeshoptUpdateHeader(payload) {
+  if (payload.length < MESHOPT_HEADER_BYTES)
+    throw new RangeError(`meshopt update: ${payload.length} bytes, the header needs ${MESHOPT_HEADER_BYTES}`);
+  if (!isMeshoptUpdate(payload)) throw new RangeError('meshopt update: magic is not "HCMO"');
+  const dv = new DataView(payload.buffer, payload.byteOffset, payload.byteLength);
+  const h = {
+    components: payload[4],
+    valueBytes: payload[5],
+    vertexCount: dv.getUint32(6, true),
+    referenceSequence: dv.getBigUint64(10, true),
+  };
+  if (h.components !== 3 && h.components !== 4)
+    throw new RangeError(`meshopt update: components ${h.components}, expected 3 or 4`);
+  if (h.valueBytes !== 2 && h.valueBytes !== 4)
+    throw new RangeError(`meshopt update: value_bytes ${h.valueBytes}, expected 2 or 4`);
+  if (h.vertexCount === 0) throw new RangeError('meshopt update: vertex_count 0');
+  return h;
+}
+
+/**
+ * The fetch order of a keyframe (its triangle list `index`, keyframe order): the vertices in
+ * the order the triangles first name them, then the ones no triangle names, in keyframe order.
+ * Uint32Array: buffer vertex i is keyframe vertex order[i]. The same as the C++ codec's.
+ */
+export function meshoptFetchOrder(index, vertexCount) {
+  const seen = new Uint8Array(vertexCount);
+  const order = new Uint32Array(vertexCount);
+  let next = 0;
+  for (let i = 0; i < index.length; i++) {
+    const v = index[i];
+    if (v < vertexCount && !seen[v]) { seen[v] = 1; order[next++] = v; }
+  }
+  for (let v = 0; v < vertexCount; v++) if (!seen[v]) order[next++] = v;
+  return order;
+}
+
+/**
+ * Applies a meshopt update (its header already read and its reference chosen: `referenceQ`,
+ * the q of the frame `header.referenceSequence` names, 3 or 4 values per vertex, not
+ * modified): q = referenceQ + Δq into `outQ` (same length), and the positions (and stretch,
+ * with 4 components and `outCompression`) as applyDeltaFromKeyframe writes them.
+ * `decodeVertexBuffer` is npm meshoptimizer's MeshoptDecoder.decodeVertexBuffer (after its
+ * `ready`). Throws RangeError when the counts do not fit and the decoder's Error for bytes it
+ * refuses; `outQ` is then unspecified (decode into a scratch array).
+ */
+export function applyMeshoptUpdate(decodeVertexBuffer, payload, header, referenceQ, order, grid, outQ,
+  outPositions, outCompression = null) {
+  const n = order.length;
+  const c = header.components;
+  if (header.vertexCount !== n)
+    throw new RangeError(`meshopt update: ${header.vertexCount} vertices, expected ${n} (the keyframe's vertex count); need a keyframe`);
+  if (referenceQ.length !== n * c || outQ.length !== n * c)
+    throw new RangeError(`meshopt update: ${c} components, expected ${referenceQ.length / n} (the keyframe's); need a keyframe`);
+  const stride = 4 * header.valueBytes;
+  const raw = new Uint8Array(n * stride);
+  decodeVertexBuffer(raw, n, stride, payload.subarray(MESHOPT_HEADER_BYTES));
+  const d = header.valueBytes === 2 ? new Int16Array(raw.buffer) : new Int32Array(raw.buffer);
+  for (let i = 0; i < n; i++) {
+    const s = order[i] * c;
+    for (let k = 0; k < c; k++) outQ[s + k] = (referenceQ[s + k] + d[4 * i + k]) | 0;
+  }
+  const axes = gridAxes(grid);
+  for (let v = 0; v < n; v++) {
+    for (let a = 0; a < 3; a++) outPositions[3 * v + a] = f32(f32(f32(outQ[v * c + a]) * axes[a].step) + axes[a].origin);
+    if (c === 4 && outCompression) outCompression[v] = f32(f32(f32(outQ[v * c + 3]) * axes[3].step) + axes[3].origin);
+  }
+  return outPositions;
+}
+
+/**
+ * A viewer's meshopt-update state for one subscription, as the C++ FrameDecoder keeps it: the
+ * q of the last keyframe and of the frame shown, their sequences (BigInt), the fetch order.
+ * `decodeVertexBuffer`: npm meshoptimizer's MeshoptDecoder.decodeVertexBuffer (after `ready`).
+ */
+export class MeshoptUpdateDecoder {
+  constructor(decodeVertexBuffer, grid) {
+    this.decodeVertexBuffer = decodeVertexBuffer;
+    this.grid = grid;
+    this.keyframeQ = null;
+  }
+
+  /** A keyframe was decoded: `positions`, `stretch` (or null) and `index` as DRACOLoader gives them. */
+  keyframe(sequence, positions, stretch, index) {
+    this.keyframeQ = keyframeQuantised(positions, this.grid, stretch);
+    this.currentQ = this.keyframeQ;
+    this.nextQ = new Int32Array(this.keyframeQ.length);
+    this.keyframeSequence = BigInt(sequence);
+    this.currentSequence = this.keyframeSequence;
+    this.vertexCount = positions.length / 3;
+    this.order = meshoptFetchOrder(index, this.vertexCount);
+    this.positions = new Float32Array(positions.length);
+    this.stretch = stretch ? new Float32Array(this.vertexCount) : null;
+  }
+
+  /**
+   * Applies the meshopt update of FRAME `sequence`; returns {positions, stretch|null} (arrays
+   * reused by every update). Throws (and changes nothing) for a payload that does not fit the
+   * keyframe or whose reference frame this viewer does not hold: the caller asks for a keyframe.
+   */
+  apply(sequence, payload) {
+    if (!this.keyframeQ) throw new RangeError('meshopt update before any keyframe');
+    const h = readMeshoptUpdateHeader(payload);
+    let reference;
+    if (h.referenceSequence === this.currentSequence) reference = this.currentQ;
+    else if (h.referenceSequence === this.keyframeSequence) reference = this.keyframeQ;
+    else throw new RangeError(`meshopt update: against frame ${h.referenceSequence}, this viewer holds keyframe ${this.keyframeSequence} and frame ${this.currentSequence}; need a keyframe`);
+    if (this.nextQ === reference) this.nextQ = new Int32Array(reference.length);
+    const positions = new Float32Array(this.positions.length);
+    const stretch = this.stretch ? new Float32Array(this.stretch.length) : null;
+    applyMeshoptUpdate(this.decodeVertexBuffer, payload, h, reference, this.order, this.grid, this.nextQ,
+      positions, stretch);
+    const done = this.nextQ;
+    this.nextQ = this.currentQ === this.keyframeQ ? new Int32Array(done.length) : this.currentQ;
+    this.currentQ = done;
+    this.currentSequence = BigInt(sequence);
+    this.positions = positions;
+    this.stretch = stretch;
+    return { positions, stretch };
+  }
 }

@@ -188,13 +188,14 @@ test('SUBSCRIBE.auto_lod is flag bit 2; with it any lod up to 255 is on the wire
   assert.throws(() => decodeMessage(bit3), { code: ErrorCode.malformed, message: 'SUBSCRIBE.flags: 0x0d: bits 0x08 are not defined' });
 });
 
-test('capability bits: frame_ack 0x400, auto_lod 0x800, root_frames 0x1000 and sparse_acks 0x2000, all distinct', () => {
+test('capability bits: frame_ack 0x400, auto_lod 0x800, root_frames 0x1000, sparse_acks 0x2000 and meshopt_updates 0x4000, all distinct', () => {
   assert.equal(Capability.frame_ack, 0x0400);
   assert.equal(Capability.auto_lod, 0x0800);
   assert.equal(Capability.root_frames, 0x1000);
   assert.equal(Capability.sparse_acks, 0x2000);
+  assert.equal(Capability.meshopt_updates, 0x4000);
   const bits = Object.values(Capability);
-  assert.equal(bits.reduce((a, b) => a | b, 0), 0x3fff);
+  assert.equal(bits.reduce((a, b) => a | b, 0), 0x7fff);
   assert.equal(new Set(bits).size, bits.length);
   const hello = encodeMessage({ type: 'HELLO', protocol_version: 1, roles: 1,
     capabilities: Capability.delta_frames | Capability.frame_ack | Capability.auto_lod, token: '', client_name: 'v' });

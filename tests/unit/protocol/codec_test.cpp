@@ -433,17 +433,18 @@ TEST(ProtocolCapabilities, BitsAreTheDocumentedOnes) {
   EXPECT_EQ(kCapAutoLod, 0x0800u);
   EXPECT_EQ(kCapRootFrames, 0x1000u);
   EXPECT_EQ(kCapSparseAcks, 0x2000u);
+  EXPECT_EQ(kCapMeshoptUpdates, 0x4000u);
   const std::uint32_t all[] = {
       kCapDeltaFrames,     kCapStretch,       kCapNormals,           kCapStatus,
       kCapSamplesJson,     kCapSamplesAngles, kCapSamplesJointPoses, kCapSamplesLeap,
       kCapPlaybackControl, kCapRecording,     kCapFrameAck,          kCapAutoLod,
-      kCapRootFrames,      kCapSparseAcks};
+      kCapRootFrames,      kCapSparseAcks,    kCapMeshoptUpdates};
   std::uint32_t seen = 0;
   for (std::uint32_t bit : all) {
     EXPECT_EQ(seen & bit, 0u);
     seen |= bit;
   }
-  EXPECT_EQ(seen, 0x3FFFu);
+  EXPECT_EQ(seen, 0x7FFFu);
   // Capabilities travel as they are, the new bits too.
   const Hello hello{1, kRoleViewer, kCapDeltaFrames | kCapFrameAck | kCapAutoLod, "", "v"};
   auto decoded = DecodeMessage(Encode(hello));
