@@ -88,6 +88,17 @@ std::optional<OutboundItem> OutboundQueue::Pop() {
     slot.frames.pop_front();
     --pending_frames_;
     pending_bytes_ -= f.bytes->size();
+    if (f.fallback && !f.keyframe && slot.last_written != f.chained_reference) {
+      // This viewer does not hold the chained update's reference: the one against the keyframe.
+      SharedBytes alternative = f.fallback->Get();
+      if (!alternative) {
+        ++slot.dropped_unreported;
+        ++frames_dropped_;
+        return Pop();  // the next item, if any
+      }
+      f.bytes = std::move(alternative);
+    }
+    slot.last_written = f.sequence;
     OutboundItem item;
     item.bytes = std::move(f.bytes);
     item.is_frame = true;

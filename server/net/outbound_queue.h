@@ -6,7 +6,8 @@
 //   - control (welcome, errors, stream lists, playback state, pongs): kept in order, at most
 //     `max_control` pending; one more means the peer is not reading, and the connection is to be
 //     closed (Push returns kOverflow).
-//   - frames, per stream: at most `max_frames_per_stream` pending; the newest wins — pushing onto
+//   - frames, per stream: at most `max_frames_per_stream` pending (a chained update picks its
+//     payload when it is written: OutboundFrame::chained_reference); the newest wins — pushing onto
 //     a full slot drops the oldest pending per-frame update of that stream (a pending keyframe
 //     is kept: the updates after it need it) and counts it; a new keyframe supersedes every
 //     frame still waiting. The count is reported with the next frame of the stream that goes
@@ -33,6 +34,14 @@ namespace handcast {
 using SharedBytes = std::shared_ptr<const std::vector<std::uint8_t>>;
 class Histogram;  // core/metrics.h
 
+// A message made only when a connection needs it, then shared by every connection that does
+// (Get() is thread-safe, computes once, and may return null when it cannot be made).
+class DeferredBytes {
+ public:
+  virtual ~DeferredBytes() = default;
+  virtual SharedBytes Get() const = 0;
+};
+
 struct OutboundFrame {
   std::uint32_t stream_id = 0;
   bool keyframe = false;
@@ -44,6 +53,15 @@ struct OutboundFrame {
   // An update's distance to its stream's next interval keyframe, in frames (0: unknown or none):
   // a link-bound subscription leaves the link free for the keyframe (SetStreamWindow's lead).
   std::uint32_t frames_to_keyframe = 0;
+  // A chained update (PROTOCOL.md section 5, meshopt updates): `bytes` applies only on top of
+  // frame `chained_reference` of the stream. Written to a connection whose last frame written of
+  // the stream is another (it skipped one, or got a keyframe since), `fallback` goes instead:
+  // the same frame against the keyframe, made on first need (null: the frame is dropped and
+  // counted, as a frame of a full slot; the next one goes against the keyframe). TCP and
+  // WebSocket deliver in order, so the
+  // last frame written is the one the viewer decoded before: no acknowledgement is needed.
+  std::uint64_t chained_reference = 0;
+  std::shared_ptr<const DeferredBytes> fallback = nullptr;
 };
 
 struct OutboundItem {
@@ -112,6 +130,7 @@ class OutboundQueue {
     bool keyframe_needed = false;
     std::vector<std::uint64_t> in_flight;  // sequences written, not yet acknowledged (window)
     std::uint64_t highest_written = 0;
+    std::uint64_t last_written = 0;     // the sequence of the frame written last (chained updates)
     std::size_t window = 0;             // SetStreamWindow's (0: the connection's)
     std::size_t lead = 0;               // SetStreamWindow's
     std::uint64_t resent_keyframe = 0;  // a keyframe sent again, in flight outside the window

@@ -9,6 +9,65 @@ SharedBytes Bytes(std::size_t n, std::uint8_t fill) {
   return std::make_shared<const std::vector<std::uint8_t>>(n, fill);
 }
 
+// A chained update's alternative (OutboundFrame::fallback): counts how often it is made.
+class CountingFallback final : public DeferredBytes {
+ public:
+  explicit CountingFallback(std::uint8_t fill) : bytes_(Bytes(5, fill)) {}
+  SharedBytes Get() const override {
+    ++calls;
+    return bytes_;
+  }
+  mutable int calls = 0;
+
+ private:
+  SharedBytes bytes_;
+};
+
+OutboundFrame Chained(std::uint64_t sequence, std::uint64_t reference,
+                      std::shared_ptr<const CountingFallback> fallback) {
+  OutboundFrame f{7, false, Bytes(10, static_cast<std::uint8_t>(sequence)), sequence};
+  f.chained_reference = reference;
+  f.fallback = std::move(fallback);
+  return f;
+}
+
+// The chained payload goes to a connection whose last frame written of the stream is its
+// reference; after a dropped frame, or a keyframe sent again with an older sequence, the one
+// against the keyframe goes instead (made only then).
+TEST(OutboundQueue, AChainedUpdateGoesOnlyOnTopOfItsReference) {
+  OutboundQueue q(4, 2);
+  q.PushFrame({7, true, Bytes(10, 1), 1});
+  auto f2 = std::make_shared<const CountingFallback>(102);
+  q.PushFrame(Chained(2, 1, f2));
+  ASSERT_EQ((*q.Pop()->bytes)[0], 1);
+  ASSERT_EQ((*q.Pop()->bytes)[0], 2);  // on top of keyframe 1: chained
+  EXPECT_EQ(f2->calls, 0);
+  // Frames 3, 4, 5 pushed while the socket is busy: 3 is dropped, 4 (chained on 3) must not go.
+  auto f3 = std::make_shared<const CountingFallback>(103);
+  auto f4 = std::make_shared<const CountingFallback>(104);
+  auto f5 = std::make_shared<const CountingFallback>(105);
+  q.PushFrame(Chained(3, 2, f3));
+  q.PushFrame(Chained(4, 3, f4));
+  q.PushFrame(Chained(5, 4, f5));
+  auto a = q.Pop();
+  ASSERT_TRUE(a);
+  EXPECT_EQ((*a->bytes)[0], 104) << "frame 3 was dropped: frame 4 against the keyframe";
+  EXPECT_EQ(a->dropped_before, 1u);
+  EXPECT_EQ(a->sequence, 4u);
+  auto b = q.Pop();
+  ASSERT_TRUE(b);
+  EXPECT_EQ((*b->bytes)[0], 5) << "frame 4 was written: frame 5 chained";
+  EXPECT_EQ(f3->calls + f5->calls, 0);
+  // A keyframe sent again with an old sequence (a keyframe request): the next update goes
+  // against the keyframe, whatever it is chained on.
+  q.PushFrame({7, true, Bytes(10, 1), 1});
+  auto f6 = std::make_shared<const CountingFallback>(106);
+  q.PushFrame(Chained(6, 5, f6));
+  ASSERT_EQ((*q.Pop()->bytes)[0], 1);
+  ASSERT_EQ((*q.Pop()->bytes)[0], 106);
+  EXPECT_EQ(q.pending_bytes(), 0u);
+}
+
 TEST(OutboundQueue, NewestFrameWinsAndTheDropIsReported) {
   OutboundQueue q(4, 2);
   EXPECT_EQ(q.PushFrame({7, false, Bytes(10, 1)}), OutboundQueue::PushResult::kQueued);
