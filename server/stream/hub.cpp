@@ -154,7 +154,8 @@ std::vector<Stream*> Hub::streams() const {
 std::uint32_t Hub::Capabilities() const {
   std::uint32_t caps = protocol::kCapSamplesJson | protocol::kCapSamplesAngles |
                        protocol::kCapSamplesJointPoses | protocol::kCapSamplesLeap |
-                       protocol::kCapPlaybackControl | protocol::kCapRootFrames;
+                       protocol::kCapPlaybackControl | protocol::kCapRootFrames |
+                       protocol::kCapMeshoptUpdates;
   for (const auto& [stream, decoder] : decoders_) caps |= decoder->capabilities();
   if (!options_.recordings_dir.empty()) caps |= protocol::kCapRecording;
   return caps;
@@ -171,7 +172,10 @@ Hub::Subscribed Hub::Subscribe(const ConnectionPtr& c, const ClientView& client,
                       type)};
   if (s->settings().codec.root_frames && !(client.capabilities & protocol::kCapRootFrames))
     return {0, Refuse(ErrorCode::kInvalidArgument, RootFramesRefusal(s->name()), type, s->id())};
-  const Status st = s->Subscribe(c, sub.lod);
+  // Granted in WELCOME (Capabilities) to every client; edge nodes do not offer it (their frames
+  // come over NATS as the compute node encoded them, Draco only).
+  const Status st =
+      s->Subscribe(c, sub.lod, (client.capabilities & protocol::kCapMeshoptUpdates) != 0);
   if (!st.ok()) return {0, Refuse(ErrorCode::kInvalidArgument, st.message(), type, s->id())};
   if (auto p = s->Playback(NowSeconds())) session_.Send(c, *p);
   return {s->id(), std::nullopt};

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <glm/geometric.hpp>
+#include <mutex>
 
 #include "protocol/cpp/codec.h"
 
@@ -64,6 +65,8 @@ StatusOr<std::unique_ptr<Stream>> Stream::Create(std::uint32_t id, const StreamS
     HANDCAST_ASSIGN_OR_RETURN(codec.box, ReachBox(s->loaded_.rig));
   }
   codec.compression = settings.stretch;
+  // Meshopt updates need the keyframe every viewer of the level holds (kFromKeyframe).
+  codec.meshopt_updates = codec.meshopt_updates && codec.delta_format == DeltaFormat::kFromKeyframe;
   s->settings_.codec = codec;
   const bool wrinkles = settings.wrinkles && s->stages_.curves.has_value();
   for (int level : settings.lod_levels) {
@@ -227,7 +230,7 @@ std::optional<protocol::PlaybackState> Stream::Playback(double now_s) const {
   return p;
 }
 
-Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
+Status Stream::Subscribe(const ConnectionPtr& connection, int lod, bool meshopt) {
   if (lod < 0 || lod >= static_cast<int>(lods_.size()))
     return InvalidArgument("stream '" + name() + "' has levels of detail 0.." +
                            std::to_string(lods_.size() - 1));
@@ -236,9 +239,10 @@ Status Stream::Subscribe(const ConnectionPtr& connection, int lod) {
     if (s.connection_id == connection->id()) {
       s.lod = lod;
       s.needs_keyframe = true;
+      s.meshopt = meshopt;
       return Status::Ok();
     }
-  subscribers_.push_back({connection, connection->id(), lod, true});
+  subscribers_.push_back({connection, connection->id(), lod, true, meshopt});
   return Status::Ok();
 }
 
@@ -269,9 +273,10 @@ void Stream::ReleasePublisherSlot(std::uint64_t connection_id) {
   publisher_.compare_exchange_strong(expected, 0);
 }
 
-SharedBytes Stream::FrameMessage(protocol::FrameHeader header,
-                                 std::span<const std::uint8_t> payload,
-                                 const FrameRoot* root) const {
+namespace {
+
+SharedBytes BuildFrameMessage(protocol::FrameHeader header, std::span<const std::uint8_t> payload,
+                              const FrameRoot* root) {
   auto bytes = std::make_shared<std::vector<std::uint8_t>>();
   const std::size_t root_bytes = root != nullptr ? kFrameRootBytes : 0;
   bytes->reserve(protocol::kFrameHeaderBytes + root_bytes + payload.size());
@@ -280,6 +285,46 @@ SharedBytes Stream::FrameMessage(protocol::FrameHeader header,
   if (root != nullptr) AppendFrameRoot(*root, *bytes);
   bytes->insert(bytes->end(), payload.begin(), payload.end());
   return bytes;
+}
+
+// The meshopt update against the keyframe, as a FRAME message, made by the first connection
+// that needs it (a viewer that skipped a frame) on its own strand, shared by the others.
+class MeshoptFromKeyframeMessage final : public DeferredBytes {
+ public:
+  MeshoptFromKeyframeMessage(FrameEncoder::MeshoptFromKeyframe update,
+                             const protocol::FrameHeader& header, const FrameRoot* root)
+      : update_(std::move(update)), header_(header), has_root_(root != nullptr) {
+    if (root) root_ = *root;
+  }
+  SharedBytes Get() const override {
+    std::call_once(once_, [this] {
+      std::vector<std::uint8_t> payload;
+      const Status st = update_.Write(payload);
+      if (!st.ok()) {
+        spdlog::error("stream {}: meshopt update against the keyframe: {}", header_.stream_id,
+                      st.ToString());
+        return;
+      }
+      bytes_ = BuildFrameMessage(header_, payload, has_root_ ? &root_ : nullptr);
+    });
+    return bytes_;
+  }
+
+ private:
+  FrameEncoder::MeshoptFromKeyframe update_;
+  protocol::FrameHeader header_;
+  bool has_root_;
+  FrameRoot root_;
+  mutable std::once_flag once_;
+  mutable SharedBytes bytes_;
+};
+
+}  // namespace
+
+SharedBytes Stream::FrameMessage(protocol::FrameHeader header,
+                                 std::span<const std::uint8_t> payload,
+                                 const FrameRoot* root) const {
+  return BuildFrameMessage(header, payload, root);
 }
 
 void Stream::NoteClamped(std::size_t clamped, std::size_t lod) {
@@ -308,7 +353,7 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     std::erase_if(subscribers_, [](const Subscriber& s) { return s.connection.expired(); });
     for (auto& s : subscribers_)
       if (auto c = s.connection.lock()) {
-        targets.push_back({std::move(c), s.lod, s.needs_keyframe});
+        targets.push_back({std::move(c), s.lod, s.needs_keyframe, s.meshopt});
         s.needs_keyframe = false;
       }
   }
@@ -358,12 +403,20 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     // A held pose with nobody new to serve: nothing to send, but the last update once more (a
     // connection that has it ignores it).
     if (!sample.fresh && !any_keyframe && lod.ticks_since_keyframe > 0) {
-      if (lod.last_update) {
-        for (const auto& t : targets)
-          if (t.lod == static_cast<int>(l))
-            t.connection->SendFrame({stream_id, false, lod.last_update, lod.last_update_sequence});
-        lod.last_update = nullptr;
+      for (const auto& t : targets) {
+        if (t.lod != static_cast<int>(l)) continue;
+        if (t.meshopt && lod.last_meshopt) {
+          OutboundFrame f{stream_id, false, lod.last_meshopt, lod.last_update_sequence};
+          f.chained_reference = lod.last_meshopt_reference;
+          f.fallback = lod.last_meshopt_fallback;
+          t.connection->SendFrame(std::move(f));
+        } else if (!t.meshopt && lod.last_update) {
+          t.connection->SendFrame({stream_id, false, lod.last_update, lod.last_update_sequence});
+        }
       }
+      lod.last_update = nullptr;
+      lod.last_meshopt = nullptr;
+      lod.last_meshopt_fallback = nullptr;
       continue;
     }
     const auto t0 = std::chrono::steady_clock::now();
@@ -394,7 +447,9 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     header.stretch = settings_.stretch;
     header.capture_us = sample.capture_us;
     header.receipt_us = sample.receipt_us;
-    SharedBytes keyframe, update;
+    SharedBytes keyframe, update, meshopt;
+    std::shared_ptr<const DeferredBytes> meshopt_fallback;
+    std::uint64_t meshopt_reference = 0;
     const auto t1 = std::chrono::steady_clock::now();
     const std::span<const float> compression =
         settings_.stretch ? std::span<const float>(lod.frame.out_compression)
@@ -403,8 +458,8 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       const std::span<const glm::vec3> normals =
           lod.encoder->options().normals ? std::span<const glm::vec3>(lod.frame.out_normals)
                                          : std::span<const glm::vec3>();
-      const Status enc =
-          lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, normals, compression, lod.payload);
+      const Status enc = lod.encoder->EncodeKeyframe(lod.frame.out_positions_m, normals,
+                                                     compression, lod.payload, sequence);
       if (!enc.ok()) {
         spdlog::error("stream {}: keyframe: {}", name(), enc.ToString());
         continue;
@@ -422,10 +477,33 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
       counters_.bytes_encoded.fetch_add(keyframe->size(), std::memory_order_relaxed);
     }
     if (!interval_keyframe) {
-      bool anyone_updated = false;
-      for (const auto& t : targets)
-        anyone_updated = anyone_updated || (t.lod == static_cast<int>(l) &&
-                                            (!t.needs_keyframe || joiners_share_keyframe));
+      bool anyone_updated = false, anyone_meshopt = false;
+      const bool meshopt_on = lod.encoder->options().meshopt_updates;
+      for (const auto& t : targets) {
+        if (t.lod != static_cast<int>(l) || !(!t.needs_keyframe || joiners_share_keyframe))
+          continue;
+        if (meshopt_on && t.meshopt)
+          anyone_meshopt = true;
+        else
+          anyone_updated = true;
+      }
+      if (anyone_meshopt) {
+        const Status enc = lod.encoder->EncodeMeshoptUpdate(lod.frame.out_positions_m, compression,
+                                                            lod.payload, sequence);
+        if (!enc.ok()) {
+          spdlog::error("stream {}: meshopt update: {}", name(), enc.ToString());
+          continue;
+        }
+        header.keyframe = false;
+        header.normals = false;
+        header.encode_done_us = NowMicros();
+        NoteClamped(lod.encoder->last_clamped_count(), l);
+        meshopt = FrameMessage(header, lod.payload, frame_root);
+        meshopt_reference = lod.encoder->last_meshopt_reference();
+        meshopt_fallback = std::make_shared<const MeshoptFromKeyframeMessage>(
+            lod.encoder->LastMeshoptFromKeyframe(), header, frame_root);
+        counters_.bytes_encoded.fetch_add(meshopt->size(), std::memory_order_relaxed);
+      }
       if (anyone_updated) {
         const Status enc =
             lod.encoder->EncodeDelta(lod.frame.out_positions_m, compression, lod.payload);
@@ -448,6 +526,9 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
     lod.ticks_since_keyframe = interval_keyframe ? 1 : lod.ticks_since_keyframe + 1;
     lod.last_update = update;
     lod.last_update_sequence = sequence;
+    lod.last_meshopt = meshopt;
+    lod.last_meshopt_reference = meshopt_reference;
+    lod.last_meshopt_fallback = meshopt_fallback;
     const auto interval = static_cast<std::uint64_t>(settings_.keyframe_interval);
     const auto to_keyframe = static_cast<std::uint32_t>(
         interval > lod.ticks_since_keyframe ? interval - lod.ticks_since_keyframe : 1);
@@ -467,6 +548,15 @@ void Stream::Tick(double now_s, std::uint64_t now_us) {
         // Not this sample's: no latency observed.
         t.connection->SendFrame({stream_id, true, lod.last_keyframe, lod.last_keyframe_sequence});
         counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+      }
+      if (meshopt && t.meshopt) {
+        OutboundFrame f{stream_id,         false,      meshopt, sequence, latency,
+                        sample.capture_us, to_keyframe};
+        f.chained_reference = meshopt_reference;
+        f.fallback = meshopt_fallback;
+        t.connection->SendFrame(std::move(f));
+        counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
+        continue;
       }
       if (!update) continue;
       t.connection->SendFrame(

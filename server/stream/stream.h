@@ -44,9 +44,15 @@ struct StreamSettings {
   // normals from the keyframe's triangles as it does for every update, with the server's formula
   // (area-weighted, welded); NORMAL was 44 % of a level-2 keyframe's bytes and 14 % of its
   // encode time. codec.normals = true sends them (the FRAME flag `normals` says so).
+  // Meshopt updates (issue 11; docs/performance.md has the figures): a viewer granted capability
+  // meshopt_updates gets them instead of the Draco updates, the chained one when it holds the
+  // frame before, else the one against the keyframe (OutboundFrame::chained_reference).
+  // Encoded only while such a viewer watches; with kFromKeyframe only (where every viewer of a
+  // level holds the same keyframe). codec.meshopt_updates = false turns them off.
   FrameCodecOptions codec = [] {
     FrameCodecOptions o;
     o.normals = false;
+    o.meshopt_updates = true;
     return o;
   }();
   // Live streams' joint_poses samples: the semantic checks and the bound (pose/joint_poses.h).
@@ -94,7 +100,8 @@ class Stream {
   std::chrono::nanoseconds period() const;
 
   // Viewers. Thread-safe.
-  Status Subscribe(const ConnectionPtr& connection, int lod);
+  // `meshopt`: the viewer decodes meshopt updates (capability meshopt_updates).
+  Status Subscribe(const ConnectionPtr& connection, int lod, bool meshopt = false);
   void Unsubscribe(std::uint64_t connection_id);
   void RequestKeyframe(std::uint64_t connection_id);
   std::size_t subscriber_count() const;
@@ -139,18 +146,25 @@ class Stream {
     // held it back for a keyframe that a held pose does not bring (OutboundQueue's lead).
     SharedBytes last_update;
     std::uint64_t last_update_sequence = 0;
+    // The same for meshopt updates: the chained message, its reference, and the one against
+    // the keyframe (made on demand).
+    SharedBytes last_meshopt;
+    std::uint64_t last_meshopt_reference = 0;
+    std::shared_ptr<const DeferredBytes> last_meshopt_fallback;
     LodTimings timings;
   };
   struct Target {  // a subscriber as one tick sees it
     ConnectionPtr connection;
     int lod = 0;
     bool needs_keyframe = false;
+    bool meshopt = false;
   };
   struct Subscriber {
     std::weak_ptr<Connection> connection;
     std::uint64_t connection_id = 0;
     int lod = 0;
     bool needs_keyframe = true;
+    bool meshopt = false;
   };
   Stream() = default;
   void NoteClamped(std::size_t clamped, std::size_t lod);  // the tick's

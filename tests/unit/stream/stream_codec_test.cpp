@@ -11,6 +11,8 @@
 #include <vector>
 
 #include "codec/frame_decoder.h"
+#include "codec/meshopt_update.h"
+#include "net/outbound_queue.h"
 #include "protocol/cpp/codec.h"
 #include "stream/stream.h"
 
@@ -215,6 +217,70 @@ TEST(StreamCodec, KeyframesCarryNormalsOnlyWhenTheCodecAsks) {
     EXPECT_EQ(dec.frame().normals.size(), normals ? dec.frame().positions_m.size() : 0u);
     EXPECT_FALSE(dec.frame().positions_m.empty());
   }
+}
+
+}  // namespace
+}  // namespace handcast
+
+namespace handcast {
+namespace {
+
+// A connection with the server's own queue (net/outbound_queue.h): frames are written when the
+// viewer reads, `every` ticks, and the queue picks each chained update's payload.
+class QueuedViewer : public Connection {
+ public:
+  QueuedViewer(std::uint64_t id) : Connection(id, "test", Transport::kTcp), queue(64, 2) {}
+  void SendControl(SharedBytes) override {}
+  void SendFrame(OutboundFrame frame) override { queue.PushFrame(std::move(frame)); }
+  void Close(std::string) override {}
+  void Terminate() override {}
+  // Decodes what the queue writes now; false on a decode error. Counts meshopt payloads.
+  bool Read(FrameDecoder& dec) {
+    while (auto item = queue.Pop()) {
+      auto view = protocol::DecodeFrameView(*item->bytes);
+      if (!view.ok()) return false;
+      const auto payload = view->payload.subspan(view->header.root ? kFrameRootBytes : 0);
+      if (!view->header.keyframe && IsMeshoptUpdate(payload)) ++meshopt;
+      auto kind = dec.DecodeFramePayload(view->payload, view->header.root, view->header.sequence);
+      EXPECT_TRUE(kind.ok()) << kind.status().ToString();
+      if (!kind.ok()) return false;
+    }
+    return true;
+  }
+  OutboundQueue queue;
+  int meshopt = 0;
+};
+
+// Viewers granted meshopt updates see exactly the mesh a Draco viewer sees, the one that reads
+// every tick through chained updates, the slow one (its queue drops frames) through the
+// updates against the keyframe; none is refused.
+TEST(StreamCodec, MeshoptViewersSeeTheDracoViewersMeshWhetherTheySkipOrNot) {
+  auto stream = Stream::Create(1, FingerSettings(DeltaFormat::kFromKeyframe), "");
+  ASSERT_TRUE(stream.ok());
+  Stream& s = **stream;
+  auto fast = std::make_shared<QueuedViewer>(1), slow = std::make_shared<QueuedViewer>(2),
+       draco = std::make_shared<QueuedViewer>(3);
+  ASSERT_TRUE(s.Subscribe(fast, 0, true).ok());
+  ASSERT_TRUE(s.Subscribe(slow, 0, true).ok());
+  ASSERT_TRUE(s.Subscribe(draco, 0, false).ok());
+  FrameDecoder df(GridOf(s.Info())), ds(GridOf(s.Info())), dd(GridOf(s.Info()));
+  for (int tick = 1; tick <= 70; ++tick) {
+    SCOPED_TRACE("tick " + std::to_string(tick));
+    const auto us = static_cast<std::uint64_t>(tick) * 16667u;
+    s.live_source()->Publish(Pose(s, tick), us, us);
+    s.Tick(static_cast<double>(tick) / 60.0, us);
+    ASSERT_TRUE(draco->Read(dd));
+    ASSERT_TRUE(fast->Read(df));
+    ASSERT_TRUE(SameMesh(df.frame(), dd.frame()));
+    if (tick % 3 == 0) {
+      ASSERT_TRUE(slow->Read(ds));
+      ASSERT_TRUE(SameMesh(ds.frame(), dd.frame()));
+    }
+  }
+  EXPECT_GT(fast->meshopt, 60);
+  EXPECT_GT(slow->meshopt, 15);
+  EXPECT_EQ(draco->meshopt, 0);
+  EXPECT_GT(slow->queue.frames_dropped(), 0u);
 }
 
 }  // namespace
