@@ -20,6 +20,8 @@ const RECONNECT_MIN_MS = 250;
 const RECONNECT_MAX_MS = 4000;
 const HELLO_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
   Capability.status | Capability.frame_ack | Capability.root_frames | Capability.sparse_acks;
+// Capability.meshopt_updates is not asked for yet: frame-decode.js and main.js decode meshopt
+// updates (issue 11), but the viewer's browser tests have not run with them.
 
 export class Connection {
   /**

@@ -14,8 +14,19 @@
 //    keyframe. The keyframe's quantised values are kept (keyframeQuantised, on the record's grid)
 //    and each update applied to them (applyDeltaFromKeyframe): the protocol module does the
 //    arithmetic, bit for bit as the C++ decoder.
+//
+//  * meshopt update (capability meshopt_updates, PROTOCOL.md section 5; not Draco, it starts
+//    "HCMO"): the same integer change against the keyframe or the frame decoded just before,
+//    decoded with npm meshoptimizer's MeshoptDecoder (synchronous, WebAssembly in the page) by
+//    the protocol module's MeshoptUpdateDecoder. Every one must be applied, in order: main.js
+//    never drops one (a skipped one would break the chain the server counts on).
 import { LinearSRGBColorSpace } from 'three';
-import { applyDeltaFromKeyframe, keyframeQuantised } from '../../../protocol/js/handcast-protocol.mjs';
+import { MeshoptDecoder } from 'meshoptimizer/decoder';
+import {
+  MeshoptUpdateDecoder, applyDeltaFromKeyframe, isMeshoptUpdate, keyframeQuantised,
+} from '../../../protocol/js/handcast-protocol.mjs';
+
+export { isMeshoptUpdate };
 
 // Attributes looked up by Draco attribute type (useUniqueIDs false); a missing one is skipped.
 const KEYFRAME_TASK = {
@@ -50,7 +61,8 @@ function take(geometry, name) {
  * Decodes a keyframe payload of `stream` (its record). Returns {vertexCount, index (Uint32Array), positions, normals|null,
  * stretch|null} (Float32Arrays, keyframe order).
  */
-export async function decodeKeyframe(loader, payload, stream) {
+export async function decodeKeyframe(loader, payload, stream, sequence = 0n) {
+  await MeshoptDecoder.ready;  // the updates after this keyframe decode synchronously
   const g = await loader.decodeGeometry(ownBuffer(payload), KEYFRAME_TASK);
   try {
     const positions = take(g, 'position');
@@ -69,6 +81,8 @@ export async function decodeKeyframe(loader, payload, stream) {
       // The arrays each update is written into (one pair per keyframe, not per frame).
       kf.outPositions = new Float32Array(positions.length);
       kf.outStretch = stretch ? new Float32Array(stretch.length) : null;
+      kf.meshopt = new MeshoptUpdateDecoder(MeshoptDecoder.decodeVertexBuffer, stream);
+      kf.meshopt.keyframe(sequence, positions, stretch, g.index.array);
     }
     return kf;
   } finally {
@@ -80,7 +94,11 @@ export async function decodeKeyframe(loader, payload, stream) {
  * Decodes a delta payload over the keyframe it belongs to (the result of decodeKeyframe).
  * Returns {positions, stretch|null}, each with one entry per keyframe vertex.
  */
-export async function decodeDelta(loader, payload, keyframe, stream) {
+export async function decodeDelta(loader, payload, keyframe, stream, sequence = 0n) {
+  if (isMeshoptUpdate(payload)) {
+    if (!keyframe.meshopt) throw new Error('meshopt update in a stream that is not from_keyframe');
+    return keyframe.meshopt.apply(sequence, payload);
+  }
   if (keyframe.q) return decodeFromKeyframe(loader, payload, keyframe, stream);
   const g = await loader.decodeGeometry(ownBuffer(payload), POSITIONS_DELTA_TASK);
   try {

@@ -34,7 +34,7 @@ import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { FRAME_HEADER_BYTES, MessageType, Role, errorCodeName, nowUs, splitFramePayload } from '../../../protocol/js/handcast-protocol.mjs';
 import { Connection, defaultUrl } from './connection.js';
-import { decodeDelta, decodeKeyframe } from './frame-decode.js';
+import { decodeDelta, decodeKeyframe, isMeshoptUpdate } from './frame-decode.js';
 import { HandMesh } from './hand-mesh.js';
 import { setUpXrPublishing } from './xr-publish.js';
 
@@ -160,7 +160,10 @@ loader.preload();
 
 let sub = null;             // {generation, stream_id, name, lod, auto, stretch, keyframe, keyframeLod, awaitingKeyframe}
 let generation = 0;
-const pending = { keyframe: null, delta: null };
+// keyframe: the newest keyframe waiting; delta: the newest Draco update (newest wins); chain:
+// every meshopt update waiting, in order (each may be against the one before: none is dropped;
+// a keyframe makes the older ones obsolete, as in the server's queue).
+const pending = { keyframe: null, delta: null, chain: [] };
 let decoding = false;
 let toDisplay = null;       // capture_us of the newest frame applied but not drawn yet
 const second = { frames: 0, bytes: 0, received: 0, start: performance.now() };
@@ -185,10 +188,16 @@ function onFrame(m, info) {
     if (pending.delta) hc.droppedByViewer++;
     pending.keyframe = m;
     pending.delta = null;
+    hc.droppedByViewer += pending.chain.length;
+    pending.chain = [];
   } else {
     if (sub.awaitingKeyframe && !pending.keyframe && !decoding) return settleAcks();  // nothing to apply it to
-    if (pending.delta) hc.droppedByViewer++;
-    pending.delta = m;
+    if (isMeshoptUpdate(splitFramePayload(m).draco)) {
+      pending.chain.push(m);
+    } else {
+      if (pending.delta) hc.droppedByViewer++;
+      pending.delta = m;
+    }
   }
   return pump();
 }
@@ -225,7 +234,7 @@ function flushAcks() {
 
 // When nothing waits or decodes, no frame that arrived may stay unacknowledged.
 function settleAcks() {
-  if (!decoding && !pending.keyframe && !pending.delta) flushAcks();
+  if (!decoding && !pending.keyframe && !pending.delta && pending.chain.length === 0) flushAcks();
 }
 
 // The diagonal of the bounding box of x, y, z triples (a check that updates decode to the hand,
@@ -242,9 +251,11 @@ function extentOf(p) {
 
 function pump() {
   if (decoding || !sub) return;
-  const m = pending.keyframe ?? pending.delta;
+  const m = pending.keyframe ?? pending.chain[0] ?? pending.delta;
   if (!m) return settleAcks();
-  if (m === pending.keyframe) pending.keyframe = null; else pending.delta = null;
+  if (m === pending.keyframe) pending.keyframe = null;
+  else if (m === pending.chain[0]) pending.chain.shift();
+  else pending.delta = null;
   const s = sub, gen = s.generation;
   // An update needs the keyframe of its level (with auto, a level's frames start with its keyframe).
   if (!m.keyframe && (!s.keyframe || s.keyframeLod !== m.lod)) return pump();
@@ -252,7 +263,8 @@ function pump() {
   const stream = streamsById.get(s.stream_id);
   // A root frame (PROTOCOL.md section 5): the mesh is about the hand's root; the root places it.
   const { root, draco } = splitFramePayload(m);
-  const work = m.keyframe ? decodeKeyframe(loader, draco, stream) : decodeDelta(loader, draco, s.keyframe, stream);
+  const work = m.keyframe ? decodeKeyframe(loader, draco, stream, m.sequence)
+    : decodeDelta(loader, draco, s.keyframe, stream, m.sequence);
   work.then((result) => {
     if (!sub || sub.generation !== gen) return;
     hand.setRoot(root);
@@ -275,7 +287,8 @@ function pump() {
     // A keyframe whose update is already waiting (a joiner's or a new level's keyframe is the
     // level's last interval keyframe, up to K ticks old, followed at once by the current update)
     // gets no latency figure of its own: the update's is the one that counts.
-    const superseded = m.keyframe && pending.delta && pending.delta.lod === m.lod && pending.delta.sequence > m.sequence;
+    const next = pending.chain[0] ?? pending.delta;
+    const superseded = m.keyframe && next && next.lod === m.lod && next.sequence > m.sequence;
     if (!superseded) toDisplay = m.capture_us;
     ackDecoded(m);
   }).catch((e) => {
@@ -326,6 +339,7 @@ function subscribe() {
   }
   sub = { generation: ++generation, stream_id: s.stream_id, name: s.name, lod, auto, stretch, keyframe: null, keyframeLod: null, awaitingKeyframe: true };
   pending.keyframe = pending.delta = null;
+  pending.chain = [];
   hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, auto, stretch };
   // The server starts an auto subscription at level 0, and each SUBSCRIBE starts it afresh.
   Object.assign(hc.lod, {
