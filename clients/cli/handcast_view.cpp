@@ -57,6 +57,7 @@ struct Args {
   int lod = 0;          // the level, or with auto_lod the highest one
   bool auto_lod = false;
   bool ack = true;
+  bool meshopt = true;
   double decode_fps = 0.0;  // > 0: at most this many frames decoded a second
 };
 
@@ -140,7 +141,7 @@ int Run(const Args& a) {
             if (lod_now >= 0) ++lod_switches;
             lod_now = fv->header.lod;
           }
-          auto kind = decoder.DecodeFramePayload(fv->payload, fv->header.root);
+          auto kind = decoder.DecodeFramePayload(fv->payload, fv->header.root, fv->header.sequence);
           if (a.decode_fps > 0) {  // a slow device: this frame takes at least 1/F s
             const auto now = std::chrono::steady_clock::now();
             slow_until = std::max(slow_until, now) +
@@ -255,6 +256,7 @@ int Run(const Args& a) {
   hello.capabilities = protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch |
                        protocol::kCapRootFrames;
   if (a.ack) hello.capabilities |= protocol::kCapFrameAck | protocol::kCapSparseAcks;
+  if (a.meshopt) hello.capabilities |= protocol::kCapMeshoptUpdates;
   hello.token = a.token;
   hello.client_name = "handcast-view";
   t->Send(Encode(hello));
@@ -346,6 +348,9 @@ int main(int argc, char** argv) {
       });
   app.add_option("--warmup", a.warmup, "leave the first S seconds out of the figures");
   app.add_flag("!--no-ack", a.ack, "do not acknowledge frames (a client without flow control)");
+  app.add_flag(
+      "!--no-meshopt", a.meshopt,
+      "ask for the stream's Draco updates, not meshopt updates (capability meshopt_updates)");
   app.add_option("--decode-fps", a.decode_fps, "decode at most F frames a second (a slow device)");
   app.add_option("--dump", a.dump, "write keyframes (.drc) and the first/last frame (.ply) here");
   app.add_option("--json", a.json, "write a summary JSON");

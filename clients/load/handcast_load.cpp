@@ -71,6 +71,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"0", "1", "2", "3", "4", "5", "6", "7", "auto"}));
   app.add_flag("!--no-ack", o.ack,
                "viewers do not acknowledge frames (clients without flow control)");
+  app.add_flag("!--no-meshopt", o.meshopt,
+               "viewers ask for Draco updates (clients without capability meshopt_updates)");
   app.add_flag("!--dense-acks", o.sparse_acks,
                "viewers acknowledge every frame (clients without capability sparse_acks)");
   app.add_option("--decoders", o.decoders, "viewers that also decode every payload with Draco")

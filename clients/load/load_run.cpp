@@ -223,6 +223,7 @@ class LoadRun {
                                protocol::kCapStretch | protocol::kCapRootFrames;
           if (o_.ack) hello.capabilities |= protocol::kCapFrameAck;
           if (o_.ack && o_.sparse_acks) hello.capabilities |= protocol::kCapSparseAcks;
+          if (o_.meshopt) hello.capabilities |= protocol::kCapMeshoptUpdates;
           hello.token = o_.token;
           hello.client_name = "handcast-load";
           v->transport->Send(EncodeClientMessage(hello));
@@ -380,7 +381,7 @@ class LoadRun {
     }
     if (!v.decoder) return Ack(v, f, message_bytes, now);
     if (f.header.dropped_since_last > 0) v.decoder->NoteFrameLost();
-    auto kind = v.decoder->DecodeFramePayload(f.payload, f.header.root);
+    auto kind = v.decoder->DecodeFramePayload(f.payload, f.header.root, f.header.sequence);
     Ack(v, f, message_bytes, now);
     if (!kind.ok()) {
       if (measuring_) ++results_.decode_failures;

@@ -22,6 +22,7 @@ struct LoadOptions {
   int lod = 1;                   // the level, or with auto_lod the highest (255: any)
   bool auto_lod = false;         // the server chooses each viewer's level (needs ack)
   bool ack = true;               // viewers acknowledge frames (FRAME_ACK: flow control)
+  bool meshopt = true;           // meshopt updates (capability meshopt_updates)
   bool sparse_acks = true;       // only the frames the server asks for (capability sparse_acks)
   double seconds = 10.0;         // measured time (after every viewer is connected)
   double warmup_s = 1.0;         // after the last viewer connected, not measured

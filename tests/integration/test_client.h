@@ -36,7 +36,7 @@ class TestClient {
   // `ca`: the CA file a wss:// or tls:// server is checked against (--ca).
   static constexpr std::uint32_t kViewerCapabilities =
       protocol::kCapDeltaFrames | protocol::kCapNormals | protocol::kCapStretch |
-      protocol::kCapRootFrames;
+      protocol::kCapRootFrames | protocol::kCapMeshoptUpdates;
   static std::unique_ptr<TestClient> Connect(const std::string& url, std::uint8_t roles,
                                              std::string* why, const std::string& token = "",
                                              std::uint32_t capabilities = kViewerCapabilities,
@@ -160,7 +160,7 @@ class TestClient {
                  .first;
       }
       FrameDecoder& d = it->second;
-      auto kind = d.DecodeFramePayload(fv->payload, fv->header.root);
+      auto kind = d.DecodeFramePayload(fv->payload, fv->header.root, fv->header.sequence);
       f.decoded = kind.ok();
       if (f.decoded && keep_positions) f.positions_m = d.frame().positions_m;
       frames.push_back(std::move(f));
