@@ -52,9 +52,15 @@ struct StreamSettings {
   // normals from the keyframe's triangles as it does for every update, with the server's formula
   // (area-weighted, welded); NORMAL was 44 % of a level-2 keyframe's bytes and 14 % of its
   // encode time. codec.normals = true sends them (the FRAME flag `normals` says so).
+  // Meshopt updates (issue 11; docs/performance.md has the figures): a viewer granted capability
+  // meshopt_updates gets them instead of the Draco updates, the chained one when it holds the
+  // frame before, else the one against the keyframe (OutboundFrame::chained_reference).
+  // Encoded only while such a viewer watches; with kFromKeyframe only (where every viewer of a
+  // level holds the same keyframe). codec.meshopt_updates = false turns them off.
   FrameCodecOptions codec = [] {
     FrameCodecOptions o;
     o.normals = false;
+    o.meshopt_updates = true;
     return o;
   }();
   // Live streams' joint_poses samples: the semantic checks and the bound (pose/joint_poses.h).
@@ -105,8 +111,10 @@ class Stream {
   std::uint32_t offered_options() const { return offered_options_; }
 
   // Viewers. Thread-safe. `options`: the variant (protocol::kOption*; each must be offered, else
-  // invalid argument naming it, and the subscription, if any, stays as it was).
-  Status Subscribe(const ConnectionPtr& connection, int lod, std::uint32_t options = 0);
+  // invalid argument naming it, and the subscription, if any, stays as it was). `meshopt`: the
+  // viewer decodes meshopt updates (capability meshopt_updates).
+  Status Subscribe(const ConnectionPtr& connection, int lod, std::uint32_t options = 0,
+                   bool meshopt = false);
   void Unsubscribe(std::uint64_t connection_id);
   void RequestKeyframe(std::uint64_t connection_id);
   std::size_t subscriber_count() const;
@@ -150,6 +158,11 @@ class Stream {
     // held it back for a keyframe that a held pose does not bring (OutboundQueue's lead).
     SharedBytes last_update;
     std::uint64_t last_update_sequence = 0;
+    // The same for meshopt updates: the chained message, its reference, and the one against
+    // the keyframe (made on demand).
+    SharedBytes last_meshopt;
+    std::uint64_t last_meshopt_reference = 0;
+    std::shared_ptr<const DeferredBytes> last_meshopt_fallback;
   };
   // At most this many variants (the default, no_wrinkles).
   static constexpr std::size_t kMaxVariants = 2;
@@ -165,6 +178,7 @@ class Stream {
     int lod = 0;
     std::size_t variant = 0;  // index in Lod::variants
     bool needs_keyframe = false;
+    bool meshopt = false;
   };
   struct Subscriber {
     std::weak_ptr<Connection> connection;
@@ -172,6 +186,7 @@ class Stream {
     int lod = 0;
     std::size_t variant = 0;
     bool needs_keyframe = true;
+    bool meshopt = false;
   };
   // What a tick shares between the (level, variant)s it encodes.
   struct TickFrame {
