@@ -497,8 +497,7 @@ void Stream::EncodeAndSend(const TickFrame& tick, std::size_t l, std::size_t v,
       counters_.frames_sent.fetch_add(1, std::memory_order_relaxed);
     }
     if (meshopt && t.meshopt) {
-      OutboundFrame f{stream_id,         false,      meshopt, sequence, latency,
-                      sample.capture_us, to_keyframe};
+      OutboundFrame f{stream_id, false, meshopt, sequence, latency, sample.capture_us, to_keyframe};
       f.chained_reference = meshopt_reference;
       f.fallback = meshopt_fallback;
       t.connection->SendFrame(std::move(f));

@@ -115,6 +115,8 @@ class Stream {
   // viewer decodes meshopt updates (capability meshopt_updates).
   Status Subscribe(const ConnectionPtr& connection, int lod, std::uint32_t options = 0,
                    bool meshopt = false);
+  // A bool where the options go is a mistake (it would ask for option bit 0): refused.
+  Status Subscribe(const ConnectionPtr& connection, int lod, bool) = delete;
   void Unsubscribe(std::uint64_t connection_id);
   void RequestKeyframe(std::uint64_t connection_id);
   std::size_t subscriber_count() const;

@@ -260,9 +260,9 @@ TEST(StreamCodec, MeshoptViewersSeeTheDracoViewersMeshWhetherTheySkipOrNot) {
   Stream& s = **stream;
   auto fast = std::make_shared<QueuedViewer>(1), slow = std::make_shared<QueuedViewer>(2),
        draco = std::make_shared<QueuedViewer>(3);
-  ASSERT_TRUE(s.Subscribe(fast, 0, true).ok());
-  ASSERT_TRUE(s.Subscribe(slow, 0, true).ok());
-  ASSERT_TRUE(s.Subscribe(draco, 0, false).ok());
+  ASSERT_TRUE(s.Subscribe(fast, 0, 0, /*meshopt=*/true).ok());
+  ASSERT_TRUE(s.Subscribe(slow, 0, 0, /*meshopt=*/true).ok());
+  ASSERT_TRUE(s.Subscribe(draco, 0, 0, /*meshopt=*/false).ok());
   FrameDecoder df(GridOf(s.Info())), ds(GridOf(s.Info())), dd(GridOf(s.Info()));
   for (int tick = 1; tick <= 70; ++tick) {
     SCOPED_TRACE("tick " + std::to_string(tick));
