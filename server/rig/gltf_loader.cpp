@@ -383,6 +383,7 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   // joints whose nodes are not in the bind pose (an animation left in the file) are named in a
   // warning and follow the root.
   glm::dmat4 scene(1.0);
+  bool moved = false;  // `scene` is not the identity: the mesh goes through it below
   std::size_t scene_root = joint_count;
   for (std::size_t j = 0; j < joint_count && scene_root == joint_count; ++j)
     if (sk.parents[j] < 0) scene_root = j;
@@ -418,6 +419,7 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
         break;
       }
     if (MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7) {
+      moved = true;
       rig.scene_scale = s;
       for (std::size_t j = 0; j < joint_count; ++j) {
         const glm::dmat4 b = scene * glm::inverse(glm::dmat4(sk.inverse_bind[j]));
@@ -507,7 +509,7 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   if (rig.mesh.indices.empty())
     return InvalidArgument(label + ": the skinned mesh has no triangles");
 
-  if (rig.scene_scale != 1.0 || MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7) {
+  if (moved) {
     const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(scene)));
     for (auto& p : rig.mesh.positions_m) p = glm::vec3(glm::dvec3(scene * glm::dvec4(p, 1.0)));
     for (auto& n : rig.mesh.normals)
