@@ -53,10 +53,9 @@ class Connection {
   // acks are asked for (OutboundQueue::SetStreamWindow); session/frame_window.h.
   virtual void SetStreamWindow(std::uint32_t /*stream_id*/, std::size_t /*window*/,
                                std::size_t /*lead*/, bool /*ack_every_frame*/) {}
-  // FRAME_ACK: the frames of `stream_id` up to `sequence` are done with. `refused` runs (on the
-  // connection's strand) when no such frame was ever written to this connection.
-  virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/,
-                           std::function<void()> /*refused*/) {}
+  // FRAME_ACK: the frames of `stream_id` up to `sequence` are done with. NetHooks::ack_refused
+  // runs (on the connection's strand) when no such frame was ever written to this connection.
+  virtual void Acknowledge(std::uint32_t /*stream_id*/, std::uint64_t /*sequence*/) {}
   // A new subscription to `stream_id`: its window starts empty.
   virtual void ResetFrameWindow(std::uint32_t /*stream_id*/) {}
   // Unsubscribed: the stream's frames still queued are dropped.
@@ -92,6 +91,10 @@ struct NetHooks {
   std::function<void(const ConnectionPtr&)> on_open;
   std::function<void(const ConnectionPtr&, std::span<const std::uint8_t>)> on_message;
   std::function<void(const ConnectionPtr&, std::string_view reason)> on_close;
+  // Connection::Acknowledge of a frame never written to the connection (a hook, not a callback
+  // per call: acknowledgements come by the ten thousand per second).
+  std::function<void(const ConnectionPtr&, std::uint32_t stream_id, std::uint64_t sequence)>
+      ack_refused;
   // Per-viewer fields of a frame, written at send time: `prefix` holds a copy of the first
   // prefix.size() bytes of the shared frame message; patch them (dropped count, send time) and
   // return how many bytes of the shared buffer the prefix replaces (0: send it unchanged).

@@ -229,17 +229,16 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
                });
   }
 
-  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
-                   std::function<void()> refused) override {
-    asio::post(strand_,
-               [self = this->shared_from_this(), stream_id, sequence, r = std::move(refused)] {
-                 if (self->closed_) return;
-                 if (!self->queue_.Acknowledge(stream_id, sequence)) {
-                   if (r) r();
-                   return;
-                 }
-                 self->MaybeWrite();  // the window may have room again
-               });
+  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence) override {
+    asio::post(strand_, [self = this->shared_from_this(), stream_id, sequence] {
+      if (self->closed_) return;
+      if (!self->queue_.Acknowledge(stream_id, sequence)) {
+        if (self->impl_->hooks.ack_refused)
+          self->impl_->hooks.ack_refused(self, stream_id, sequence);
+        return;
+      }
+      self->MaybeWrite();  // the window may have room again
+    });
   }
 
   void ResetFrameWindow(std::uint32_t stream_id) override {

@@ -125,6 +125,12 @@ NetHooks Session::Hooks() {
     OnMessage(c, b);
   };
   h.on_close = [this](const ConnectionPtr& c, std::string_view why) { OnClose(c, why); };
+  h.ack_refused = [this](const ConnectionPtr& c, std::uint32_t stream_id, std::uint64_t sequence) {
+    SendError(c, ErrorCode::kInvalidArgument,
+              "FRAME_ACK.sequence: " + std::to_string(sequence) + " was not sent on stream " +
+                  std::to_string(stream_id),
+              static_cast<std::uint8_t>(MessageType::kFrameAck), stream_id);
+  };
   h.http = [this](const HttpRequestInfo& r) { return OnHttp(r); };
   return h;
 }
@@ -354,15 +360,16 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
   std::optional<FrameWindow> window;  // the subscription's new frame window
   FrameWindow previous_window;
   protocol::Subscribe resubscribe;
-  bool capable = false, subscribed = false, limited = false, tell = false;
+  bool welcomed = false, capable = false, subscribed = false, limited = false, tell = false;
   std::uint64_t dropped = 0;
   {
     std::lock_guard lock(mu_);
     auto it = clients_.find(c->id());
     if (it == clients_.end()) return;
     Client& client = it->second;
+    welcomed = client.welcomed;
     view = client.view;
-    capable = (view.capabilities & protocol::kCapFrameAck) != 0;
+    capable = welcomed && (view.capabilities & protocol::kCapFrameAck) != 0;
     client.ack_tokens = std::min(
         options_.max_acks_per_second,
         client.ack_tokens + std::chrono::duration<double>(now - client.ack_refill).count() *
@@ -398,6 +405,9 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
         window = w->second.OnAck(sample, rtt_us);
       }
   }
+  if (!welcomed)
+    return SendError(c, ErrorCode::kNotAuthenticated, "the first message must be HELLO", type, 0,
+                     true);
   if (!capable)
     return SendError(c, ErrorCode::kUnexpectedMessage,
                      "FRAME_ACK: this connection did not announce capability frame_ack", type);
@@ -424,13 +434,7 @@ void Session::OnFrameAck(const ConnectionPtr& c, const protocol::FrameAck& ack) 
     c->SetStreamWindow(ack.stream_id, plain ? 0 : window->window, window->lead,
                        window->ack_every_frame);
   }
-  c->Acknowledge(ack.stream_id, ack.sequence, [this, weak = std::weak_ptr<Connection>(c), ack] {
-    if (auto conn = weak.lock())
-      SendError(conn, ErrorCode::kInvalidArgument,
-                "FRAME_ACK.sequence: " + std::to_string(ack.sequence) + " was not sent on stream " +
-                    std::to_string(ack.stream_id),
-                static_cast<std::uint8_t>(MessageType::kFrameAck), ack.stream_id);
-  });
+  c->Acknowledge(ack.stream_id, ack.sequence);  // refused: Hooks().ack_refused
   if (!change) return;
   (change->lod > change->previous ? lod_changes_up_ : lod_changes_down_)
       .fetch_add(1, std::memory_order_relaxed);
@@ -456,6 +460,8 @@ void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
   }
   protocol::Message& m = *decoded;
   if (auto* hello = std::get_if<protocol::Hello>(&m)) return OnHello(c, *hello);
+  // The most frequent message by far: it checks the HELLO under its own lock (one per ack).
+  if (auto* ack = std::get_if<protocol::FrameAck>(&m)) return OnFrameAck(c, *ack);
   ClientView client;
   bool welcomed = false;
   {
@@ -482,7 +488,6 @@ void Session::OnMessage(const ConnectionPtr& c, std::span<const std::uint8_t> by
     const std::uint64_t now = NowMicros();
     return Send(c, protocol::Pong{ping->send_us, now, NowMicros()});
   }
-  if (auto* ack = std::get_if<protocol::FrameAck>(&m)) return OnFrameAck(c, *ack);
   if (auto* sub = std::get_if<protocol::Subscribe>(&m)) return OnSubscribe(c, client, *sub);
   if (auto* unsub = std::get_if<protocol::Unsubscribe>(&m)) {
     {

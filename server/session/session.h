@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <unordered_map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -176,7 +177,7 @@ class Session {
   SessionBackend& backend_;
   SessionOptions options_;
   mutable std::mutex mu_;
-  std::map<std::uint64_t, Client> clients_;
+  std::unordered_map<std::uint64_t, Client> clients_;  // by connection id
   std::map<std::uint64_t, std::weak_ptr<Connection>> connections_;
   std::chrono::steady_clock::time_point next_ping_ = std::chrono::steady_clock::now();
   std::atomic<std::uint64_t> connections_total_{0}, frame_acks_{0}, lod_changes_up_{0},

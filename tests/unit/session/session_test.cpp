@@ -41,23 +41,23 @@ class FakeConnection final : public Connection {
     std::lock_guard lock(mu_);
     stream_windows_.push_back({stream_id, window, lead, ack_every_frame});
   }
-  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence,
-                   std::function<void()> refused) override {
+  void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence) override {
     std::lock_guard lock(mu_);
     if (sequence > highest_sent) {
-      refused_.push_back(std::move(refused));
+      refused_.emplace_back(stream_id, sequence);
       return;
     }
     acked_.emplace_back(stream_id, sequence);
   }
-  // Runs the `refused` callbacks (the real connection runs them on its strand).
-  void RunRefused() {
-    std::vector<std::function<void()>> r;
+  // Tells the session of the refused acknowledgements, as the real connection does on its strand
+  // (NetHooks::ack_refused).
+  void RunRefused(const NetHooks& hooks, const ConnectionPtr& self) {
+    std::vector<std::pair<std::uint32_t, std::uint64_t>> r;
     {
       std::lock_guard lock(mu_);
       r.swap(refused_);
     }
-    for (auto& f : r) f();
+    for (const auto& [stream_id, sequence] : r) hooks.ack_refused(self, stream_id, sequence);
   }
   std::size_t window_ = 0;
   bool sparse_ = false;
@@ -69,7 +69,7 @@ class FakeConnection final : public Connection {
   std::vector<StreamWindow> stream_windows_;
   std::uint64_t highest_sent = 100;
   std::vector<std::pair<std::uint32_t, std::uint64_t>> acked_;
-  std::vector<std::function<void()>> refused_;
+  std::vector<std::pair<std::uint32_t, std::uint64_t>> refused_;
 
   std::vector<protocol::Message> Take() {
     std::lock_guard lock(mu_);
@@ -445,7 +445,7 @@ TEST_F(SessionTest, BadFrameAcksAreAnsweredAndTheConnectionStays) {
   Receive(c, sub);
   Receive(c, Ack(2, 5));    // not subscribed to stream 2
   Receive(c, Ack(1, 500));  // never sent (the fake has sent up to 100)
-  c->RunRefused();
+  c->RunRefused(hooks_, c);
   const auto errors = Of<protocol::Error>(c->Take());
   ASSERT_EQ(errors.size(), 2u);
   EXPECT_EQ(errors[0].code, ErrorCode::kUnknownStream);
