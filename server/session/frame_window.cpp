@@ -14,9 +14,11 @@ constexpr double kKeptRate = 0.8;  // a narrowing that keeps less of the frame r
 constexpr std::uint64_t kMaxBackoffUs = 80'000'000;
 constexpr double kMaxLead = 30.0;              // frames (half a second at 60 Hz)
 constexpr std::uint64_t kMinSpanUs = 100'000;  // the samples' span before the period is judged
-constexpr double kFastShare = 0.5;             // every ack within this share of a period: far ahead
-constexpr int kLateToLeave = 2;                // acks a period late in a row that end it
-constexpr double kVeryLate = 4.0;              // periods: one ack this late ends it
+constexpr double kFastShare = 1.0;  // every ack within this share of a period: far ahead
+constexpr double kFastBytes = 64 * 1024;  // at most this much in a far-ahead window (median frame)
+constexpr double kLate = 1.5;             // periods: an ack this late counts toward leaving
+constexpr int kLateToLeave = 2;           // acks that late in a row end it
+constexpr double kVeryLate = 4.0;         // periods: one ack this late ends it
 
 template <std::size_t N>
 double Median(std::array<double, N> v, std::size_t n) {
@@ -37,14 +39,18 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
     return std::nullopt;
   highest_sequence_ = ack.sequence;
   const double delay = static_cast<double>(ack.now_us - ack.send_us);
-  samples_[next_] = {ack.now_us, ack.sequence, std::max(0.0, delay - ack.decode_us),
-                     static_cast<double>(ack.decode_us), std::max<std::uint32_t>(ack.frames, 1)};
+  samples_[next_] = {ack.now_us,
+                     ack.sequence,
+                     std::max(0.0, delay - ack.decode_us),
+                     static_cast<double>(ack.decode_us),
+                     std::max<std::uint32_t>(ack.frames, 1),
+                     static_cast<double>(ack.bytes)};
   next_ = (next_ + 1) % kSamples;
   count_ = std::min(count_ + 1, kSamples);
-  // A viewer far ahead whose acks come a frame period late twice in a row (one alone is a
+  // A viewer far ahead whose acks come 1.5 frame periods late twice in a row (one alone is a
   // keyframe's fan-out to every viewer), or four periods late once: every frame's ack again.
   if (!current_.ack_every_frame && period_us_ > 0.0) {
-    late_in_row_ = delay >= period_us_ ? late_in_row_ + 1 : 0;
+    late_in_row_ = delay >= kLate * period_us_ ? late_in_row_ + 1 : 0;
     if (late_in_row_ >= kLateToLeave || delay >= kVeryLate * period_us_) {
       current_ = FrameWindow{most_, 0, true};
       count_ = 0;
@@ -54,13 +60,14 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   }
   if (count_ < kSamples || !rtt_us || most_ == 1) return std::nullopt;
 
-  std::array<double, kSamples> transit{}, decode{};
+  std::array<double, kSamples> transit{}, decode{}, bytes{};
   std::uint64_t first_us = ~0ull, last_us = 0, first_seq = ~0ull, last_seq = 0;
   double frames = 0.0, first_frames = 0.0, slowest_ack = 0.0;
   for (std::size_t i = 0; i < kSamples; ++i) {
     const Sample& s = samples_[i];
     transit[i] = s.transit_us;
     decode[i] = s.decode_us;
+    bytes[i] = s.bytes;
     slowest_ack = std::max(slowest_ack, s.transit_us + s.decode_us);
     frames += s.frames;
     if (s.now_us < first_us) first_frames = s.frames;
@@ -75,7 +82,8 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
       static_cast<double>(last_us - first_us) / static_cast<double>(last_seq - first_seq);
   period_us_ = period;
   if (!current_.ack_every_frame) return std::nullopt;  // far ahead: left above, at a late ack
-  if (sparse_ && current_.window == most_ && most_ > 1 && slowest_ack < kFastShare * period) {
+  if (sparse_ && current_.window == most_ && most_ > 1 && slowest_ack < kFastShare * period &&
+      static_cast<double>(kFastWindow) * Median(bytes, kSamples) <= kFastBytes) {
     current_ = FrameWindow{std::max(kFastWindow, most_), 0, false};
     count_ = 0;
     return current_;

@@ -30,13 +30,18 @@
 //
 // Sparse acks (a client granted capability sparse_acks acknowledges only the FRAMEs that ask for
 // it, flag `ack`): a viewer far ahead of the stream — every one of the last eight acks back within
-// half a frame period of the send — needs no per-frame pacing, only a bound. Its window becomes
-// 4 and it is asked to ack keyframes and the frame that fills the window only: a quarter of the
-// acks, which at hundreds of viewers are most of what flow control costs the server (each is a
-// wakeup and a read). It goes back to W with every frame asked for when two acks in a row come a
-// frame period or more after their send, or one four periods after (one late ack alone is most
-// often a keyframe's fan-out to every viewer). Elsewhere every frame is asked for, as without
-// the capability.
+// a frame period of the send, so that each frame is consumed before the next one is written, and
+// frames small enough that four of them (median size) are at most 64 KB — needs no per-frame
+// pacing, only a bound. Its window becomes 4 and it is asked to ack keyframes and the frame that
+// fills the window only: a quarter of the acks, which at hundreds of viewers are most of what
+// flow control costs the server (each is a wakeup and a read). The size cap bounds what a link
+// that suddenly falls holds beyond W = 2 (64 KB is 170 ms at 3 Mbit/s): level-2 frames of the
+// WebXR hand (~40 KB) never go far ahead. A whole period, not less, because the acks of a viewer
+// process that serves many sockets (a load tester, a busy browser) come after its own loop's
+// delay too, which says nothing about the link. It goes back to W with every frame asked for when
+// two acks in a row come 1.5 frame periods or more after their send, or one four periods after
+// (one late ack alone is most often a keyframe's fan-out to every viewer). Elsewhere every frame
+// is asked for, as without the capability.
 //
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
@@ -84,13 +89,14 @@ class FrameWindowPolicy {
     double transit_us = 0.0;  // ack time − send time − decode time
     double decode_us = 0.0;
     std::uint32_t frames = 1;  // the frames this ack covers (sparse acks)
+    double bytes = 0.0;        // the frame's
   };
   static constexpr std::size_t kSamples = 8;
   std::size_t most_;
   bool sparse_;
   FrameWindow current_;
   double period_us_ = 0.0;  // the stream's frame period at the last judgement (0: none yet)
-  int late_in_row_ = 0;     // far ahead: acks a period late in a row
+  int late_in_row_ = 0;     // far ahead: acks 1.5 periods late in a row
   std::array<Sample, kSamples> samples_{};
   std::size_t count_ = 0, next_ = 0;
   std::uint64_t highest_sequence_ = 0;

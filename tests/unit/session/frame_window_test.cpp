@@ -148,10 +148,10 @@ TEST(FrameWindowPolicy, OldOrUntimedAcksAreNoSample) {
 
 // Sparse acks: acks of a 60 Hz stream, `delay_us` after each send, one every `every` frames.
 std::optional<FrameWindow> AckAt(FrameWindowPolicy& p, std::uint64_t sequence, double delay_us,
-                                 std::uint32_t frames = 1) {
+                                 std::uint32_t frames = 1, std::uint32_t bytes = 12000) {
   AckSample a;
   a.sequence = sequence;
-  a.bytes = 12000;
+  a.bytes = bytes;
   a.decode_us = 300;
   a.send_us = static_cast<std::uint64_t>(static_cast<double>(sequence) * kPeriodUs);
   a.now_us = a.send_us + static_cast<std::uint64_t>(delay_us);
@@ -169,12 +169,15 @@ TEST(FrameWindowPolicy, AViewerFarAheadAcksAFrameInFourAndComesBackWhenLate) {
   // Acks of one frame in four keep it so.
   for (int i = 0; i < 40; ++i, seq += 4) EXPECT_FALSE(AckAt(p, seq, 3000, 4));
   EXPECT_FALSE(p.ack_every_frame());
-  // One ack a frame period late (a keyframe's fan-out) changes nothing; two in a row put it back
-  // to every frame and the window W; so does one four periods late.
-  EXPECT_FALSE(AckAt(p, seq, 1.2 * kPeriodUs, 4));
+  // One ack 1.5 frame periods late (a keyframe's fan-out) changes nothing, nor do acks just
+  // over a period (a busy viewer's loop); two late in a row put it back to every frame and the
+  // window W; so does one four periods late.
+  EXPECT_FALSE(AckAt(p, seq, 1.6 * kPeriodUs, 4));
   EXPECT_FALSE(AckAt(p, seq += 4, 3000, 4));
   EXPECT_FALSE(AckAt(p, seq += 4, 1.2 * kPeriodUs, 4));
-  changed = AckAt(p, seq += 4, 1.5 * kPeriodUs, 4);
+  EXPECT_FALSE(AckAt(p, seq += 4, 1.3 * kPeriodUs, 4));
+  EXPECT_FALSE(AckAt(p, seq += 4, 1.6 * kPeriodUs, 4));
+  changed = AckAt(p, seq += 4, 1.7 * kPeriodUs, 4);
   ASSERT_TRUE(changed);
   EXPECT_EQ(*changed, (FrameWindow{2, 0, true}));
   for (int i = 0; i < 8; ++i) AckAt(p, ++seq, 2000);
@@ -194,11 +197,31 @@ TEST(FrameWindowPolicy, WithoutSparseAcksOrWithSlowAcksEveryFrameIsAsked) {
   FrameWindowPolicy plain(2);
   for (std::uint64_t s = 1; s <= 60; ++s) EXPECT_FALSE(AckAt(plain, s, 2000));
   EXPECT_TRUE(plain.ack_every_frame());
-  // A viewer whose acks take 10 ms of a 16.7 ms period keeps up but is not far ahead.
+  // A viewer whose acks take a whole period keeps up but is not far ahead: its next frame is
+  // written before it has consumed the last.
   FrameWindowPolicy near(2, true);
-  for (std::uint64_t s = 1; s <= 60; ++s) AckAt(near, s, 10'000);
+  for (std::uint64_t s = 1; s <= 60; ++s) AckAt(near, s, 1.05 * kPeriodUs);
   EXPECT_TRUE(near.ack_every_frame());
   EXPECT_EQ(near.window(), 2u);
+  // Nor is one with frames so large that four of them would hold a falling link (20 KB each:
+  // 80 KB), however fast its acks.
+  FrameWindowPolicy large(2, true);
+  for (std::uint64_t s = 1; s <= 60; ++s) AckAt(large, s, 2000, 1, 20'000);
+  EXPECT_TRUE(large.ack_every_frame());
+}
+
+TEST(FrameWindowPolicy, AViewerWhoseLoopDelaysItsAcksIsStillFarAhead) {
+  // A load tester or busy browser serving many sockets acks 10 ms after the send, though its
+  // link and decoder are idle: each frame is still consumed before the next is written.
+  FrameWindowPolicy p(2, true);
+  std::optional<FrameWindow> changed;
+  for (std::uint64_t s = 1; s <= 8 && !changed; ++s) changed = AckAt(p, s, 10'000);
+  ASSERT_TRUE(changed);
+  EXPECT_FALSE(changed->ack_every_frame);
+  // 16 KB frames (four make the 64 KB cap) go far ahead too.
+  FrameWindowPolicy cap(2, true);
+  for (std::uint64_t s = 1; s <= 8; ++s) AckAt(cap, s, 2000, 1, 16 * 1024);
+  EXPECT_FALSE(cap.ack_every_frame());
 }
 
 }  // namespace
