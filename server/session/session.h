@@ -14,13 +14,13 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
-#include <unordered_map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "core/metrics.h"
