@@ -180,8 +180,13 @@ StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig,
   }
   for (int i = 0; i < kWebXrJointCount; ++i) {
     const auto iu = static_cast<std::size_t>(i);
-    const int pa = WebXrParent(i), ch = WebXrChild(i);
-    if (c.present_[iu] && pa >= 0 && c.present_[static_cast<std::size_t>(pa)])
+    const int ch = WebXrChild(i);
+    // The bone to the nearest WebXR ancestor the rig has (a finger's proximal joint to the
+    // wrist on a rig without finger metacarpals).
+    int pa = WebXrParent(i);
+    while (pa >= 0 && !c.present_[static_cast<std::size_t>(pa)]) pa = WebXrParent(pa);
+    c.bone_parent_[iu] = pa;
+    if (c.present_[iu] && pa >= 0)
       c.bone_length_[iu] =
           glm::distance(c.bind_position_[iu], c.bind_position_[static_cast<std::size_t>(pa)]);
     c.bone_angle_[iu] = -1.0;
@@ -195,17 +200,19 @@ StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig,
       }
     }
   }
+  // The handedness and palm checks need the wrist, the thumb's first two joints and the index
+  // and pinky knuckles (finger metacarpals are optional: most rigs have none).
   bool all = true;
-  for (int i : {0, 1, 2, 5, 6, 10, 15, 20, 21})
-    all = all && c.present_[static_cast<std::size_t>(i)];
+  for (int i : {0, 1, 2, 6, 21}) all = all && c.present_[static_cast<std::size_t>(i)];
   c.semantic_ready_ = all;
   if (all) {
     auto bind = [&](int i) { return c.bind_position_[static_cast<std::size_t>(i)]; };
     c.chirality_ = SignedVolume(bind);
     const glm::dvec3 palm = PalmNormal(bind);
     for (int i : kPalmJoints)
-      c.palm_local_[static_cast<std::size_t>(i)] =
-          glm::conjugate(c.bind_rotation_[static_cast<std::size_t>(i)]) * palm;
+      if (c.present_[static_cast<std::size_t>(i)])
+        c.palm_local_[static_cast<std::size_t>(i)] =
+            glm::conjugate(c.bind_rotation_[static_cast<std::size_t>(i)]) * palm;
     // Right or left: the thumb's proximal joint on the wrist's -X side (as leap_to_angles.h).
     const glm::dvec3 thumb = glm::conjugate(c.bind_rotation_[0]) * (bind(2) - bind(0));
     c.right_handed_ = thumb.x < 0.0;
@@ -567,7 +574,7 @@ Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints
   std::vector<double> ratios;
   for (int i = 1; i < kWebXrJointCount; ++i) {
     const double rig_len = bone_length_[static_cast<std::size_t>(i)];
-    const int pa = WebXrParent(i);
+    const int pa = bone_parent_[static_cast<std::size_t>(i)];
     if (rig_len < 1e-4 || given(i) < 0 || given(pa) < 0) continue;
     ratios.push_back(glm::distance(at(i), at(pa)) / rig_len);
   }
@@ -582,7 +589,7 @@ Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints
                              order_hint);
     for (int i = 1; i < kWebXrJointCount; ++i) {
       const double rig_len = bone_length_[static_cast<std::size_t>(i)];
-      const int pa = WebXrParent(i);
+      const int pa = bone_parent_[static_cast<std::size_t>(i)];
       if (rig_len < 1e-4 || given(i) < 0 || given(pa) < 0) continue;
       const double len = glm::distance(at(i), at(pa)), want = rig_len * scale;
       // Real hands (and headsets' joint placements, e.g. the fingertip joint) differ from the
@@ -628,7 +635,7 @@ Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints
   if (all && given(6) >= 0 && given(21) >= 0) {
     const glm::dvec3 n = PalmNormal(at);
     for (int i : kPalmJoints) {
-      if (given(i) < 0) continue;
+      if (given(i) < 0 || !present_[static_cast<std::size_t>(i)]) continue;
       const glm::dquat q =
           glm::normalize(glm::dquat(joints[static_cast<std::size_t>(given(i))].orientation));
       const double c = glm::dot(glm::conjugate(q) * n, palm_local_[static_cast<std::size_t>(i)]);

@@ -27,6 +27,13 @@
 // convention); the rig's joint frames are WebXR's (bones along -Z, +Y out of the back of the
 // hand), as the WebXR hand rigs of configs/rigs are.
 //
+// Rig joints are found by their WebXR role (rig/joint_roles.h). A rig without finger
+// metacarpals (most production rigs) works as it is: a finger's proximal joint then sits under
+// the wrist (or under joints with no role, kept at rest), its orientation is taken under the
+// posed wrist and its bone turned onto the input's proximal bone, so the knuckle takes the
+// metacarpal's share; the input's metacarpal poses are ignored, and the size and order checks
+// measure that joint's bone to the wrist.
+//
 // Contacts (checks.close_contacts): after the angles above, for each finger (index .. pinky) whose
 // tip is within kContactFar of the thumb's tip in the input, the contact's weight w (1 within
 // kContactNear, 0 from kContactFar, a smoothstep between: no jump as a gap crosses them) sets the
@@ -133,7 +140,8 @@ class JointPoseConverter {
   std::array<bool, kWebXrJointCount> present_{};
   std::array<glm::dvec3, kWebXrJointCount> bind_position_{};
   std::array<glm::dquat, kWebXrJointCount> bind_rotation_{};
-  std::array<double, kWebXrJointCount> bone_length_{};     // to the WebXR parent; 0: none
+  std::array<double, kWebXrJointCount> bone_length_{};     // to bone_parent_; 0: none
+  std::array<int, kWebXrJointCount> bone_parent_{};        // the nearest WebXR ancestor the rig has
   std::array<double, kWebXrJointCount> bone_angle_{};      // rig: -Z from the bone to the child
   std::array<glm::dvec3, kWebXrJointCount> bone_local_{};  // rig: unit bone to the child, local
   double chirality_ = 0.0;                                 // rig: signed, normalised volume

@@ -8,6 +8,8 @@
 #include <limits>
 #include <numbers>
 
+#include "rig/joint_name_list.h"
+
 namespace handcast {
 namespace {
 
@@ -22,6 +24,9 @@ constexpr double kHingeAbductionSpanDeg = 20.0;
 constexpr double kPlaneFitStartDeg = 4.0;
 constexpr double kPlaneFitRampDeg = 10.0;
 constexpr int kSolveIterations = 4;
+// Without a middle-finger metacarpal, the palm centre's place from the wrist to the middle
+// finger's knuckle (the WebXR hand's middle of that metacarpal bone: 0.66 of the way).
+constexpr double kPalmCentreFraction = 2.0 / 3.0;
 
 glm::dvec3 D(const glm::vec3& v) { return glm::dvec3(v); }
 
@@ -195,14 +200,21 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
           b + 1 < bones.size() ? finger + "-" + bones[b + 1].suffix : finger + "-tip";
       ChainJoint cj;
       cj.joint = sk.Find(name);
+      // A finger metacarpal the rig lacks (most production rigs have none): the chain starts at
+      // the proximal phalanx, whose parent is whatever the rig has above it.
+      if (cj.joint < 0 && f > 0 && b == 0) continue;
       cj.child = sk.Find(child_name);
       if (cj.joint < 0 || cj.child < 0)
-        return NotFound("rig '" + rig.name + "': no joint '" + (cj.joint < 0 ? name : child_name) +
-                        "' (a WebXR hand rig is needed)");
+        return NotFound("rig '" + rig.name + "': no joint plays '" +
+                        (cj.joint < 0 ? name : child_name) +
+                        "' (Leap frames need the WebXR roles wrist, thumb-metacarpal .. "
+                        "thumb-tip and, per finger, phalanx-proximal .. tip; its joints: " +
+                        JointNameList(sk) + ")");
       if (sk.parents[static_cast<std::size_t>(cj.child)] != cj.joint)
         return InvalidArgument("rig '" + rig.name + "': '" + child_name + "' is not a child of '" +
                                name + "'");
-      if (b > 0 && sk.parents[static_cast<std::size_t>(cj.joint)] != chain.joints.back().joint)
+      if (!chain.joints.empty() &&
+          sk.parents[static_cast<std::size_t>(cj.joint)] != chain.joints.back().joint)
         return InvalidArgument("rig '" + rig.name + "': '" + name + "' breaks the finger chain");
       const glm::dvec3 offset = D(sk.bind_local_translation_m[static_cast<std::size_t>(cj.child)]);
       if (glm::length(offset) < 1e-6)
@@ -219,12 +231,20 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
     }
     chain.parent = sk.parents[static_cast<std::size_t>(chain.joints[0].joint)];
     if (chain.parent < 0)
-      return InvalidArgument("rig '" + rig.name + "': '" + finger +
-                             "-metacarpal' has no parent (the wrist)");
+      return InvalidArgument("rig '" + rig.name + "': '" +
+                             sk.names[static_cast<std::size_t>(chain.joints[0].joint)] + "' (the " +
+                             finger + "'s first joint) has no parent (the wrist)");
     c.chains_.push_back(std::move(chain));
   }
-  const int mid_meta = c.chains_[2].joints[0].joint, mid_prox = c.chains_[2].joints[1].joint;
-  c.palm_centre_bind_m_ = 0.5 * (position(mid_meta) + position(mid_prox));
+  // The palm centre: the middle of the middle-finger metacarpal bone, or, without that joint,
+  // two thirds of the way from the wrist to the middle finger's knuckle (where the WebXR hand
+  // has it: 0.66).
+  const int mid_meta = sk.Find("middle-finger-metacarpal"),
+            mid_prox = sk.Find("middle-finger-phalanx-proximal");
+  c.palm_centre_bind_m_ =
+      mid_meta >= 0
+          ? 0.5 * (position(mid_meta) + position(mid_prox))
+          : position(c.wrist_) + kPalmCentreFraction * (position(mid_prox) - position(c.wrist_));
   return c;
 }
 

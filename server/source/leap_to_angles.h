@@ -1,11 +1,19 @@
-// Leap Motion hands to canonical joint samples for a WebXR hand rig.
+// Leap Motion hands to canonical joint samples for a hand rig mapped onto the WebXR joints.
 //
 // Joint correspondence (../shared/data/leap-recordings/README.md): per finger k = index ... pinky,
 // Leap carp -> k-metacarpal, mcp -> k-phalanx-proximal, pip -> k-phalanx-intermediate,
 // dip -> k-phalanx-distal, btip/tip -> k-tip; thumb (Leap's thumb metacarpal has zero length):
 // mcp -> thumb-metacarpal, pip -> thumb-phalanx-proximal, dip -> thumb-phalanx-distal,
 // tip -> thumb-tip. The bone of a rig joint runs from it to its child; its Leap direction is the
-// difference of the two corresponding Leap joint positions.
+// difference of the two corresponding Leap joint positions. Rig joints are found by their WebXR
+// role (rig/joint_roles.h: a rig keeps its own names).
+//
+// Rigs without finger metacarpals (most production rigs): a finger whose metacarpal role no
+// joint plays starts at its proximal phalanx, whose parent is the wrist (or whatever joint the
+// rig has above it, kept at rest under the wrist); the proximal bone is then solved under that
+// posed parent to point along Leap's proximal bone (mcp -> pip), so the knuckle takes the
+// metacarpal's share of the motion (retargeting by bone directions: no local rotation is
+// copied). The thumb's metacarpal is always needed (it is the thumb's first bone).
 //
 // Device -> rig (DeviceToRig, the default documented there): a rigid map from the Leap device frame
 // (millimetres; +y up, +z toward the user) to the rig's model space (metres). The default keeps
@@ -16,8 +24,10 @@
 // Root motion: the rotation maps the rig's bind wrist frame onto the Leap palm frame, using the
 // WebXR joint convention for both (-Z toward the fingers = Leap `direction`, +Y out of the back
 // of the hand = -`palmNormal`, X = Y x Z); the translation puts the rig's palm centre (the middle
-// of the middle-finger metacarpal bone, OpenXR's palm joint) at Leap's palmPosition. The wrist's
-// own angles stay 0: root motion carries the whole hand.
+// of the middle-finger metacarpal bone, OpenXR's palm joint; for a rig without that metacarpal,
+// the point two thirds of the way from the wrist to the middle finger's proximal joint, where
+// that point lies in the WebXR hand) at Leap's palmPosition. The wrist's own angles stay 0: root
+// motion carries the whole hand.
 //
 // Fingers, parent before child: each bone's Leap direction is expressed in the joint's rest frame
 // under its already posed parent, and (flex, abduction) are solved in closed form so that the
@@ -86,8 +96,9 @@ StatusOr<LeapHandType> RigHandedness(const Rig& rig);
 // then reads it only.
 class LeapToAngles {
  public:
-  // Needs the WebXR joints of the five fingers (wrist, thumb-metacarpal ... pinky-finger-tip) and
-  // mutually perpendicular rig axes.
+  // Needs joints playing the WebXR wrist and the five fingers (thumb-metacarpal .. thumb-tip;
+  // per finger phalanx-proximal .. tip, the metacarpal optional) and mutually perpendicular rig
+  // axes.
   static StatusOr<LeapToAngles> Create(const Rig& rig, const LeapConversionOptions& options = {});
 
   LeapHandType hand_type() const { return hand_type_; }
@@ -116,8 +127,8 @@ class LeapToAngles {
   };
   struct Chain {
     int leap_finger = 0;
-    int parent = -1;                 // the metacarpal's parent (the wrist)
-    std::vector<ChainJoint> joints;  // metacarpal first
+    int parent = -1;                 // the first joint's parent (the wrist)
+    std::vector<ChainJoint> joints;  // metacarpal (where the rig has it) first
   };
 
   LeapToAngles() = default;

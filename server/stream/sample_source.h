@@ -66,9 +66,11 @@ class ReplaySource {
 // A PUBLISH_SAMPLE body to the stream rig's canonical sample (PROTOCOL.md §5, PUBLISH_SAMPLE):
 //   json         the canonical JSON (joint names, degrees), pose/joint_sample.h
 //   angles       joint indices of the rig, radians
-//   joint_poses  WebXR joint poses (pose/joint_poses.h), for a rig with the WebXR joints
+//   joint_poses  WebXR joint poses (pose/joint_poses.h), for a rig mapped onto the WebXR joints
+//                (finger metacarpals optional)
 //   leap         one Leap v6 frame, the hand of the rig's side converted by LeapToAngles
-//                (source/leap_to_angles.h), for a WebXR hand rig
+//                (source/leap_to_angles.h), for a rig mapped onto the WebXR joints (finger
+//                metacarpals optional)
 // Angles outside the rig's limits are clamped and counted (or refused with clamp_to_limits off).
 // Prepared once per stream; Decode only reads it (any thread).
 struct DecodeResult {

@@ -1,11 +1,13 @@
 // glTF assets rewritten for tests with tinygltf: the WebXR hand as another tool would export it
 // (other units under a scaled root, placed in a room, its joints renamed to another naming
-// convention). Link TinyGLTF::TinyGLTF.
+// convention, joints removed: a rig without finger metacarpals). Link TinyGLTF::TinyGLTF.
 #pragma once
 
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
@@ -79,6 +81,124 @@ inline void ChainWebXrJoints(tinygltf::Model& m) {
     n.rotation = {q.x, q.y, q.z, q.w};
     for (auto& other : m.nodes) std::erase(other.children, self);
     m.nodes[static_cast<std::size_t>(p)].children.push_back(self);
+  }
+}
+
+// The bytes of element `i` of an accessor (its buffer view's stride honoured).
+inline unsigned char* AccessorElement(tinygltf::Model& m, int accessor, std::size_t i,
+                                      std::size_t elem) {
+  const tinygltf::Accessor& a = m.accessors[static_cast<std::size_t>(accessor)];
+  const tinygltf::BufferView& v = m.bufferViews[static_cast<std::size_t>(a.bufferView)];
+  const std::size_t stride = v.byteStride ? v.byteStride : elem;
+  return m.buffers[static_cast<std::size_t>(v.buffer)].data.data() + v.byteOffset + a.byteOffset +
+         i * stride;
+}
+
+// Removes the named joints from the skin, as a rig made without them (most production hand rigs
+// have no finger metacarpals): each one's children are re-parented to its parent node (their
+// local transforms composed with its own, so every world transform stays), its skin weights go
+// to its parent joint (the nearest ancestor in the skin) and its inverse bind matrix is
+// dropped. The node itself stays in the model, childless and reached from no scene. Run it on a
+// hierarchy (ChainWebXrJoints first for the WebXR hand).
+inline void RemoveJoints(tinygltf::Model& m, const std::vector<std::string>& names) {
+  auto local = [](const tinygltf::Node& n) {
+    glm::dmat4 t(1.0);
+    if (n.translation.size() == 3)
+      t = glm::translate(t, glm::dvec3(n.translation[0], n.translation[1], n.translation[2]));
+    if (n.rotation.size() == 4)
+      t = t *
+          glm::mat4_cast(glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]));
+    if (n.scale.size() == 3) t = glm::scale(t, glm::dvec3(n.scale[0], n.scale[1], n.scale[2]));
+    return t;
+  };
+  for (const std::string& name : names) {
+    int r = -1, parent = -1;
+    for (std::size_t i = 0; i < m.nodes.size(); ++i)
+      if (m.nodes[i].name == name) r = static_cast<int>(i);
+    ASSERT_GE(r, 0) << "no node " << name;
+    for (std::size_t i = 0; i < m.nodes.size(); ++i)
+      for (int c : m.nodes[i].children)
+        if (c == r) parent = static_cast<int>(i);
+    ASSERT_GE(parent, 0) << name << " has no parent node (ChainWebXrJoints first)";
+    tinygltf::Node& removed = m.nodes[static_cast<std::size_t>(r)];
+    const glm::dmat4 removed_local = local(removed);
+    for (int c : removed.children) {
+      tinygltf::Node& child = m.nodes[static_cast<std::size_t>(c)];
+      const glm::dmat4 t = removed_local * local(child);
+      const glm::dvec3 scale{glm::length(glm::dvec3(t[0])), glm::length(glm::dvec3(t[1])),
+                             glm::length(glm::dvec3(t[2]))};
+      const glm::dmat3 rot{glm::dvec3(t[0]) / scale.x, glm::dvec3(t[1]) / scale.y,
+                           glm::dvec3(t[2]) / scale.z};
+      const glm::dquat q = glm::normalize(glm::quat_cast(rot));
+      child.translation = {t[3].x, t[3].y, t[3].z};
+      child.rotation = {q.x, q.y, q.z, q.w};
+      child.scale = {scale.x, scale.y, scale.z};
+      m.nodes[static_cast<std::size_t>(parent)].children.push_back(c);
+    }
+    removed.children.clear();
+    std::erase(m.nodes[static_cast<std::size_t>(parent)].children, r);
+
+    for (std::size_t si = 0; si < m.skins.size(); ++si) {
+      tinygltf::Skin& skin = m.skins[si];
+      const auto at = std::find(skin.joints.begin(), skin.joints.end(), r);
+      if (at == skin.joints.end()) continue;
+      const int k = static_cast<int>(at - skin.joints.begin());
+      // The parent joint: the nearest ancestor node in the skin.
+      int pk = -1;
+      for (int a = parent; a >= 0 && pk < 0;) {
+        const auto it = std::find(skin.joints.begin(), skin.joints.end(), a);
+        if (it != skin.joints.end()) {
+          pk = static_cast<int>(it - skin.joints.begin());
+          break;
+        }
+        int up = -1;
+        for (std::size_t i = 0; i < m.nodes.size(); ++i)
+          for (int c : m.nodes[i].children)
+            if (c == a) up = static_cast<int>(i);
+        a = up;
+      }
+      ASSERT_GE(pk, 0) << name << " has no parent joint in the skin";
+      const int new_pk = pk > k ? pk - 1 : pk;
+      skin.joints.erase(at);
+      if (skin.inverseBindMatrices >= 0) {
+        tinygltf::Accessor& ibm = m.accessors[static_cast<std::size_t>(skin.inverseBindMatrices)];
+        for (std::size_t i = static_cast<std::size_t>(k); i + 1 < ibm.count; ++i)
+          std::memmove(AccessorElement(m, skin.inverseBindMatrices, i, 64),
+                       AccessorElement(m, skin.inverseBindMatrices, i + 1, 64), 64);
+        --ibm.count;
+      }
+      // The weights of every mesh this skin deforms.
+      std::vector<int> done;
+      for (const auto& node : m.nodes) {
+        if (node.skin != static_cast<int>(si) || node.mesh < 0) continue;
+        for (const auto& prim : m.meshes[static_cast<std::size_t>(node.mesh)].primitives) {
+          for (const auto& [key, accessor] : prim.attributes) {
+            if (!key.starts_with("JOINTS_") ||
+                std::find(done.begin(), done.end(), accessor) != done.end())
+              continue;
+            done.push_back(accessor);
+            const tinygltf::Accessor& a = m.accessors[static_cast<std::size_t>(accessor)];
+            ASSERT_TRUE(a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                        a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT);
+            const bool bytes = a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+            auto remap = [&](int j) { return j == k ? new_pk : (j > k ? j - 1 : j); };
+            for (std::size_t i = 0; i < a.count; ++i) {
+              unsigned char* e = AccessorElement(m, accessor, i, bytes ? 4 : 8);
+              for (int c = 0; c < 4; ++c) {
+                if (bytes) {
+                  e[c] = static_cast<unsigned char>(remap(e[c]));
+                } else {
+                  std::uint16_t v;
+                  std::memcpy(&v, e + 2 * c, 2);
+                  v = static_cast<std::uint16_t>(remap(v));
+                  std::memcpy(e + 2 * c, &v, 2);
+                }
+              }
+            }
+          }
+        }
+      }
+    }
   }
 }
 

@@ -14,10 +14,15 @@
 #include "pose/forward_kinematics.h"
 #include "rig/rig_config.h"
 #include "support/assets.h"
+#include "unit/source/leap_hands.h"
 #include "unit/source/test_paths.h"
 
 namespace handcast {
 namespace {
+
+using test::HandFromRig;
+using test::Pose;
+using test::Position;
 
 const Rig* LoadOnce(const std::string& file) {
   static std::map<std::string, std::unique_ptr<Rig>> cache;
@@ -33,18 +38,6 @@ const Rig* LoadOnce(const std::string& file) {
 #define REQUIRE_RIG(var, file)     \
   const Rig* var = LoadOnce(file); \
   HANDCAST_REQUIRE_ASSET(var, file << " not loadable (run scripts/setup.sh)")
-
-std::vector<glm::mat4> Pose(const Rig& rig, const JointSample& s) {
-  std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count()));
-  PoseJob job{&rig.skeleton, &rig.axes, &s, posed, {}};
-  EXPECT_TRUE(job.Validate().ok());
-  job.Run();
-  return posed;
-}
-
-glm::vec3 Position(const std::vector<glm::mat4>& posed, int j) {
-  return glm::vec3(posed[static_cast<std::size_t>(j)][3]);
-}
 
 int ChildOf(const Skeleton& sk, int j) {
   for (int c = 0; c < sk.joint_count(); ++c)
@@ -73,39 +66,6 @@ std::vector<double> BoneErrorsDeg(const Rig& rig, const LeapToAngles& conv, cons
     if (names) names->push_back(rig.skeleton.names[static_cast<std::size_t>(j)]);
   }
   return errors;
-}
-
-// A Leap hand made from a posed rig: the joint correspondence run backwards, the palm frame from
-// the posed wrist frame (WebXR: -Z toward the fingers, +Y back of the hand).
-LeapHand HandFromRig(const Rig& rig, const std::vector<glm::mat4>& posed, LeapHandType type) {
-  const Skeleton& sk = rig.skeleton;
-  LeapHand h;
-  h.type = type;
-  const glm::mat4& w = posed[static_cast<std::size_t>(sk.Find("wrist"))];
-  h.direction = -glm::normalize(glm::vec3(w[2]));
-  h.palm_normal = -glm::normalize(glm::vec3(w[1]));
-  h.palm_position_m = 0.5f * (Position(posed, sk.Find("middle-finger-metacarpal")) +
-                              Position(posed, sk.Find("middle-finger-phalanx-proximal")));
-  const char* fingers[] = {"thumb", "index-finger", "middle-finger", "ring-finger", "pinky-finger"};
-  for (int f = 0; f < kLeapFingerCount; ++f) {
-    LeapFinger& lf = h.fingers[static_cast<std::size_t>(f)];
-    const std::string p = std::string(fingers[f]) + "-";
-    lf.present = true;
-    lf.has_carp = true;
-    if (f == 0) {
-      lf.joints_m = {
-          Position(posed, sk.Find(p + "metacarpal")), Position(posed, sk.Find(p + "metacarpal")),
-          Position(posed, sk.Find(p + "phalanx-proximal")),
-          Position(posed, sk.Find(p + "phalanx-distal")), Position(posed, sk.Find(p + "tip"))};
-    } else {
-      lf.joints_m = {Position(posed, sk.Find(p + "metacarpal")),
-                     Position(posed, sk.Find(p + "phalanx-proximal")),
-                     Position(posed, sk.Find(p + "phalanx-intermediate")),
-                     Position(posed, sk.Find(p + "phalanx-distal")),
-                     Position(posed, sk.Find(p + "tip"))};
-    }
-  }
-  return h;
 }
 
 LeapConversionOptions IdentityDevice() {
