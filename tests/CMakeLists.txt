@@ -103,6 +103,7 @@ if(HANDCAST_BUILD_TESTS)
   add_subdirectory(unit/session)
   add_subdirectory(unit/stream)
   add_subdirectory(unit/cluster)
+  add_subdirectory(unit/app)
 
   # MetricsWriter's text through a real Prometheus parser: metrics_exposition writes hostile
   # label values and help, tests/support/parse_metrics.py (the Prometheus Python client) reads

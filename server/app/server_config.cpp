@@ -212,10 +212,11 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     const auto& s = doc["streams"][i];
     const std::string f = "streams[" + std::to_string(i) + "]";
     if (!s.is_object()) return r.Fail(f, "an object");
-    HANDCAST_RETURN_IF_ERROR(r.Only(s, f,
-                                    {"name", "rig", "source", "loop", "speed", "rate_hz", "lods",
-                                     "wrinkles", "stretch", "keyframe_interval", "position_bits",
-                                     "delta_format", "record", "codec", "bound_m", "pose_checks"}));
+    HANDCAST_RETURN_IF_ERROR(
+        r.Only(s, f,
+               {"name", "rig", "source", "loop", "speed", "rate_hz", "lods", "wrinkles", "stretch",
+                "keyframe_interval", "position_bits", "delta_format", "record", "codec", "bound_m",
+                "pose_checks", "mirror"}));
     StreamConfig sc;
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "name", f, sc.settings.name));
     if (sc.settings.name.empty() || sc.settings.name.size() > 128)
@@ -316,6 +317,15 @@ StatusOr<ServerConfig> ParseServerConfig(std::string_view text, const std::strin
     if (!(sc.settings.pose_checks.bound_m >= 0.5f && sc.settings.pose_checks.bound_m <= 1e5f))
       return r.Fail(f + ".bound_m", "0.5..100000 metres");
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "pose_checks", f, sc.settings.pose_checks.semantic));
+    // The other hand than the rig's, mirrored (Leap frames and recordings, joint poses).
+    bool mirror = false;
+    HANDCAST_RETURN_IF_ERROR(r.Get(s, "mirror", f, mirror));
+    if (mirror && sc.source_type != "leap" && sc.source_type != "live")
+      return r.Fail(f + ".mirror",
+                    "false for a " + sc.source_type +
+                        " source (mirror takes the other hand of a leap or live source)");
+    sc.settings.pose_checks.mirror = mirror;
+    sc.settings.leap.mirror = mirror;
     sc.settings.live = sc.source_type == "live";
     HANDCAST_RETURN_IF_ERROR(r.Get(s, "record", f, sc.settings.record_path));
     if (!sc.settings.record_path.empty() && !sc.settings.live)
@@ -338,7 +348,7 @@ StatusOr<std::vector<std::unique_ptr<Stream>>> CreateStreams(const ServerConfig&
       std::vector<JointSample> samples;
       if (sc.source_type == "leap") {
         LeapConversionReport report;
-        auto converted = ConvertLeapRecording(sc.source_path, rig->rig, {}, &report);
+        auto converted = ConvertLeapRecording(sc.source_path, rig->rig, settings.leap, &report);
         if (!converted.ok()) return converted.status().WithContext(where);
         // The conversion clamps to the rig's limits (counted in the report): told once, at
         // load, or refused as a sample outside the limits is without clamp_to_limits.

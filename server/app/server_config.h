@@ -30,6 +30,10 @@
 //                                  cube; default: the rig's reach about its root)},
 //                 "bound_m": 10 (joint poses beyond +-bound_m per axis are refused),
 //                 "pose_checks": true (joint poses' handedness, order, frames; false: off),
+//                 "mirror": false (leap and live sources: true takes the other hand than the
+//                           rig's, mirrored across the device's or publisher's x = 0 plane: a
+//                           left hand for a right rig; Leap frames, Leap recordings, joint
+//                           poses; the rig's own hand is then refused),
 //                 "record": "recordings/live.jsonl" (live streams)}]}
 //
 // A stream's name is 1..128 bytes, unique, without control characters (bytes < 0x20, 0x7f);

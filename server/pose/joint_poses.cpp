@@ -252,6 +252,18 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
   }
   if (slot[0] < 0)
     return InvalidArgument("joints: the wrist (index 0) is required: it places the hand");
+  std::array<JointPoseInput, kWebXrJointCount> mirrored;
+  if (checks_.mirror) {
+    // Across x = 0: p -> S p, R -> S R S (quaternion (w, x, y, z) -> (w, x, -y, -z)).
+    for (std::size_t i = 0; i < joints.size(); ++i) {
+      JointPoseInput m = joints[i];
+      m.position_m.x = -m.position_m.x;
+      m.orientation =
+          glm::quat(m.orientation.w, m.orientation.x, -m.orientation.y, -m.orientation.z);
+      mirrored[i] = m;
+    }
+    joints = std::span<const JointPoseInput>(mirrored.data(), joints.size());
+  }
   if (checks_.semantic) HANDCAST_RETURN_IF_ERROR(CheckSemantics(joints, slot));
 
   JointSample& s = *out;
@@ -609,10 +621,13 @@ Status JointPoseConverter::CheckSemantics(std::span<const JointPoseInput> joints
     // Handedness: positions only (a mirror flips the volume's sign, no motion does).
     const double v = SignedVolume(at);
     if (std::fabs(v) > 0.25 * std::fabs(chirality_) && (v > 0) != (chirality_ > 0))
-      return InvalidArgument(std::string("joints: a ") + (right_handed_ ? "left" : "right") +
-                             " hand (the thumb's side of the palm, from the positions) on a "
-                             "stream whose rig '" +
-                             rig_->name + "' is a " + (right_handed_ ? "right" : "left") + " hand");
+      return InvalidArgument(
+          std::string("joints: a ") + (right_handed_ ? "left" : "right") + " hand" +
+          (checks_.mirror ? " once mirrored" : "") +
+          " (the thumb's side of the palm, from the positions) on a stream whose rig '" +
+          rig_->name + "' is a " + (right_handed_ ? "right" : "left") + " hand" +
+          (checks_.mirror ? " (mirror is on: send the other hand)"
+                          : " (mirror mirrors the other hand onto it)"));
   }
   // Frames: bones along -Z.
   for (int i = 0; i < kWebXrJointCount; ++i) {

@@ -113,6 +113,12 @@ struct JointPoseChecks {
   // a rig whose bones are not the input's otherwise leaves a real pinch open (npm iwer's 2 mm
   // pinch: 15-17 mm on the WebXR rig). See "Contacts" above.
   bool close_contacts = true;
+  // The other hand than the rig's, as its mirror image: every position mirrored across the
+  // publisher's x = 0 plane (x -> -x) and every orientation R by S R S (S = diag(-1, 1, 1), as
+  // npm iwer makes its right hand from its left), before the semantic checks; a left hand then
+  // drives a right rig (and the other way round). The handedness check still applies, to the
+  // mirrored hand: the rig's own side mirrored is refused.
+  bool mirror = false;
 };
 
 class JointPoseConverter {

@@ -114,6 +114,26 @@ glm::dmat3 Orthonormalize(const glm::dmat3& m) {
   return glm::dmat3(glm::cross(y, z), y, z);
 }
 
+glm::vec3 MirroredX(const glm::vec3& v) { return {-v.x, v.y, v.z}; }
+
+// The hand's mirror image across the device's x = 0 plane, as the other side's hand: positions
+// and directions x -> -x, each basis column too (Leap's left-handed bases of a left hand become
+// right-handed ones of a right hand, and back).
+LeapHand MirroredHand(const LeapHand& h) {
+  LeapHand m = h;
+  m.type = h.type == LeapHandType::kRight ? LeapHandType::kLeft : LeapHandType::kRight;
+  m.palm_position_m = MirroredX(h.palm_position_m);
+  m.palm_normal = MirroredX(h.palm_normal);
+  m.direction = MirroredX(h.direction);
+  if (h.wrist_m) m.wrist_m = MirroredX(*h.wrist_m);
+  for (LeapFinger& f : m.fingers) {
+    for (glm::vec3& p : f.joints_m) p = MirroredX(p);
+    for (glm::mat3& b : f.bases)
+      for (int c = 0; c < 3; ++c) b[c] = MirroredX(b[c]);
+  }
+  return m;
+}
+
 const char* const kFingerNames[kLeapFingerCount] = {"thumb", "index-finger", "middle-finger",
                                                     "ring-finger", "pinky-finger"};
 
@@ -163,11 +183,22 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
         glm::normalize(glm::dquat(sk.bind_local_rotation[static_cast<std::size_t>(j)])));
     c.bind_world_rotation_.push_back(RotationOf(sk.bind_world[static_cast<std::size_t>(j)]));
   }
-  if (options.hand) {
-    c.hand_type_ = *options.hand;
-  } else {
-    HANDCAST_ASSIGN_OR_RETURN(c.hand_type_, RigHandedness(rig));
-  }
+  HANDCAST_ASSIGN_OR_RETURN(const LeapHandType rig_hand, RigHandedness(rig));
+  const LeapHandType other =
+      rig_hand == LeapHandType::kRight ? LeapHandType::kLeft : LeapHandType::kRight;
+  c.hand_type_ = options.hand ? *options.hand : (options.mirror ? other : rig_hand);
+  c.mirror_ = c.hand_type_ != rig_hand;
+  if (c.mirror_ && !options.mirror)
+    return InvalidArgument(std::string("rig '") + rig.name + "' is a " +
+                           LeapHandTypeName(rig_hand) + " hand and the " +
+                           LeapHandTypeName(c.hand_type_) +
+                           " Leap hand was chosen to drive it: refused (mirror mirrors the " +
+                           LeapHandTypeName(c.hand_type_) + " hand onto it)");
+  if (!c.mirror_ && options.mirror)
+    return InvalidArgument(std::string("rig '") + rig.name + "': mirror asks for the other " +
+                           "hand's mirror image, and the " + LeapHandTypeName(c.hand_type_) +
+                           " Leap hand chosen is the rig's own side (mirrored it would be a " +
+                           LeapHandTypeName(other) + " hand)");
   c.wrist_ = sk.Find("wrist");
   if (c.wrist_ < 0)
     return NotFound("rig '" + rig.name + "': no joint 'wrist' (a WebXR hand rig is needed)");
@@ -249,6 +280,13 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
 }
 
 std::optional<glm::vec3> LeapToAngles::LeapBoneDirection(const LeapHand& hand, int joint) const {
+  // The hand read, mirrored onto the rig's side where the converter mirrors (ConvertInto passes
+  // its mirrored copy: the rig's side).
+  if (mirror_ && hand.type == hand_type_) return BoneDirectionOf(MirroredHand(hand), joint);
+  return BoneDirectionOf(hand, joint);
+}
+
+std::optional<glm::vec3> LeapToAngles::BoneDirectionOf(const LeapHand& hand, int joint) const {
   for (const Chain& chain : chains_) {
     const LeapFinger& finger = hand.fingers[static_cast<std::size_t>(chain.leap_finger)];
     for (const ChainJoint& cj : chain.joints) {
@@ -273,11 +311,15 @@ StatusOr<JointSample> LeapToAngles::Convert(const LeapHand& hand, double t_s, in
   return s;
 }
 
-Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* out,
+Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample* out,
                                  int* clamped) const {
-  if (hand.type != hand_type_)
-    return InvalidArgument(std::string("leap hand: a ") + LeapHandTypeName(hand.type) +
-                           " hand for a " + LeapHandTypeName(hand_type_) + "-hand rig");
+  if (given.type != hand_type_)
+    return InvalidArgument(std::string("leap hand: a ") + LeapHandTypeName(given.type) +
+                           " hand for a converter of " + LeapHandTypeName(hand_type_) + " hands" +
+                           (mirror_ ? " (mirrored onto the rig)" : " (the rig's side)"));
+  LeapHand mirrored;
+  if (mirror_) mirrored = MirroredHand(given);
+  const LeapHand& hand = mirror_ ? mirrored : given;
   JointSample& s = *out;
   s.angles_rad.assign(static_cast<std::size_t>(joint_count_), glm::vec3(0.0f));
   s.t_s = t_s;
@@ -312,7 +354,7 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       const ChainJoint& cj = chain.joints[b];
       const auto ju = static_cast<std::size_t>(cj.joint);
       const glm::dquat rest = parent_posed * bind_local_rotation_[ju];
-      const std::optional<glm::vec3> target = LeapBoneDirection(hand, cj.joint);
+      const std::optional<glm::vec3> target = BoneDirectionOf(hand, cj.joint);
       if (!target) {
         parent_posed = rest;
         continue;
@@ -325,7 +367,7 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       }
       const glm::dvec3 v = glm::conjugate(rest) * D(*target);
       std::optional<glm::vec3> child_target;
-      if (cj.child_is_hinge) child_target = LeapBoneDirection(hand, chain.joints[b + 1].joint);
+      if (cj.child_is_hinge) child_target = BoneDirectionOf(hand, chain.joints[b + 1].joint);
       double plane_weight = 0.0;
       if (child_target) {
         const double bend =

@@ -21,6 +21,12 @@
 // owner sees it over the device) and puts the device point (0, 200, 0) mm, the centre of Leap's
 // interaction box, at the rig's origin.
 //
+// Handedness: the Leap hand of the rig's own side (RigHandedness) drives it. The other side's
+// is refused with both hands named, unless `mirror` asks for its mirror image: the hand's
+// positions, directions and bases mirrored across the device's x = 0 plane (the plane between
+// a user's hands over the device) before anything else, so a left hand drives a right rig as the
+// right hand mirroring it would.
+//
 // Root motion: the rotation maps the rig's bind wrist frame onto the Leap palm frame, using the
 // WebXR joint convention for both (-Z toward the fingers = Leap `direction`, +Y out of the back
 // of the hand = -`palmNormal`, X = Y x Z); the translation puts the rig's palm centre (the middle
@@ -77,8 +83,15 @@ struct LeapConversionOptions {
   DeviceToRig device_to_rig;
   bool root_position = true;  // off: the rig stays at its bind position
   bool root_rotation = true;  // off: the wrist keeps its bind orientation
-  // Which Leap hand drives the rig; default: the rig's own handedness (RigHandedness).
+  // Which Leap hand drives the rig; default: the rig's own handedness (RigHandedness), or the
+  // other one with `mirror`. The other hand than the rig's is refused, naming both, unless
+  // `mirror` is set.
   std::optional<LeapHandType> hand;
+  // The other side's hand drives the rig as its mirror image: its positions, directions and
+  // bone bases mirrored across the device's x = 0 plane (x -> -x) before the conversion, which
+  // makes a left hand a right one (Leap's left-handed bases become right-handed ones) and the
+  // other way round. Mirroring the rig's own side is refused (it would make the wrong hand).
+  bool mirror = false;
 };
 
 struct LeapConversionReport {
@@ -101,6 +114,7 @@ class LeapToAngles {
   // axes.
   static StatusOr<LeapToAngles> Create(const Rig& rig, const LeapConversionOptions& options = {});
 
+  // The Leap hand read (the other side than the rig's when mirroring).
   LeapHandType hand_type() const { return hand_type_; }
   const LeapConversionOptions& options() const { return options_; }
 
@@ -112,8 +126,9 @@ class LeapToAngles {
   Status ConvertInto(const LeapHand& hand, double t_s, JointSample* out,
                      int* clamped = nullptr) const;
 
-  // The Leap direction of the bone of rig joint `joint` (rig frame, unit), or nullopt where Leap
-  // has none (not a finger joint, a tip, no carp, zero length). For checks and tests.
+  // The Leap direction of the bone of rig joint `joint` (rig frame, unit; mirrored as Convert
+  // mirrors), or nullopt where Leap has none (not a finger joint, a tip, no carp, zero length).
+  // For checks and tests.
   std::optional<glm::vec3> LeapBoneDirection(const LeapHand& hand, int joint) const;
 
  private:
@@ -132,9 +147,12 @@ class LeapToAngles {
   };
 
   LeapToAngles() = default;
+  // LeapBoneDirection of a hand of the rig's side, as it is.
+  std::optional<glm::vec3> BoneDirectionOf(const LeapHand& hand, int joint) const;
 
   int joint_count_ = 0;
-  LeapHandType hand_type_ = LeapHandType::kRight;
+  LeapHandType hand_type_ = LeapHandType::kRight;  // the Leap hand read
+  bool mirror_ = false;                            // it is the other side's: mirrored
   LeapConversionOptions options_;
   JointAxes axes_;
   std::vector<JointLimitsDeg> limits_;

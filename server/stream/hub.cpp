@@ -25,8 +25,8 @@ Hub::~Hub() { Stop(); }
 void Hub::AddStream(std::unique_ptr<Stream> stream) {
   SampleParseOptions parse;
   parse.clamp_to_limits = options_.clamp_to_limits;
-  decoders_[stream.get()] =
-      std::make_unique<SampleDecoder>(stream->rig(), parse, stream->settings().pose_checks);
+  decoders_[stream.get()] = std::make_unique<SampleDecoder>(
+      stream->rig(), parse, stream->settings().pose_checks, stream->settings().leap);
   if (stream->id() >= next_stream_id_) next_stream_id_ = stream->id() + 1;
   streams_.push_back(std::move(stream));
 }

@@ -138,9 +138,10 @@ Status RefuseClamped(const SampleParseOptions& options, int clamped, const char*
 }  // namespace
 
 SampleDecoder::SampleDecoder(const Rig& rig, SampleParseOptions options,
-                             const JointPoseChecks& pose_checks)
+                             const JointPoseChecks& pose_checks,
+                             const LeapConversionOptions& leap_options)
     : rig_(&rig), options_(options) {
-  auto leap = LeapToAngles::Create(rig);
+  auto leap = LeapToAngles::Create(rig, leap_options);
   if (leap.ok())
     leap_.emplace(std::move(leap).value());
   else

@@ -68,7 +68,8 @@ class ReplaySource {
 //   angles       joint indices of the rig, radians
 //   joint_poses  WebXR joint poses (pose/joint_poses.h), for a rig mapped onto the WebXR joints
 //                (finger metacarpals optional)
-//   leap         one Leap v6 frame, the hand of the rig's side converted by LeapToAngles
+//   leap         one Leap v6 frame, the hand of the rig's side (or the other one, mirrored:
+//                LeapConversionOptions::mirror) converted by LeapToAngles
 //                (source/leap_to_angles.h), for a rig mapped onto the WebXR joints (finger
 //                metacarpals optional)
 // Angles outside the rig's limits are clamped and counted (or refused with clamp_to_limits off).
@@ -81,7 +82,8 @@ struct DecodeResult {
 class SampleDecoder {
  public:
   explicit SampleDecoder(const Rig& rig, SampleParseOptions options = {},
-                         const JointPoseChecks& pose_checks = {});
+                         const JointPoseChecks& pose_checks = {},
+                         const LeapConversionOptions& leap = {});
   // Errors are the text of a bad_sample ERROR, naming the field.
   StatusOr<DecodeResult> Decode(const protocol::SampleBody& body, JointSample* out) const;
   std::uint32_t capabilities() const;  // the samples_* bits this rig takes

@@ -65,6 +65,8 @@ struct StreamSettings {
   }();
   // Live streams' joint_poses samples: the semantic checks and the bound (pose/joint_poses.h).
   JointPoseChecks pose_checks;
+  // Live streams' leap samples: which hand, mirrored or not (source/leap_to_angles.h).
+  LeapConversionOptions leap;
   // Source: exactly one of live, replay samples.
   bool live = false;
   std::shared_ptr<const std::vector<JointSample>> replay_samples;

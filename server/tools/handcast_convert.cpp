@@ -4,11 +4,13 @@
 // as text, and loads without the Leap conversion:
 //
 //   handcast-convert --leap IN.json.lz --out OUT.jsonl [--rig RIG] [--hand left|right]
-//                    [--overwrite]
+//                    [--mirror] [--overwrite]
 //
 // --rig: the rig JSON the angles are for (default: the WebXR right hand of configs/rigs).
-// --hand: which Leap hand drives it (default: the rig's own side). The samples are exactly those
-// handcast-server makes from the recording directly (source/leap_to_angles.h), with the
+// --hand: which Leap hand drives it (default: the rig's own side; with --mirror the other one).
+// The other side's hand is refused naming both, unless --mirror: then it drives the rig as its
+// mirror image across the device's x = 0 plane (source/leap_to_angles.h). The samples are exactly
+// those handcast-server makes from the recording directly (source/leap_to_angles.h), with the
 // recording's times (t from its first frame), so replaying the log gives the same samples as
 // replaying the .lz. Frames without that hand give no sample; the count is printed. Exit status
 // 0 on success, 1 with one line on stderr naming what was wrong (the file and the field).
@@ -30,6 +32,7 @@ namespace {
 struct Args {
   std::string leap, out, rig, hand;
   bool overwrite = false;
+  bool mirror = false;
 };
 
 int Convert(const Args& a) {
@@ -42,6 +45,7 @@ int Convert(const Args& a) {
   LeapConversionOptions options;
   if (a.hand == "left") options.hand = LeapHandType::kLeft;
   if (a.hand == "right") options.hand = LeapHandType::kRight;
+  options.mirror = a.mirror;
   auto recording = LoadLeapRecording(a.leap);
   if (!recording.ok()) return fail(recording.status());
   auto converter = LeapToAngles::Create(rig->rig, options);
@@ -62,12 +66,12 @@ int Convert(const Args& a) {
   const Status closed = (*writer)->Close();
   if (!closed.ok()) return fail(closed);
   std::printf(
-      "handcast-convert: %s (format %s, %d frames, %d skipped) -> %s: %zu samples of the %s hand "
+      "handcast-convert: %s (format %s, %d frames, %d skipped) -> %s: %zu samples of the %s hand%s "
       "for rig %s "
       "(%d frames without it, %d angles clamped)\n",
       a.leap.c_str(), recording->format_version.c_str(), report.frames, recording->skipped_frames,
       a.out.c_str(), samples->size(), LeapHandTypeName(converter->hand_type()),
-      rig->rig.name.c_str(), report.without_hand, report.clamped);
+      a.mirror ? " (mirrored)" : "", rig->rig.name.c_str(), report.without_hand, report.clamped);
   return 0;
 }
 
@@ -86,6 +90,9 @@ int main(int argc, char** argv) {
   app.add_option("--rig", a.rig, "rig JSON the angles are for (default: the WebXR right hand)");
   app.add_option("--hand", a.hand, "Leap hand that drives the rig (default: the rig's side)")
       ->check(CLI::IsMember({"left", "right"}));
+  app.add_flag("--mirror", a.mirror,
+               "drive the rig with the other side's Leap hand, mirrored across the device's x = 0 "
+               "plane (a left hand for a right rig)");
   app.add_flag("--overwrite", a.overwrite,
                "replace OUT if it exists (otherwise an existing file is refused)");
   try {

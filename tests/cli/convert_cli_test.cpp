@@ -113,6 +113,26 @@ TEST(ConvertCli, SharedRecordingsOfEveryFormat) {
   HANDCAST_OPTIONAL_SHARED_DATA(ran > 0, "no shared recordings on this machine");
 }
 
+// --hand picks the other side than the rig's: refused naming both hands, unless --mirror.
+TEST(ConvertCli, TheOtherHandNeedsMirror) {
+  HANDCAST_REQUIRE_ASSET(test::FingerTapPath(), "run scripts/setup.sh");
+  const std::string base = std::string(HANDCAST_CONVERT_BIN) + " --leap " + test::FingerTapPath() +
+                           " --rig " + test::RigPath("webxr-right.json") + " --overwrite -o " +
+                           Temp("mirror.jsonl");
+  auto refused = Shell(base + " --hand left");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.output.find("is a right hand and the left Leap hand was chosen"),
+            std::string::npos)
+      << refused.output;
+  // finger-tap has only a right hand: mirrored, the left one is looked for and not found.
+  auto mirrored = Shell(base + " --hand left --mirror");
+  EXPECT_EQ(mirrored.exit_code, 1);
+  EXPECT_NE(mirrored.output.find("no left hand in any of the 89 frames"), std::string::npos)
+      << mirrored.output;
+  auto own = Shell(base + " --hand right");
+  EXPECT_EQ(own.exit_code, 0) << own.output;
+}
+
 TEST(ConvertCli, BadInputExitsWithOneLine) {
   const std::string bad = Temp("bad.json.lz");
   FILE* f = std::fopen(bad.c_str(), "w");

@@ -55,9 +55,10 @@ handcast::Rig SyntheticHand() {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const handcast::Rig rig = SyntheticHand();
   static const auto right = handcast::LeapToAngles::Create(rig);
-  static const auto left = [] {
+  static const auto left = [] {  // the left hand, mirrored onto the right rig
     handcast::LeapConversionOptions o;
     o.hand = handcast::LeapHandType::kLeft;
+    o.mirror = true;
     return handcast::LeapToAngles::Create(rig, o);
   }();
   if (!right.ok() || !left.ok()) __builtin_trap();

@@ -81,6 +81,47 @@ TEST(SampleDecoder, LeapFrameTakesTheHandOfTheRigsSide) {
   EXPECT_GT(both, 10);
 }
 
+// "mirror" (a left hand for a right rig): the decoder reads the other side's hand, mirrored as
+// LeapToAngles mirrors it; frames with only the rig's own side give no sample.
+TEST(SampleDecoder, MirroredLeapFramesTakeTheOtherHand) {
+  const Rig* right = WebXr("webxr-right.json");
+  HANDCAST_REQUIRE_ASSET(right && std::filesystem::exists(test::FingerTapPath()),
+                         "run scripts/setup.sh");
+  LeapConversionOptions mirror;
+  mirror.mirror = true;
+  const SampleDecoder decoder(*right, {}, {}, mirror);
+  EXPECT_NE(decoder.capabilities() & protocol::kCapSamplesLeap, 0u);
+  auto tap = LoadLeapFrameObjects(test::FingerTapPath());  // right hands only
+  ASSERT_TRUE(tap.ok());
+  for (const auto& object : tap->objects) {
+    JointSample s;
+    auto r = decoder.Decode(protocol::SampleLeap{object.dump()}, &s);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_FALSE(r->has_sample);
+  }
+  const std::string path = test::SharedRecording("three-claps.json.lz");
+  HANDCAST_OPTIONAL_SHARED_DATA(path, "no " << path);
+  auto frames = LoadLeapFrameObjects(path);
+  ASSERT_TRUE(frames.ok()) << frames.status().ToString();
+  auto conv = LeapToAngles::Create(*right, mirror);
+  ASSERT_TRUE(conv.ok());
+  int left = 0;
+  for (std::size_t i = 0; i < frames->objects.size(); ++i) {
+    const LeapHand* hand = frames->recording.frames[i].FindHand(LeapHandType::kLeft);
+    if (!hand) continue;
+    ++left;
+    JointSample got;
+    auto r = decoder.Decode(protocol::SampleLeap{frames->objects[i].dump()}, &got);
+    ASSERT_TRUE(r.ok() && r->has_sample);
+    auto want = conv->Convert(*hand, 0.0);
+    ASSERT_TRUE(want.ok());
+    for (std::size_t j = 0; j < got.angles_rad.size(); ++j)
+      EXPECT_EQ(got.angles_rad[j], want->angles_rad[j]) << i << " " << j;
+    EXPECT_EQ(got.root_position_m, want->root_position_m);
+  }
+  EXPECT_GT(left, 10);
+}
+
 TEST(SampleDecoder, BadLeapFramesNameTheField) {
   const Rig* rig = WebXr("webxr-right.json");
   HANDCAST_REQUIRE_ASSET(rig, "run scripts/setup.sh");

@@ -1,0 +1,2 @@
+handcast_unit_test(app DEPS handcast_app TinyGLTF::TinyGLTF
+                   DEFINITIONS TINYGLTF_NO_INCLUDE_STB_IMAGE TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE)
