@@ -8,6 +8,8 @@
 #include <limits>
 #include <numbers>
 
+#include "rig/joint_name_list.h"
+
 namespace handcast {
 namespace {
 
@@ -22,6 +24,9 @@ constexpr double kHingeAbductionSpanDeg = 20.0;
 constexpr double kPlaneFitStartDeg = 4.0;
 constexpr double kPlaneFitRampDeg = 10.0;
 constexpr int kSolveIterations = 4;
+// Without a middle-finger metacarpal, the palm centre's place from the wrist to the middle
+// finger's knuckle (the WebXR hand's middle of that metacarpal bone: 0.66 of the way).
+constexpr double kPalmCentreFraction = 2.0 / 3.0;
 
 glm::dvec3 D(const glm::vec3& v) { return glm::dvec3(v); }
 
@@ -109,6 +114,26 @@ glm::dmat3 Orthonormalize(const glm::dmat3& m) {
   return glm::dmat3(glm::cross(y, z), y, z);
 }
 
+glm::vec3 MirroredX(const glm::vec3& v) { return {-v.x, v.y, v.z}; }
+
+// The hand's mirror image across the device's x = 0 plane, as the other side's hand: positions
+// and directions x -> -x, each basis column too (Leap's left-handed bases of a left hand become
+// right-handed ones of a right hand, and back).
+LeapHand MirroredHand(const LeapHand& h) {
+  LeapHand m = h;
+  m.type = h.type == LeapHandType::kRight ? LeapHandType::kLeft : LeapHandType::kRight;
+  m.palm_position_m = MirroredX(h.palm_position_m);
+  m.palm_normal = MirroredX(h.palm_normal);
+  m.direction = MirroredX(h.direction);
+  if (h.wrist_m) m.wrist_m = MirroredX(*h.wrist_m);
+  for (LeapFinger& f : m.fingers) {
+    for (glm::vec3& p : f.joints_m) p = MirroredX(p);
+    for (glm::mat3& b : f.bases)
+      for (int c = 0; c < 3; ++c) b[c] = MirroredX(b[c]);
+  }
+  return m;
+}
+
 const char* const kFingerNames[kLeapFingerCount] = {"thumb", "index-finger", "middle-finger",
                                                     "ring-finger", "pinky-finger"};
 
@@ -158,11 +183,22 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
         glm::normalize(glm::dquat(sk.bind_local_rotation[static_cast<std::size_t>(j)])));
     c.bind_world_rotation_.push_back(RotationOf(sk.bind_world[static_cast<std::size_t>(j)]));
   }
-  if (options.hand) {
-    c.hand_type_ = *options.hand;
-  } else {
-    HANDCAST_ASSIGN_OR_RETURN(c.hand_type_, RigHandedness(rig));
-  }
+  HANDCAST_ASSIGN_OR_RETURN(const LeapHandType rig_hand, RigHandedness(rig));
+  const LeapHandType other =
+      rig_hand == LeapHandType::kRight ? LeapHandType::kLeft : LeapHandType::kRight;
+  c.hand_type_ = options.hand ? *options.hand : (options.mirror ? other : rig_hand);
+  c.mirror_ = c.hand_type_ != rig_hand;
+  if (c.mirror_ && !options.mirror)
+    return InvalidArgument(std::string("rig '") + rig.name + "' is a " +
+                           LeapHandTypeName(rig_hand) + " hand and the " +
+                           LeapHandTypeName(c.hand_type_) +
+                           " Leap hand was chosen to drive it: refused (mirror mirrors the " +
+                           LeapHandTypeName(c.hand_type_) + " hand onto it)");
+  if (!c.mirror_ && options.mirror)
+    return InvalidArgument(std::string("rig '") + rig.name + "': mirror asks for the other " +
+                           "hand's mirror image, and the " + LeapHandTypeName(c.hand_type_) +
+                           " Leap hand chosen is the rig's own side (mirrored it would be a " +
+                           LeapHandTypeName(other) + " hand)");
   c.wrist_ = sk.Find("wrist");
   if (c.wrist_ < 0)
     return NotFound("rig '" + rig.name + "': no joint 'wrist' (a WebXR hand rig is needed)");
@@ -195,14 +231,21 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
           b + 1 < bones.size() ? finger + "-" + bones[b + 1].suffix : finger + "-tip";
       ChainJoint cj;
       cj.joint = sk.Find(name);
+      // A finger metacarpal the rig lacks (most production rigs have none): the chain starts at
+      // the proximal phalanx, whose parent is whatever the rig has above it.
+      if (cj.joint < 0 && f > 0 && b == 0) continue;
       cj.child = sk.Find(child_name);
       if (cj.joint < 0 || cj.child < 0)
-        return NotFound("rig '" + rig.name + "': no joint '" + (cj.joint < 0 ? name : child_name) +
-                        "' (a WebXR hand rig is needed)");
+        return NotFound("rig '" + rig.name + "': no joint plays '" +
+                        (cj.joint < 0 ? name : child_name) +
+                        "' (Leap frames need the WebXR roles wrist, thumb-metacarpal .. "
+                        "thumb-tip and, per finger, phalanx-proximal .. tip; its joints: " +
+                        JointNameList(sk) + ")");
       if (sk.parents[static_cast<std::size_t>(cj.child)] != cj.joint)
         return InvalidArgument("rig '" + rig.name + "': '" + child_name + "' is not a child of '" +
                                name + "'");
-      if (b > 0 && sk.parents[static_cast<std::size_t>(cj.joint)] != chain.joints.back().joint)
+      if (!chain.joints.empty() &&
+          sk.parents[static_cast<std::size_t>(cj.joint)] != chain.joints.back().joint)
         return InvalidArgument("rig '" + rig.name + "': '" + name + "' breaks the finger chain");
       const glm::dvec3 offset = D(sk.bind_local_translation_m[static_cast<std::size_t>(cj.child)]);
       if (glm::length(offset) < 1e-6)
@@ -219,16 +262,31 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
     }
     chain.parent = sk.parents[static_cast<std::size_t>(chain.joints[0].joint)];
     if (chain.parent < 0)
-      return InvalidArgument("rig '" + rig.name + "': '" + finger +
-                             "-metacarpal' has no parent (the wrist)");
+      return InvalidArgument("rig '" + rig.name + "': '" +
+                             sk.names[static_cast<std::size_t>(chain.joints[0].joint)] + "' (the " +
+                             finger + "'s first joint) has no parent (the wrist)");
     c.chains_.push_back(std::move(chain));
   }
-  const int mid_meta = c.chains_[2].joints[0].joint, mid_prox = c.chains_[2].joints[1].joint;
-  c.palm_centre_bind_m_ = 0.5 * (position(mid_meta) + position(mid_prox));
+  // The palm centre: the middle of the middle-finger metacarpal bone, or, without that joint,
+  // two thirds of the way from the wrist to the middle finger's knuckle (where the WebXR hand
+  // has it: 0.66).
+  const int mid_meta = sk.Find("middle-finger-metacarpal"),
+            mid_prox = sk.Find("middle-finger-phalanx-proximal");
+  c.palm_centre_bind_m_ =
+      mid_meta >= 0
+          ? 0.5 * (position(mid_meta) + position(mid_prox))
+          : position(c.wrist_) + kPalmCentreFraction * (position(mid_prox) - position(c.wrist_));
   return c;
 }
 
 std::optional<glm::vec3> LeapToAngles::LeapBoneDirection(const LeapHand& hand, int joint) const {
+  // The hand read, mirrored onto the rig's side where the converter mirrors (ConvertInto passes
+  // its mirrored copy: the rig's side).
+  if (mirror_ && hand.type == hand_type_) return BoneDirectionOf(MirroredHand(hand), joint);
+  return BoneDirectionOf(hand, joint);
+}
+
+std::optional<glm::vec3> LeapToAngles::BoneDirectionOf(const LeapHand& hand, int joint) const {
   for (const Chain& chain : chains_) {
     const LeapFinger& finger = hand.fingers[static_cast<std::size_t>(chain.leap_finger)];
     for (const ChainJoint& cj : chain.joints) {
@@ -253,11 +311,15 @@ StatusOr<JointSample> LeapToAngles::Convert(const LeapHand& hand, double t_s, in
   return s;
 }
 
-Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* out,
+Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample* out,
                                  int* clamped) const {
-  if (hand.type != hand_type_)
-    return InvalidArgument(std::string("leap hand: a ") + LeapHandTypeName(hand.type) +
-                           " hand for a " + LeapHandTypeName(hand_type_) + "-hand rig");
+  if (given.type != hand_type_)
+    return InvalidArgument(std::string("leap hand: a ") + LeapHandTypeName(given.type) +
+                           " hand for a converter of " + LeapHandTypeName(hand_type_) + " hands" +
+                           (mirror_ ? " (mirrored onto the rig)" : " (the rig's side)"));
+  LeapHand mirrored;
+  if (mirror_) mirrored = MirroredHand(given);
+  const LeapHand& hand = mirror_ ? mirrored : given;
   JointSample& s = *out;
   s.angles_rad.assign(static_cast<std::size_t>(joint_count_), glm::vec3(0.0f));
   s.t_s = t_s;
@@ -292,7 +354,7 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       const ChainJoint& cj = chain.joints[b];
       const auto ju = static_cast<std::size_t>(cj.joint);
       const glm::dquat rest = parent_posed * bind_local_rotation_[ju];
-      const std::optional<glm::vec3> target = LeapBoneDirection(hand, cj.joint);
+      const std::optional<glm::vec3> target = BoneDirectionOf(hand, cj.joint);
       if (!target) {
         parent_posed = rest;
         continue;
@@ -305,7 +367,7 @@ Status LeapToAngles::ConvertInto(const LeapHand& hand, double t_s, JointSample* 
       }
       const glm::dvec3 v = glm::conjugate(rest) * D(*target);
       std::optional<glm::vec3> child_target;
-      if (cj.child_is_hinge) child_target = LeapBoneDirection(hand, chain.joints[b + 1].joint);
+      if (cj.child_is_hinge) child_target = BoneDirectionOf(hand, chain.joints[b + 1].joint);
       double plane_weight = 0.0;
       if (child_target) {
         const double bend =

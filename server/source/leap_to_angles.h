@@ -1,11 +1,19 @@
-// Leap Motion hands to canonical joint samples for a WebXR hand rig.
+// Leap Motion hands to canonical joint samples for a hand rig mapped onto the WebXR joints.
 //
 // Joint correspondence (../shared/data/leap-recordings/README.md): per finger k = index ... pinky,
 // Leap carp -> k-metacarpal, mcp -> k-phalanx-proximal, pip -> k-phalanx-intermediate,
 // dip -> k-phalanx-distal, btip/tip -> k-tip; thumb (Leap's thumb metacarpal has zero length):
 // mcp -> thumb-metacarpal, pip -> thumb-phalanx-proximal, dip -> thumb-phalanx-distal,
 // tip -> thumb-tip. The bone of a rig joint runs from it to its child; its Leap direction is the
-// difference of the two corresponding Leap joint positions.
+// difference of the two corresponding Leap joint positions. Rig joints are found by their WebXR
+// role (rig/joint_roles.h: a rig keeps its own names).
+//
+// Rigs without finger metacarpals (most production rigs): a finger whose metacarpal role no
+// joint plays starts at its proximal phalanx, whose parent is the wrist (or whatever joint the
+// rig has above it, kept at rest under the wrist); the proximal bone is then solved under that
+// posed parent to point along Leap's proximal bone (mcp -> pip), so the knuckle takes the
+// metacarpal's share of the motion (retargeting by bone directions: no local rotation is
+// copied). The thumb's metacarpal is always needed (it is the thumb's first bone).
 //
 // Device -> rig (DeviceToRig, the default documented there): a rigid map from the Leap device frame
 // (millimetres; +y up, +z toward the user) to the rig's model space (metres). The default keeps
@@ -13,11 +21,19 @@
 // owner sees it over the device) and puts the device point (0, 200, 0) mm, the centre of Leap's
 // interaction box, at the rig's origin.
 //
+// Handedness: the Leap hand of the rig's own side (RigHandedness) drives it. The other side's
+// is refused with both hands named, unless `mirror` asks for its mirror image: the hand's
+// positions, directions and bases mirrored across the device's x = 0 plane (the plane between
+// a user's hands over the device) before anything else, so a left hand drives a right rig as the
+// right hand mirroring it would.
+//
 // Root motion: the rotation maps the rig's bind wrist frame onto the Leap palm frame, using the
 // WebXR joint convention for both (-Z toward the fingers = Leap `direction`, +Y out of the back
 // of the hand = -`palmNormal`, X = Y x Z); the translation puts the rig's palm centre (the middle
-// of the middle-finger metacarpal bone, OpenXR's palm joint) at Leap's palmPosition. The wrist's
-// own angles stay 0: root motion carries the whole hand.
+// of the middle-finger metacarpal bone, OpenXR's palm joint; for a rig without that metacarpal,
+// the point two thirds of the way from the wrist to the middle finger's proximal joint, where
+// that point lies in the WebXR hand) at Leap's palmPosition. The wrist's own angles stay 0: root
+// motion carries the whole hand.
 //
 // Fingers, parent before child: each bone's Leap direction is expressed in the joint's rest frame
 // under its already posed parent, and (flex, abduction) are solved in closed form so that the
@@ -67,8 +83,15 @@ struct LeapConversionOptions {
   DeviceToRig device_to_rig;
   bool root_position = true;  // off: the rig stays at its bind position
   bool root_rotation = true;  // off: the wrist keeps its bind orientation
-  // Which Leap hand drives the rig; default: the rig's own handedness (RigHandedness).
+  // Which Leap hand drives the rig; default: the rig's own handedness (RigHandedness), or the
+  // other one with `mirror`. The other hand than the rig's is refused, naming both, unless
+  // `mirror` is set.
   std::optional<LeapHandType> hand;
+  // The other side's hand drives the rig as its mirror image: its positions, directions and
+  // bone bases mirrored across the device's x = 0 plane (x -> -x) before the conversion, which
+  // makes a left hand a right one (Leap's left-handed bases become right-handed ones) and the
+  // other way round. Mirroring the rig's own side is refused (it would make the wrong hand).
+  bool mirror = false;
 };
 
 struct LeapConversionReport {
@@ -86,10 +109,12 @@ StatusOr<LeapHandType> RigHandedness(const Rig& rig);
 // then reads it only.
 class LeapToAngles {
  public:
-  // Needs the WebXR joints of the five fingers (wrist, thumb-metacarpal ... pinky-finger-tip) and
-  // mutually perpendicular rig axes.
+  // Needs joints playing the WebXR wrist and the five fingers (thumb-metacarpal .. thumb-tip;
+  // per finger phalanx-proximal .. tip, the metacarpal optional) and mutually perpendicular rig
+  // axes.
   static StatusOr<LeapToAngles> Create(const Rig& rig, const LeapConversionOptions& options = {});
 
+  // The Leap hand read (the other side than the rig's when mirroring).
   LeapHandType hand_type() const { return hand_type_; }
   const LeapConversionOptions& options() const { return options_; }
 
@@ -101,8 +126,9 @@ class LeapToAngles {
   Status ConvertInto(const LeapHand& hand, double t_s, JointSample* out,
                      int* clamped = nullptr) const;
 
-  // The Leap direction of the bone of rig joint `joint` (rig frame, unit), or nullopt where Leap
-  // has none (not a finger joint, a tip, no carp, zero length). For checks and tests.
+  // The Leap direction of the bone of rig joint `joint` (rig frame, unit; mirrored as Convert
+  // mirrors), or nullopt where Leap has none (not a finger joint, a tip, no carp, zero length).
+  // For checks and tests.
   std::optional<glm::vec3> LeapBoneDirection(const LeapHand& hand, int joint) const;
 
  private:
@@ -116,14 +142,17 @@ class LeapToAngles {
   };
   struct Chain {
     int leap_finger = 0;
-    int parent = -1;                 // the metacarpal's parent (the wrist)
-    std::vector<ChainJoint> joints;  // metacarpal first
+    int parent = -1;                 // the first joint's parent (the wrist)
+    std::vector<ChainJoint> joints;  // metacarpal (where the rig has it) first
   };
 
   LeapToAngles() = default;
+  // LeapBoneDirection of a hand of the rig's side, as it is.
+  std::optional<glm::vec3> BoneDirectionOf(const LeapHand& hand, int joint) const;
 
   int joint_count_ = 0;
-  LeapHandType hand_type_ = LeapHandType::kRight;
+  LeapHandType hand_type_ = LeapHandType::kRight;  // the Leap hand read
+  bool mirror_ = false;                            // it is the other side's: mirrored
   LeapConversionOptions options_;
   JointAxes axes_;
   std::vector<JointLimitsDeg> limits_;
