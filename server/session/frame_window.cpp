@@ -84,7 +84,11 @@ std::optional<FrameWindow> FrameWindowPolicy::OnAck(const AckSample& ack,
   if (!current_.ack_every_frame) return std::nullopt;  // far ahead: left above, at a late ack
   if (sparse_ && current_.window == most_ && most_ > 1 && slowest_ack < kFastShare * period &&
       static_cast<double>(kFastWindow) * Median(bytes, kSamples) <= kFastBytes) {
-    current_ = FrameWindow{std::max(kFastWindow, most_), 0, false};
+    // As many frames as fit the 64 KB, from 4 to 8: the acks asked for are one per window.
+    const double fit = kFastBytes / std::max(1.0, Median(bytes, kSamples));
+    const auto fast = static_cast<std::size_t>(std::clamp(
+        std::floor(fit), static_cast<double>(kFastWindow), static_cast<double>(kMostFastWindow)));
+    current_ = FrameWindow{std::max(fast, most_), 0, false};
     count_ = 0;
     return current_;
   }

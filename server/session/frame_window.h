@@ -32,16 +32,18 @@
 // it, flag `ack`): a viewer far ahead of the stream — every one of the last eight acks back within
 // a frame period of the send, so that each frame is consumed before the next one is written, and
 // frames small enough that four of them (median size) are at most 64 KB — needs no per-frame
-// pacing, only a bound. Its window becomes 4 and it is asked to ack keyframes and the frame that
-// fills the window only: a quarter of the acks, which at hundreds of viewers are most of what
-// flow control costs the server (each is a wakeup and a read). The size cap bounds what a link
-// that suddenly falls holds beyond W = 2 (64 KB is 170 ms at 3 Mbit/s): level-2 frames of the
-// WebXR hand (~40 KB) never go far ahead. A whole period, not less, because the acks of a viewer
-// process that serves many sockets (a load tester, a busy browser) come after its own loop's
-// delay too, which says nothing about the link. It goes back to W with every frame asked for when
-// two acks in a row come 1.5 frame periods or more after their send, or one four periods after
-// (one late ack alone is most often a keyframe's fan-out to every viewer). Elsewhere every frame
-// is asked for, as without the capability.
+// pacing, only a bound. Its window becomes as many frames as fit 64 KB, from 4 to 8 (8 for the
+// 7.5 KB frames of the WebXR hand's level 1), and it is asked to ack keyframes and the frame that
+// fills the window only: one ack in 4 to 8 frames. At hundreds of viewers the acks are most of
+// what flow control costs the server: each is a wakeup and two reads (the message, and asio's
+// next speculative read that finds the socket empty), and a system call costs microseconds on a
+// virtual machine. The 64 KB bound what a link that suddenly falls holds beyond W = 2 (170 ms at
+// 3 Mbit/s); level-2 frames of the WebXR hand (~40 KB) never go far ahead. A whole period, not
+// less, because the acks of a viewer process that serves many sockets (a load tester, a busy
+// browser) come after its own loop's delay too, which says nothing about the link. It goes back
+// to W with every frame asked for when two acks in a row come 1.5 frame periods or more after
+// their send, or one four periods after (one late ack alone is most often a keyframe's fan-out
+// to every viewer). Elsewhere every frame is asked for, as without the capability.
 //
 // A pure state machine over the acks it is given (no clock of its own), tested with made-up
 // acks; the session owns one per flow-controlled subscription.
@@ -68,7 +70,9 @@ class FrameWindowPolicy {
  public:
   // `sparse`: the client acknowledges only the frames asked for (capability sparse_acks).
   explicit FrameWindowPolicy(std::size_t most = 2, bool sparse = false);
+  // A viewer far ahead: as many frames as fit 64 KB, from kFastWindow to kMostFastWindow.
   static constexpr std::size_t kFastWindow = 4;
+  static constexpr std::size_t kMostFastWindow = 8;
   std::size_t window() const { return current_.window; }
   std::size_t lead() const { return current_.lead; }
   bool ack_every_frame() const { return current_.ack_every_frame; }

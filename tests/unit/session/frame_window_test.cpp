@@ -159,13 +159,13 @@ std::optional<FrameWindow> AckAt(FrameWindowPolicy& p, std::uint64_t sequence, d
   return p.OnAck(a, std::uint64_t{100});
 }
 
-TEST(FrameWindowPolicy, AViewerFarAheadAcksAFrameInFourAndComesBackWhenLate) {
+TEST(FrameWindowPolicy, AViewerFarAheadAcksOneFrameAWindowAndComesBackWhenLate) {
   FrameWindowPolicy p(2, /*sparse=*/true);
   std::uint64_t seq = 1;
   std::optional<FrameWindow> changed;
   for (int i = 0; i < 8 && !changed; ++i) changed = AckAt(p, seq++, 2000);  // 2 ms: far ahead
   ASSERT_TRUE(changed);
-  EXPECT_EQ(*changed, (FrameWindow{FrameWindowPolicy::kFastWindow, 0, false}));
+  EXPECT_EQ(*changed, (FrameWindow{5, 0, false}));  // 12 KB frames: five fit 64 KB
   // Acks of one frame in four keep it so.
   for (int i = 0; i < 40; ++i, seq += 4) EXPECT_FALSE(AckAt(p, seq, 3000, 4));
   EXPECT_FALSE(p.ack_every_frame());
@@ -218,10 +218,17 @@ TEST(FrameWindowPolicy, AViewerWhoseLoopDelaysItsAcksIsStillFarAhead) {
   for (std::uint64_t s = 1; s <= 8 && !changed; ++s) changed = AckAt(p, s, 10'000);
   ASSERT_TRUE(changed);
   EXPECT_FALSE(changed->ack_every_frame);
-  // 16 KB frames (four make the 64 KB cap) go far ahead too.
+  // The window holds 64 KB of frames: 16 KB frames get 4, small ones at most 8.
   FrameWindowPolicy cap(2, true);
   for (std::uint64_t s = 1; s <= 8; ++s) AckAt(cap, s, 2000, 1, 16 * 1024);
   EXPECT_FALSE(cap.ack_every_frame());
+  EXPECT_EQ(cap.window(), 4u);
+  FrameWindowPolicy level1(2, true);
+  for (std::uint64_t s = 1; s <= 8; ++s) AckAt(level1, s, 2000, 1, 7500);
+  EXPECT_EQ(level1.window(), 8u);
+  FrameWindowPolicy tiny(2, true);
+  for (std::uint64_t s = 1; s <= 8; ++s) AckAt(tiny, s, 2000, 1, 300);
+  EXPECT_EQ(tiny.window(), FrameWindowPolicy::kMostFastWindow);
 }
 
 }  // namespace
