@@ -367,8 +367,7 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
         self->derived().Shutdown();
         return;
       }
-      if (self->transport() == Transport::kTcp &&
-          now - self->last_read_ > self->impl_->options.idle_timeout) {
+      if (self->opened_ && now - self->last_read_ > self->impl_->options.idle_timeout) {
         self->close_reason_ = "idle: nothing received for " +
                               std::to_string(self->impl_->options.idle_timeout.count()) + " ms";
         self->derived().Shutdown();
@@ -481,17 +480,26 @@ class WsSession : public QueuedSession<WsSession<Stream>> {
         cr, asio::bind_executor(this->strand_, [self = shared_from_this()](beast::error_code) {
           self->Finished("closed");
         }));
-    // A peer that never answers the close handshake: the idle timeout ends it.
+    // A peer that never answers the close handshake: the handshake timeout ends it.
   }
 
  private:
   void Accept(http::request<http::string_body> req) {
     const auto& o = this->impl_->options;
+    // The idle rule is the watchdog's, as on the TCP port (PROTOCOL.md section 4: the server
+    // PINGs every 5 s, nothing read for the idle timeout is half-open). Beast's own idle timer
+    // would be re-armed at every message read (a timer cancelled and waited again per FRAME_ACK:
+    // measurable at thousands of acks a second); its handshake timeout stays, and also bounds a
+    // close that the peer never answers.
     websocket::stream_base::timeout t;
     t.handshake_timeout = o.handshake_timeout;
-    t.idle_timeout = o.idle_timeout;
-    t.keep_alive_pings = true;  // a half-open peer misses its pongs and is closed
+    t.idle_timeout = websocket::stream_base::none();
+    t.keep_alive_pings = false;
     ws_.set_option(t);
+    // WebSocket control frames (a peer's ping or pong) are traffic too.
+    ws_.control_callback([this](websocket::frame_type, beast::string_view) {
+      this->last_read_ = std::chrono::steady_clock::now();
+    });
     ws_.read_message_max(o.max_inbound_message_bytes);
     ws_.binary(true);
     ws_.auto_fragment(false);

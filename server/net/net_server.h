@@ -45,7 +45,7 @@ struct NetOptions {
   std::size_t notsent_lowat_bytes = 16384;
   std::chrono::milliseconds http_timeout{10000};      // whole request, headers included
   std::chrono::milliseconds handshake_timeout{5000};  // TLS handshake; WebSocket upgrade
-  std::chrono::milliseconds idle_timeout{15000};      // no traffic: ping, then close
+  std::chrono::milliseconds idle_timeout{15000};      // nothing read: closed (the session PINGs)
   std::chrono::milliseconds stall_timeout{5000};      // one write making no progress
   int io_threads = 1;
 };
