@@ -383,7 +383,6 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   // joints whose nodes are not in the bind pose (an animation left in the file) are named in a
   // warning and follow the root.
   glm::dmat4 scene(1.0);
-  bool moved = false;  // `scene` is not the identity: the mesh goes through it below
   std::size_t scene_root = joint_count;
   for (std::size_t j = 0; j < joint_count && scene_root == joint_count; ++j)
     if (sk.parents[j] < 0) scene_root = j;
@@ -394,12 +393,7 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
     };
     scene = placed(scene_root);
     if (!AllFinite(scene)) return InvalidArgument(label + ": the node transforms are not finite");
-    const double det = glm::determinant(glm::dmat3(scene));
-    if (!(det > 1e-18))
-      return Unsupported(label + ": the scene's transform above the skeleton " +
-                         (det < 0.0 ? std::string("mirrors the rig") : std::string("is singular")) +
-                         " (determinant " + std::to_string(det) + "); apply it in the asset");
-    const double s = std::cbrt(det);
+    const double s = std::cbrt(std::fabs(glm::determinant(glm::dmat3(scene))));
     std::size_t disagree = 0;
     std::string first;
     for (std::size_t j = 0; j < joint_count; ++j)
@@ -411,31 +405,9 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
           "{}: {} joints ('{}' first) are not at their bind pose in the scene's nodes; the bind "
           "pose is taken from inverseBindMatrices, placed like the root joint '{}'",
           label, disagree, first, sk.names[scene_root]);
-    for (int c = 0; c < 3; ++c)
-      if (std::fabs(glm::length(glm::dvec3(scene[c])) - s) > 1e-3 * s) {
-        spdlog::warn("{}: the scene scales the rig unevenly (axis lengths {:.4g}, {:.4g}, {:.4g})",
-                     label, glm::length(glm::dvec3(scene[0])), glm::length(glm::dvec3(scene[1])),
-                     glm::length(glm::dvec3(scene[2])));
-        break;
-      }
-    if (MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7) {
-      moved = true;
-      rig.scene_scale = s;
-      for (std::size_t j = 0; j < joint_count; ++j) {
-        const glm::dmat4 b = scene * glm::inverse(glm::dmat4(sk.inverse_bind[j]));
-        const glm::dmat3 a(b);
-        const double sj = std::cbrt(glm::determinant(a));
-        const glm::dquat q = glm::normalize(glm::quat_cast(a / sj));
-        sk.bind_world[j] = RigidTransform(glm::quat(q), glm::vec3(glm::dvec3(b[3])));
-        sk.inverse_bind[j] = glm::inverse(sk.bind_world[j]);
-      }
-    }
   }
-  HANDCAST_RETURN_IF_ERROR(sk.Finalize().WithContext(label));
-
   // --- Mesh and weights -------------------------------------------------------------------
   std::vector<std::vector<std::pair<int, float>>> influences;
-  std::size_t pruned = 0;
   bool has_weights = true;
   for (std::size_t pi = 0; pi < gmesh.primitives.size(); ++pi) {
     const tinygltf::Primitive& prim = gmesh.primitives[pi];
@@ -509,14 +481,10 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   if (rig.mesh.indices.empty())
     return InvalidArgument(label + ": the skinned mesh has no triangles");
 
-  if (moved) {
-    const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(scene)));
-    for (auto& p : rig.mesh.positions_m) p = glm::vec3(glm::dvec3(scene * glm::dvec4(p, 1.0)));
-    for (auto& n : rig.mesh.normals)
-      if (glm::dot(n, n) > 0.0f) n = glm::vec3(normal_matrix * glm::dvec3(n));
-    spdlog::info("{}: placed by the scene's nodes above the skeleton (scale {:.6g}{})", label,
-                 rig.scene_scale, std::fabs(rig.scene_scale - 0.01) < 1e-6 ? ": centimetres" : "");
-  }
+  // The mesh and the bind frames into the scene's space, then the skeleton's derived fields.
+  HANDCAST_ASSIGN_OR_RETURN(const bool moved, ApplySceneTransform(scene, label, rig));
+  (void)moved;
+  HANDCAST_RETURN_IF_ERROR(sk.Finalize().WithContext(label));
 
   // Missing or zero normals: compute them from the surface.
   bool need_normals = false;
@@ -527,32 +495,8 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
     for (auto& n : rig.mesh.normals) n = glm::normalize(n);
 
   if (has_weights) {
-    SkinWeights w;
-    const std::size_t n = rig.mesh.vertex_count();
-    w.joints.resize(n * kMaxInfluences);
-    w.weights.resize(n * kMaxInfluences);
-    for (std::size_t v = 0; v < n; ++v) {
-      auto& c = influences[v];
-      if (c.size() > static_cast<std::size_t>(kMaxInfluences)) {
-        std::size_t nonzero = 0;
-        for (auto& p : c) nonzero += p.second > 0.0f;
-        if (nonzero > static_cast<std::size_t>(kMaxInfluences)) {
-          if (!options.prune_influences)
-            return Unsupported(label + ": vertex " + std::to_string(v) + " has " +
-                               std::to_string(nonzero) +
-                               " influences, at most 4 are supported (enable pruning)");
-          ++pruned;
-        }
-      }
-      if (!PackInfluences(c, 0.0f, &w.joints[v * kMaxInfluences], &w.weights[v * kMaxInfluences]))
-        return InvalidArgument(label + ": vertex " + std::to_string(v) +
-                               " has no non-zero skin weight");
-    }
-    if (pruned > 0)
-      spdlog::warn(
-          "{}: {} vertices had more than 4 influences; kept the 4 largest and renormalised", label,
-          pruned);
-    rig.artist_weights = std::move(w);
+    HANDCAST_ASSIGN_OR_RETURN(rig.artist_weights,
+                              PackSkinWeights(influences, options.prune_influences, label));
     rig.default_weights = WeightSource::kArtist;
   } else {
     rig.default_weights = WeightSource::kHeat;

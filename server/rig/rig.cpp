@@ -1,7 +1,11 @@
 #include "rig/rig.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <cmath>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
 
 namespace handcast {
 
@@ -59,6 +63,87 @@ bool PackInfluences(std::vector<std::pair<int, float>>& c, float min_weight,
   if (kept == 0 || !(sum > 0.0f)) return false;
   for (int k = 0; k < kept; ++k) weights_out[k] /= sum;
   return true;
+}
+
+namespace {
+
+double MaxAbsDifference(const glm::dmat4& a, const glm::dmat4& b) {
+  double d = 0.0;
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) d = std::max(d, std::fabs(a[c][r] - b[c][r]));
+  return d;
+}
+
+}  // namespace
+
+StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig) {
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r)
+      if (!std::isfinite(scene[c][r]))
+        return InvalidArgument(label + ": the node transforms are not finite");
+  const double det = glm::determinant(glm::dmat3(scene));
+  if (!(det > 1e-18))
+    return Unsupported(label + ": the scene's transform above the skeleton " +
+                       (det < 0.0 ? std::string("mirrors the rig") : std::string("is singular")) +
+                       " (determinant " + std::to_string(det) + "); apply it in the asset");
+  const double s = std::cbrt(det);
+  for (int c = 0; c < 3; ++c)
+    if (std::fabs(glm::length(glm::dvec3(scene[c])) - s) > 1e-3 * s) {
+      spdlog::warn("{}: the scene scales the rig unevenly (axis lengths {:.4g}, {:.4g}, {:.4g})",
+                   label, glm::length(glm::dvec3(scene[0])), glm::length(glm::dvec3(scene[1])),
+                   glm::length(glm::dvec3(scene[2])));
+      break;
+    }
+  if (!(MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7)) return false;
+  rig.scene_scale = s;
+  Skeleton& sk = rig.skeleton;
+  for (std::size_t j = 0; j < sk.bind_world.size(); ++j) {
+    const glm::dmat4 b = scene * glm::dmat4(sk.bind_world[j]);
+    const glm::dmat3 a(b);
+    const double sj = std::cbrt(glm::determinant(a));
+    const glm::dquat q = glm::normalize(glm::quat_cast(a / sj));
+    sk.bind_world[j] = RigidTransform(glm::quat(q), glm::vec3(glm::dvec3(b[3])));
+  }
+  sk.inverse_bind.resize(sk.bind_world.size());
+  for (std::size_t j = 0; j < sk.bind_world.size(); ++j)
+    sk.inverse_bind[j] = glm::inverse(sk.bind_world[j]);
+  const glm::dmat3 normal_matrix = glm::transpose(glm::inverse(glm::dmat3(scene)));
+  for (auto& p : rig.mesh.positions_m) p = glm::vec3(glm::dvec3(scene * glm::dvec4(p, 1.0)));
+  for (auto& n : rig.mesh.normals)
+    if (glm::dot(n, n) > 0.0f) n = glm::vec3(normal_matrix * glm::dvec3(n));
+  spdlog::info("{}: placed by the scene's nodes above the skeleton (scale {:.6g}{})", label, s,
+               std::fabs(s - 0.01) < 1e-6 ? ": centimetres" : "");
+  return true;
+}
+
+StatusOr<SkinWeights> PackSkinWeights(std::vector<std::vector<std::pair<int, float>>>& influences,
+                                      bool prune, const std::string& label) {
+  SkinWeights w;
+  const std::size_t n = influences.size();
+  w.joints.resize(n * kMaxInfluences);
+  w.weights.resize(n * kMaxInfluences);
+  std::size_t pruned = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    auto& c = influences[v];
+    if (c.size() > static_cast<std::size_t>(kMaxInfluences)) {
+      std::size_t nonzero = 0;
+      for (auto& p : c) nonzero += p.second > 0.0f;
+      if (nonzero > static_cast<std::size_t>(kMaxInfluences)) {
+        if (!prune)
+          return Unsupported(label + ": vertex " + std::to_string(v) + " has " +
+                             std::to_string(nonzero) +
+                             " influences, at most 4 are supported (enable pruning)");
+        ++pruned;
+      }
+    }
+    if (!PackInfluences(c, 0.0f, &w.joints[v * kMaxInfluences], &w.weights[v * kMaxInfluences]))
+      return InvalidArgument(label + ": vertex " + std::to_string(v) +
+                             " has no non-zero skin weight");
+  }
+  if (pruned > 0)
+    spdlog::warn("{}: {} vertices had more than 4 influences; kept the 4 largest and renormalised",
+                 label, pruned);
+  return w;
 }
 
 }  // namespace handcast

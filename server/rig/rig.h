@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 #include <optional>
 #include <string>
@@ -53,8 +54,9 @@ struct Rig {
   std::vector<JointLimitsDeg> limits;         // one per joint
   std::optional<SkinWeights> artist_weights;  // from the asset, if it has them
   WeightSource default_weights = WeightSource::kArtist;
-  // The scale of the glTF scene's transform above the skeleton, applied to the mesh and the bind
-  // pose when loading (0.01 for a rig modelled in centimetres under a 0.01 root; 1: none).
+  // The scale of the scene's transform above the skeleton (glTF nodes; assimp's nodes and FBX
+  // UnitScaleFactor), applied to the mesh and the bind pose when loading (0.01 for a rig
+  // modelled in centimetres under a 0.01 root; 1: none).
   double scene_scale = 1.0;
 };
 
@@ -66,5 +68,21 @@ Status ValidateSkinWeights(const SkinWeights& weights, std::size_t vertex_count,
 // nothing is left (all weights zero).
 bool PackInfluences(std::vector<std::pair<int, float>>& candidates, float min_weight,
                     std::uint16_t* joints_out, float* weights_out);
+
+// The one place where a loader takes a rig into the space a viewer shows it in: `scene` maps the
+// asset's mesh space to metres (the nodes above the skeleton, a unit scale). Refuses a scene that
+// is not finite, mirrors or is singular (naming `label`); warns when it scales unevenly. When it is
+// not the identity, the mesh (positions, normals) and the bind frames go through it, the frames
+// made rigid again (the scale goes into the positions), and `rig.scene_scale` is set to its
+// scale. Call with the bind frames (`skeleton.bind_world`, `inverse_bind`) in mesh space, before
+// `Skeleton::Finalize()`; missing normals (zero) stay zero. Returns whether anything moved.
+StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig);
+
+// Per vertex (joint, weight) candidates packed into SkinWeights (PackInfluences, no threshold):
+// more than kMaxInfluences non-zero influences keep the largest (counted in a warning) or, with
+// `prune` false, refuse the asset; a vertex with no non-zero weight is refused. `label` names the
+// asset in messages.
+StatusOr<SkinWeights> PackSkinWeights(std::vector<std::vector<std::pair<int, float>>>& influences,
+                                      bool prune, const std::string& label);
 
 }  // namespace handcast
