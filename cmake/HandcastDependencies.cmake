@@ -5,6 +5,8 @@ find_package(glm REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TinyGLTF REQUIRED)
+# COLLADA and FBX rigs (server/rig/assimp_loader.cpp), Debian libassimp-dev.
+find_package(assimp 5 REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(spdlog REQUIRED)
 # TLS on both ports and in the clients (Debian libssl-dev), through Boost.Asio's ssl streams.

@@ -17,7 +17,7 @@ cd "$(dirname "$0")/.."
 packages=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libboost-dev libglm-dev libdraco-dev draco libmeshoptimizer-dev libflann-dev liblz4-dev libosd-dev
-  nlohmann-json3-dev libeigen3-dev libtinygltf-dev libembree-dev libspdlog-dev libcli11-dev
+  nlohmann-json3-dev libeigen3-dev libtinygltf-dev libassimp-dev libembree-dev libspdlog-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libnats-dev nats-server curl

@@ -8,6 +8,7 @@
 
 #include "core/file_io.h"
 #include "core/json.h"
+#include "rig/assimp_loader.h"
 #include "rig/builtin_finger.h"
 #include "rig/gltf_loader.h"
 #include "rig/joint_name_list.h"
@@ -121,6 +122,13 @@ StatusOr<Rig> LoadAsset(const std::string& asset, JointNaming naming) {
   if (asset == "builtin:finger") return MakeBuiltinFinger();
   if (asset.rfind("builtin:", 0) == 0)
     return NotFound(asset + ": unknown builtin rig (the builtin rig is builtin:finger)");
+  if (IsAssimpRigPath(asset)) {
+    if (naming == JointNaming::kWebXr)
+      return Unsupported(asset +
+                         ": joint_naming \"webxr\" rebuilds a glTF skin's hierarchy; a COLLADA "
+                         "or FBX rig keeps its node hierarchy (\"auto\" or \"nodes\")");
+    return LoadAssimpRig(asset);
+  }
   GltfLoadOptions opts;
   opts.joint_naming = naming;
   return LoadGltfRig(asset, opts);
@@ -144,7 +152,8 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
       doc["version"].get<int>() != 1)
     return Unsupported(path + ": version: expected 1");
   if (!doc.contains("asset") || !doc["asset"].is_string())
-    return InvalidArgument(path + ": asset: expected a string (a .glb path or builtin:finger)");
+    return InvalidArgument(
+        path + ": asset: expected a string (a .glb/.gltf/.dae/.fbx path or builtin:finger)");
   HANDCAST_RETURN_IF_ERROR(CheckRigJsonKeys(doc, path));
 
   LoadedRig out;

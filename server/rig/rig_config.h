@@ -1,5 +1,6 @@
 // Rig description files (configs/rigs/*.json), and the one entry point that turns a rig spec
-// into a Rig: a rig JSON path, a .glb/.gltf path, or "builtin:finger".
+// into a Rig: a rig JSON path, a .glb/.gltf path (rig/gltf_loader.h), a .dae/.fbx path
+// (rig/assimp_loader.h), or "builtin:finger". The loader is chosen by the file's extension.
 //
 // Rig JSON, version 1: every key documented in configs/rigs/README.md (examples beside it).
 // Unknown keys are refused naming the key; a limits key matching no joint lists the rig's.
@@ -35,7 +36,7 @@ struct LoadedRig {
   RigConfig config;
 };
 
-// `spec`: a rig JSON, a .glb/.gltf, or "builtin:finger".
+// `spec`: a rig JSON, a .glb/.gltf/.dae/.fbx, or "builtin:finger".
 StatusOr<LoadedRig> LoadRig(const std::string& spec);
 // Parses a rig JSON document; `path` names it in messages and anchors relative asset paths.
 StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& path);

@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "handcast-deform: pose a rig from joint angles, skin, refine and wrinkle it, write the mesh"};
   app.add_option("--rig", args.rig,
-                 "rig JSON (configs/rigs/*.json), a .glb/.gltf, or builtin:finger")
+                 "rig JSON (configs/rigs/*.json), a .glb/.gltf/.dae/.fbx, or builtin:finger")
       ->required();
   app.add_option("--pose", args.pose,
                  "pose JSON: {\"t\":s, \"angles\":{joint:[flex,abd,twist] deg}, \"root\":{...}} "
