@@ -1,24 +1,37 @@
 // handcast-rig: what handcast makes of a hand rig, before it is streamed.
 //
 //   handcast-rig inspect RIG [--json]
+//   handcast-rig import ASSET [-o RIG.json]
 //
-// RIG: a rig JSON (configs/rigs/), a .glb/.gltf, or builtin:finger. Prints the rig's units (the
-// scale taken from the glTF scene above the skeleton), its size, and per joint its own name, its
-// parent, the WebXR joint it plays (its role: what samples, logs, Leap recordings and joint
-// poses move) and how that was found (rig/joint_roles.h), the bone to its child in the joint's
-// own frame (the axis the bone runs along, and its length); then the problems found: roles no
-// joint plays, ambiguous names, both hands in one rig. --json prints the same as one JSON
+// RIG: a rig JSON (configs/rigs/), a .glb/.gltf/.dae/.fbx, or builtin:finger. Prints the rig's
+// units (the scale taken from the glTF scene above the skeleton), its size, and per joint its own
+// name, its parent, the WebXR joint it plays (its role: what samples, logs, Leap recordings and
+// joint poses move) and how that was found (rig/joint_roles.h), the bone to its child in the
+// joint's own frame (the axis the bone runs along, and its length); then the problems found: roles
+// no joint plays, ambiguous names, both hands in one rig. --json prints the same as one JSON
 // document. Exit status 0 when the rig loads (problems or not), 1 with one line on stderr when
 // it does not.
+//
+// import: ASSET is a .glb/.gltf/.dae/.fbx; writes a rig JSON (default ASSET's folder,
+// <stem>.rig.json) that the server, handcast-deform and inspect load as it is (rig/rig_import.h:
+// the asset path relative to the JSON, axes from the rig's own bone frames, the WebXR rigs' limits
+// by role, artist or heat weights), loads it back to check, and prints what it found: units, hand
+// length, joints mapped, axes, problems. Exit status 0 when written and loadable, 1 with one line
+// on stderr when not (nothing is left written then).
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "core/file_io.h"
+#include "rig/assimp_loader.h"
 #include "rig/joint_roles.h"
 #include "rig/rig_config.h"
+#include "rig/rig_import.h"
 
 namespace handcast {
 namespace {
@@ -47,11 +60,27 @@ std::string AxisName(const glm::vec3& d) {
   return s;
 }
 
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Vec(const glm::vec3& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "[%.3g, %.3g, %.3g]", static_cast<double>(v.x) + 0.0,
+                static_cast<double>(v.y) + 0.0, static_cast<double>(v.z) + 0.0);
+  return buf;
+}
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "handcast-rig: %s\n", message.c_str());
+  return 1;
+}
+
 int Inspect(const std::string& spec, bool json) {
   auto loaded = LoadRig(spec);
   if (!loaded.ok()) {
-    std::fprintf(stderr, "handcast-rig: %s\n", loaded.status().ToString().c_str());
-    return 1;
+    return Fail(loaded.status().ToString());
   }
   const Rig& rig = loaded->rig;
   const Skeleton& sk = rig.skeleton;
@@ -112,6 +141,64 @@ int Inspect(const std::string& spec, bool json) {
   return 0;
 }
 
+int Import(const std::string& asset, std::string out) {
+  namespace fs = std::filesystem;
+  const std::string ext = Lower(fs::path(asset).extension().string());
+  if (ext != ".glb" && ext != ".gltf" && !IsAssimpRigPath(asset))
+    return Fail(asset + ": import takes a skinned asset: .glb, .gltf, .dae or .fbx");
+  if (out.empty())
+    out = (fs::path(asset).parent_path() / fs::path(asset).stem()).string() + ".rig.json";
+  if (Lower(fs::path(out).extension().string()) != ".json")
+    return Fail(out + ": the rig JSON must end in .json");
+  auto loaded = LoadRig(asset);
+  if (!loaded.ok()) return Fail(loaded.status().ToString());
+  const Rig& rig = loaded->rig;
+  std::error_code ec;
+  const fs::path out_dir = fs::weakly_canonical(fs::absolute(fs::path(out)).parent_path(), ec);
+  const fs::path asset_abs = fs::weakly_canonical(fs::absolute(fs::path(asset)), ec);
+  if (ec) return Fail(asset + ": " + ec.message());
+  std::string rel = asset_abs.lexically_relative(out_dir).generic_string();
+  if (rel.empty()) rel = asset_abs.generic_string();
+  auto made = MakeRigImport(rig, rel, asset);
+  if (!made.ok()) return Fail(asset + ": " + made.status().ToString());
+  if (auto st = WriteFileAtomically(out, made->doc.dump(2) + "\n"); !st.ok())
+    return Fail(st.ToString());
+  // What was written must load as it is.
+  auto back = LoadRig(out);
+  if (!back.ok()) {
+    fs::remove(out, ec);
+    return Fail(out + ": the written rig JSON does not load: " + back.status().ToString());
+  }
+  const Skeleton& sk = rig.skeleton;
+  std::printf("imported %s -> %s\n", asset.c_str(), out.c_str());
+  std::printf("units: metres%s; hand length %.1f cm\n",
+              rig.scene_scale != 1.0
+                  ? (", scale " + std::to_string(rig.scene_scale) + " from the scene applied" +
+                     (std::fabs(rig.scene_scale - 0.01) < 1e-6 ? " (centimetres)" : ""))
+                        .c_str()
+                  : "",
+              100.0 * made->hand_length_m);
+  std::printf("mesh: %zu vertices, %zu triangles; weights: %s\n", rig.mesh.vertex_count(),
+              rig.mesh.indices.size() / 3, rig.artist_weights ? "artist" : "heat (computed)");
+  std::string unmapped;
+  for (int j = 0; j < sk.joint_count(); ++j)
+    if (sk.roles[static_cast<std::size_t>(j)].empty())
+      unmapped += (unmapped.empty() ? "" : ", ") + sk.names[static_cast<std::size_t>(j)];
+  std::printf("joints: %d of %d play WebXR joints (%s hand)%s%s\n", made->joints_mapped,
+              sk.joint_count(), HandSideName(made->side),
+              unmapped.empty() ? "" : "; no role: ", unmapped.c_str());
+  const DerivedAxes& a = made->axes;
+  std::printf(
+      "axes: flex %s, abduction %s, twist %s (%s; from %d finger joints, bones within %.1f "
+      "deg of the twist axis)\n",
+      Vec(a.axes.flex).c_str(), Vec(a.axes.abduction).c_str(), Vec(a.axes.twist).c_str(),
+      a.snapped ? "on the joint frames' axes" : "not axis-aligned", a.joints_used,
+      a.max_bone_off_deg);
+  std::printf("%zu problem%s\n", made->problems.size(), made->problems.size() == 1 ? "" : "s");
+  for (const auto& p : made->problems) std::printf("  - %s\n", p.c_str());
+  return 0;
+}
+
 }  // namespace
 }  // namespace handcast
 
@@ -122,9 +209,18 @@ int main(int argc, char** argv) {
   bool json = false;
   CLI::App* inspect = app.add_subcommand(
       "inspect", "print the rig's units, joints, their WebXR roles and the problems found");
-  inspect->add_option("rig", spec, "a rig JSON, a .glb/.gltf, or builtin:finger")->required();
+  inspect->add_option("rig", spec, "a rig JSON, a .glb/.gltf/.dae/.fbx, or builtin:finger")
+      ->required();
   inspect->add_flag("--json", json, "one JSON document instead of the table");
+  std::string asset, out;
+  CLI::App* import = app.add_subcommand(
+      "import", "write a rig JSON for a skinned .glb/.gltf/.dae/.fbx that loads as it is");
+  import->add_option("asset", asset, "the skinned asset: .glb, .gltf, .dae or .fbx")->required();
+  import->add_option("-o,--out", out,
+                     "the rig JSON to write (default: beside the asset, "
+                     "<stem>.rig.json)");
   CLI11_PARSE(app, argc, argv);
   if (inspect->parsed()) return handcast::Inspect(spec, json);
+  if (import->parsed()) return handcast::Import(asset, out);
   return 1;
 }
