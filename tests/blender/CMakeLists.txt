@@ -29,3 +29,35 @@ target_compile_definitions(test_blender_export PRIVATE
   HANDCAST_BLENDER_EXPORTED="${CMAKE_CURRENT_BINARY_DIR}/exported.json")
 add_test(NAME blender_export_loads COMMAND test_blender_export)
 set_tests_properties(blender_export_loads PROPERTIES LABELS blender FIXTURES_REQUIRED blender_curves)
+
+# Rigs as users bring them (tests/blender/make_rigs.py: Mixamo names in centimetres as COLLADA
+# and FBX, Rigify names as GLB), made from the WebXR hand at test time into
+# ${CMAKE_CURRENT_BINARY_DIR}/rigs (the fixture "blender_rigs"); imported with handcast-rig
+# import and deformed with handcast-deform against configs/rigs/webxr-right.json.
+if(HANDCAST_BLENDER_EXECUTABLE)
+  add_test(NAME blender_make_rigs
+    COMMAND ${HANDCAST_BLENDER_EXECUTABLE} -b --factory-startup
+            --python ${CMAKE_CURRENT_SOURCE_DIR}/make_rigs.py
+            -- --out ${CMAKE_CURRENT_BINARY_DIR}/rigs)
+else()
+  handcast_unavailable_test(blender_make_rigs "blender is not installed (scripts/setup.sh --tests installs it)")
+endif()
+set_tests_properties(blender_make_rigs PROPERTIES
+  LABELS blender
+  SKIP_RETURN_CODE 77
+  FIXTURES_SETUP blender_rigs
+  TIMEOUT 120)
+
+add_executable(test_blender_rigs imported_rigs_test.cpp)
+target_link_libraries(test_blender_rigs PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json
+                      glm::glm handcast_warnings)
+target_include_directories(test_blender_rigs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_compile_definitions(test_blender_rigs PRIVATE
+  HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
+  HANDCAST_BLENDER_RIGS_DIR="${CMAKE_CURRENT_BINARY_DIR}/rigs"
+  HANDCAST_RIG_BIN="$<TARGET_FILE:handcast-rig>"
+  HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")
+add_dependencies(test_blender_rigs handcast-rig handcast-deform)
+add_test(NAME blender_imported_rigs COMMAND test_blender_rigs)
+set_tests_properties(blender_imported_rigs PROPERTIES
+  LABELS blender FIXTURES_REQUIRED blender_rigs TIMEOUT 120)
