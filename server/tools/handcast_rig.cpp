@@ -120,7 +120,7 @@ int Inspect(const std::string& spec, bool json) {
   std::printf(
       "units: metres%s; size %.1f x %.1f x %.1f cm\n",
       rig.scene_scale != 1.0
-          ? (", scale " + std::to_string(rig.scene_scale) + " from the glTF scene applied").c_str()
+          ? (", scale " + std::to_string(rig.scene_scale) + " from the scene applied").c_str()
           : "",
       100.0 * (hi.x - lo.x), 100.0 * (hi.y - lo.y), 100.0 * (hi.z - lo.z));
   std::printf("mesh: %zu vertices, %zu triangles; weights: %s; side (from names): %s\n",

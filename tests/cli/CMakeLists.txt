@@ -26,6 +26,7 @@ target_include_directories(test_cli_rig PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_compile_definitions(test_cli_rig PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   TINYGLTF_NO_INCLUDE_STB_IMAGE TINYGLTF_NO_INCLUDE_STB_IMAGE_WRITE
-  HANDCAST_RIG_BIN="$<TARGET_FILE:handcast-rig>")
-add_dependencies(test_cli_rig handcast-rig)
+  HANDCAST_RIG_BIN="$<TARGET_FILE:handcast-rig>"
+  HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")
+add_dependencies(test_cli_rig handcast-rig handcast-deform)
 handcast_discover_tests(test_cli_rig LABELS cli)

@@ -70,6 +70,57 @@ TEST(RigCli, InspectReportsUnitsRolesAndBoneAxes) {
   EXPECT_NE(table.output.find("mixamorig:RightHandIndex2"), std::string::npos);
 }
 
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(RigCli, ImportWritesARigJsonThatInspectAndDeformLoadAsItIs) {
+  HANDCAST_REQUIRE_ASSET(std::filesystem::exists(test::kWebXrRightGlb),
+                         test::kWebXrRightGlb << " (run scripts/setup.sh)");
+  const std::string json = Temp("imported/right.rig.json");
+  std::filesystem::create_directories(std::filesystem::path(json).parent_path());
+  auto r = Shell(std::string(HANDCAST_RIG_BIN) + " import " + test::kWebXrRightGlb + " -o " + json);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("units: metres"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("joints: 25 of 25"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("axes: flex [-1, 0, 0], abduction [0, 1, 0], twist [0, 0, -1]"),
+            std::string::npos)
+      << r.output;
+  const auto doc = nlohmann::json::parse(ReadText(json));
+  // The asset relative to the JSON's folder.
+  const auto asset = std::filesystem::path(json).parent_path() / doc["asset"].get<std::string>();
+  EXPECT_TRUE(std::filesystem::equivalent(asset, test::kWebXrRightGlb)) << doc["asset"];
+  EXPECT_EQ(doc["weights"], "artist");
+  auto inspected = Shell(std::string(HANDCAST_RIG_BIN) + " inspect " + json);
+  EXPECT_EQ(inspected.exit_code, 0) << inspected.output;
+  // The same rig as configs/rigs/webxr-right.json: the same fist, to the byte.
+  const std::string pose = std::string(HANDCAST_SOURCE_DIR) + "/configs/poses/hand-fist.json";
+  const std::string ours = Temp("imported/fist.obj"), shipped = Temp("imported/fist-webxr.obj");
+  ASSERT_EQ(Shell(std::string(HANDCAST_DEFORM_BIN) + " --rig " + json + " --pose " + pose +
+                  " --out " + ours)
+                .exit_code,
+            0);
+  ASSERT_EQ(Shell(std::string(HANDCAST_DEFORM_BIN) + " --rig " + HANDCAST_SOURCE_DIR +
+                  "/configs/rigs/webxr-right.json --pose " + pose + " --out " + shipped)
+                .exit_code,
+            0);
+  EXPECT_EQ(ReadText(ours), ReadText(shipped));
+}
+
+TEST(RigCli, ImportRefusesWhatIsNotASkinnedAssetInOneLine) {
+  const std::string bin = std::string(HANDCAST_RIG_BIN) + " import ";
+  for (const std::string& args :
+       {std::string(HANDCAST_SOURCE_DIR) + "/configs/rigs/webxr-right.json",
+        std::string("builtin:finger"), std::string("/nonexistent/hand.fbx"),
+        std::string(test::kWebXrRightGlb) + " -o " + Temp("rig.txt")}) {
+    auto r = Shell(bin + args);
+    EXPECT_EQ(r.exit_code, 1) << args << ": " << r.output;
+    EXPECT_NE(r.output.find("handcast-rig: "), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(Temp("rig.txt")));
+}
+
 TEST(RigCli, AMissingRigIsOneLineAndExitStatusOne) {
   auto r = Shell(std::string(HANDCAST_RIG_BIN) + " inspect /nonexistent/hand.glb");
   EXPECT_EQ(r.exit_code, 1);
