@@ -7,6 +7,7 @@
 // match (within 1 mm); the hand is in metres (15-25 cm long).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
@@ -139,6 +140,35 @@ TEST_P(ImportedRig, ImportsInOneCommandAndDeformsLikeTheWebXrRig) {
     EXPECT_GT(moved, 0.01f) << pose << ": the pose moved nothing";
     EXPECT_LT(worst, 1e-3f) << GetParam() << " " << pose;
   }
+}
+
+// Import time (issue 13's goal: under 2 s for a 20k-vertex rig, heat weights included): the
+// hand subdivided twice in Blender (about 28k vertices), `handcast-rig import`, then the first
+// load with heat weights computed from scratch (handcast-deform --weights heat --no-cache: load,
+// bone heat, one frame). Printed, never asserted: machines are noisy.
+TEST(ImportTime, ImportAndFirstLoadWithHeatWeightsArePrinted) {
+  const std::string asset = kRigs + "/rigify-subdiv2.glb";
+  HANDCAST_REQUIRE_ASSET(std::filesystem::exists(asset),
+                         asset << " absent: the blender_make_rigs test did not run");
+  const std::string rig_json = asset + ".rig.json";
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  auto imported = Shell(std::string(HANDCAST_RIG_BIN) + " import " + asset + " -o " + rig_json);
+  const auto t1 = Clock::now();
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  const std::string out = asset + "-out-heat.obj";
+  auto heat = Shell(std::string(HANDCAST_DEFORM_BIN) + " --rig " + rig_json +
+                    " --weights heat --no-cache --out " + out);
+  const auto t2 = Clock::now();
+  ASSERT_EQ(heat.exit_code, 0) << heat.output;
+  const std::size_t vertices = ReadObjPositions(out).size();
+  EXPECT_GT(vertices, 20000u);
+  const double import_s = std::chrono::duration<double>(t1 - t0).count();
+  const double load_s = std::chrono::duration<double>(t2 - t1).count();
+  std::printf(
+      "import time: %zu-vertex rig: handcast-rig import %.3f s, first load with heat weights "
+      "(handcast-deform --weights heat --no-cache) %.3f s, total %.3f s (goal < 2 s)\n",
+      vertices, import_s, load_s, import_s + load_s);
 }
 
 INSTANTIATE_TEST_SUITE_P(BlenderRigs, ImportedRig,

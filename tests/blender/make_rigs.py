@@ -14,6 +14,8 @@ wrist above five chains) and writes:
       a root scaled 0.01 (the mesh and bones 100 times the asset's size, the root node 0.01).
   DIR/rigify.glb  Rigify deform-bone names (DEF-hand.R, DEF-palm.01.R .. 04.R for the
       metacarpals, DEF-thumb.01.R .. 04.R, DEF-f_index.01.R .. 04.R), in metres.
+  DIR/rigify-subdiv2.glb  the same, subdivided twice (Catmull-Clark, weights interpolated;
+      about 28k vertices): the rig the import time is measured on.
 
 The rest pose is the asset's: deforming the same pose on these rigs and on
 configs/rigs/webxr-right.json gives the same surface (tests/blender/imported_rigs_test.sh).
@@ -177,7 +179,15 @@ def main():
     rename(arm, mesh, rigify_names())
     bpy.ops.export_scene.gltf(filepath=os.path.join(args.out, "rigify.glb"), export_format="GLB",
                               export_animations=False)
-    for f in ("mixamo-cm.dae", "mixamo-cm.fbx", "rigify.glb"):
+    # The same hand subdivided twice (Catmull-Clark, weights interpolated): the import-time rig.
+    mod = mesh.modifiers.new("subdivide", "SUBSURF")
+    mod.levels = 2
+    bpy.context.view_layer.objects.active = mesh
+    bpy.ops.object.modifier_move_to_index(modifier="subdivide", index=0)
+    bpy.ops.object.modifier_apply(modifier="subdivide")
+    bpy.ops.export_scene.gltf(filepath=os.path.join(args.out, "rigify-subdiv2.glb"),
+                              export_format="GLB", export_animations=False)
+    for f in ("mixamo-cm.dae", "mixamo-cm.fbx", "rigify.glb", "rigify-subdiv2.glb"):
         print("make_rigs: wrote %s (%d bytes)" % (os.path.join(args.out, f),
                                                  os.path.getsize(os.path.join(args.out, f))))
     return 0
