@@ -6,9 +6,15 @@
         [--blend-out scene.blend]
 
 Inputs are what ``handcast-deform --rig R --out mesh.obj --joints-out joints.json`` writes in
-the bind pose: the rest mesh in rig space (metres) and the joints' ``bind_world`` matrices
-(4x4 column-major, rig space). Joint frames follow WebXR: the bone runs along local -Z, the
-back of the finger is local +Y (so the palm side is -Y), local X is across the finger.
+the bind pose: the rest mesh in rig space (metres), the joints' ``bind_world`` matrices (4x4
+column-major, rig space), their WebXR ``role`` and ``parent``, and the rig's ``axes``. Joints
+are found by their role (``index-finger-phalanx-proximal`` is ``mixamorig:RightHandIndex1`` on
+a Mixamo rig), else by their name. Each joint's frame is the rig's own, not a convention: the
+bone runs from the joint to its child (to the child's origin; a joint without a child uses the
+rig's twist axis), the back of the finger is the rig's abduction axis in the joint's frame
+(made perpendicular to the bone; the palm side is its opposite), and across the finger is
+bone x back. For the WebXR hands (axes from their rig JSONs: bones along local -Z, back +Y)
+that is within 2 degrees of local -Z / +Y; joints JSON without ``axes`` are read with those.
 
 The mesh is loaded into Blender with the glTF importer's axis mapping, rig (x, y, z) ->
 Blender (x, -z, y), exactly as an artist would see the asset after File > Import > glTF. The
@@ -19,7 +25,7 @@ and this script checks that every exported point lies on the rig-space mesh (wit
 
 Where the curves go (per joint; L_in / L_out = length of the phalanx before / after it)
     Each curve is an arc in the plane through a point of the bone axis, perpendicular to the
-    bone (the joint's local -Z). Each point is found by casting a ray from the axis point
+    bone (from the joint to its child). Each point is found by casting a ray from the axis point
     outward (BVH ray cast) at an angle around the side's direction (-Y palmar, +Y dorsal);
     rays that miss, leave the mesh through the inside of a face, or travel more than 1.4 x
     the central ray's distance (into a web or a gap between fingers) are skipped, and the
@@ -145,20 +151,34 @@ def load_obj(path):
     return verts, faces
 
 
+#: The WebXR rigs' axes (configs/rigs/webxr-right.json), for joints JSON that give none.
+WEBXR_AXES = {"flex": (-1.0, 0.0, 0.0), "abduction": (0.0, 1.0, 0.0), "twist": (0.0, 0.0, -1.0)}
+
+
 def load_joints(path):
-    """{name: (4x4 Matrix in rig space, parent name or None)} from a handcast joints JSON."""
+    """({role or name: Joint}, axes) from a handcast joints JSON (handcast-deform --joints-out).
+
+    A Joint is (4x4 Matrix in rig space, its first child's Matrix or None, its own name)."""
     with open(path, encoding="utf-8") as f:
         doc = json.load(f)
     entries = doc["joints"]
-    joints = {}
+    matrices = []
     for entry in entries:
         m = entry["bind_world"]
         if len(m) != 16:
             raise ValueError(f"{path}: joint {entry['name']}: bind_world needs 16 numbers")
-        matrix = Matrix([[m[c * 4 + r] for c in range(4)] for r in range(4)])  # column-major
+        matrices.append(Matrix([[m[c * 4 + r] for c in range(4)] for r in range(4)]))
+    child = {}
+    for i, entry in enumerate(entries):
         parent = entry.get("parent", -1)
-        joints[entry["name"]] = (matrix, entries[parent]["name"] if parent >= 0 else None)
-    return joints
+        if parent >= 0 and parent not in child:
+            child[parent] = i
+    joints = {}
+    for i, entry in enumerate(entries):
+        key = entry.get("role") or entry["name"]
+        joints[key] = (matrices[i], matrices[child[i]] if i in child else None, entry["name"])
+    axes = {k: Vector(doc.get("axes", {}).get(k, v)).normalized() for k, v in WEBXR_AXES.items()}
+    return joints, axes
 
 
 def make_mesh_object(verts_rig, faces, name="rest-mesh"):
@@ -177,14 +197,25 @@ def make_mesh_object(verts_rig, faces, name="rest-mesh"):
 # --------------------------------------------------------------------------------------------
 
 class Frame:
-    """A joint's bind frame in Blender space: origin, across (X), back (Y), along the bone."""
+    """A joint's bind frame in Blender space: origin, across (x), back (y), along the bone."""
 
-    def __init__(self, rig_matrix):
+    def __init__(self, joint, axes):
+        rig_matrix, child_matrix, _ = joint
         m = RIG_TO_BLENDER @ rig_matrix
+        rotation = m.to_3x3().normalized()
         self.origin = m.to_translation()
-        self.x = m.col[0].to_3d().normalized()
-        self.y = m.col[1].to_3d().normalized()
-        self.bone = -m.col[2].to_3d().normalized()  # bones run along local -Z
+        bone = None
+        if child_matrix is not None:
+            bone = (RIG_TO_BLENDER @ child_matrix).to_translation() - self.origin
+        if bone is None or bone.length < 1e-6:
+            bone = rotation @ axes["twist"]
+        self.bone = bone.normalized()
+        back = rotation @ axes["abduction"]
+        back = back - back.dot(self.bone) * self.bone
+        if back.length < 1e-6:
+            raise ValueError("the abduction axis runs along the bone: no back of the finger")
+        self.y = back.normalized()
+        self.x = self.bone.cross(self.y).normalized()
 
 
 def cast_arc(bvh, frame, offset, side, half_angle_deg, count):
@@ -325,7 +356,7 @@ def place(mesh_path, joints_path, rig, out_path, blend_out=None):
     for obj in list(bpy.data.objects):  # an empty scene (no startup cube, camera, light)
         bpy.data.objects.remove(obj, do_unlink=True)
     verts_rig, faces = load_obj(mesh_path)
-    joints = load_joints(joints_path)
+    joints, axes = load_joints(joints_path)
     mesh_obj = make_mesh_object(verts_rig, faces)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     bvh = BVHTree.FromObject(mesh_obj, depsgraph)
@@ -341,10 +372,10 @@ def place(mesh_path, joints_path, rig, out_path, blend_out=None):
     plan = crease_plan(joints)
     if not plan:
         raise SystemExit(f"place_wrinkle_curves: error: {joints_path}: no finger joints "
-                         "with WebXR names (index-finger-phalanx-proximal, ...)")
+                         "with WebXR roles or names (index-finger-phalanx-proximal, ...)")
     made = []
     for finger, label, joint, sides in plan:
-        frame = Frame(joints[joint][0])
+        frame = Frame(joints[joint], axes)
         for side, offsets in sides:
             # The finger's size where this group of curves sits (not at the joint: the MCP
             # lies inside the palm).
@@ -356,7 +387,7 @@ def place(mesh_path, joints_path, rig, out_path, blend_out=None):
                 continue
             k = clamp(radius / REFERENCE_RADIUS_M, *SCALE_RANGE)
             half_angle, count, _ = ARCS[side]
-            props = {"side": side, "joint": joint, **parameters(side, k)}
+            props = {"side": side, "joint": joints[joint][2], **parameters(side, k)}
             for index, offset in enumerate(offsets):
                 name = f"{finger}-{label}-{side}-{index}"
                 points, skipped = cast_arc(bvh, frame, offset, side, half_angle, count)

@@ -45,6 +45,8 @@ nlohmann::json Mat4Json(const glm::mat4& m) {
   return a;
 }
 
+nlohmann::json Vec3Json(const glm::vec3& v) { return nlohmann::json::array({v.x, v.y, v.z}); }
+
 bool HasMeshExtension(const std::string& path) {
   if (path.size() < 4) return false;
   const std::string ext = path.substr(path.size() - 4);
@@ -134,13 +136,19 @@ Status Run(const Args& args) {
     for (int j = 0; j < sk.joint_count(); ++j) {
       const auto ju = static_cast<std::size_t>(j);
       joints.push_back({{"name", sk.names[ju]},
+                        {"role", ju < sk.roles.size() ? sk.roles[ju] : std::string()},
                         {"parent", sk.parents[ju]},
                         {"bind_world", Mat4Json(sk.bind_world[ju])},
                         {"posed_world", Mat4Json(frame.posed_world[ju])},
                         {"skin", Mat4Json(frame.skin_transforms[ju])}});
     }
-    HANDCAST_RETURN_IF_ERROR(
-        WriteFileAtomically(args.joints_out, nlohmann::json{{"joints", joints}}.dump(1)));
+    HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(
+        args.joints_out, nlohmann::json{{"joints", joints},
+                                        {"axes",
+                                         {{"flex", Vec3Json(rig.axes.flex)},
+                                          {"abduction", Vec3Json(rig.axes.abduction)},
+                                          {"twist", Vec3Json(rig.axes.twist)}}}}
+                             .dump(1)));
   }
   if (!args.weights_out.empty()) {
     nlohmann::json infl = nlohmann::json::array();
