@@ -17,8 +17,9 @@
 // - Limits: the WebXR rigs' joint limits (configs/rigs/webxr-right.json), by role, one entry per
 //   joint under its own name (the limits keys match names, not roles).
 // - Weights: "artist" when the asset has skin weights, else "heat". Subdivision level 2 and the
-//   default heat options, as the WebXR rigs have. No wrinkle curves (they are placed in Blender,
-//   scripts/make-wrinkle-curves.sh): the rig streams without folds until curves are given.
+//   default heat options, as the WebXR rigs have. No wrinkle curves: they are placed in Blender
+//   from the rig's own frames (clients/blender/place_wrinkle_curves.py, run by
+//   scripts/import-rig.sh, which names them with handcast-rig import --wrinkle-curves).
 #pragma once
 
 #include <nlohmann/json.hpp>

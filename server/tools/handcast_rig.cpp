@@ -1,7 +1,7 @@
 // handcast-rig: what handcast makes of a hand rig, before it is streamed.
 //
 //   handcast-rig inspect RIG [--json]
-//   handcast-rig import ASSET [-o RIG.json]
+//   handcast-rig import ASSET [-o RIG.json] [--wrinkle-curves CURVES.json]
 //
 // RIG: a rig JSON (configs/rigs/), a .glb/.gltf/.dae/.fbx, or builtin:finger. Prints the rig's
 // units (the scale taken from the glTF scene above the skeleton), its size, and per joint its own
@@ -16,8 +16,10 @@
 // <stem>.rig.json) that the server, handcast-deform and inspect load as it is (rig/rig_import.h:
 // the asset path relative to the JSON, axes from the rig's own bone frames, the WebXR rigs' limits
 // by role, artist or heat weights), loads it back to check, and prints what it found: units, hand
-// length, joints mapped, axes, problems. Exit status 0 when written and loadable, 1 with one line
-// on stderr when not (nothing is left written then).
+// length, joints mapped, axes, problems. --wrinkle-curves names the rig's curve file (placed in
+// Blender from the rig's own frames by scripts/import-rig.sh, which runs import twice). Exit
+// status 0 when written and loadable, 1 with one line on stderr when not (nothing is left
+// written then).
 #include <CLI/CLI.hpp>
 #include <cctype>
 #include <cmath>
@@ -141,7 +143,7 @@ int Inspect(const std::string& spec, bool json) {
   return 0;
 }
 
-int Import(const std::string& asset, std::string out) {
+int Import(const std::string& asset, std::string out, const std::string& curves) {
   namespace fs = std::filesystem;
   const std::string ext = Lower(fs::path(asset).extension().string());
   if (ext != ".glb" && ext != ".gltf" && !IsAssimpRigPath(asset))
@@ -157,10 +159,19 @@ int Import(const std::string& asset, std::string out) {
   const fs::path out_dir = fs::weakly_canonical(fs::absolute(fs::path(out)).parent_path(), ec);
   const fs::path asset_abs = fs::weakly_canonical(fs::absolute(fs::path(asset)), ec);
   if (ec) return Fail(asset + ": " + ec.message());
-  std::string rel = asset_abs.lexically_relative(out_dir).generic_string();
-  if (rel.empty()) rel = asset_abs.generic_string();
-  auto made = MakeRigImport(rig, rel, asset);
+  auto relative = [&](const fs::path& p) {
+    const fs::path abs = fs::weakly_canonical(fs::absolute(p), ec);
+    const std::string r = abs.lexically_relative(out_dir).generic_string();
+    return r.empty() ? abs.generic_string() : r;
+  };
+  auto made = MakeRigImport(rig, relative(asset_abs), asset);
   if (!made.ok()) return Fail(asset + ": " + made.status().ToString());
+  if (!curves.empty()) {
+    if (!fs::is_regular_file(curves, ec)) return Fail(curves + ": --wrinkle-curves: no such file");
+    // The WebXR rigs' wrinkle settings (configs/rigs/webxr-right.json).
+    made->doc["wrinkles"] = {
+        {"curves", relative(curves)}, {"wires_m", 2.0}, {"compression_onset", 0.03}};
+  }
   if (auto st = WriteFileAtomically(out, made->doc.dump(2) + "\n"); !st.ok())
     return Fail(st.ToString());
   // What was written must load as it is.
@@ -212,15 +223,17 @@ int main(int argc, char** argv) {
   inspect->add_option("rig", spec, "a rig JSON, a .glb/.gltf/.dae/.fbx, or builtin:finger")
       ->required();
   inspect->add_flag("--json", json, "one JSON document instead of the table");
-  std::string asset, out;
+  std::string asset, out, curves;
   CLI::App* import = app.add_subcommand(
       "import", "write a rig JSON for a skinned .glb/.gltf/.dae/.fbx that loads as it is");
   import->add_option("asset", asset, "the skinned asset: .glb, .gltf, .dae or .fbx")->required();
   import->add_option("-o,--out", out,
                      "the rig JSON to write (default: beside the asset, "
                      "<stem>.rig.json)");
+  import->add_option("--wrinkle-curves", curves,
+                     "a wrinkle-curve file for the rig (scripts/import-rig.sh places them)");
   CLI11_PARSE(app, argc, argv);
   if (inspect->parsed()) return handcast::Inspect(spec, json);
-  if (import->parsed()) return handcast::Import(asset, out);
+  if (import->parsed()) return handcast::Import(asset, out, curves);
   return 1;
 }

@@ -33,7 +33,8 @@ set_tests_properties(blender_export_loads PROPERTIES LABELS blender FIXTURES_REQ
 # Rigs as users bring them (tests/blender/make_rigs.py: Mixamo names in centimetres as COLLADA
 # and FBX, Rigify names as GLB), made from the WebXR hand at test time into
 # ${CMAKE_CURRENT_BINARY_DIR}/rigs (the fixture "blender_rigs"); imported with handcast-rig
-# import and deformed with handcast-deform against configs/rigs/webxr-right.json.
+# import and deformed with handcast-deform against configs/rigs/webxr-right.json; the Mixamo FBX
+# and the WebXR hand also through scripts/import-rig.sh (wrinkle curves placed in Blender).
 if(HANDCAST_BLENDER_EXECUTABLE)
   add_test(NAME blender_make_rigs
     COMMAND ${HANDCAST_BLENDER_EXECUTABLE} -b --factory-startup
@@ -55,6 +56,7 @@ target_include_directories(test_blender_rigs PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 target_compile_definitions(test_blender_rigs PRIVATE
   HANDCAST_SOURCE_DIR="${HANDCAST_SOURCE_DIR}"
   HANDCAST_BLENDER_RIGS_DIR="${CMAKE_CURRENT_BINARY_DIR}/rigs"
+  HANDCAST_BLENDER="${HANDCAST_BLENDER_EXECUTABLE}"
   HANDCAST_RIG_BIN="$<TARGET_FILE:handcast-rig>"
   HANDCAST_DEFORM_BIN="$<TARGET_FILE:handcast-deform>")
 add_dependencies(test_blender_rigs handcast-rig handcast-deform)

@@ -171,6 +171,75 @@ TEST(ImportTime, ImportAndFirstLoadWithHeatWeightsArePrinted) {
       vertices, import_s, load_s, import_s + load_s);
 }
 
+nlohmann::json ReadJson(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+// The largest distance between the points of same-named curves of two curve files, and how many
+// curves of `a` have no same-named curve of as many points in `b`.
+std::pair<double, int> CurveDifference(const nlohmann::json& a, const nlohmann::json& b) {
+  double worst = 0.0;
+  int missing = 0;
+  for (const auto& ca : a["curves"]) {
+    const nlohmann::json* match = nullptr;
+    for (const auto& cb : b["curves"])
+      if (cb["name"] == ca["name"] && cb["points"].size() == ca["points"].size()) match = &cb;
+    if (match == nullptr) {
+      ++missing;
+      continue;
+    }
+    for (std::size_t i = 0; i < ca["points"].size(); ++i) {
+      const auto& p = ca["points"][i];
+      const auto& q = (*match)["points"][i];
+      worst = std::max(worst,
+                       glm::distance(glm::dvec3(p[0], p[1], p[2]), glm::dvec3(q[0], q[1], q[2])));
+    }
+  }
+  return {worst, missing};
+}
+
+// One command with wrinkle curves (scripts/import-rig.sh): the curves of the imported Mixamo
+// rig in centimetres are placed from its own frames and land where the same script puts them on
+// the WebXR rig (the same hand); the rig JSON names them and deforms with wrinkles on.
+TEST(ImportedWrinkles, CurvesPlacedFromTheRigsOwnFramesMatchTheWebXrRigs) {
+  const std::string asset = kRigs + "/mixamo-cm.fbx";
+  HANDCAST_REQUIRE_ASSET(std::filesystem::exists(asset),
+                         asset << " absent: the blender_make_rigs test did not run");
+  const std::string glb =
+      kSource + "/node_modules/@webxr-input-profiles/assets/dist/profiles/generic-hand/right.glb";
+  const std::string env =
+      "HANDCAST_BIN=" + std::filesystem::path(HANDCAST_RIG_BIN).parent_path().string() +
+      " BLENDER=" + HANDCAST_BLENDER + " " + kSource + "/scripts/import-rig.sh ";
+  const std::string mixamo = kRigs + "/mixamo-wrinkles.rig.json";
+  const std::string webxr = kRigs + "/webxr-wrinkles.rig.json";
+  auto r = Shell(env + asset + " " + mixamo);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Shell(env + glb + " " + webxr);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const auto mixamo_doc = ReadJson(mixamo);
+  ASSERT_TRUE(mixamo_doc.contains("wrinkles")) << mixamo_doc.dump(1);
+  EXPECT_EQ(mixamo_doc["wrinkles"]["curves"], "mixamo-wrinkles.wrinkles.json");
+  const auto ours = ReadJson(kRigs + "/mixamo-wrinkles.wrinkles.json");
+  const auto theirs = ReadJson(kRigs + "/webxr-wrinkles.wrinkles.json");
+  EXPECT_GE(ours["curves"].size(), 20u);
+  EXPECT_EQ(ours["curves"].size(), theirs["curves"].size());
+  const auto [worst, missing] = CurveDifference(ours, theirs);
+  EXPECT_EQ(missing, 0);
+  EXPECT_LT(worst, 1e-4);
+  const auto shipped = ReadJson(kSource + "/configs/wrinkles/webxr-right.json");
+  const auto [from_shipped, not_shipped] = CurveDifference(theirs, shipped);
+  std::printf(
+      "wrinkle curves: %zu placed on the imported Mixamo rig, within %.2g mm of the same placement "
+      "on the WebXR rig; bones joint-to-child instead of local -Z moved the WebXR rig's curves "
+      "by up to %.2f mm from configs/wrinkles/webxr-right.json (%d curves differ in points)\n",
+      ours["curves"].size(), 1e3 * worst, 1e3 * from_shipped, not_shipped);
+  const std::string pose = kSource + "/configs/poses/hand-fist.json";
+  r = Shell(std::string(HANDCAST_DEFORM_BIN) + " --rig " + mixamo + " --pose " + pose +
+            " --wrinkles on --subdiv 1 --out " + kRigs + "/mixamo-wrinkles-fist.obj");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
 INSTANTIATE_TEST_SUITE_P(BlenderRigs, ImportedRig,
                          ::testing::Values("mixamo-cm.dae", "mixamo-cm.fbx", "rigify.glb"),
                          [](const auto& param_info) {

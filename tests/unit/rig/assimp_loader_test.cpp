@@ -19,7 +19,7 @@ namespace handcast {
 namespace {
 
 // A quad 1 x 10 cm along +Y, its lower half on joint "root", its upper half on "tip" (5 cm up).
-std::string Quad(const std::string& positions, bool skinned) {
+std::string Quad(const std::string& positions, bool skinned, bool twice = false) {
   const std::string instance =
       skinned
           ? R"(<instance_controller url="#skin"><skeleton>#root</skeleton></instance_controller>)"
@@ -60,7 +60,9 @@ std::string Quad(const std::string& positions, bool skinned) {
         <node id="tip" name="tip" sid="tip" type="JOINT"><matrix sid="transform">1 0 0 0 0 1 0 5 0 0 1 0 0 0 0 1</matrix></node>
       </node>
       <node id="quadnode" name="quadnode" type="NODE">)" +
-         instance + R"(</node>
+         instance + R"(</node>)" +
+         (twice ? R"(<node id="again" name="again" type="NODE">)" + instance + "</node>" : "") +
+         R"(
     </visual_scene>
   </library_visual_scenes>
   <scene><instance_visual_scene url="#scene"/></scene>
@@ -106,6 +108,15 @@ TEST(AssimpLoader, ACentimetreColladaRigLoadsInMetresWithItsJointsAndWeights) {
     EXPECT_EQ(r.artist_weights->joints[v * kMaxInfluences], want) << v;
     EXPECT_FLOAT_EQ(r.artist_weights->weights[v * kMaxInfluences], 1.0f) << v;
   }
+}
+
+TEST(AssimpLoader, OfTwoSkinnedMeshesOneIsLoaded) {
+  // The one with the most vertices (here a tie: the first); the other is named in a warning.
+  const std::string path = Write("twice.dae", Quad(kPositions, true, true));
+  auto rig = LoadAssimpRig(path);
+  ASSERT_TRUE(rig.ok()) << rig.status().ToString();
+  EXPECT_EQ(rig->mesh.vertex_count(), 4u);
+  EXPECT_EQ(rig->skeleton.joint_count(), 2);
 }
 
 TEST(AssimpLoader, NoSkinnedMeshIsRefusedSayingSo) {
