@@ -8,4 +8,4 @@ target_compile_definitions(handcast-convert PRIVATE HANDCAST_SOURCE_DIR="${HANDC
 
 add_executable(handcast-rig handcast_rig.cpp)
 target_link_libraries(handcast-rig PRIVATE handcast_rig CLI11::CLI11 nlohmann_json::nlohmann_json
-                      handcast_warnings)
+                      spdlog::spdlog handcast_warnings)

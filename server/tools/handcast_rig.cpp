@@ -20,6 +20,8 @@
 // Blender from the rig's own frames by scripts/import-rig.sh, which runs import twice). Exit
 // status 0 when written and loadable, 1 with one line on stderr when not (nothing is left
 // written then).
+#include <spdlog/spdlog.h>
+
 #include <CLI/CLI.hpp>
 #include <cctype>
 #include <cmath>
@@ -174,8 +176,11 @@ int Import(const std::string& asset, std::string out, const std::string& curves)
   }
   if (auto st = WriteFileAtomically(out, made->doc.dump(2) + "\n"); !st.ok())
     return Fail(st.ToString());
-  // What was written must load as it is.
+  // What was written must load as it is (its messages were just printed for the asset).
+  const auto level = spdlog::get_level();
+  spdlog::set_level(spdlog::level::warn);
   auto back = LoadRig(out);
+  spdlog::set_level(level);
   if (!back.ok()) {
     fs::remove(out, ec);
     return Fail(out + ": the written rig JSON does not load: " + back.status().ToString());
