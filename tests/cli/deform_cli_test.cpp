@@ -116,7 +116,11 @@ TEST(DeformCli, PosesTheWebXrHandKeepingAssetVertexOrder) {
       }
   }
   EXPECT_EQ(j["joints"][0]["name"], "wrist");
+  EXPECT_EQ(j["joints"][0]["role"], "wrist");
   EXPECT_EQ(j["joints"][0]["parent"], -1);
+  // The rig's axes, for tools that place things in the joints' frames (the wrinkle placer).
+  EXPECT_EQ(j["axes"]["flex"], nlohmann::json::array({-1.0, 0.0, 0.0}));
+  EXPECT_EQ(j["axes"]["twist"], nlohmann::json::array({0.0, 0.0, -1.0}));
 }
 
 TEST(DeformCli, EveryWeightAndSkinningChoiceRunsOnBothRigs) {
