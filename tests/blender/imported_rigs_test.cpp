@@ -140,6 +140,17 @@ TEST_P(ImportedRig, ImportsInOneCommandAndDeformsLikeTheWebXrRig) {
     EXPECT_GT(moved, 0.01f) << pose << ": the pose moved nothing";
     EXPECT_LT(worst, 1e-3f) << GetParam() << " " << pose;
   }
+  // The asset itself as --rig (all defaults: no limits; the fist is within them anyway).
+  const std::string fist = kSource + "/configs/poses/hand-fist.json";
+  ASSERT_EQ(Deform(asset, fist, tmp + "/direct.obj"), "");
+  ASSERT_EQ(Deform(webxr, fist, tmp + "/webxr-posed.obj"), "");
+  const auto direct = ReadObjPositions(tmp + "/direct.obj");
+  const auto webxr_fist = ReadObjPositions(tmp + "/webxr-posed.obj");
+  ASSERT_EQ(direct.size(), bind.size());
+  float worst_direct = 0.0f;
+  for (std::size_t i = 0; i < direct.size(); ++i)
+    worst_direct = std::max(worst_direct, glm::distance(direct[i], webxr_fist[match[i]]));
+  EXPECT_LT(worst_direct, 1e-3f) << GetParam() << " as --rig";
 }
 
 // Import time (issue 13's goal: under 2 s for a 20k-vertex rig, heat weights included): the
