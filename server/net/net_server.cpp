@@ -230,7 +230,9 @@ class QueuedSession : public Connection, public std::enable_shared_from_this<Der
   }
 
   void Acknowledge(std::uint32_t stream_id, std::uint64_t sequence) override {
-    asio::post(strand_, [self = this->shared_from_this(), stream_id, sequence] {
+    // Dispatched: the session calls this from the connection's own read handler (on its strand)
+    // for every FRAME_ACK, where it can run at once instead of going round the scheduler.
+    asio::dispatch(strand_, [self = this->shared_from_this(), stream_id, sequence] {
       if (self->closed_) return;
       if (!self->queue_.Acknowledge(stream_id, sequence)) {
         if (self->impl_->hooks.ack_refused)
