@@ -488,7 +488,7 @@ class WsSession : public QueuedSession<WsSession<Stream>> {
  private:
   void Accept(http::request<http::string_body> req) {
     const auto& o = this->impl_->options;
-    // The idle rule is the watchdog's, as on the TCP port (PROTOCOL.md section 4: the server
+    // The idle rule is the watchdog's, as on the TCP port (PROTOCOL.md section 6: the server
     // PINGs every 5 s, nothing read for the idle timeout is half-open). Beast's own idle timer
     // would be re-armed at every message read (a timer cancelled and waited again per FRAME_ACK:
     // measurable at thousands of acks a second); its handshake timeout stays, and also bounds a
