@@ -764,10 +764,28 @@ TEST(Server, RecordControlStartsAndStopsARecordingInTheFolder) {
             std::string::npos);
   auto pub = TestClient::Connect(server.ws(), protocol::kRolePublisher, &why, "s3cret");
   ASSERT_TRUE(pub) << why;
+  // The recording is of what is rendered: the stop must come after the last sample's frame (on
+  // a busy machine a tick can come later than the next RECORD_CONTROL). The samples carry
+  // their capture times (this host's clock) and the viewer waits for the last one's frame.
+  viewer->Subscribe(id);
+  const auto now_us = [] {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                          std::chrono::system_clock::now().time_since_epoch())
+                                          .count());
+  };
+  std::uint64_t last_capture_us = 0;
   for (int i = 0; i < 10; ++i) {
-    pub->Send(FingerSample("live", i * 5.0));
+    last_capture_us = now_us();
+    pub->Send(FingerSample("live", i * 5.0, last_capture_us));
     pub->Pump(std::chrono::milliseconds(40));
   }
+  ASSERT_TRUE(viewer->WaitFor(
+      [&] {
+        return !viewer->frames.empty() &&
+               viewer->frames.back().header.capture_us + 20'000 >= last_capture_us;
+      },
+      std::chrono::seconds(5)))
+      << "no frame of the last sample";
   ctl->Send(protocol::RecordControl{id, protocol::RecordAction::kStop, ""});
   ASSERT_TRUE(ctl->WaitFor(
       [&] {
