@@ -539,9 +539,10 @@ std::string Session::MetricsText() const {
            "Frame windows narrowed to one frame (the link limits) or widened back.");
   w.Sample(windows_narrowed_.load(), {{"direction", "narrowed"}});
   w.Sample(windows_widened_.load(), {{"direction", "widened"}});
-  w.Family("handcast_sparse_acks_changes_total", MetricType::kCounter,
-           "Subscriptions of viewers far ahead of the stream asked to ack one frame in 4 to 8 (on), "
-           "and back to every frame (off).");
+  w.Family(
+      "handcast_sparse_acks_changes_total", MetricType::kCounter,
+      "Subscriptions of viewers far ahead of the stream asked to ack one frame in 4 to 8 (on), "
+      "and back to every frame (off).");
   w.Sample(sparse_on_.load(), {{"direction", "on"}});
   w.Sample(sparse_off_.load(), {{"direction", "off"}});
   backend_.WriteMetrics(w);
