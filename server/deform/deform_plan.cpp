@@ -150,7 +150,7 @@ Status RunDeform(const DeformPlan& plan, const JointSample& sample, DeformFrame&
   Clock::time_point t = Clock::now();
 
   // 1. Pose: forward kinematics from the bind pose.
-  PoseJob pose{&rig.skeleton, &rig.axes, &sample, f.posed_world, f.skin_transforms};
+  PoseJob pose{&rig.skeleton, rig.joint_axes, &sample, f.posed_world, f.skin_transforms};
   HANDCAST_RETURN_IF_ERROR(pose.Validate());
   pose.Run();
   f.timings.pose_us = MicrosSince(t);

@@ -10,9 +10,11 @@ glm::quat JointDelta(const JointAxes& axes, const glm::vec3& a) {
 }
 
 Status PoseJob::Validate() const {
-  if (!skeleton || !axes || !sample)
-    return InvalidArgument("pose job: missing skeleton, axes or sample");
+  if (!skeleton || !sample) return InvalidArgument("pose job: missing skeleton or sample");
   const std::size_t n = static_cast<std::size_t>(skeleton->joint_count());
+  if (axes.size() != n)
+    return InvalidArgument("pose job: " + std::to_string(axes.size()) + " joint axes, skeleton " +
+                           std::to_string(n) + " joints");
   if (skeleton->eval_order.size() != n) return InvalidArgument("pose job: skeleton not finalised");
   if (sample->angles_rad.size() != n)
     return InvalidArgument("pose job: sample has " + std::to_string(sample->angles_rad.size()) +
@@ -35,7 +37,7 @@ void PoseJob::Run() const {
   std::span<glm::mat4> skin = skin_transforms.empty() ? posed_world : skin_transforms;
   for (int j : sk.eval_order) {
     const auto ju = static_cast<std::size_t>(j);
-    const glm::quat delta = JointDelta(*axes, sample->angles_rad[ju]);
+    const glm::quat delta = JointDelta(axes[ju], sample->angles_rad[ju]);
     glm::mat4 factor(1.0f);
     if (delta != identity) {
       // Rotation about the joint's bind-pose origin, expressed in world.

@@ -144,12 +144,18 @@ StatusOr<JointPoseConverter> JointPoseConverter::Create(const Rig& rig,
   if (sk.eval_order.size() != static_cast<std::size_t>(n) ||
       sk.bind_local_rotation.size() != static_cast<std::size_t>(n))
     return InvalidArgument("rig '" + rig.name + "': skeleton not finalised");
-  const glm::vec3 a = glm::normalize(rig.axes.abduction), f = glm::normalize(rig.axes.flex),
-                  t = glm::normalize(rig.axes.twist);
-  if (std::fabs(glm::dot(a, f)) > 1e-3f || std::fabs(glm::dot(a, t)) > 1e-3f ||
-      std::fabs(glm::dot(f, t)) > 1e-3f)
-    return Unsupported("rig '" + rig.name +
-                       "': joint poses need perpendicular flex, abduction and twist axes");
+  if (rig.joint_axes.size() != static_cast<std::size_t>(n))
+    return InvalidArgument("rig '" + rig.name + "': no axes per joint");
+  for (int j = 0; j < n; ++j) {
+    const JointAxes& ax = rig.joint_axes[static_cast<std::size_t>(j)];
+    const glm::vec3 a = glm::normalize(ax.abduction), f = glm::normalize(ax.flex),
+                    t = glm::normalize(ax.twist);
+    if (std::fabs(glm::dot(a, f)) > 1e-3f || std::fabs(glm::dot(a, t)) > 1e-3f ||
+        std::fabs(glm::dot(f, t)) > 1e-3f)
+      return Unsupported("rig '" + rig.name + "': joint poses need perpendicular flex, " +
+                         "abduction and twist axes ('" + sk.names[static_cast<std::size_t>(j)] +
+                         "' has not)");
+  }
   JointPoseConverter c;
   c.rig_ = &rig;
   const auto names = WebXrJointNames();
@@ -316,8 +322,8 @@ Status JointPoseConverter::Convert(std::span<const JointPoseInput> joints, Joint
     }
     const glm::dquat delta = glm::conjugate(rest) * q;
     const JointLimitsDeg limits = ju < rig.limits.size() ? rig.limits[ju] : JointLimitsDeg{};
-    s.angles_rad[ju] = AnglesFromDelta(rig.axes, delta, limits, clamped);
-    posed[ju] = rest * glm::dquat(JointDelta(rig.axes, s.angles_rad[ju]));
+    s.angles_rad[ju] = AnglesFromDelta(rig.joint_axes[ju], delta, limits, clamped);
+    posed[ju] = rest * glm::dquat(JointDelta(rig.joint_axes[ju], s.angles_rad[ju]));
   }
   if (checks_.close_contacts) CloseContacts(joints, slot, &s, clamped);
   return Status::Ok();
@@ -410,9 +416,13 @@ void JointPoseConverter::CloseContacts(std::span<const JointPoseInput> joints,
   }
   std::array<double, kMaxVars> theta = theta0;
 
-  const glm::dvec3 ax_a = glm::normalize(glm::dvec3(rig_->axes.abduction)),
-                   ax_f = glm::normalize(glm::dvec3(rig_->axes.flex)),
-                   ax_t = glm::normalize(glm::dvec3(rig_->axes.twist));
+  std::vector<glm::dvec3> ax_a(n), ax_f(n), ax_t(n);  // per joint, rig_->joint_axes
+  for (std::size_t j = 0; j < n; ++j) {
+    const JointAxes& ax = rig_->joint_axes[j];
+    ax_a[j] = glm::normalize(glm::dvec3(ax.abduction));
+    ax_f[j] = glm::normalize(glm::dvec3(ax.flex));
+    ax_t[j] = glm::normalize(glm::dvec3(ax.twist));
+  }
   const glm::dquat root_rotation = glm::normalize(glm::dquat(s->root_rotation));
   const glm::dvec3 root_position(s->root_position_m);
   std::vector<glm::dquat> rest(n), posed(n);
@@ -431,8 +441,8 @@ void JointPoseConverter::CloseContacts(std::span<const JointPoseInput> joints,
         at[ju] = root_position + root_rotation * t;
       }
       const glm::dvec3& a = angles[ju];
-      posed[ju] = rest[ju] * glm::angleAxis(a.y, ax_a) * glm::angleAxis(a.x, ax_f) *
-                  glm::angleAxis(a.z, ax_t);
+      posed[ju] = rest[ju] * glm::angleAxis(a.y, ax_a[ju]) * glm::angleAxis(a.x, ax_f[ju]) *
+                  glm::angleAxis(a.z, ax_t[ju]);
     }
   };
   const auto thumb_tip = static_cast<std::size_t>(rig_joint(kThumbTip));
@@ -468,8 +478,9 @@ void JointPoseConverter::CloseContacts(std::span<const JointPoseInput> joints,
   auto dtip = [&](const Var& var, int chain) {
     if (var.chain != chain) return glm::dvec3(0.0);
     const glm::dvec3 axis =
-        var.axis == 1 ? rest[var.joint] * ax_a
-                      : rest[var.joint] * (glm::angleAxis(angles[var.joint].y, ax_a) * ax_f);
+        var.axis == 1 ? rest[var.joint] * ax_a[var.joint]
+                      : rest[var.joint] * (glm::angleAxis(angles[var.joint].y, ax_a[var.joint]) *
+                                           ax_f[var.joint]);
     const std::size_t tip = chain == -1 ? thumb_tip : finger_tip(chain);
     return glm::cross(axis, at[tip] - at[var.joint]);
   };
@@ -670,7 +681,7 @@ StatusOr<std::vector<JointPoseInput>> WebXrJointPosesOf(const Rig& rig, const Jo
   std::vector<glm::mat4> world(static_cast<std::size_t>(rig.skeleton.joint_count()));
   PoseJob job;
   job.skeleton = &rig.skeleton;
-  job.axes = &rig.axes;
+  job.axes = rig.joint_axes;
   job.sample = &sample;
   job.posed_world = world;
   HANDCAST_RETURN_IF_ERROR(job.Validate());

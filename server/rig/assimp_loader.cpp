@@ -16,6 +16,7 @@
 #include <map>
 
 #include "core/file_io.h"
+#include "rig/joint_frames.h"
 
 namespace handcast {
 namespace {
@@ -418,6 +419,7 @@ StatusOr<Rig> LoadAssimpRig(const std::string& path, const AssimpLoadOptions& op
                             PackSkinWeights(influences, options.prune_influences, label));
   rig.default_weights = WeightSource::kArtist;
   rig.limits.assign(joint_count, JointLimitsDeg{});
+  AssignDerivedJointAxes(rig, label);
   return rig;
 }
 

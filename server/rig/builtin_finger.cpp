@@ -112,6 +112,7 @@ Rig MakeBuiltinFinger(const BuiltinFingerOptions& o) {
   assert(st.ok());
   (void)st;
   rig.limits.assign(sk.names.size(), JointLimitsDeg{});
+  rig.SetAxesForEveryJoint(rig.axes);  // one finger: no palm to derive frames from
   rig.default_weights = WeightSource::kHeat;
   return rig;
 }

@@ -12,6 +12,7 @@
 #include <glm/mat3x3.hpp>
 
 #include "core/file_io.h"
+#include "rig/joint_frames.h"
 #include "rig/webxr_joints.h"
 
 namespace handcast {
@@ -503,6 +504,7 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
   }
   if (!warn.empty()) spdlog::debug("{}: tinygltf: {}", label, warn);
   rig.limits.assign(static_cast<std::size_t>(rig.skeleton.joint_count()), JointLimitsDeg{});
+  AssignDerivedJointAxes(rig, label);
   return rig;
 }
 

@@ -9,6 +9,11 @@
 
 namespace handcast {
 
+void Rig::SetAxesForEveryJoint(const JointAxes& a) {
+  axes = a;
+  joint_axes.assign(static_cast<std::size_t>(skeleton.joint_count()), a);
+}
+
 Status ValidateSkinWeights(const SkinWeights& w, std::size_t vertex_count, int joint_count) {
   if (w.joints.size() != vertex_count * kMaxInfluences ||
       w.weights.size() != vertex_count * kMaxInfluences)

@@ -27,10 +27,10 @@ struct SkinWeights {
   std::size_t vertex_count() const { return weights.size() / kMaxInfluences; }
 };
 
-// The joint-local axes that the three angles of a sample turn about (unit vectors in each
-// joint's bind-local frame, the same for every joint of a rig). Right-hand rule: a positive
-// angle turns counter-clockwise looking down the axis. Chosen per rig so that positive flexion
-// bends toward the palm.
+// The joint-local axes that the three angles of a sample turn about (unit vectors in a joint's
+// bind-local frame; Rig::joint_axes has one per joint, rig/joint_frames.h derives them).
+// Right-hand rule: a positive angle turns counter-clockwise looking down the axis. Chosen so that
+// positive flexion bends toward the palm.
 struct JointAxes {
   glm::vec3 flex{-1.0f, 0.0f, 0.0f};
   glm::vec3 abduction{0.0f, 1.0f, 0.0f};
@@ -50,7 +50,12 @@ struct Rig {
   std::string source;  // where it came from: a path or "builtin:finger"
   TriangleMesh mesh;   // rest pose == bind pose, in the asset's vertex order
   Skeleton skeleton;
+  // The rig-wide triple: a rig JSON's "axes", else WebXR's; what joints get when their own cannot
+  // be derived (rig/joint_frames.h).
   JointAxes axes;
+  // Per joint, what its angles turn about: every loader fills it (rig/joint_frames.h), a rig
+  // JSON's "axes" sets every joint to that triple and "joint_axes" overrides single joints.
+  std::vector<JointAxes> joint_axes;
   std::vector<JointLimitsDeg> limits;         // one per joint
   std::optional<SkinWeights> artist_weights;  // from the asset, if it has them
   WeightSource default_weights = WeightSource::kArtist;
@@ -58,6 +63,9 @@ struct Rig {
   // UnitScaleFactor), applied to the mesh and the bind pose when loading (0.01 for a rig
   // modelled in centimetres under a 0.01 root; 1: none).
   double scene_scale = 1.0;
+
+  // `axes` := `a`, and every joint's axes too.
+  void SetAxesForEveryJoint(const JointAxes& a);
 };
 
 // Checks weights against a mesh and skeleton: counts, joint indices, finite, sum 1.

@@ -73,10 +73,14 @@ Status CheckRigJsonKeys(const nlohmann::json& doc, const std::string& path) {
   HANDCAST_RETURN_IF_ERROR(
       CheckKeys(doc, path,
                 {"format", "version", "name", "asset", "joint_naming", "weights", "axes",
-                 "limits_deg", "heat", "subdiv", "wrinkles"}));
+                 "joint_axes", "limits_deg", "heat", "subdiv", "wrinkles"}));
   if (doc.contains("axes"))
     HANDCAST_RETURN_IF_ERROR(
         CheckKeys(doc["axes"], path + ": axes", {"flex", "abduction", "twist"}));
+  if (doc.contains("joint_axes") && doc["joint_axes"].is_object())
+    for (auto it = doc["joint_axes"].begin(); it != doc["joint_axes"].end(); ++it)
+      HANDCAST_RETURN_IF_ERROR(
+          CheckKeys(it.value(), path + ": joint_axes." + it.key(), {"flex", "abduction", "twist"}));
   if (doc.contains("limits_deg") && doc["limits_deg"].is_object())
     for (auto it = doc["limits_deg"].begin(); it != doc["limits_deg"].end(); ++it)
       HANDCAST_RETURN_IF_ERROR(
@@ -114,6 +118,39 @@ Status ApplyLimits(const nlohmann::json& limits, const std::string& where, Rig& 
       return InvalidArgument(
           field + ": matches no joint of the rig (its joints: " + JointNameList(rig.skeleton) +
           "; a key is a joint's name or *-suffix, the end of names)");
+  }
+  return Status::Ok();
+}
+
+// Reads {"flex", "abduction", "twist"} (each optional) into `axes`; `where` names the object.
+Status ReadAxes(const nlohmann::json& a, const std::string& where, JointAxes& axes) {
+  if (!a.is_object()) return InvalidArgument(where + ": expected an object");
+  if (a.contains("flex")) {
+    HANDCAST_ASSIGN_OR_RETURN(axes.flex, ReadUnitVector(a["flex"], where + ".flex"));
+  }
+  if (a.contains("abduction")) {
+    HANDCAST_ASSIGN_OR_RETURN(axes.abduction, ReadUnitVector(a["abduction"], where + ".abduction"));
+  }
+  if (a.contains("twist")) {
+    HANDCAST_ASSIGN_OR_RETURN(axes.twist, ReadUnitVector(a["twist"], where + ".twist"));
+  }
+  return Status::Ok();
+}
+
+// "joint_axes": {"<joint name>": {...}}: that joint's own axes, over the derived (or "axes")
+// ones; the keys not given keep theirs. A name matching no joint lists the rig's.
+Status ApplyJointAxes(const nlohmann::json& joint_axes, const std::string& where, Rig& rig) {
+  if (!joint_axes.is_object()) return InvalidArgument(where + ": joint_axes: expected an object");
+  for (auto it = joint_axes.begin(); it != joint_axes.end(); ++it) {
+    const std::string field = where + ": joint_axes." + it.key();
+    int joint = -1;
+    for (int j = 0; j < rig.skeleton.joint_count(); ++j)
+      if (rig.skeleton.names[static_cast<std::size_t>(j)] == it.key()) joint = j;
+    if (joint < 0)
+      return InvalidArgument(field + ": no joint of the rig is called so (its joints: " +
+                             JointNameList(rig.skeleton) + ")");
+    HANDCAST_RETURN_IF_ERROR(
+        ReadAxes(it.value(), field, rig.joint_axes[static_cast<std::size_t>(joint)]));
   }
   return Status::Ok();
 }
@@ -190,20 +227,13 @@ StatusOr<LoadedRig> LoadRigFromJson(std::string_view text, const std::string& pa
     }
   }
   if (doc.contains("axes")) {
-    const auto& a = doc["axes"];
-    if (!a.is_object()) return InvalidArgument(path + ": axes: expected an object");
-    if (a.contains("flex")) {
-      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.flex, ReadUnitVector(a["flex"], path + ": axes.flex"));
-    }
-    if (a.contains("abduction")) {
-      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.abduction,
-                                ReadUnitVector(a["abduction"], path + ": axes.abduction"));
-    }
-    if (a.contains("twist")) {
-      HANDCAST_ASSIGN_OR_RETURN(out.rig.axes.twist,
-                                ReadUnitVector(a["twist"], path + ": axes.twist"));
-    }
+    // The rig-wide triple, for every joint (the WebXR rigs: bit-identical to one triple).
+    JointAxes axes = out.rig.axes;
+    HANDCAST_RETURN_IF_ERROR(ReadAxes(doc["axes"], path + ": axes", axes));
+    out.rig.SetAxesForEveryJoint(axes);
   }
+  if (doc.contains("joint_axes"))
+    HANDCAST_RETURN_IF_ERROR(ApplyJointAxes(doc["joint_axes"], path, out.rig));
   if (doc.contains("limits_deg"))
     HANDCAST_RETURN_IF_ERROR(ApplyLimits(doc["limits_deg"], path, out.rig));
   out.config.sections = std::move(doc);

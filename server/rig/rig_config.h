@@ -8,7 +8,9 @@
 //    "asset": "<path relative to this file>" | "builtin:finger",
 //    "joint_naming": "auto" | "webxr" | "nodes",            (optional, default auto)
 //    "weights": "artist" | "heat",                 (optional; artist if the asset has them)
-//    "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional)
+//    "axes": {"flex": [x,y,z], "abduction": [x,y,z], "twist": [x,y,z]},   (optional; every
+//                                     joint; without it each joint's derived, rig/joint_frames.h)
+//    "joint_axes": {"<joint name>": {"flex": [...], ...}},    (optional; per-joint overrides)
 //    "limits_deg": {"<joint name or *-suffix>":
 //                       {"flex": [min,max], "abduction": [...], "twist": [...]}},
 //    ...sections for later stages ("heat", "wrinkles", ...), kept as JSON for them to read}

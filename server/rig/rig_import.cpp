@@ -136,9 +136,8 @@ StatusOr<DerivedAxes> DeriveJointAxes(const Skeleton& sk, HandSide side) {
       off += (off.empty() ? "'" : ", '") + sk.names[static_cast<std::size_t>(j)] + "' " +
              std::to_string(static_cast<int>(std::lround(a))) + " deg";
   }
-  if (!off.empty())
-    out.problems.push_back("bones off the common twist axis (one axes triple cannot fit them): " +
-                           off);
+  out.one_triple = off.empty();
+  out.bones_off = off;
   return out;
 }
 
@@ -202,14 +201,15 @@ StatusOr<RigImport> MakeRigImport(const Rig& rig, const std::string& asset_in_js
   d["name"] = std::filesystem::path(asset_path).stem().string();
   d["asset"] = asset_in_json;
   d["weights"] = rig.artist_weights ? "artist" : "heat";
-  d["axes"] = {{"comment",
-                std::string("from the rig's bone frames (") +
-                    (out.axes.snapped ? "snapped to the joint frames' axes" : "not axis-aligned") +
-                    "): twist along the bone, abduction out of the back of the " +
-                    HandSideName(out.side) + " hand"},
-               {"flex", vec(out.axes.axes.flex)},
-               {"abduction", vec(out.axes.axes.abduction)},
-               {"twist", vec(out.axes.axes.twist)}};
+  if (out.axes.one_triple)
+    d["axes"] = {{"comment", std::string("from the rig's bone frames (") +
+                                 (out.axes.snapped ? "snapped to the joint frames' axes"
+                                                   : "not axis-aligned") +
+                                 "): twist along the bone, abduction out of the back of the " +
+                                 HandSideName(out.side) + " hand"},
+                 {"flex", vec(out.axes.axes.flex)},
+                 {"abduction", vec(out.axes.axes.abduction)},
+                 {"twist", vec(out.axes.axes.twist)}};
   d["limits_deg"] = std::move(limits);
   d["heat"] = {{"c", 1.0}, {"min_weight", 0.01}, {"visibility", true}};
   d["subdiv"] = {{"level", 2}};

@@ -12,8 +12,9 @@
 //   the fingers' first joints, by the hand's side, in each joint's frame, made perpendicular to
 //   the bone), flexion = abduction x twist (so +flex bends toward the palm). Each is snapped to
 //   the joint frame's nearest ±X/±Y/±Z when within 25° of it (rig frames are axis-aligned by
-//   convention, the palm estimate is not exact). Joints whose bone runs more than 15° off the
-//   common twist axis are named as a problem: one axes triple per rig cannot fit them.
+//   convention, the palm estimate is not exact). "axes" is written only when every finger bone
+//   runs within 15° of that common twist axis; else the rig JSON has no "axes" and each joint
+//   gets its own, derived at load (rig/joint_frames.h), and that is no problem.
 // - Limits: the WebXR rigs' joint limits (configs/rigs/webxr-right.json), by role, one entry per
 //   joint under its own name (the limits keys match names, not roles).
 // - Weights: "artist" when the asset has skin weights, else "heat". Subdivision level 2 and the
@@ -42,6 +43,8 @@ struct DerivedAxes {
   JointAxes axes;
   bool snapped = false;           // all three on the joint frames' principal axes
   double max_bone_off_deg = 0.0;  // the largest angle of a finger bone from `axes.twist`
+  bool one_triple = true;         // every finger bone within 15° of `axes.twist`
+  std::string bones_off;          // else those that are not, with their angles
   int joints_used = 0;            // finger joints the axes were derived from
   std::vector<std::string> problems;
 };

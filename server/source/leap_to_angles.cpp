@@ -155,7 +155,12 @@ StatusOr<LeapHandType> RigHandedness(const Rig& rig) {
   const glm::mat4& w = sk.bind_world[static_cast<std::size_t>(wrist)];
   const glm::vec3 offset =
       glm::vec3(sk.bind_world[static_cast<std::size_t>(thumb)][3]) - glm::vec3(w[3]);
-  const float x = glm::dot(offset, glm::normalize(glm::vec3(w[0])));
+  // The wrist's WebXR-convention x (-flex: toward the thumb on a left hand).
+  const glm::vec3 x_axis =
+      static_cast<std::size_t>(wrist) < rig.joint_axes.size()
+          ? glm::mat3(w) * -rig.joint_axes[static_cast<std::size_t>(wrist)].flex
+          : glm::vec3(w[0]);
+  const float x = glm::dot(offset, glm::normalize(x_axis));
   return x < 0.0f ? LeapHandType::kRight : LeapHandType::kLeft;
 }
 
@@ -168,14 +173,19 @@ StatusOr<LeapToAngles> LeapToAngles::Create(const Rig& rig, const LeapConversion
   LeapToAngles c;
   c.joint_count_ = n;
   c.options_ = options;
-  c.axes_ = rig.axes;
-  const glm::dvec3 af = glm::normalize(D(rig.axes.flex)),
-                   aa = glm::normalize(D(rig.axes.abduction)),
-                   at = glm::normalize(D(rig.axes.twist));
-  if (std::fabs(glm::dot(af, aa)) > 1e-3 || std::fabs(glm::dot(af, at)) > 1e-3 ||
-      std::fabs(glm::dot(aa, at)) > 1e-3)
-    return Unsupported("rig '" + rig.name +
-                       "': Leap conversion needs perpendicular flex, abduction and twist axes");
+  if (rig.joint_axes.size() != static_cast<std::size_t>(n))
+    return InvalidArgument("rig '" + rig.name + "': no axes per joint");
+  c.axes_ = rig.joint_axes;
+  for (int j = 0; j < n; ++j) {
+    const JointAxes& ax = rig.joint_axes[static_cast<std::size_t>(j)];
+    const glm::dvec3 af = glm::normalize(D(ax.flex)), aa = glm::normalize(D(ax.abduction)),
+                     at = glm::normalize(D(ax.twist));
+    if (std::fabs(glm::dot(af, aa)) > 1e-3 || std::fabs(glm::dot(af, at)) > 1e-3 ||
+        std::fabs(glm::dot(aa, at)) > 1e-3)
+      return Unsupported("rig '" + rig.name + "': Leap conversion needs perpendicular flex, " +
+                         "abduction and twist axes ('" + sk.names[static_cast<std::size_t>(j)] +
+                         "' has not)");
+  }
   c.limits_ = rig.limits;
   c.limits_.resize(static_cast<std::size_t>(n));
   for (int j = 0; j < n; ++j) {
@@ -324,8 +334,11 @@ Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample*
   s.angles_rad.assign(static_cast<std::size_t>(joint_count_), glm::vec3(0.0f));
   s.t_s = t_s;
   const DeviceToRig& d2r = options_.device_to_rig;
-  const Axes axes{glm::normalize(D(axes_.flex)), glm::normalize(D(axes_.abduction)),
-                  glm::normalize(D(axes_.twist))};
+  auto axes_of = [&](int j) {
+    const JointAxes& a = axes_[static_cast<std::size_t>(j)];
+    return Axes{glm::normalize(D(a.flex)), glm::normalize(D(a.abduction)),
+                glm::normalize(D(a.twist))};
+  };
 
   // Root: the bind wrist frame onto the Leap palm frame (WebXR convention for both).
   glm::dquat root_rotation(1.0, 0.0, 0.0, 0.0);
@@ -334,9 +347,12 @@ Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample*
     glm::dvec3 y = -D(d2r.Direction(hand.palm_normal));
     y = glm::normalize(y - glm::dot(y, z) * z);
     const glm::dmat3 palm(glm::cross(y, z), y, z);
-    root_rotation =
-        glm::normalize(glm::quat_cast(palm) *
-                       glm::conjugate(bind_world_rotation_[static_cast<std::size_t>(wrist_)]));
+    // The wrist's WebXR-convention frame (x = -flex, y = abduction, z = -twist) in its bind frame.
+    const Axes w = axes_of(wrist_);
+    const glm::dquat convention = glm::quat_cast(glm::dmat3(-w.flex, w.abduction, -w.twist));
+    root_rotation = glm::normalize(
+        glm::quat_cast(palm) *
+        glm::conjugate(bind_world_rotation_[static_cast<std::size_t>(wrist_)] * convention));
   }
   glm::dvec3 root_position(0.0);
   if (options_.root_position)
@@ -353,6 +369,7 @@ Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample*
     for (std::size_t b = 0; b < chain.joints.size(); ++b) {
       const ChainJoint& cj = chain.joints[b];
       const auto ju = static_cast<std::size_t>(cj.joint);
+      const Axes axes = axes_of(cj.joint);
       const glm::dquat rest = parent_posed * bind_local_rotation_[ju];
       const std::optional<glm::vec3> target = BoneDirectionOf(hand, cj.joint);
       if (!target) {
@@ -391,9 +408,10 @@ Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample*
         const glm::dquat swing = rest * Rot(axes.abduction, abd) * Rot(axes.flex, flex);
         double twist_ref = 0.0;
         if (finger.has_bases) {
-          // The roll that turns the joint's +Y (back of the finger) onto Leap's yBasis.
-          twist_ref = SignedAngleAbout(axes.twist, glm::dvec3(0.0, 1.0, 0.0),
-                                       glm::conjugate(swing) * leap_dorsal);
+          // The roll that turns the joint's abduction axis (back of the finger) onto Leap's
+          // yBasis.
+          twist_ref =
+              SignedAngleAbout(axes.twist, axes.abduction, glm::conjugate(swing) * leap_dorsal);
         }
         double next = twist_ref;
         if (plane_weight > 0.0) {
@@ -401,14 +419,15 @@ Status LeapToAngles::ConvertInto(const LeapHand& given, double t_s, JointSample*
           // g . R(twist_axis, psi) m = bone_child . flex_axis, with m the child's flex axis here.
           const ChainJoint& child = chain.joints[b + 1];
           const glm::dvec3 g = glm::conjugate(swing) * D(*child_target);
+          const Axes child_axes = axes_of(child.joint);
           const glm::dvec3 m =
-              bind_local_rotation_[static_cast<std::size_t>(child.joint)] * axes.flex;
+              bind_local_rotation_[static_cast<std::size_t>(child.joint)] * child_axes.flex;
           const glm::dvec3 m_par = glm::dot(m, axes.twist) * axes.twist;
           const glm::dvec3 m_perp = m - m_par;
           double roots[2];
-          const int nr =
-              SolveHarmonic(glm::dot(g, m_perp), glm::dot(g, glm::cross(axes.twist, m_perp)),
-                            glm::dot(child.bone_local, axes.flex) - glm::dot(g, m_par), roots);
+          const int nr = SolveHarmonic(
+              glm::dot(g, m_perp), glm::dot(g, glm::cross(axes.twist, m_perp)),
+              glm::dot(child.bone_local, child_axes.flex) - glm::dot(g, m_par), roots);
           if (nr == 2) {
             const double d0 = WrapAngle(roots[0] - twist_ref), d1 = WrapAngle(roots[1] - twist_ref);
             const double fit = std::fabs(d0) <= std::fabs(d1) ? d0 : d1;

@@ -154,7 +154,7 @@ class LeapToAngles {
   LeapHandType hand_type_ = LeapHandType::kRight;  // the Leap hand read
   bool mirror_ = false;                            // it is the other side's: mirrored
   LeapConversionOptions options_;
-  JointAxes axes_;
+  std::vector<JointAxes> axes_;  // per joint, the rig's joint_axes (unit, perpendicular)
   std::vector<JointLimitsDeg> limits_;
   std::vector<glm::dquat> bind_local_rotation_;
   std::vector<glm::dquat> bind_world_rotation_;

@@ -140,7 +140,11 @@ Status Run(const Args& args) {
                         {"parent", sk.parents[ju]},
                         {"bind_world", Mat4Json(sk.bind_world[ju])},
                         {"posed_world", Mat4Json(frame.posed_world[ju])},
-                        {"skin", Mat4Json(frame.skin_transforms[ju])}});
+                        {"skin", Mat4Json(frame.skin_transforms[ju])},
+                        {"axes",
+                         {{"flex", Vec3Json(rig.joint_axes[ju].flex)},
+                          {"abduction", Vec3Json(rig.joint_axes[ju].abduction)},
+                          {"twist", Vec3Json(rig.joint_axes[ju].twist)}}}});
     }
     HANDCAST_RETURN_IF_ERROR(WriteFileAtomically(
         args.joints_out, nlohmann::json{{"joints", joints},
@@ -202,8 +206,9 @@ int main(int argc, char** argv) {
   app.add_option("--weights", args.weights,
                  "artist (from the asset) or heat (bone heat); default from the rig")
       ->check(CLI::IsMember({"artist", "heat"}));
-  app.add_option("--joints-out", args.joints_out,
-                 "write joints JSON (bind_world, posed_world, skin; 4x4 column-major)");
+  app.add_option(
+      "--joints-out", args.joints_out,
+      "write joints JSON (bind_world, posed_world, skin; 4x4 column-major; each joint's axes)");
   app.add_option("--weights-out", args.weights_out, "write weights JSON ({joints, influences})");
   app.add_option("--subdiv", args.subdiv,
                  "Loop subdivision level 0-4 (default 0: the asset's own vertices)")

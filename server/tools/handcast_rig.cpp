@@ -7,7 +7,8 @@
 // units (the scale taken from the glTF scene above the skeleton), its size, and per joint its own
 // name, its parent, the WebXR joint it plays (its role: what samples, logs, Leap recordings and
 // joint poses move) and how that was found (rig/joint_roles.h), the bone to its child in the
-// joint's own frame (the axis the bone runs along, and its length); then the problems found: roles
+// joint's own frame (the axis the bone runs along, and its length) and the joint's own axes
+// (Rig::joint_axes, rig/joint_frames.h: flex, abduction, twist); then the problems found: roles
 // no joint plays, ambiguous names, both hands in one rig. --json prints the same as one JSON
 // document. Exit status 0 when the rig loads (problems or not), 1 with one line on stderr when
 // it does not.
@@ -76,6 +77,23 @@ std::string Vec(const glm::vec3& v) {
   return buf;
 }
 
+// One axis: "+X" etc. when it is one of the frame's, else its components.
+std::string AxisText(const glm::vec3& v) {
+  for (int k = 0; k < 3; ++k)
+    if (std::fabs(v[k]) == 1.0f && v[(k + 1) % 3] == 0.0f && v[(k + 2) % 3] == 0.0f)
+      return std::string(v[k] < 0.0f ? "-" : "+") + "XYZ"[k];
+  return Vec(v);
+}
+
+std::string AxesText(const JointAxes& a) {
+  return AxisText(a.flex) + " " + AxisText(a.abduction) + " " + AxisText(a.twist);
+}
+
+nlohmann::json AxesJson(const JointAxes& a) {
+  auto v = [](const glm::vec3& x) { return nlohmann::json::array({x.x, x.y, x.z}); };
+  return {{"flex", v(a.flex)}, {"abduction", v(a.abduction)}, {"twist", v(a.twist)}};
+}
+
 int Fail(const std::string& message) {
   std::fprintf(stderr, "handcast-rig: %s\n", message.c_str());
   return 1;
@@ -99,7 +117,9 @@ int Inspect(const std::string& spec, bool json) {
                       {"role", ju < sk.roles.size() ? sk.roles[ju] : ""},
                       {"how", roles.how[ju]},
                       {"bone_axis", AxisName(bone)},
-                      {"bone_mm", 1e3 * glm::length(bone)}});
+                      {"bone_mm", 1e3 * glm::length(bone)},
+                      {"axes", AxesJson(rig.joint_axes[ju])},
+                      {"axes_text", AxesText(rig.joint_axes[ju])}});
   }
   glm::vec3 lo(1e30f), hi(-1e30f);
   for (const auto& v : rig.mesh.positions_m) {
@@ -130,15 +150,15 @@ int Inspect(const std::string& spec, bool json) {
   std::printf("mesh: %zu vertices, %zu triangles; weights: %s; side (from names): %s\n",
               rig.mesh.vertex_count(), rig.mesh.indices.size() / 3,
               rig.artist_weights ? "artist" : "heat (computed)", HandSideName(roles.side));
-  std::printf("\n%-4s %-36s %-36s %-36s %-12s %8s  %s\n", "#", "joint", "parent", "role",
-              "bone axis", "bone mm", "found by");
+  std::printf("\n%-4s %-36s %-36s %-36s %-12s %8s  %-24s %s\n", "#", "joint", "parent", "role",
+              "bone axis", "bone mm", "axes: flex abd twist", "found by");
   for (std::size_t j = 0; j < joints.size(); ++j) {
     const auto& r = joints[j];
-    std::printf("%-4zu %-36s %-36s %-36s %-12s %8.1f  %s\n", j,
+    std::printf("%-4zu %-36s %-36s %-36s %-12s %8.1f  %-24s %s\n", j,
                 r["name"].get<std::string>().c_str(), r["parent"].get<std::string>().c_str(),
                 r["role"].get<std::string>().empty() ? "-" : r["role"].get<std::string>().c_str(),
                 r["bone_axis"].get<std::string>().c_str(), r["bone_mm"].get<double>(),
-                r["how"].get<std::string>().c_str());
+                r["axes_text"].get<std::string>().c_str(), r["how"].get<std::string>().c_str());
   }
   std::printf("\n%zu problem%s\n", roles.problems.size(), roles.problems.size() == 1 ? "" : "s");
   for (const auto& p : roles.problems) std::printf("  - %s\n", p.c_str());
@@ -204,12 +224,17 @@ int Import(const std::string& asset, std::string out, const std::string& curves)
               sk.joint_count(), HandSideName(made->side),
               unmapped.empty() ? "" : "; no role: ", unmapped.c_str());
   const DerivedAxes& a = made->axes;
-  std::printf(
-      "axes: flex %s, abduction %s, twist %s (%s; from %d finger joints, bones within %.1f "
-      "deg of the twist axis)\n",
-      Vec(a.axes.flex).c_str(), Vec(a.axes.abduction).c_str(), Vec(a.axes.twist).c_str(),
-      a.snapped ? "on the joint frames' axes" : "not axis-aligned", a.joints_used,
-      a.max_bone_off_deg);
+  if (a.one_triple)
+    std::printf(
+        "axes: flex %s, abduction %s, twist %s (%s; from %d finger joints, bones within %.1f "
+        "deg of the twist axis)\n",
+        Vec(a.axes.flex).c_str(), Vec(a.axes.abduction).c_str(), Vec(a.axes.twist).c_str(),
+        a.snapped ? "on the joint frames' axes" : "not axis-aligned", a.joints_used,
+        a.max_bone_off_deg);
+  else
+    std::printf(
+        "axes: per joint, derived at load (no \"axes\" written: bones off one triple: %s)\n",
+        a.bones_off.c_str());
   std::printf("%zu problem%s\n", made->problems.size(), made->problems.size() == 1 ? "" : "s");
   for (const auto& p : made->problems) std::printf("  - %s\n", p.c_str());
   return 0;

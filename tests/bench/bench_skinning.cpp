@@ -156,7 +156,7 @@ void BM_PoseFromAngles_Hand(benchmark::State& state) {
   JointSample s = JointSample::Bind(rig.skeleton.joint_count());
   for (auto& a : s.angles_rad) a = glm::vec3(0.5f, 0.1f, 0.05f);
   std::vector<glm::mat4> posed(s.angles_rad.size()), skin(posed.size());
-  PoseJob job{&rig.skeleton, &rig.axes, &s, posed, skin};
+  PoseJob job{&rig.skeleton, rig.joint_axes, &s, posed, skin};
   for (auto _ : state) {
     job.Run();
     benchmark::DoNotOptimize(skin.data());

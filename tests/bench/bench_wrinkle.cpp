@@ -121,7 +121,7 @@ const Scene& GetScene(MeshId id) {
   for (int j = 0; j < 3; ++j)
     sample.angles_rad[static_cast<std::size_t>(sk.Find(names[j]))].x = glm::radians(deg[j]);
   std::vector<glm::mat4> posed(static_cast<std::size_t>(sk.joint_count())), skin(posed.size());
-  PoseJob pose{&sk, &rig.axes, &sample, posed, skin};
+  PoseJob pose{&sk, rig.joint_axes, &sample, posed, skin};
   pose.Run();
   const SkinWeights w = RampWeights(rig);
   std::vector<glm::vec3> asset(rig.mesh.vertex_count());

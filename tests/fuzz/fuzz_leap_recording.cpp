@@ -43,6 +43,7 @@ handcast::Rig SyntheticHand() {
   }
   if (!sk.Finalize().ok()) __builtin_trap();
   rig.limits.resize(sk.names.size());
+  rig.SetAxesForEveryJoint(rig.axes);
   for (auto& l : rig.limits) {
     l.min = glm::vec3(-30.0f, -20.0f, -10.0f);
     l.max = glm::vec3(100.0f, 20.0f, 10.0f);

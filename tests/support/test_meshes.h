@@ -65,6 +65,7 @@ inline CylinderRig MakeCylinderRig(float radius_m = 0.01f, float length_m = 0.1f
     sk.bind_world.push_back(RigidTransform(glm::quat(1, 0, 0, 0), {0, 0, z}));
   [[maybe_unused]] Status st = sk.Finalize();
   c.rig.limits.assign(3, JointLimitsDeg{});
+  c.rig.SetAxesForEveryJoint(c.rig.axes);
 
   const std::size_t n = m.positions_m.size();
   c.weights.joints.assign(4 * n, 0);

@@ -13,7 +13,7 @@ std::vector<glm::mat4> PosedWorld(const Rig& rig, const JointSample& s,
                                   std::vector<glm::mat4>* skin_out = nullptr) {
   std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count())),
       skin(posed.size());
-  PoseJob job{&rig.skeleton, &rig.axes, &s, posed, skin};
+  PoseJob job{&rig.skeleton, rig.joint_axes, &s, posed, skin};
   EXPECT_TRUE(job.Validate().ok());
   job.Run();
   if (skin_out) *skin_out = skin;

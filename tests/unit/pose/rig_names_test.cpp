@@ -59,7 +59,7 @@ std::map<std::string, std::string> Mixamo() {
 
 std::vector<glm::mat4> Posed(const Rig& rig, const JointSample& s) {
   std::vector<glm::mat4> world(static_cast<std::size_t>(rig.skeleton.joint_count()));
-  PoseJob job{&rig.skeleton, &rig.axes, &s, world, {}};
+  PoseJob job{&rig.skeleton, rig.joint_axes, &s, world, {}};
   EXPECT_TRUE(job.Validate().ok());
   job.Run();
   return world;

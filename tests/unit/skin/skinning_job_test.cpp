@@ -45,7 +45,7 @@ std::vector<glm::mat4> Pose(const CylinderRig& c, const std::vector<glm::vec3>& 
   JointSample s = JointSample::Bind(c.rig.skeleton.joint_count());
   s.angles_rad = angles_rad;
   std::vector<glm::mat4> posed(3), skin(3);
-  PoseJob job{&c.rig.skeleton, &c.rig.axes, &s, posed, skin};
+  PoseJob job{&c.rig.skeleton, c.rig.joint_axes, &s, posed, skin};
   EXPECT_TRUE(job.Validate().ok());
   job.Run();
   return skin;

@@ -18,7 +18,7 @@ namespace handcast::test {
 
 inline std::vector<glm::mat4> Pose(const Rig& rig, const JointSample& s) {
   std::vector<glm::mat4> posed(static_cast<std::size_t>(rig.skeleton.joint_count()));
-  PoseJob job{&rig.skeleton, &rig.axes, &s, posed, {}};
+  PoseJob job{&rig.skeleton, rig.joint_axes, &s, posed, {}};
   EXPECT_TRUE(job.Validate().ok());
   job.Run();
   return posed;

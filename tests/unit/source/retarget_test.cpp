@@ -96,7 +96,7 @@ std::unique_ptr<Rig> RewrittenRig(const std::vector<std::string>& remove,
   EXPECT_TRUE(rig.ok()) << rig.status().ToString();
   if (!rig.ok()) return nullptr;
   auto out = std::make_unique<Rig>(std::move(rig).value());
-  out->axes = reference->axes;
+  out->SetAxesForEveryJoint(reference->axes);
   const Skeleton& sk = out->skeleton;
   for (int j = 0; j < sk.joint_count(); ++j) {
     const int r = reference->skeleton.Find(RoleOf(sk, j));

@@ -111,7 +111,7 @@ class FingerWrinkles : public ::testing::Test {
     sample.angles_rad[static_cast<std::size_t>(sk.Find("index-finger-phalanx-intermediate"))].x =
         glm::radians(pip_flex_deg);
     std::vector<glm::mat4> posed(static_cast<std::size_t>(sk.joint_count())), skin(posed.size());
-    PoseJob pose{&sk, &s.rig.axes, &sample, posed, skin};
+    PoseJob pose{&sk, s.rig.joint_axes, &sample, posed, skin};
     EXPECT_TRUE(pose.Validate().ok());
     pose.Run();
 

@@ -59,7 +59,7 @@ TEST_P(WebXrCurves, BindAndWrinkleOnlyTheFlexedFinger) {
     JointSample sample = JointSample::Bind(sk.joint_count());
     sample.angles_rad[static_cast<std::size_t>(pip)].x = glm::radians(pip_deg);
     std::vector<glm::mat4> posed(static_cast<std::size_t>(sk.joint_count())), skin(posed.size());
-    PoseJob pose{&sk, &rig.axes, &sample, posed, skin};
+    PoseJob pose{&sk, rig.joint_axes, &sample, posed, skin};
     EXPECT_TRUE(pose.Validate().ok());
     pose.Run();
     std::vector<glm::vec3> asset(rig.mesh.vertex_count());
