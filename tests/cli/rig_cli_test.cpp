@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -59,6 +60,11 @@ TEST(RigCli, InspectReportsUnitsRolesAndBoneAxes) {
   EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["how"], "Mixamo name");
   EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["bone_axis"], "-Z");
   EXPECT_NEAR(by_name.at("mixamorig:RightHandIndex1")["bone_mm"].get<double>(), 40.0, 15.0);
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["axes"]["flex"],
+            nlohmann::json::array({-1.0, 0.0, 0.0}))
+      << "each joint's own axes, derived (rig/joint_frames.h)";
+  EXPECT_EQ(by_name.at("mixamorig:RightHandIndex1")["axes"]["twist"],
+            nlohmann::json::array({0.0, 0.0, -1.0}));
   EXPECT_EQ(by_name.at("mixamorig:RightHandIndex4")["role"], "index-finger-tip");
   // The metacarpals kept their WebXR names: their own roles.
   EXPECT_EQ(by_name.at("index-finger-metacarpal")["role"], "index-finger-metacarpal");
@@ -68,6 +74,7 @@ TEST(RigCli, InspectReportsUnitsRolesAndBoneAxes) {
   ASSERT_EQ(table.exit_code, 0) << table.output;
   EXPECT_NE(table.output.find("scale 0.01"), std::string::npos) << table.output;
   EXPECT_NE(table.output.find("mixamorig:RightHandIndex2"), std::string::npos);
+  EXPECT_NE(table.output.find("-X +Y -Z"), std::string::npos) << "the joints' axes";
 }
 
 std::string ReadText(const std::string& path) {
@@ -106,6 +113,37 @@ TEST(RigCli, ImportWritesARigJsonThatInspectAndDeformLoadAsItIs) {
                 .exit_code,
             0);
   EXPECT_EQ(ReadText(ours), ReadText(shipped));
+}
+
+TEST(RigCli, ImportOfARigWhoseBoneFramesDifferPerFingerWritesNoAxesAndNoProblem) {
+  tinygltf::Model model;
+  HANDCAST_REQUIRE_ASSET(test::LoadGltfModel(test::kWebXrRightGlb, &model),
+                         test::kWebXrRightGlb << " (run scripts/setup.sh)");
+  test::ChainWebXrJoints(model);
+  // The index finger's bones along local +Y (turn^-1 = Rx(90) takes -Z to +Y), the others -Z.
+  const glm::dquat to_y = glm::inverse(glm::angleAxis(glm::radians(90.0), glm::dvec3(1, 0, 0)));
+  std::map<std::string, glm::dquat> turn;
+  for (const char* seg : {"phalanx-proximal", "phalanx-intermediate", "phalanx-distal", "tip"})
+    turn[std::string("index-finger-") + seg] = to_y;
+  test::TurnJointFrames(model, turn);
+  const std::string glb = Temp("turned/turned-right.glb"), json = Temp("turned/turned.rig.json");
+  std::filesystem::create_directories(std::filesystem::path(glb).parent_path());
+  std::ofstream(glb, std::ios::binary)
+      << test::Rewritten(model, 1.0, glm::dvec3(0.0), glm::dquat(1, 0, 0, 0), 1.0);
+  auto r = Shell(std::string(HANDCAST_RIG_BIN) + " import " + glb + " -o " + json);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("axes: per joint"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("off the common"), std::string::npos) << r.output;
+  const auto doc = nlohmann::json::parse(ReadText(json));
+  EXPECT_FALSE(doc.contains("axes")) << doc.dump();
+  auto inspected = Shell(std::string(HANDCAST_RIG_BIN) + " inspect " + json + " --json");
+  ASSERT_EQ(inspected.exit_code, 0) << inspected.output;
+  const auto info = nlohmann::json::parse(inspected.output.substr(inspected.output.find('{')));
+  for (const auto& j : info["joints"]) {
+    if (j["name"] == "index-finger-phalanx-intermediate") {
+      EXPECT_EQ(j["axes"]["twist"], nlohmann::json::array({0.0, 1.0, 0.0})) << j.dump();
+    }
+  }
 }
 
 TEST(RigCli, ImportRefusesWhatIsNotASkinnedAssetInOneLine) {

@@ -59,58 +59,6 @@ std::string TempDir() {
   return dir.string();
 }
 
-glm::dmat4 NodeLocal(const tinygltf::Node& n) {
-  glm::dmat4 t(1.0);
-  if (n.translation.size() == 3)
-    t = glm::translate(t, glm::dvec3(n.translation[0], n.translation[1], n.translation[2]));
-  if (n.rotation.size() == 4)
-    t = t * glm::mat4_cast(glm::dquat(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2]));
-  return t;
-}
-
-void SetNodeLocal(tinygltf::Node& n, const glm::dmat4& m) {
-  const glm::dquat q = glm::normalize(glm::quat_cast(glm::dmat3(m)));
-  n.translation = {m[3].x, m[3].y, m[3].z};
-  n.rotation = {q.x, q.y, q.z, q.w};
-}
-
-// Turns the bind frame of each named joint by `turn[name]` about its own origin (new world =
-// old world * turn): the node's local rotation, its children's locals and its inverse bind
-// matrix compensated, so every world position and the mesh stay. Run on a chained hierarchy.
-void TurnJointFrames(tinygltf::Model& m, const std::map<std::string, glm::dquat>& turn) {
-  std::map<int, int> parent;
-  for (std::size_t i = 0; i < m.nodes.size(); ++i)
-    for (int c : m.nodes[i].children) parent[c] = static_cast<int>(i);
-  auto turn_of = [&](int node) {
-    const auto it = turn.find(m.nodes[static_cast<std::size_t>(node)].name);
-    return it == turn.end() ? glm::dmat4(1.0) : glm::dmat4(glm::mat4_cast(it->second));
-  };
-  // local'_j = turn_parent^-1 * local_j * turn_j, from the originals.
-  std::vector<glm::dmat4> local(m.nodes.size());
-  for (std::size_t i = 0; i < m.nodes.size(); ++i) local[i] = NodeLocal(m.nodes[i]);
-  for (std::size_t i = 0; i < m.nodes.size(); ++i) {
-    const int node = static_cast<int>(i);
-    const auto p = parent.find(node);
-    const glm::dmat4 up = p == parent.end() ? glm::dmat4(1.0) : turn_of(p->second);
-    if (up == glm::dmat4(1.0) && turn_of(node) == glm::dmat4(1.0)) continue;
-    SetNodeLocal(m.nodes[i], glm::inverse(up) * local[i] * turn_of(node));
-  }
-  for (const auto& skin : m.skins) {
-    for (std::size_t k = 0; k < skin.joints.size(); ++k) {
-      const glm::dmat4 t = turn_of(skin.joints[k]);
-      if (t == glm::dmat4(1.0)) continue;
-      unsigned char* e = test::AccessorElement(m, skin.inverseBindMatrices, k, 64);
-      float f[16];
-      std::memcpy(f, e, 64);
-      glm::dmat4 ibm(1.0);
-      for (int c = 0; c < 16; ++c) ibm[c / 4][c % 4] = f[c];
-      ibm = glm::inverse(t) * ibm;
-      for (int c = 0; c < 16; ++c) f[c] = static_cast<float>(ibm[c / 4][c % 4]);
-      std::memcpy(e, f, 64);
-    }
-  }
-}
-
 // The turns: bones (local -Z in WebXR) onto +Y for index and middle, +X for ring and pinky, +Y
 // with a half turn of roll for the thumb; the wrist and metacarpals (index, middle) too.
 std::map<std::string, glm::dquat> Turns() {
@@ -157,7 +105,7 @@ const Rig* Turned() {
     tinygltf::Model model;
     if (!test::LoadGltfModel(test::kWebXrRightGlb, &model)) return nullptr;
     test::ChainWebXrJoints(model);
-    TurnJointFrames(model, Turns());
+    test::TurnJointFrames(model, Turns());
     const std::string glb = TempDir() + "/turned-right.glb";
     if (!WriteFileAtomically(
              glb, test::Rewritten(model, 1.0, glm::dvec3(0.0), glm::dquat(1, 0, 0, 0), 1.0))
