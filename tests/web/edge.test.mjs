@@ -1,7 +1,8 @@
 // The browser viewer against an edge node (issue 6: "a viewer cannot tell an edge from the
 // single server"): a real nats-server, a compute node and an edge node, and Debian's chromium
 // opening the page the edge serves. The page must decode the hand, show the edge's vertex count,
-// measure latency and control the replay through the edge (pause, then play); given both edges'
+// measure latency and control the replay through the edge (pause, then play), decode the Draco
+// updates (the page asks for meshopt updates, which an edge does not offer); given both edges'
 // addresses (?ws=a,b), it must move to the second edge when the first is killed.
 //
 //   node tests/web/edge.test.mjs --server build/server/app/handcast-server
@@ -106,6 +107,10 @@ try {
   check(await waitFor(() => window.handcast.framesDecoded >= 20 && window.handcast.keyframesDecoded >= 1), 'frames decode through the edge (keyframe and updates)');
   const h = await page.evaluate(() => ({ v: window.handcast.vertexCount, l: window.handcast.lastLatencyMs, e: window.handcast.errors }));
   check(h.v === hand.vertex_counts[1], 'vertex count at lod 1 is the stream\'s', `${h.v} vs ${hand.vertex_counts[1]}`);
+  // The page asks for meshopt updates; an edge does not offer them: the Draco ones, and no decode error.
+  const u = await page.evaluate(() => ({ ...window.handcast.updates, decodeErrors: window.handcast.decodeErrors }));
+  check(u.requested === 'meshopt' && u.format === 'draco' && u.counts.draco > 0 && u.counts.meshopt_chained + u.counts.meshopt_keyframe === 0 &&
+    u.decodeErrors === 0, 'an edge grants no meshopt updates: the page decodes the Draco ones', JSON.stringify(u.counts));
   check(await waitFor(() => window.handcast.lastLatencyMs !== null, 20000), 'latency is measured through the edge',
     `${(await page.evaluate(() => window.handcast.lastLatencyMs))?.toFixed(1)} ms`);
   check(await waitFor(() => window.handcast.playback !== null, 10000), 'the page has the replay\'s playback state');

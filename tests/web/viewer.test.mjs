@@ -17,7 +17,10 @@
 // PLAYBACK_STATE and stream state; control without the token is
 // refused and shown; a live publisher that leaves is shown; WebXR "publish my hand" under npm
 // iwer's emulated headset sends joint poses; the server is killed and restarted on the same
-// ports and the page reconnects, resubscribes and decodes again.
+// ports and the page reconnects, resubscribes and decodes again. Per-frame updates are meshopt
+// (the page's default, issue 11): counted by kind on every step (chained, and against the
+// keyframe after frames skipped at level 2); tests/web/meshopt.test.mjs compares them with the
+// Draco ones.
 // Screenshots go to the artefacts folder (default build/test-artifacts/web). Exit status 0 pass,
 // 1 fail, 77 skipped (chromium, playwright-core, the built viewer or the server is missing); with
 // HANDCAST_REQUIRE_ASSETS=1 (scripts/test.sh) a missing one fails instead, as does a missing
@@ -254,6 +257,10 @@ try {
   check(h.lod.level !== null && h.vertexCount === handInfo.vertex_counts[h.lod.level], 'vertex count at the level in use matches /api/streams',
     `level ${h.lod.level}: ${h.vertexCount} vs ${handInfo.vertex_counts[h.lod.level]}`);
   check(h.framesDecoded > h.keyframesDecoded, 'delta frames decode too', `${h.framesDecoded} frames, ${h.keyframesDecoded} keyframes`);
+  const meshoptDecoded = (u) => u.counts.meshopt_chained + u.counts.meshopt_keyframe;
+  check(h.updates.requested === 'meshopt' && (h.serverCapabilities & protocol.Capability.meshopt_updates) !== 0 && h.updates.format === 'meshopt' &&
+    h.updates.counts.meshopt_chained > 0 && h.updates.counts.draco === 0, 'the updates are meshopt (asked for by default, granted), chained ones among them',
+  JSON.stringify(h.updates.counts));
   // Updates decode to the same hand as the keyframe (a wrong grid or vertex order would not):
   // the bounding box of a posed hand stays within a third of its keyframe's.
   const ratio = h.frameExtentM / h.keyframeExtentM;
@@ -337,6 +344,13 @@ try {
   const fresh = Math.min(after2.latencySamples - before2.latencySamples, after2.recentLatenciesMs.length);
   const lat2 = after2.recentLatenciesMs.slice(after2.recentLatenciesMs.length - fresh);
   const p99 = quantile(lat2, 0.99);
+  // Frames the server skipped for this slow viewer are followed by updates against the keyframe.
+  const skipped2 = after2.droppedByServer - before2.droppedByServer;
+  const fallbacks2 = after2.updates.counts.meshopt_keyframe - before2.updates.counts.meshopt_keyframe;
+  check(after2.decodeErrors === before2.decodeErrors && meshoptDecoded(after2.updates) > meshoptDecoded(before2.updates) && after2.updates.counts.draco === 0 &&
+    (skipped2 === 0 || fallbacks2 > 0), 'level 2, slowed down: meshopt updates decode, those after skipped frames against the keyframe',
+  `${skipped2} skipped by the server, ${fallbacks2} against the keyframe, ` +
+    `${after2.updates.counts.meshopt_chained - before2.updates.counts.meshopt_chained} chained, no decode error`);
   check(lat2.length >= 5 && p99 <= 1500, `level 2, CPU ${LEVEL2_CPU_SLOWDOWN}× slower: latency stays bounded (p99 ≤ 1500 ms over 10 s)`,
     `p99 ${p99.toFixed(0)} ms, median ${quantile(lat2, 0.5).toFixed(0)} ms over ${lat2.length} frames drawn ` +
     `(${((after2.framesDecoded - before2.framesDecoded) / 10).toFixed(1)} decoded/s, ${after2.droppedByServer - before2.droppedByServer} skipped by the server)`);
@@ -363,6 +377,9 @@ try {
       'frames without wrinkles keep decoding', `${(await hc(page)).framesDecoded - off.framesDecoded} frames decoded`);
     check(off.subscribed.stream_id === before.subscribed.stream_id && off.decodeErrors === before.decodeErrors && off.errors.length === before.errors.length,
       'the same stream id, no decode error, no ERROR', JSON.stringify(off.errors.slice(before.errors.length)));
+    const offLater = await hc(page);
+    check(meshoptDecoded(offLater.updates) > meshoptDecoded(off.updates) && offLater.decodeErrors === off.decodeErrors,
+      'without wrinkles the updates are meshopt too', `${meshoptDecoded(offLater.updates) - meshoptDecoded(off.updates)} decoded`);
     await page.click('#wrinkles');
     await waitFor(page, 'wrinkles on again', () => window.handcast.subscribed?.name === 'hand' && window.handcast.subscribed?.options === 0);
     const back = await hc(page);
@@ -487,6 +504,10 @@ try {
   const decodedAtReconnect = (await hc(page)).framesDecoded;
   check(await waitFor(page, 'frames after reconnect', (n) => window.handcast.framesDecoded >= n + 20 && window.handcast.subscribed?.name === 'hand', decodedAtReconnect, 30000),
     'it resubscribes to "hand" and decodes again');
+  const reconnected = await hc(page);
+  check(meshoptDecoded(reconnected.updates) > meshoptDecoded(beforeRestart.updates) && reconnected.decodeErrors === beforeRestart.decodeErrors &&
+    reconnected.updates.format === 'meshopt', 'after the reconnect the updates are meshopt again, no decode error',
+  `${meshoptDecoded(reconnected.updates) - meshoptDecoded(beforeRestart.updates)} decoded since`);
   const drawn = (await hc(page)).framesDisplayed;
   check(await waitFor(page, 'frames drawn after reconnect', (n) => window.handcast.framesDisplayed >= n + 5 && window.handcast.fps > 0, drawn),
     'and draws them');
@@ -495,7 +516,7 @@ try {
   h = await hc(page);
   console.log(`     figures: ${h.framesDecoded} frames decoded, ${h.keyframesDecoded} keyframes, ${h.fps.toFixed(1)} frames/s drawn, ` +
     `latency ${h.lastLatencyMs?.toFixed(1)} ms, ${Math.round(h.bytesPerFrame)} B/frame, dropped ${h.droppedByServer} by server / ${h.droppedByViewer} in the page, ${h.reconnects} reconnects, ` +
-    `${h.acksSent} acks, level ${h.lod.level} (${h.lod.auto ? `auto: ${h.lod.reason}` : 'fixed'})`);
+    `${h.acksSent} acks, level ${h.lod.level} (${h.lod.auto ? `auto: ${h.lod.reason}` : 'fixed'}), updates ${JSON.stringify(h.updates.counts)}`);
 } catch (e) {
   check(false, 'the test ran to the end', e.stack ?? String(e));
 } finally {

@@ -7,8 +7,10 @@
 // Messages are decoded with the protocol's JavaScript codec; handlers get the codec's message
 // objects. Nothing here knows about frames or geometry. HELLO announces capability frame_ack
 // (the owner acknowledges every FRAME: PROTOCOL.md section 7, flow control) and status (STATUS
-// messages, among them the server's level-of-detail changes); `canAck` and `canAutoLod` say
-// what the server granted.
+// messages, among them the server's level-of-detail changes) and, unless the owner asks for
+// Draco updates only (`updates: 'draco'`, the page's ?updates=draco), meshopt_updates (issue
+// 11: per-frame updates coded with meshoptimizer, PROTOCOL.md section 5); `canAck`,
+// `canAutoLod` and `canMeshopt` say what the server granted.
 import {
   Capability, ErrorCode, Role, WEBSOCKET_PATH, WEBSOCKET_SUBPROTOCOL, clockSample, decodeMessage,
   encodeMessage, nowUs,
@@ -18,10 +20,8 @@ const PING_INTERVAL_MS = 1000;
 const CLOCK_SAMPLES = 8;           // PROTOCOL.md section 8: the smallest rtt of the last few
 const RECONNECT_MIN_MS = 250;
 const RECONNECT_MAX_MS = 4000;
-const HELLO_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
+const BASE_CAPABILITIES = Capability.delta_frames | Capability.stretch | Capability.normals |
   Capability.status | Capability.frame_ack | Capability.root_frames | Capability.sparse_acks;
-// Capability.meshopt_updates is not asked for yet: frame-decode.js and main.js decode meshopt
-// updates (issue 11), but the viewer's browser tests have not run with them.
 
 export class Connection {
   /**
@@ -30,14 +30,16 @@ export class Connection {
    * when it arrived (before decoding: a FRAME_ACK's decode_us starts there).
    * state is one of 'connecting', 'open' (WELCOME received), 'closed' (a reconnect is scheduled),
    * 'refused' (not_authenticated: waits for a new token instead of retrying).
+   * updates: 'meshopt' (the default: HELLO asks for meshopt_updates) or 'draco' (it does not).
    */
-  constructor({ url, token = '', clientName = 'handcast-web 0.1', handlers }) {
+  constructor({ url, token = '', clientName = 'handcast-web 0.1', updates = 'meshopt', handlers }) {
     this.urls = (Array.isArray(url) ? url : String(url).split(',')).map((u) => u.trim()).filter(Boolean);
     this.urlIndex = 0;
     this.url = this.urls[0];
     this.token = token;
     this.clientName = clientName;
     this.handlers = handlers;
+    this.capabilities = BASE_CAPABILITIES | (updates === 'draco' ? 0 : Capability.meshopt_updates);
     this.ws = null;
     this.state = 'idle';
     this.welcome = null;
@@ -67,11 +69,13 @@ export class Connection {
 
   get open() { return this.state === 'open'; }
   /** FRAME_ACK is granted: HELLO asked for capability frame_ack and WELCOME has it. */
-  get canAck() { return !!this.welcome && (this.welcome.capabilities & HELLO_CAPABILITIES & Capability.frame_ack) !== 0; }
+  get canAck() { return !!this.welcome && (this.welcome.capabilities & this.capabilities & Capability.frame_ack) !== 0; }
   /** Sparse acks granted: only the FRAMEs with flag ack need a FRAME_ACK (with its frames count). */
   get sparseAcks() { return this.canAck && (this.welcome.capabilities & Capability.sparse_acks) !== 0; }
   /** SUBSCRIBE may ask for auto_lod: the server has capability auto_lod and granted frame_ack. */
   get canAutoLod() { return this.canAck && (this.welcome.capabilities & Capability.auto_lod) !== 0; }
+  /** Meshopt updates granted: HELLO asked for them and WELCOME has the bit (edge nodes do not). */
+  get canMeshopt() { return !!this.welcome && (this.welcome.capabilities & this.capabilities & Capability.meshopt_updates) !== 0; }
 
   send(message) {
     if (!this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
@@ -97,7 +101,7 @@ export class Connection {
       ws.send(encodeMessage({
         type: 'HELLO', protocol_version: 1,
         roles: this.viewerOnly ? Role.viewer : Role.viewer | Role.controller | Role.publisher,
-        capabilities: HELLO_CAPABILITIES,
+        capabilities: this.capabilities,
         token: this.token, client_name: this.clientName,
       }));
     };

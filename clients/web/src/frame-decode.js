@@ -1,6 +1,7 @@
 // FRAME payloads to vertex data: the one place in the viewer that knows the payload formats of
-// server/codec/frame_codec.h. Both kinds are plain Draco, decoded by three's DRACOLoader (one
-// loader, one worker, for the page's life; the worker keeps frames in order).
+// server/codec/frame_codec.h and server/codec/meshopt_update.h. Keyframes and the Draco updates
+// are plain Draco, decoded by three's DRACOLoader (one loader, one worker, for the page's life;
+// the worker keeps frames in order); meshopt updates decode in the page.
 //
 //  * keyframe: a Draco mesh with POSITION, NORMAL (optional) and the GENERIC compression scalar
 //    (optional; the only GENERIC attribute). Its vertex order ("keyframe order") is the order of
@@ -20,10 +21,14 @@
 //    decoded with npm meshoptimizer's MeshoptDecoder (synchronous, WebAssembly in the page) by
 //    the protocol module's MeshoptUpdateDecoder. Every one must be applied, in order: main.js
 //    never drops one (a skipped one would break the chain the server counts on).
+//
+// decodeDelta says which kind each update was (`kind`): 'meshopt_chained' (against the frame
+// decoded just before), 'meshopt_keyframe' (against the keyframe: the server's fallback for a
+// viewer that skipped a frame or got the keyframe since) or 'draco' (the record's delta_format).
 import { LinearSRGBColorSpace } from 'three';
 import { MeshoptDecoder } from 'meshoptimizer/decoder';
 import {
-  MeshoptUpdateDecoder, applyDeltaFromKeyframe, isMeshoptUpdate, keyframeQuantised,
+  MeshoptUpdateDecoder, applyDeltaFromKeyframe, isMeshoptUpdate, keyframeQuantised, readMeshoptUpdateHeader,
 } from '../../../protocol/js/handcast-protocol.mjs';
 
 export { isMeshoptUpdate };
@@ -92,14 +97,18 @@ export async function decodeKeyframe(loader, payload, stream, sequence = 0n) {
 
 /**
  * Decodes a delta payload over the keyframe it belongs to (the result of decodeKeyframe).
- * Returns {positions, stretch|null}, each with one entry per keyframe vertex.
+ * Returns {positions, stretch|null, kind}: one entry per keyframe vertex; kind as above.
  */
 export async function decodeDelta(loader, payload, keyframe, stream, sequence = 0n) {
   if (isMeshoptUpdate(payload)) {
     if (!keyframe.meshopt) throw new Error('meshopt update in a stream that is not from_keyframe');
-    return keyframe.meshopt.apply(sequence, payload);
+    // Against the keyframe (what the first update after one always is) or the frame before; a
+    // header the codec refuses throws here, naming the field.
+    const ref = readMeshoptUpdateHeader(payload).referenceSequence;
+    const kind = ref === keyframe.meshopt.keyframeSequence ? 'meshopt_keyframe' : 'meshopt_chained';
+    return { ...keyframe.meshopt.apply(sequence, payload), kind };
   }
-  if (keyframe.q) return decodeFromKeyframe(loader, payload, keyframe, stream);
+  if (keyframe.q) return { ...(await decodeFromKeyframe(loader, payload, keyframe, stream)), kind: 'draco' };
   const g = await loader.decodeGeometry(ownBuffer(payload), POSITIONS_DELTA_TASK);
   try {
     const positions = take(g, 'position');
@@ -108,7 +117,7 @@ export async function decodeDelta(loader, payload, keyframe, stream, sequence = 
     if (positions.length !== keyframe.vertexCount * 3)
       throw new Error(`delta frame: ${positions.length / 3} points, the keyframe has ${keyframe.vertexCount} vertices`);
     const stretch = take(g, 'stretch');
-    return { positions, stretch: stretch && stretch.length === keyframe.vertexCount ? stretch : null };
+    return { positions, stretch: stretch && stretch.length === keyframe.vertexCount ? stretch : null, kind: 'draco' };
   } finally {
     g.dispose();
   }

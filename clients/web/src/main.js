@@ -31,6 +31,14 @@
 // no_wrinkles can be watched without them; the switch re-subscribes the same stream with that
 // option (the next frame is that variant's keyframe). It is hidden where the stream does not
 // offer it. ?wrinkles=off starts with them off.
+//
+// Per-frame updates (issue 11): the page asks for meshopt updates (capability meshopt_updates,
+// PROTOCOL.md section 5) and decodes them in the page; ?updates=draco asks for the stream's
+// Draco updates alone (for comparison, and as an edge node serves them anyway). The format in
+// use, what was decoded by kind and each kind's decode time (decode start → vertex data, the
+// Draco ones through the loader's worker) are on window.handcast.updates and in the overlay.
+// ?keepFrames=N keeps copies of the last N frames' vertex data for tests
+// (handcast.keptFrames(), handcast.keptFrame(sequence)).
 import {
   AmbientLight, Color, DirectionalLight, HemisphereLight, PerspectiveCamera, Scene, Vector3,
   WebGLRenderer,
@@ -50,6 +58,9 @@ const LATENCIES_KEPT = 512;
 const LOD_HISTORY_KEPT = 20;
 const AUTO_LOD_ANY = 255;     // SUBSCRIBE.lod with auto_lod: no upper limit
 const FALLBACK_LOD = 1;       // "auto" on a server that cannot choose
+const DECODE_TIMES_KEPT = 512;
+const UPDATES = params.get('updates') === 'draco' ? 'draco' : 'meshopt';
+const KEEP_FRAMES = Math.max(0, Math.min(256, Math.floor(Number(params.get('keepFrames'))) || 0));
 
 /** ?lod=auto (or none) → 'auto'; ?lod=N → N. */
 function parseLod(v) {
@@ -100,6 +111,15 @@ const hc = {
   webgl: false,
   gpuMemory: null,          // three's count of live GPU geometries and textures
   streamEvent: null,        // the last thing that happened to the selected stream (removed, ended, …)
+  // Per-frame updates: requested, 'meshopt' or 'draco' (?updates=draco); format, the one in use
+  // ('meshopt' or 'draco': what the server grants and the stream's record allow, then what the
+  // last update decoded was); counts, the frames decoded by kind (frame-decode.js); decodeMs,
+  // per kind the last DECODE_TIMES_KEPT decode times, oldest first (meshopt: both kinds).
+  updates: {
+    requested: UPDATES, format: null,
+    counts: { keyframe: 0, meshopt_chained: 0, meshopt_keyframe: 0, draco: 0 },
+    decodeMs: { keyframe: [], meshopt: [], draco: [] },
+  },
 };
 window.handcast = hc;
 
@@ -254,6 +274,35 @@ function extentOf(p) {
   return Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
 }
 
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s.length ? s[Math.floor((s.length - 1) / 2)] : NaN;
+};
+
+// A frame decoded: counted by kind, its decode time kept, and (?keepFrames) its vertex data.
+const kept = [];
+function noteDecoded(m, result, decodeMs) {
+  const u = hc.updates;
+  const kind = m.keyframe ? 'keyframe' : result.kind;
+  u.counts[kind]++;
+  const family = kind.startsWith('meshopt') ? 'meshopt' : kind;
+  if (family !== 'keyframe') u.format = family;
+  const times = u.decodeMs[family];
+  times.push(decodeMs);
+  if (times.length > DECODE_TIMES_KEPT) times.shift();
+  if (KEEP_FRAMES === 0) return;
+  kept.push({
+    sequence: String(m.sequence), lod: m.lod, kind,
+    positions: result.positions.slice(), stretch: result.stretch ? result.stretch.slice() : null,
+  });
+  if (kept.length > KEEP_FRAMES) kept.shift();
+}
+hc.keptFrames = () => kept.map(({ sequence, lod, kind }) => ({ sequence, lod, kind }));
+hc.keptFrame = (sequence) => {
+  const f = kept.find((k) => k.sequence === String(sequence));
+  return f ? { ...f, positions: Array.from(f.positions), stretch: f.stretch ? Array.from(f.stretch) : null } : null;
+};
+
 function pump() {
   if (decoding || !sub) return;
   const m = pending.keyframe ?? pending.chain[0] ?? pending.delta;
@@ -268,10 +317,13 @@ function pump() {
   const stream = streamsById.get(s.stream_id);
   // A root frame (PROTOCOL.md section 5): the mesh is about the hand's root; the root places it.
   const { root, draco } = splitFramePayload(m);
+  const started = performance.now();
   const work = m.keyframe ? decodeKeyframe(loader, draco, stream, m.sequence)
     : decodeDelta(loader, draco, s.keyframe, stream, m.sequence);
   work.then((result) => {
+    const decodeMs = performance.now() - started;
     if (!sub || sub.generation !== gen) return;
+    noteDecoded(m, result, decodeMs);
     hand.setRoot(root);
     hc.root = root;  // where the server's root frame puts the hand (null: absolute frames)
     if (m.keyframe) {
@@ -346,6 +398,8 @@ function subscribe() {
   pending.keyframe = pending.delta = null;
   pending.chain = [];
   hc.subscribed = { stream_id: s.stream_id, name: s.name, lod, auto, stretch, options };
+  // Until an update is decoded: what the server granted and the record allow.
+  hc.updates.format = conn.canMeshopt && s.delta_format === 'from_keyframe' ? 'meshopt' : 'draco';
   // The server starts an auto subscription at level 0, and each SUBSCRIBE starts it afresh.
   Object.assign(hc.lod, {
     auto, changes: 0, history: [],
@@ -563,6 +617,7 @@ hc.setLod = setLod;  // 'auto' or a level
 const conn = new Connection({
   url: params.get('ws') ?? defaultUrl(location),
   token: tokenInput.value,
+  updates: UPDATES,
   handlers: {
     onState(state, detail) {
       hc.connection = state;
@@ -642,6 +697,7 @@ function updateOverlay(now) {
     $('o-bytes').textContent = hc.bytesPerFrame ? `${Math.round(hc.bytesPerFrame).toLocaleString('en')} B` : '—';
     $('o-dropped').textContent = `${hc.droppedByServer} by server · ${hc.droppedByViewer} here`;
     $('o-vertices').textContent = hc.vertexCount ? hc.vertexCount.toLocaleString('en') : '—';
+    $('o-updates').textContent = updatesText();
     const banner = $('banner');
     const problem = hc.connection !== 'open' ? `disconnected: ${hc.connectionDetail}` : hc.streamEvent;
     banner.hidden = !problem;
@@ -649,6 +705,20 @@ function updateOverlay(now) {
     banner.textContent = problem ?? '';
   }
   if (sub && streamByName(hc.selected)?.kind === 'replay') updateTimeline();
+}
+
+// "meshopt · 97 % chained · decode 0.31 ms" (the median of the kept decode times).
+function updatesText() {
+  const u = hc.updates;
+  if (!sub || !u.format) return '—';
+  const parts = [u.format === 'meshopt' ? 'meshopt' : `draco ${streamsById.get(sub.stream_id)?.delta_format ?? ''}`.trim()];
+  const meshopt = u.counts.meshopt_chained + u.counts.meshopt_keyframe;
+  if (u.format === 'meshopt' && meshopt > 0) parts.push(`${Math.round((100 * u.counts.meshopt_chained) / meshopt)} % chained`);
+  const times = u.decodeMs[u.format];
+  if (times.length) parts.push(`decode ${median(times).toFixed(2)} ms`);
+  if (u.requested === 'draco') parts.push('(?updates=draco)');
+  else if (u.format !== 'meshopt') parts.push('(meshopt not offered)');
+  return parts.join(' · ');
 }
 
 renderer.setAnimationLoop((time, xrFrame) => {
