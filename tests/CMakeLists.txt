@@ -175,8 +175,13 @@ if(HANDCAST_BUILD_TESTS AND HANDCAST_NODE)
   add_test(NAME web_viewer_https
     COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/https.test.mjs --server $<TARGET_FILE:handcast-server>)
   set_tests_properties(web_viewer_https PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 120 RUN_SERIAL TRUE)
+  # Meshopt updates against Draco ones at level 2: the same vertices, and each one's decode time
+  # in the page printed (tests/web/meshopt.test.mjs; the figure of docs/performance.md).
+  add_test(NAME web_viewer_meshopt
+    COMMAND ${HANDCAST_NODE} ${HANDCAST_SOURCE_DIR}/tests/web/meshopt.test.mjs --server $<TARGET_FILE:handcast-server>)
+  set_tests_properties(web_viewer_meshopt PROPERTIES LABELS web SKIP_RETURN_CODE 77 TIMEOUT 240 RUN_SERIAL TRUE)
 elseif(HANDCAST_BUILD_TESTS)
-  foreach(t web_viewer web_viewer_edge web_viewer_https)
+  foreach(t web_viewer web_viewer_edge web_viewer_https web_viewer_meshopt)
     handcast_unavailable_test(${t} "node is not installed (scripts/setup.sh installs it)")
     set_tests_properties(${t} PROPERTIES LABELS web)
   endforeach()
