@@ -103,17 +103,14 @@ HandSide RigHandSide(const Skeleton& skeleton, const std::string& asset_path) {
   return HandSide::kUnknown;
 }
 
-StatusOr<DerivedJointFrames> DeriveJointFrames(const Skeleton& sk, HandSide side) {
-  DerivedJointFrames out;
-  out.side = side;
-  const int n = sk.joint_count();
+StatusOr<glm::dvec3> BackOfHand(const Skeleton& sk, HandSide side) {
   const int wrist = sk.Find("wrist");
   const int index = sk.Find("index-finger-phalanx-proximal");
   const int middle = sk.Find("middle-finger-phalanx-proximal");
   const int pinky = sk.Find("pinky-finger-phalanx-proximal");
   if (wrist < 0 || index < 0 || middle < 0 || pinky < 0)
     return NotFound(
-        "per-joint axes need the joints playing wrist and the index, middle and pinky proximal "
+        "the axes need the joints playing wrist and the index, middle and pinky proximal "
         "phalanges (rig/joint_roles.h); the rig has not all of them");
   // For a right hand forward x across (pinky to index) points out of the back of the hand.
   const glm::dvec3 forward = Position(sk, middle) - Position(sk, wrist);
@@ -122,7 +119,14 @@ StatusOr<DerivedJointFrames> DeriveJointFrames(const Skeleton& sk, HandSide side
   if (!(glm::length(back) > 1e-9))
     return InvalidArgument("the fingers' first joints lie on one line with the wrist: no palm");
   back = glm::normalize(back);
-  if (side == HandSide::kLeft) back = -back;
+  return side == HandSide::kLeft ? -back : back;
+}
+
+StatusOr<DerivedJointFrames> DeriveJointFrames(const Skeleton& sk, HandSide side) {
+  DerivedJointFrames out;
+  out.side = side;
+  const int n = sk.joint_count();
+  HANDCAST_ASSIGN_OR_RETURN(const glm::dvec3 back, BackOfHand(sk, side));
   if (side == HandSide::kUnknown)
     out.problems.push_back("the hand's side is not in its names or file name: taken as right");
   const glm::dvec3 thumb_normal = ThumbPlaneNormal(sk);

@@ -29,6 +29,7 @@
 // overrides single joints (rig/rig_config.cpp).
 #pragma once
 
+#include <glm/vec3.hpp>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,11 @@ struct DerivedJointFrames {
 
 // The hand's side: from the joint names, else "left"/"right" in `asset_path`'s file name.
 HandSide RigHandSide(const Skeleton& skeleton, const std::string& asset_path);
+
+// The unit normal out of the back of the hand in the rig's space (from the wrist and the index,
+// middle and pinky proximal joints; turned for a left hand). Fails naming what is missing, or
+// when they lie on a line.
+StatusOr<glm::dvec3> BackOfHand(const Skeleton& skeleton, HandSide side);
 
 // The per-joint axes of the rules above. Fails (naming what is missing) when the rig has not the
 // joints the palm needs or they lie on a line.

@@ -7,6 +7,8 @@
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 
+#include "rig/joint_frames.h"
+
 namespace handcast {
 namespace {
 
@@ -69,23 +71,8 @@ std::optional<JointLimitsDeg> DefaultLimitsForRole(std::string_view role) {
 
 StatusOr<DerivedAxes> DeriveJointAxes(const Skeleton& sk, HandSide side) {
   DerivedAxes out;
-  const int wrist = sk.Find("wrist");
-  const int index = sk.Find("index-finger-phalanx-proximal");
-  const int middle = sk.Find("middle-finger-phalanx-proximal");
-  const int pinky = sk.Find("pinky-finger-phalanx-proximal");
-  if (wrist < 0 || index < 0 || middle < 0 || pinky < 0)
-    return NotFound(
-        "the axes need the joints playing wrist and the index, middle and pinky proximal "
-        "phalanges (rig/joint_roles.h); the rig has not all of them");
-  // The back of the hand in the rig's space: fingers forward, across the palm from the pinky to
-  // the index; for a right hand forward x across points out of the back of the hand.
-  const glm::dvec3 forward = glm::normalize(Position(sk, middle) - Position(sk, wrist));
-  const glm::dvec3 across = glm::normalize(Position(sk, index) - Position(sk, pinky));
-  glm::dvec3 back = glm::cross(forward, across);
-  if (!(glm::length(back) > 1e-6))
-    return InvalidArgument("the fingers' first joints lie on one line with the wrist: no palm");
-  back = glm::normalize(back);
-  if (side == HandSide::kLeft) back = -back;
+  // The back of the hand in the rig's space (joint_frames.h).
+  HANDCAST_ASSIGN_OR_RETURN(const glm::dvec3 back, BackOfHand(sk, side));
   if (side == HandSide::kUnknown)
     out.problems.push_back("the hand's side is not in its names or file name: taken as right");
 
