@@ -404,16 +404,10 @@ StatusOr<Rig> LoadAssimpRig(const std::string& path, const AssimpLoadOptions& op
     }
   }
 
-  HANDCAST_ASSIGN_OR_RETURN(const bool moved, ApplySceneTransform(scene, label, rig));
-  (void)moved;
+  HANDCAST_RETURN_IF_ERROR(ApplySceneTransform(scene, label, rig));
   HANDCAST_RETURN_IF_ERROR(sk.Finalize().WithContext(label));
 
-  bool need_normals = false;
-  for (const auto& n : rig.mesh.normals) need_normals = need_normals || !(glm::dot(n, n) > 0.5f);
-  if (need_normals)
-    ComputeVertexNormals(rig.mesh.positions_m, rig.mesh.indices, rig.mesh.normals);
-  else
-    for (auto& n : rig.mesh.normals) n = glm::normalize(n);
+  CompleteVertexNormals(rig.mesh);  // missing or zero normals: from the surface
 
   HANDCAST_ASSIGN_OR_RETURN(rig.artist_weights,
                             PackSkinWeights(influences, options.prune_influences, label));

@@ -483,17 +483,10 @@ StatusOr<Rig> LoadGltfRigFromMemory(std::string_view bytes, const std::string& l
     return InvalidArgument(label + ": the skinned mesh has no triangles");
 
   // The mesh and the bind frames into the scene's space, then the skeleton's derived fields.
-  HANDCAST_ASSIGN_OR_RETURN(const bool moved, ApplySceneTransform(scene, label, rig));
-  (void)moved;
+  HANDCAST_RETURN_IF_ERROR(ApplySceneTransform(scene, label, rig));
   HANDCAST_RETURN_IF_ERROR(sk.Finalize().WithContext(label));
 
-  // Missing or zero normals: compute them from the surface.
-  bool need_normals = false;
-  for (const auto& n : rig.mesh.normals) need_normals = need_normals || !(glm::dot(n, n) > 0.5f);
-  if (need_normals)
-    ComputeVertexNormals(rig.mesh.positions_m, rig.mesh.indices, rig.mesh.normals);
-  else
-    for (auto& n : rig.mesh.normals) n = glm::normalize(n);
+  CompleteVertexNormals(rig.mesh);  // missing or zero normals: from the surface
 
   if (has_weights) {
     HANDCAST_ASSIGN_OR_RETURN(rig.artist_weights,

@@ -81,7 +81,7 @@ double MaxAbsDifference(const glm::dmat4& a, const glm::dmat4& b) {
 
 }  // namespace
 
-StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig) {
+Status ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig) {
   for (int c = 0; c < 4; ++c)
     for (int r = 0; r < 4; ++r)
       if (!std::isfinite(scene[c][r]))
@@ -99,7 +99,7 @@ StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& l
                    glm::length(glm::dvec3(scene[2])));
       break;
     }
-  if (!(MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7)) return false;
+  if (!(MaxAbsDifference(scene, glm::dmat4(1.0)) > 1e-7)) return Status::Ok();
   rig.scene_scale = s;
   Skeleton& sk = rig.skeleton;
   for (std::size_t j = 0; j < sk.bind_world.size(); ++j) {
@@ -118,7 +118,7 @@ StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& l
     if (glm::dot(n, n) > 0.0f) n = glm::vec3(normal_matrix * glm::dvec3(n));
   spdlog::info("{}: placed by the scene's nodes above the skeleton (scale {:.6g}{})", label, s,
                std::fabs(s - 0.01) < 1e-6 ? ": centimetres" : "");
-  return true;
+  return Status::Ok();
 }
 
 StatusOr<SkinWeights> PackSkinWeights(std::vector<std::vector<std::pair<int, float>>>& influences,
@@ -149,6 +149,15 @@ StatusOr<SkinWeights> PackSkinWeights(std::vector<std::vector<std::pair<int, flo
     spdlog::warn("{}: {} vertices had more than 4 influences; kept the 4 largest and renormalised",
                  label, pruned);
   return w;
+}
+
+void CompleteVertexNormals(TriangleMesh& mesh) {
+  bool need = false;
+  for (const auto& n : mesh.normals) need = need || !(glm::dot(n, n) > 0.5f);
+  if (need)
+    ComputeVertexNormals(mesh.positions_m, mesh.indices, mesh.normals);
+  else
+    for (auto& n : mesh.normals) n = glm::normalize(n);
 }
 
 }  // namespace handcast

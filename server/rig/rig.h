@@ -83,8 +83,11 @@ bool PackInfluences(std::vector<std::pair<int, float>>& candidates, float min_we
 // not the identity, the mesh (positions, normals) and the bind frames go through it, the frames
 // made rigid again (the scale goes into the positions), and `rig.scene_scale` is set to its
 // scale. Call with the bind frames (`skeleton.bind_world`, `inverse_bind`) in mesh space, before
-// `Skeleton::Finalize()`; missing normals (zero) stay zero. Returns whether anything moved.
-StatusOr<bool> ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig);
+// `Skeleton::Finalize()`; missing normals (zero) stay zero (CompleteVertexNormals after).
+Status ApplySceneTransform(const glm::dmat4& scene, const std::string& label, Rig& rig);
+
+// A loaded mesh's normals: computed from the surface when any is missing (zero), else made unit.
+void CompleteVertexNormals(TriangleMesh& mesh);
 
 // Per vertex (joint, weight) candidates packed into SkinWeights (PackInfluences, no threshold):
 // more than kMaxInfluences non-zero influences keep the largest (counted in a warning) or, with
